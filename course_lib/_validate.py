@@ -48,11 +48,9 @@ from __future__ import annotations
 import contextvars
 import functools
 import inspect
-import math
-import numbers
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, ParamSpec, TypeVar
+from typing import Any, ParamSpec, TypeVar, cast
 
 import numpy as np
 
@@ -67,6 +65,22 @@ from ._checks import (
     positive,
     square_matrix,
 )
+from ._rules import (
+    LTI,
+    Array,
+    Boolean,
+    Coefficients,
+    Gain,
+    Instance,
+    Integer,
+    NonNegative,
+    OneOf,
+    Positive,
+    Real,
+    Rule,
+    Square,
+    Weight,
+)
 
 __all__ = [
     "ArgumentTypeError",
@@ -75,11 +89,14 @@ __all__ = [
     "Positive",
     "NonNegative",
     "Integer",
+    "Boolean",
     "Gain",
     "Array",
     "Square",
+    "Weight",
     "Instance",
     "OneOf",
+    "Coefficients",
     "LTI",
     "Compare",
     "Relation",
@@ -99,351 +116,7 @@ __all__ = [
 
 P = ParamSpec("P")
 R = TypeVar("R")
-
-
-# ---------------------------------------------------------------------------
-# rules: one object per parameter, with its check and its bad values
-# ---------------------------------------------------------------------------
-
-Bad = tuple[str, Any, type[Exception]]
-
-
-@dataclass(frozen=True)
-class Rule:
-    """Base rule: ``check`` validates and converts, ``coerce`` only converts (for calls
-    from inside a checked function), ``bad_values`` lists values the rule must reject.
-
-    ``optional=True`` lets ``None`` through (a documented default)."""
-
-    optional: bool = False
-
-    def check(self, name: str, value: Any) -> Any:
-        return value
-
-    def coerce(self, value: Any) -> Any:
-        return value
-
-    def bad_values(self, good: Any) -> list[Bad]:
-        return [] if self.optional else [("none", None, TypeError)]
-
-    def __call__(self, name: str, value: Any) -> Any:
-        if value is None and self.optional:
-            return None
-        return self.check(name, value)
-
-
-@dataclass(frozen=True)
-class Real(Rule):
-    """A real number in an optional range; ``allow_inf`` lets +inf through (e.g. a time
-    constant meaning "no integral action")."""
-
-    low: float | None = None
-    high: float | None = None
-    low_open: bool = False
-    high_open: bool = False
-    allow_inf: bool = False
-
-    def check(self, name: str, value: Any) -> float:
-        if self.allow_inf and isinstance(value, numbers.Real) and value == math.inf:
-            return math.inf
-        out = finite_scalar(name, value)
-        lo, hi = self.low, self.high
-        bad_lo = lo is not None and (out <= lo if self.low_open else out < lo)
-        bad_hi = hi is not None and (out >= hi if self.high_open else out > hi)
-        if bad_lo or bad_hi:
-            raise ValueError(f"{name} must be {self.describe()}, got {out!r}")
-        return out
-
-    def describe(self) -> str:
-        lo, hi = self.low, self.high
-        if lo is not None and hi is not None:
-            lb, hb = "(" if self.low_open else "[", ")" if self.high_open else "]"
-            return f"in {lb}{lo:g}, {hi:g}{hb}"
-        if lo is not None:
-            return f"> {lo:g}" if self.low_open else f">= {lo:g}"
-        if hi is not None:
-            return f"< {hi:g}" if self.high_open else f"<= {hi:g}"
-        return "finite"
-
-    def coerce(self, value: Any) -> Any:
-        return value if value is None else float(value)
-
-    def bad_values(self, good: Any) -> list[Bad]:
-        out: list[Bad] = []
-        if self.low is not None:
-            label = "negative" if self.low == 0 else "below"
-            out.append((label, self.low - 1.0 - abs(self.low), ValueError))
-            if self.low_open:
-                out.append(("zero" if self.low == 0 else "at_low", float(self.low), ValueError))
-        if self.high is not None:
-            out.append(("above", self.high + 1.0 + abs(self.high), ValueError))
-        out.append(("nan", math.nan, ValueError))
-        if not self.allow_inf:
-            out.append(("inf", math.inf, ValueError))
-        out.append(("str", "abc", TypeError))
-        return out + super().bad_values(good)
-
-
-def Positive(optional: bool = False, allow_inf: bool = False) -> Real:  # noqa: N802
-    """A finite number > 0 (a physical magnitude)."""
-    return Real(optional=optional, low=0.0, low_open=True, allow_inf=allow_inf)
-
-
-def NonNegative(optional: bool = False) -> Real:  # noqa: N802
-    """A finite number >= 0."""
-    return Real(optional=optional, low=0.0)
-
-
-@dataclass(frozen=True)
-class Integer(Rule):
-    """An integer (not a bool), optionally >= ``minimum``."""
-
-    minimum: int | None = None
-
-    def check(self, name: str, value: Any) -> int:
-        return integer(name, value, self.minimum)
-
-    def bad_values(self, good: Any) -> list[Bad]:
-        out: list[Bad] = [("float", 2.5, TypeError), ("str", "abc", TypeError)]
-        if self.minimum is not None:
-            out.insert(1, ("below_min", self.minimum - 1, ValueError))
-        return out + super().bad_values(good)
-
-
-@dataclass(frozen=True)
-class Gain(Rule):
-    """A finite real or complex scalar, returned as ``complex``."""
-
-    def check(self, name: str, value: Any) -> complex:
-        if isinstance(value, np.ndarray) and value.shape == () and value.dtype != object:
-            value = value.item()
-        if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Complex):
-            raise ArgumentTypeError(
-                f"{name} must be a real or complex number, got {type(value).__name__} {value!r}"
-            )
-        out = complex(value)
-        if not (math.isfinite(out.real) and math.isfinite(out.imag)):
-            raise ValueError(f"{name} must be finite, got {out!r}")
-        return out
-
-    def coerce(self, value: Any) -> Any:
-        return value if value is None else complex(value)
-
-    def bad_values(self, good: Any) -> list[Bad]:
-        return [
-            ("nan", math.nan, ValueError),
-            ("inf", complex(math.inf, 0.0), ValueError),
-            ("str", "abc", TypeError),
-        ] + super().bad_values(good)
-
-
-@dataclass(frozen=True)
-class Array(Rule):
-    """A finite array of numbers.
-
-    ``shape`` may hold ``None`` for a free dimension or a name (``"n"``) for a dimension
-    shared with the other parameters of the call that use the same name, e.g.
-    ``A=Square(shape=("n", "n")), B=Array(shape=("n", "m")), K=Array(shape=("m", "n"))``.
-    ``min_size`` is the least number of entries, ``positive`` asks every entry > 0,
-    ``increasing`` a strictly increasing array and ``equal_steps`` equal spacing;
-    ``vector="column"`` (or ``"row"``) reads a 1-D array as a column (row) matrix;
-    ``note`` is appended to the message of a failed ``increasing`` check.
-    """
-
-    shape: tuple[int | str | None, ...] | None = None
-    ndim: int | None = None
-    complex: bool = False
-    min_size: int = 0
-    positive: bool = False
-    increasing: bool = False
-    equal_steps: bool = False
-    vector: str | None = None
-    note: str = ""
-
-    def _promote(self, arr: np.ndarray) -> np.ndarray:
-        if self.vector is not None and arr.ndim == 1 and arr.size:
-            return arr.reshape((-1, 1) if self.vector == "column" else (1, -1))
-        return arr
-
-    def check(self, name: str, value: Any) -> np.ndarray:
-        if self.vector is not None:
-            value = self._promote(finite_array(name, value, allow_complex=self.complex))
-        arr = finite_array(name, value, self.shape, self.ndim, self.complex)
-        if arr.size < self.min_size:
-            raise ValueError(f"{name} must hold at least {self.min_size} value(s), got {arr.size}")
-        if self.positive and np.any(arr.real <= 0):
-            raise ValueError(f"{name} must be > 0 in every entry")
-        if self.increasing and np.any(np.diff(arr.reshape(-1).real) <= 0):
-            raise ValueError(f"{name} must be strictly increasing" + self.note)
-        if self.equal_steps and arr.size > 2:
-            steps = np.diff(arr.reshape(-1))
-            if not np.allclose(steps, steps.mean()):
-                raise ValueError(f"{name} must be equally spaced")
-        return arr
-
-    def coerce(self, value: Any) -> Any:
-        if value is None:
-            return None
-        return self._promote(np.asarray(value, dtype=complex if np.iscomplexobj(value) else float))
-
-    def dims(self) -> tuple[int | str | None, ...]:
-        """The declared dimensions (names included), or () when free."""
-        return self.shape or ()
-
-    def _wrong_shape(self, good: np.ndarray) -> np.ndarray | None:
-        if self.shape is not None:
-            fixed = [i for i, s in enumerate(self.shape) if isinstance(s, int)]
-            if fixed:
-                shape = [s if isinstance(s, int) else 1 for s in self.shape]
-                shape[fixed[0]] += 1
-                return np.ones(shape)
-            return np.ones((1,) * (len(self.shape) + 1))
-        if self.ndim is not None:
-            return np.ones((1,) * (self.ndim + 1))
-        return None
-
-    def bad_values(self, good: Any) -> list[Bad]:
-        arr = np.array(
-            np.ones([s if isinstance(s, int) else 2 for s in (self.shape or (2,))])
-            if good is None
-            else good,
-            dtype=complex if self.complex else float,
-        )
-        out: list[Bad] = []
-        wrong = self._wrong_shape(arr)
-        if wrong is not None:
-            out.append(("shape", wrong, ValueError))
-        for label, x in (("nan", math.nan), ("inf", math.inf)):
-            bad = arr.copy()
-            if bad.size:
-                bad.reshape(-1)[0] = x
-                out.append((label, bad, ValueError))
-        if self.min_size >= 1 and arr.ndim == 1:
-            out.append(("empty", np.zeros(0), ValueError))
-        if self.positive and arr.size:
-            bad = arr.copy()
-            bad.reshape(-1)[-1] = -1.0
-            out.append(("nonpositive", bad, ValueError))
-        if self.increasing and arr.size >= 2:
-            out.append(("decreasing", arr[::-1].copy(), ValueError))
-        if self.equal_steps and arr.size > 2:
-            out.append(("unequal_steps", np.r_[arr[:-1], 2 * arr[-1] - arr[0]], ValueError))
-        out.append(("str", "abc", TypeError))
-        return out + super().bad_values(good)
-
-
-@dataclass(frozen=True)
-class Square(Array):
-    """A finite square matrix, optionally ``n`` x ``n``."""
-
-    n: int | str | None = None
-
-    def dims(self) -> tuple[int | str | None, ...]:
-        return (self.n, self.n) if isinstance(self.n, str) else ()
-
-    def check(self, name: str, value: Any) -> np.ndarray:
-        arr = finite_array(name, value, ndim=2, allow_complex=self.complex)
-        n = self.n if isinstance(self.n, int) else None
-        if arr.shape[0] != arr.shape[1] or (n is not None and arr.shape[0] != n):
-            want = f"{n} x {n}" if n is not None else "square"
-            raise ValueError(f"{name} must be {want}, got shape {arr.shape}")
-        return arr
-
-    def _wrong_shape(self, good: np.ndarray) -> np.ndarray | None:
-        k = good.shape[0] if good.ndim == 2 else 2
-        return np.ones((k, k + 1))
-
-
-@dataclass(frozen=True)
-class Instance(Rule):
-    """An instance of one of ``types``."""
-
-    types: tuple[type, ...] = ()
-
-    def check(self, name: str, value: Any) -> Any:
-        if not isinstance(value, self.types):
-            want = " or ".join(t.__name__ for t in self.types)
-            raise ArgumentTypeError(f"{name} must be a {want}, got {type(value).__name__}")
-        return value
-
-    def bad_values(self, good: Any) -> list[Bad]:
-        return [("str", "abc", TypeError)] + super().bad_values(good)
-
-
-@dataclass(frozen=True)
-class OneOf(Rule):
-    """One of a fixed set of values (e.g. a convention's name)."""
-
-    choices: tuple[Any, ...] = ()
-
-    def check(self, name: str, value: Any) -> Any:
-        if not isinstance(value, str | numbers.Number) or value not in self.choices:
-            kind = ArgumentTypeError if not isinstance(value, str | numbers.Number) else ValueError
-            raise kind(f"{name} must be one of {list(self.choices)}, got {value!r}")
-        return value
-
-    def bad_values(self, good: Any) -> list[Bad]:
-        return [("unknown", "no-such-choice", ValueError)] + super().bad_values(good)
-
-
-@dataclass(frozen=True)
-class LTI(Rule):
-    """A python-control LTI system, TransferFunction or StateSpace (any form python-control
-    accepts), converted to ``to`` ("ss", "tf" or None to keep it). ``siso`` and ``square``
-    restrict the number of inputs and outputs; ``tuple4`` also accepts a tuple
-    ``(A, B, C, D)`` (complex matrices allowed) when ``to="ss"`` (returned as that tuple);
-    ``scalar`` also accepts a finite real number (a static gain).
-    """
-
-    to: str | None = None
-    siso: bool = False
-    square: bool = False
-    tuple4: bool = False
-    scalar: bool = False
-
-    def check(self, name: str, value: Any) -> Any:
-        import control as ct
-
-        if (
-            self.scalar
-            and isinstance(value, numbers.Number | np.generic)
-            and not (isinstance(value, ct.TransferFunction | ct.StateSpace))
-        ):
-            return finite_scalar(name, value)  # a static gain
-        if self.tuple4 and isinstance(value, tuple) and len(value) == 4:
-            return value
-        if not isinstance(value, ct.TransferFunction | ct.StateSpace) or not value.isctime():
-            raise ArgumentTypeError(
-                f"{name} must be a continuous-time control.TransferFunction or "
-                f"control.StateSpace, got {type(value).__name__}"
-            )
-        if self.siso and (value.ninputs != 1 or value.noutputs != 1):
-            raise ValueError(
-                f"{name} must be SISO, got {value.noutputs} outputs x {value.ninputs} inputs"
-            )
-        if self.square and value.ninputs != value.noutputs:
-            raise ValueError(
-                f"{name} must be square (as many outputs as inputs), got "
-                f"{value.noutputs} x {value.ninputs}"
-            )
-        return self.coerce(value)
-
-    def coerce(self, value: Any) -> Any:
-        import control as ct
-
-        if self.to == "ss" and isinstance(value, ct.TransferFunction):
-            return as_state_space(value)
-        if self.to == "tf" and isinstance(value, ct.StateSpace):
-            return ct.tf(value)
-        return value
-
-    def bad_values(self, good: Any) -> list[Bad]:
-        import control as ct
-
-        out: list[Bad] = [("str", "abc", TypeError)]
-        if self.siso or self.square:
-            out.append(("mimo_2x1", ct.ss(-np.eye(2), np.ones((2, 1)), np.eye(2), 0), ValueError))
-        return out + super().bad_values(good)
+T = TypeVar("T", bound=Callable[..., Any])
 
 
 # ---------------------------------------------------------------------------
@@ -523,7 +196,7 @@ def _bind_dims(rules: dict[str, Rule], arguments: dict[str, Any]) -> None:
     """Check that the named dimensions (``"n"``) agree across the parameters."""
     seen: dict[str, tuple[int, str]] = {}
     for name, rule in rules.items():
-        dims = rule.dims() if isinstance(rule, Array) else ()
+        dims = rule.dims()
         arr = arguments.get(name)
         if not isinstance(arr, np.ndarray) or not any(isinstance(d, str) for d in dims):
             continue
@@ -543,10 +216,13 @@ def _bind_dims(rules: dict[str, Rule], arguments: dict[str, Any]) -> None:
 
 def checked(
     **declarations: Rule | Sequence[Compare | Relation],
-) -> Callable[[Callable[P, R]], Callable[P, R]]:
+) -> Callable[[T], T]:
     """Declare the rule of each named parameter, and the relations between parameters;
     the wrapped function checks its arguments on a call from outside course_lib and only
     converts them on a call nested in a fully declared checked function.
+
+    A class (a dataclass, say) can be decorated too: its ``__init__`` is wrapped, so a
+    directly built object is checked like a function's arguments.
 
     Named dimensions of array rules (``shape=("n", "m")``) must agree across the
     parameters; ``relations`` are :class:`Compare` or :class:`Relation` objects, checked
@@ -564,7 +240,15 @@ def checked(
             raise TypeError(f"checked: the rule of {name} must be a Rule, got {rule!r}")
         rules[name] = rule
 
-    def decorate(func: Callable[P, R]) -> Callable[P, R]:
+    def decorate(target: T) -> T:
+        if isinstance(target, type):
+            init = _wrap(vars(target)["__init__"])
+            type.__setattr__(target, "__init__", init)
+            _RULES[target], _RELATIONS[target] = _RULES[init], _RELATIONS[init]
+            return target
+        return cast(T, _wrap(target))
+
+    def _wrap(func: Callable[P, R]) -> Callable[P, R]:
         sig = inspect.signature(func)
         named = set(rules).union(*(rel.names() for rel in relations))
         unknown = named - set(sig.parameters)
@@ -574,7 +258,7 @@ def checked(
 
         plain = {
             n for n, prm in sig.parameters.items()
-            if prm.kind not in (prm.VAR_POSITIONAL, prm.VAR_KEYWORD)
+            if prm.kind not in (prm.VAR_POSITIONAL, prm.VAR_KEYWORD) and n != "self"
         }  # fmt: skip
         boundary = set(rules) >= plain  # every parameter declared: inner calls may skip
 
@@ -583,7 +267,7 @@ def checked(
             try:
                 bound = sig.bind(*args, **kwargs)
             except TypeError as exc:
-                raise TypeError(f"{func.__name__}(): {exc}") from None
+                raise TypeError(f"{func.__qualname__}(): {exc}") from None
             inside = _INSIDE.get()
             arguments = bound.arguments
             for name, rule in rules.items():
@@ -633,7 +317,7 @@ def bad_input_rows(
     for name, rule in declared(func).items():
         for label, value, exc in rule.bad_values(good.get(name)):
             rows.append((name, label, value, exc))
-        dims = rule.dims() if isinstance(rule, Array) else ()
+        dims = rule.dims()
         arr = good.get(name)
         for d in dict.fromkeys(x for x in dims if isinstance(x, str)):
             if d in seen and arr is not None:

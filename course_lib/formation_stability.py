@@ -102,7 +102,8 @@ def loop_transfer(plant: StateSpaceLike, k: PID) -> ct.StateSpace:
     """
     a, b, c, d = (np.real_if_close(mat) for mat in state_space_matrices(plant))
     n, m = b.shape
-    c_out, d_out = c.copy(), d.copy()
+    c_out: np.ndarray = c.copy()
+    d_out: np.ndarray = d.copy()
     if k.Td > 0 and k.tau == 0:
         if np.any(d != 0):
             raise ValueError(

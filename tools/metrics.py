@@ -16,8 +16,8 @@ Counted with :mod:`ast` and :mod:`tokenize` over every ``course_lib/*.py``:
     body rather than declared; the bare conversions ``as_array`` and ``as_state_space``
     (no check) do not count.
 
-  ``_validate.py`` and ``_checks.py`` themselves (the rule vocabulary and its building
-  blocks, whose bodies are the checks) are listed but left out of the total. The
+  ``_validate.py``, ``_rules.py`` and ``_checks.py`` themselves (the rule vocabulary and its
+  building blocks, whose bodies are the checks) are listed but left out of the total. The
   ``@checked(...)`` declarations are decorator lines, not body lines; their count is
   shown in the ``decl`` column so that nothing moved there is hidden. Module-level rule
   tables (``_PLANT = dict(...)``) are neither. Semantic checks of a value (``if not
@@ -41,8 +41,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "course_lib"
 CHECK_ERRORS = {"TypeError", "ValueError", "ArgumentTypeError"}
-EXCLUDED_FROM_TOTAL = {"_validate.py", "_checks.py"}
+EXCLUDED_FROM_TOTAL = {"_validate.py", "_rules.py", "_checks.py"}
 CONVERSIONS = {"as_array", "as_state_space"}
+VOCABULARY = ("_validate", "_rules", "_checks")
 
 
 @dataclass
@@ -93,17 +94,15 @@ def _validate_names(tree: ast.Module) -> tuple[set[str], set[str]]:
     modules: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and node.module:
-            if node.module.endswith(("_validate", "_checks")):
+            if node.module.endswith(VOCABULARY):
                 funcs |= {a.asname or a.name for a in node.names}
             else:
-                modules |= {
-                    a.asname or a.name for a in node.names if a.name in ("_validate", "_checks")
-                }
+                modules |= {a.asname or a.name for a in node.names if a.name in VOCABULARY}
         elif isinstance(node, ast.Import):
             modules |= {
                 (a.asname or a.name).split(".")[-1]
                 for a in node.names
-                if a.name.endswith(("_validate", "_checks"))
+                if a.name.endswith(VOCABULARY)
             }
     return funcs, modules
 
@@ -141,6 +140,19 @@ def _code_lines(source: str) -> tuple[set[int], int]:
     return lines, ignores
 
 
+def _declaration_lines(
+    node: ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef, code_lines: set[int]
+) -> set[int]:
+    """The lines of the ``@checked(...)`` decorators of a function or a class."""
+    out: set[int] = set()
+    for dec in node.decorator_list:
+        call = dec.func if isinstance(dec, ast.Call) else dec
+        if getattr(call, "id", getattr(call, "attr", "")) == "checked":
+            out |= _stmt_lines(ast.Expr(dec, lineno=dec.lineno, end_lineno=dec.end_lineno),
+                               code_lines)  # fmt: skip
+    return out
+
+
 def module_figures(path: Path) -> ModuleFigures:
     source = path.read_text()
     tree = ast.parse(source)
@@ -151,14 +163,12 @@ def module_figures(path: Path) -> ModuleFigures:
     decl: set[int] = set()
     longest, longest_name, objects = 0, "", 0
     for node in ast.walk(tree):
+        if isinstance(node, ast.ClassDef):
+            decl |= _declaration_lines(node, code_lines)
         if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
             continue
         stmts = _body_without_docstring(node)
-        for dec in node.decorator_list:
-            call = dec.func if isinstance(dec, ast.Call) else dec
-            if getattr(call, "id", getattr(call, "attr", "")) == "checked":
-                decl |= _stmt_lines(ast.Expr(dec, lineno=dec.lineno, end_lineno=dec.end_lineno),
-                                    code_lines)  # fmt: skip
+        decl |= _declaration_lines(node, code_lines)
         if stmts:
             span = (node.end_lineno or node.lineno) - stmts[0].lineno + 1
             if span > longest:
@@ -210,7 +220,12 @@ def report(figures: list[ModuleFigures]) -> str:
         f"{top.longest_name:24} {sum(m.objects for m in figures):6d} "
         f"{sum(m.ignores for m in figures):7d}"
     )
-    rows.append("* left out of the total (the rule vocabulary and its building blocks)")
+    every_body = sum(m.body for m in figures)
+    every_check = sum(m.checks for m in figures)
+    rows.append(
+        "* left out of the total (the rule vocabulary and its building blocks); with them: "
+        f"{every_check} check lines of {every_body} body lines = {every_check / every_body:.1%}"
+    )
     rows.append(
         f"targets: checks < 12 % of body lines, longest body <= 80, module <= 700 lines; "
         f"longest module: {max(m.lines for m in figures)}"

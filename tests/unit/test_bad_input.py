@@ -1408,7 +1408,8 @@ NOT_CALLED = {
     "answers": {"AnswerMismatch", "GRID_STEP"},
     # the declaration mechanism itself (tested in test_validate.py)
     "_validate": {"ArgumentTypeError", "Rule", "Real", "Positive", "NonNegative", "Integer",
-                  "Gain", "Array", "Square", "Instance", "OneOf", "LTI", "Compare",
+                  "Boolean", "Gain", "Array", "Square", "Weight", "Instance", "OneOf",
+                  "Coefficients", "LTI", "Compare",
                   "Relation", "checked",
                   "unchecked", "declared", "bad_input_rows", "as_state_space"},
 }  # fmt: skip

@@ -1,0 +1,168 @@
+"""The rules of :mod:`course_lib._rules`: each one rejects what it must, accepts what it
+must, and its generated bad values really are rejected (checked on random inputs)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from course_lib import _validate as v
+
+
+def _rejects_every_bad_value(rule: v.Rule, good: object, name: str = "W") -> None:
+    for label, bad, exc in rule.bad_values(good):
+        with pytest.raises(exc, match=rf"\b{name}\b"):
+            rule(name, bad)
+        assert label
+
+
+# --- Weight: against an independent test (Cholesky of the symmetric matrix) ----------
+
+
+def _cholesky_ok(M: np.ndarray) -> bool:
+    try:
+        np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    n=st.integers(1, 5),
+    seed=st.integers(0, 2**32 - 1),
+    shift=st.floats(-3.0, 3.0),
+)
+def test_weight_definite_agrees_with_cholesky(n: int, seed: int, shift: float) -> None:
+    rng = np.random.default_rng(seed)
+    X = rng.normal(size=(n, n))
+    M = X @ X.T / n + shift * np.eye(n)
+    lam_min = np.linalg.eigvalsh(M).min()
+    if abs(lam_min) < 1e-6:  # too close to call either way
+        return
+    if _cholesky_ok(M):
+        out = v.Weight(definite=True).check("W", M)
+        np.testing.assert_allclose(out, M)
+        assert np.array_equal(out, out.T)
+    else:
+        with pytest.raises(ValueError, match=r"\bW must be positive definite"):
+            v.Weight(definite=True).check("W", M)
+
+
+@settings(max_examples=100, deadline=None)
+@given(n=st.integers(1, 5), rank=st.integers(0, 5), seed=st.integers(0, 2**32 - 1))
+def test_weight_semidefinite_accepts_low_rank(n: int, rank: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    X = rng.normal(size=(n, min(rank, n)))
+    M = X @ X.T  # positive semidefinite of rank <= rank
+    np.testing.assert_allclose(v.Weight().check("W", M), M, atol=1e-12)
+    if rank >= 1 and np.linalg.eigvalsh(M).max() > 1e-6:
+        with pytest.raises(ValueError, match="semidefinite"):
+            v.Weight().check("W", -M)
+    if n >= 2 and rank >= 1:
+        with pytest.raises(ValueError, match="symmetric"):
+            v.Weight().check("W", M + np.triu(np.ones((n, n)), 1))
+
+
+def test_weight_numbers_shapes_and_dims() -> None:
+    assert v.Weight(definite=True).check("R", 2).ndim == 0
+    with pytest.raises(ValueError, match=r"R must be 3 x 3"):
+        v.Weight(n=3).check("R", np.eye(2))
+    _rejects_every_bad_value(v.Weight(definite=True), np.eye(2))
+    _rejects_every_bad_value(v.Weight(), np.eye(3))
+
+    @v.checked(A=v.Square(n="n"), Q=v.Weight(n="n"))
+    def f(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
+        return Q
+
+    assert f(np.eye(2), 1.0) == 1.0  # a number fits every n
+    with pytest.raises(ValueError, match=r"\bQ must have shape \(n, n\) with n = 2"):
+        f(np.eye(2), np.eye(3))
+
+
+# --- Coefficients ------------------------------------------------------------------
+
+
+@settings(max_examples=100, deadline=None)
+@given(values=st.dictionaries(st.sampled_from("abcd"), st.floats(-5, 5), min_size=0, max_size=4))
+def test_coefficients_accept_exactly_the_complete_finite_sets(values: dict[str, float]) -> None:
+    rule = v.Coefficients(keys=("a", "b"), positive=("a",), extra=False)
+    complete = {"a", "b"} <= set(values)
+    clean = set(values) <= {"a", "b"}
+    if complete and clean and values["a"] > 0:
+        assert rule.check("c", values) == {"a": values["a"], "b": values["b"]}
+    else:
+        with pytest.raises(ValueError, match=r"\bc\b"):
+            rule.check("c", values)
+
+
+def test_coefficients_extra_keys_ignored_by_default_and_bad_values() -> None:
+    rule = v.Coefficients(keys=("m", "x"), positive=("m",))
+    assert rule.check("c", {"m": 1, "x": -2, "note": "ignored"}) == {"m": 1.0, "x": -2.0}
+    with pytest.raises(TypeError, match=r"\bc must be a mapping"):
+        rule.check("c", [("m", 1.0)])
+    _rejects_every_bad_value(rule, {"m": 1.0, "x": 0.0}, name="c")
+
+
+# --- Boolean, Instance, OneOf ------------------------------------------------------
+
+
+@pytest.mark.parametrize("bad", [0, 1, 1.0, "True", None, np.int64(1)])
+def test_boolean_refuses_numbers_and_strings(bad: object) -> None:
+    with pytest.raises(TypeError, match=r"\bflag must be True or False"):
+        v.Boolean().check("flag", bad)
+
+
+def test_boolean_accepts_numpy_bools() -> None:
+    assert v.Boolean().check("flag", np.bool_(True)) is True
+
+
+def test_instance_takes_abstract_types_and_hints() -> None:
+    rule = v.Instance(types=(Callable,), hint="r(x) in metres")
+    f = rule.check("radius", abs)
+    assert f is abs
+    with pytest.raises(TypeError, match=r"radius must be a Callable \(r\(x\) in metres\), got int"):
+        rule.check("radius", 3)
+
+
+def test_one_of_value_and_type_errors() -> None:
+    rule = v.OneOf(choices=(-1, 1))
+    assert rule.check("direction", -1) == -1
+    with pytest.raises(ValueError, match="direction must be one of"):
+        rule.check("direction", 0)
+    with pytest.raises(TypeError, match="direction must be one of"):
+        rule.check("direction", [1])
+
+
+# --- a checked class -------------------------------------------------------------------
+
+
+@v.checked(m=v.Positive(), weights=v.Array(ndim=1, nonnegative=True), flag=v.Boolean())
+@dataclass(frozen=True)
+class _Body:
+    m: float
+    weights: np.ndarray
+    flag: bool = False
+
+
+def test_checked_class_checks_and_converts_its_fields() -> None:
+    body = _Body(2, [0.0, 1.0])
+    assert body.m == 2.0 and isinstance(body.m, float)
+    assert isinstance(body.weights, np.ndarray) and body.flag is False
+    with pytest.raises(ValueError, match=r"\bm must be > 0"):
+        _Body(-1.0, [1.0])
+    with pytest.raises(ValueError, match=r"\bweights must be >= 0 in every entry"):
+        _Body(1.0, [1.0, -0.5])
+    with pytest.raises(TypeError, match=r"_Body.__init__\(\)"):
+        _Body(**{})
+    rows = v.bad_input_rows(_Body, {"m": 1.0, "weights": np.ones(2), "flag": True})
+    assert {p for p, *_ in rows} == {"m", "weights", "flag"}
+    for p, _, bad, exc in rows:
+        kwargs = {"m": 1.0, "weights": np.ones(2), "flag": True, p: bad}
+        with pytest.raises(exc, match=rf"\b{p}\b"):
+            _Body(**kwargs)
