@@ -139,12 +139,36 @@ class Real(Rule):
 
 
 def Positive(optional: bool = False, allow_inf: bool = False) -> Real:  # noqa: N802
-    """A finite number > 0 (a physical magnitude)."""
+    """A finite number > 0 (a physical magnitude).
+
+    Parameters
+    ----------
+    optional : bool
+        Let ``None`` through (a documented default).
+    allow_inf : bool
+        Let ``+inf`` through (e.g. a time constant meaning "no integral action").
+
+    Returns
+    -------
+    Real
+        The rule.
+    """
     return Real(optional=optional, low=0.0, low_open=True, allow_inf=allow_inf)
 
 
 def NonNegative(optional: bool = False) -> Real:  # noqa: N802
-    """A finite number >= 0."""
+    """A finite number >= 0.
+
+    Parameters
+    ----------
+    optional : bool
+        Let ``None`` through (a documented default).
+
+    Returns
+    -------
+    Real
+        The rule.
+    """
     return Real(optional=optional, low=0.0)
 
 

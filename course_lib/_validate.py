@@ -228,7 +228,20 @@ def checked(
     parameters; ``relations`` are :class:`Compare` or :class:`Relation` objects, checked
     after the parameters' own rules.
 
-    Raises ``TypeError`` at decoration time if a rule names no parameter.
+    Parameters
+    ----------
+    **declarations : Rule or sequence of Compare/Relation
+        One rule per parameter name; the keyword ``relations`` holds the relations.
+
+    Returns
+    -------
+    decorator : callable
+        Wraps a function (or a class's ``__init__``) and returns the same kind of object.
+
+    Raises
+    ------
+    TypeError
+        At decoration time, if a rule names no parameter or is not a :class:`Rule`.
     """
     given = declarations.pop("relations", ())
     if isinstance(given, Rule) or not all(isinstance(r, Compare | Relation) for r in given):
@@ -295,23 +308,56 @@ def checked(
 
 
 def unchecked(func: Callable[P, R]) -> Callable[P, R]:
-    """The body of a :func:`checked` function, without any check or conversion."""
+    """The body of a :func:`checked` function, without any check or conversion.
+
+    Parameters
+    ----------
+    func : callable
+        A function decorated with :func:`checked` (any other callable is returned as is).
+
+    Returns
+    -------
+    callable
+        The undecorated function.
+    """
     inner: Callable[P, R] = getattr(func, "__wrapped__", func)
     return inner
 
 
 def declared(func: Callable[..., Any]) -> dict[str, Rule]:
-    """The rules :func:`checked` declared for ``func`` (empty if none)."""
+    """The rules :func:`checked` declared for ``func``.
+
+    Parameters
+    ----------
+    func : callable
+        A checked function or class.
+
+    Returns
+    -------
+    dict of str to Rule
+        The rule of each declared parameter (empty if none).
+    """
     return _RULES.get(func, {})
 
 
 def bad_input_rows(
     func: Callable[..., Any], good: dict[str, Any]
 ) -> list[tuple[str, str, Any, type[Exception]]]:
-    """``(parameter, label, bad value, expected exception)`` for every declared rule of
-    ``func``, every named dimension it shares with an earlier parameter and every
-    relation; ``good`` holds one valid set of keyword arguments (used to shape the bad
-    arrays)."""
+    """The bad-input test rows generated from the declarations of ``func``.
+
+    Parameters
+    ----------
+    func : callable
+        A checked function or class.
+    good : dict
+        One valid set of keyword arguments (used to shape the bad arrays).
+
+    Returns
+    -------
+    list of (parameter, label, bad value, expected exception)
+        One row for every bad value of every declared rule, every named dimension a
+        parameter shares with an earlier one, and every relation.
+    """
     rows = []
     seen: set[str] = set()
     for name, rule in declared(func).items():
