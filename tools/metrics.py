@@ -93,8 +93,8 @@ def _validate_names(tree: ast.Module) -> tuple[set[str], set[str]]:
     funcs: set[str] = set()
     modules: set[str] = set()
     for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom) and node.module:
-            if node.module.endswith(VOCABULARY):
+        if isinstance(node, ast.ImportFrom):
+            if node.module and node.module.endswith(VOCABULARY):
                 funcs |= {a.asname or a.name for a in node.names}
             else:
                 modules |= {a.asname or a.name for a in node.names if a.name in VOCABULARY}
