@@ -393,7 +393,10 @@ class Instance(Rule):
         raise ArgumentTypeError(f"{name} must be a {want}{hint}, got {type(value).__name__}")
 
     def bad_values(self, good: Any) -> list[Bad]:
-        return [("str", "abc", TypeError)] + super().bad_values(good)
+        # a string is the wrong type, unless strings are the right one (a label)
+        wrong: Bad = ("number", 1.0, TypeError) if isinstance("abc", self.types) else (
+            "str", "abc", TypeError)  # fmt: skip
+        return [wrong] + super().bad_values(good)
 
 
 @dataclass(frozen=True)

@@ -38,18 +38,7 @@ from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 from scipy.special import jn_zeros, jv
 
-from ._validate import (
-    Array,
-    Integer,
-    NonNegative,
-    Positive,
-    Real,
-    checked,
-    finite_array,
-    integer,
-    nonnegative,
-    positive,
-)
+from . import _validate as v
 from .constants import GRAVITY, SEAWATER_DENSITY
 
 __all__ = [
@@ -79,6 +68,22 @@ class ResonanceWarning(RuntimeWarning):
     """The forcing frequency sits on an undamped natural frequency of the cable."""
 
 
+def _warn_resonance(omega: float, where: str) -> None:
+    """Warn (at the caller of the public function) that ``omega`` sits on ``where``."""
+    warnings.warn(
+        f"omega = {omega:.6g} rad/s is at {where}: the undamped dynamic tension is unbounded",
+        ResonanceWarning,
+        stacklevel=4,
+    )
+
+
+_FIELDS = dict(
+    diameter=v.Positive(), modulus=v.Positive(), density=v.Positive(), rho_water=v.Positive(),
+    g=v.Positive(), added_mass_coefficient=v.NonNegative(),
+)  # fmt: skip
+
+
+@v.checked(**_FIELDS)
 @dataclass(frozen=True)
 class CableProperties:
     """Per-unit-length properties of a uniform circular cable.
@@ -109,17 +114,6 @@ class CableProperties:
     rho_water: float = SEAWATER_DENSITY
     g: float = GRAVITY
     added_mass_coefficient: float = 1.0
-
-    def __post_init__(self) -> None:
-        # Built directly (not through cable_properties), a bad field must not give
-        # silently wrong tensions and frequencies: the same checks, naming the field.
-        for name in ("diameter", "modulus", "density", "rho_water", "g"):
-            object.__setattr__(self, name, positive(name, getattr(self, name)))
-        object.__setattr__(
-            self,
-            "added_mass_coefficient",
-            nonnegative("added_mass_coefficient", self.added_mass_coefficient),
-        )
 
     @property
     def area(self) -> float:
@@ -152,6 +146,7 @@ class CableProperties:
         return math.sqrt(self.EA / self.mass_per_length)
 
 
+@v.checked(**_FIELDS)
 def cable_properties(
     diameter: float,
     modulus: float,
@@ -189,22 +184,11 @@ def cable_properties(
     >>> round(c.EA / 1e6, 3)
     70.686
     """
-    return CableProperties(
-        diameter=positive("diameter", diameter),
-        modulus=positive("modulus", modulus),
-        density=positive("density", density),
-        rho_water=positive("rho_water", rho_water),
-        g=positive("g", g),
-        added_mass_coefficient=nonnegative("added_mass_coefficient", added_mass_coefficient),
-    )
+    return CableProperties(diameter, modulus, density, rho_water, g, added_mass_coefficient)
 
 
-def _check_cable(cable: Any) -> CableProperties:
-    if not isinstance(cable, CableProperties):
-        raise ValueError(
-            f"cable must be a CableProperties (from cable_properties), got {type(cable).__name__}"
-        )
-    return cable
+CABLE: v.Rule = v.Instance(types=(CableProperties,), hint="from cable_properties")
+"""The rule of every ``cable`` parameter."""
 
 
 def _heavy(cable: CableProperties) -> float:
@@ -222,7 +206,11 @@ def _heavy(cable: CableProperties) -> float:
 # ---------------------------------------------------------------------------------------
 
 
-@checked(mass_ratio=NonNegative(), n_modes=Integer(minimum=1))
+MODES: v.Rule = v.Integer(minimum=1)
+"""The rule of every number of modes or elements."""
+
+
+@v.checked(mass_ratio=v.NonNegative(), n_modes=MODES)
 def axial_eigenvalues(mass_ratio: float, n_modes: int = 1) -> np.ndarray:
     """Roots ``beta_n = k_n L`` of the axial frequency equation ``beta tan(beta) = 1/mass_ratio``.
 
@@ -261,7 +249,7 @@ def axial_eigenvalues(mass_ratio: float, n_modes: int = 1) -> np.ndarray:
     return out
 
 
-@checked(length=Positive(), end_mass=NonNegative())
+@v.checked(length=v.Positive(), cable=CABLE, end_mass=v.NonNegative(), n_modes=MODES)
 def axial_natural_frequencies(
     length: float, cable: CableProperties, end_mass: float = 0.0, n_modes: int = 1
 ) -> np.ndarray:
@@ -286,14 +274,11 @@ def axial_natural_frequencies(
     numpy.ndarray
         Natural frequencies (rad/s), ascending, shape ``(n_modes,)``.
     """
-    L = length
-    c = _check_cable(cable)
-    M = end_mass
-    beta = axial_eigenvalues(M / (c.mass_per_length * L), n_modes)
-    return beta * c.axial_wave_speed / L
+    beta = axial_eigenvalues(end_mass / (cable.mass_per_length * length), n_modes)
+    return beta * cable.axial_wave_speed / length
 
 
-@checked(wave_period=Positive(), end_mass=NonNegative())
+@v.checked(wave_period=v.Positive(), cable=CABLE, end_mass=v.NonNegative())
 def axial_threshold_length(
     wave_period: float, cable: CableProperties, end_mass: float = 0.0
 ) -> float:
@@ -316,10 +301,9 @@ def axial_threshold_length(
     float
         Threshold length (m).
     """
-    Tw = wave_period
-    c = _check_cable(cable)
+    c = cable
     M = end_mass
-    omega = 2.0 * math.pi / Tw
+    omega = 2.0 * math.pi / wave_period
     L0 = math.pi * c.axial_wave_speed / (2.0 * omega)  # the free-end answer, an upper bound
     if M == 0.0:
         return L0
@@ -330,20 +314,24 @@ def axial_threshold_length(
     return float(brentq(g, L0 * 1e-9, L0, xtol=1e-9 * L0, rtol=1e-14))
 
 
-def _positions(name: str, s: ArrayLike, length: float) -> np.ndarray:
-    arr = finite_array(name, s)
-    if arr.size and (arr.min() < 0.0 or arr.max() > length * (1 + 1e-12)):
-        raise ValueError(f"{name} must lie in [0, length] = [0, {length:g}] m")
-    return arr
+def _along(s: np.ndarray, length: float) -> None:
+    if s.size and (s.min() < 0.0 or s.max() > length * (1 + 1e-12)):
+        raise ValueError(f"s must lie in [0, length] = [0, {length:g}] m")
 
 
-@checked(
-    length=Positive(),
-    omega=Positive(),
-    amplitude=Positive(),
-    end_mass=NonNegative(),
-    resonance_tol=Real(low=0.0, high=1.0, low_open=True, high_open=True),
+ALONG: dict[str, Any] = dict(
+    s=v.Array(), length=v.Positive(), relations=[v.Relation(_along, ("s", -1.0))]
 )
+"""Positions ``s`` on a cable of a given length, 0 <= s <= length."""
+HEAVE: dict[str, v.Rule] = dict(
+    length=v.Positive(), omega=v.Positive(), amplitude=v.Positive(), cable=CABLE,
+    end_mass=v.NonNegative(), resonance_tol=v.Real(low=0.0, high=1.0, low_open=True,
+                                                   high_open=True),
+)  # fmt: skip
+"""The rules of a cable whose top heaves harmonically (analytic and lumped)."""
+
+
+@v.checked(**{**HEAVE, **ALONG})
 def dynamic_tension(
     s: ArrayLike,
     length: float,
@@ -395,28 +383,20 @@ def dynamic_tension(
     ResonanceWarning
         At resonance (see ``resonance_tol``).
     """
-    L = length
-    w_ = omega
-    P = amplitude
-    c = _check_cable(cable)
-    M, tol = end_mass, resonance_tol
-    pos = _positions("s", s, L)
+    L, w_, P, c, M = length, omega, amplitude, cable, end_mass
+    pos = np.asarray(s)
     k = w_ * math.sqrt(c.mass_per_length / c.EA)
     mu = M * k / c.mass_per_length
     num = c.EA * P * k * (np.sin(k * pos) + mu * np.cos(k * pos))
     den = math.cos(k * L) - mu * math.sin(k * L)
-    if abs(den) / math.sqrt(1.0 + mu * mu) <= tol:
-        warnings.warn(
-            f"omega = {w_:.6g} rad/s is at an axial natural frequency of the cable "
-            f"(L = {L:.6g} m): the undamped dynamic tension is unbounded",
-            ResonanceWarning,
-            stacklevel=2,
-        )
+    if abs(den) / math.sqrt(1.0 + mu * mu) <= resonance_tol:
+        _warn_resonance(w_, f"an axial natural frequency of the cable (L = {L:.6g} m)")
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(num == 0.0, 0.0, np.copysign(np.inf, num) * math.copysign(1.0, den))
     return num / den
 
 
+@v.checked(s=v.Array(nonnegative=True), cable=CABLE, vehicle_wet_weight=v.NonNegative())
 def static_tension(s: ArrayLike, cable: CableProperties, vehicle_wet_weight: float = 0.0) -> Any:
     """Static tension of a hanging cable, ``T(s) = W_v + w s`` (``s`` up from the vehicle).
 
@@ -434,12 +414,7 @@ def static_tension(s: ArrayLike, cable: CableProperties, vehicle_wet_weight: flo
     numpy.ndarray
         Static tension (N), the shape of ``s``.
     """
-    c = _check_cable(cable)
-    Wv = nonnegative("vehicle_wet_weight", vehicle_wet_weight)
-    pos = finite_array("s", s)
-    if pos.size and pos.min() < 0.0:
-        raise ValueError("s must be >= 0 (measured up from the vehicle)")
-    return Wv + c.wet_weight_per_length * pos
+    return vehicle_wet_weight + cable.wet_weight_per_length * np.asarray(s)
 
 
 # ---------------------------------------------------------------------------------------
@@ -448,11 +423,14 @@ def static_tension(s: ArrayLike, cable: CableProperties, vehicle_wet_weight: flo
 
 
 def _drag_scale(cable: CableProperties, normal_drag_coefficient: float) -> float:
-    Cn = positive("normal_drag_coefficient", normal_drag_coefficient)
-    return 0.5 * cable.rho_water * Cn * cable.diameter
+    return 0.5 * cable.rho_water * normal_drag_coefficient * cable.diameter
 
 
-@checked(speed=Positive())
+TOW: dict[str, v.Rule] = dict(cable=CABLE, normal_drag_coefficient=v.Positive())
+"""The rules of a towed cable and its normal drag coefficient."""
+
+
+@v.checked(speed=v.Positive(), **TOW)
 def critical_angle(speed: float, cable: CableProperties, normal_drag_coefficient: float) -> float:
     """Critical angle ``phi_c`` (rad, from the horizontal) of a towed cable without tangential drag.
 
@@ -476,7 +454,7 @@ def critical_angle(speed: float, cable: CableProperties, normal_drag_coefficient
         ``phi_c`` in radians, in ``(0, pi/2)``.
     """
     U = speed
-    c = _check_cable(cable)
+    c = cable
     w = _heavy(c)
     R = _drag_scale(c, normal_drag_coefficient) * U * U
     # (sqrt(w^2 + 4R^2) - w) / (2R), written so that it keeps its digits when R << w:
@@ -484,7 +462,7 @@ def critical_angle(speed: float, cable: CableProperties, normal_drag_coefficient
     return math.acos(cos_phi)
 
 
-@checked(phi_c=Real(low=0.0, high=math.pi / 2, low_open=True, high_open=True))
+@v.checked(phi_c=v.Real(low=0.0, high=math.pi / 2, low_open=True, high_open=True), **TOW)
 def towing_speed_at_critical_angle(
     phi_c: float, cable: CableProperties, normal_drag_coefficient: float
 ) -> float:
@@ -498,9 +476,9 @@ def towing_speed_at_critical_angle(
     phi_c : float
         Critical angle from the horizontal (rad), in ``(0, pi/2)``.
     cable : CableProperties
-        The cable (heavier than water).
+        As in :func:`critical_angle`.
     normal_drag_coefficient : float
-        ``C_n``, > 0.
+        As in :func:`critical_angle`.
 
     Returns
     -------
@@ -508,7 +486,7 @@ def towing_speed_at_critical_angle(
         Towing speed (m/s).
     """
     phi = phi_c
-    c = _check_cable(cable)
+    c = cable
     w = _heavy(c)
     K = _drag_scale(c, normal_drag_coefficient)
     return math.sqrt(w * math.cos(phi) / (K * math.sin(phi) ** 2))
@@ -519,7 +497,7 @@ def towing_speed_at_critical_angle(
 # ---------------------------------------------------------------------------------------
 
 
-@checked(length=Positive(), n_modes=Integer(minimum=1))
+@v.checked(length=v.Positive(), cable=CABLE, n_modes=MODES)
 def lateral_natural_frequencies(
     length: float, cable: CableProperties, n_modes: int = 1
 ) -> np.ndarray:
@@ -544,14 +522,14 @@ def lateral_natural_frequencies(
         Natural frequencies (rad/s), shape ``(n_modes,)``.
     """
     L = length
-    c = _check_cable(cable)
+    c = cable
     n = n_modes
     w = _heavy(c)
     mt = c.mass_per_length + c.added_mass_per_length
     return 0.5 * jn_zeros(0, n) * math.sqrt(w / (mt * L))
 
 
-@checked(length=Positive(), mode=Integer(minimum=1))
+@v.checked(**ALONG, mode=MODES)
 def lateral_mode_shape(s: ArrayLike, length: float, mode: int) -> np.ndarray:
     """Lateral mode shape ``J0(j_{0,n} sqrt(s/L))``, 1 at the vehicle, 0 at the top.
 
@@ -569,13 +547,10 @@ def lateral_mode_shape(s: ArrayLike, length: float, mode: int) -> np.ndarray:
     numpy.ndarray
         Mode shape values, the shape of ``s``.
     """
-    L = length
-    n = mode
-    pos = _positions("s", s, L)
-    return jv(0, jn_zeros(0, n)[-1] * np.sqrt(pos / L))
+    return jv(0, jn_zeros(0, mode)[-1] * np.sqrt(np.asarray(s) / length))
 
 
-@checked(length=Array())
+@v.checked(length=v.Array(positive=True), cable=CABLE, n_modes=MODES, strouhal=v.Positive())
 def strumming_speeds(
     length: ArrayLike, cable: CableProperties, n_modes: int = 3, strouhal: float = 0.2
 ) -> np.ndarray:
@@ -601,11 +576,9 @@ def strumming_speeds(
         Speeds (m/s), shape ``(n_modes,) + shape(length)``.
     """
     Ls = np.asarray(length)
-    if Ls.size and Ls.min() <= 0.0:
-        raise ValueError("length must be > 0")
-    c = _check_cable(cable)
-    n = integer("n_modes", n_modes, minimum=1)
-    St = positive("strouhal", strouhal)
+    c = cable
+    n = n_modes
+    St = strouhal
     w = _heavy(c)
     mt = c.mass_per_length + c.added_mass_per_length
     omega_unit = 0.5 * jn_zeros(0, n) * math.sqrt(w / mt)  # times 1/sqrt(L)

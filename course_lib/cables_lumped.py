@@ -13,21 +13,12 @@ True
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from ._validate import (
-    Array,
-    Positive,
-    Real,
-    checked,
-    integer,
-    nonnegative,
-)
-from .cables import CableProperties, ResonanceWarning, _check_cable, _heavy
+from . import _validate as v
+from .cables import CABLE, HEAVE, MODES, CableProperties, _heavy, _warn_resonance
 
 __all__ = [
     "axial_lumped_model",
@@ -53,7 +44,7 @@ def _chain(n: int, element_stiffness: np.ndarray) -> np.ndarray:
     return K[:n, :n]
 
 
-@checked(length=Positive())
+@v.checked(length=v.Positive(), cable=CABLE, n_elements=MODES, end_mass=v.NonNegative())
 def axial_lumped_model(
     length: float, cable: CableProperties, n_elements: int, end_mass: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -80,18 +71,17 @@ def axial_lumped_model(
     K, M : numpy.ndarray
         Symmetric stiffness (N/m) and diagonal mass (kg) matrices.
     """
-    L = length
-    c = _check_cable(cable)
-    n = integer("n_elements", n_elements, minimum=1)
-    Mv = nonnegative("end_mass", end_mass)
-    h = L / n
+    c = cable
+    n = n_elements
+    Mv = end_mass
+    h = length / n
     K = _chain(n, np.full(n, c.EA / h))
     m = np.full(n, c.mass_per_length * h)
     m[0] = 0.5 * c.mass_per_length * h + Mv
     return K, np.diag(m)
 
 
-@checked(length=Positive())
+@v.checked(length=v.Positive(), cable=CABLE, n_elements=MODES, vehicle_wet_weight=v.NonNegative())
 def lateral_lumped_model(
     length: float, cable: CableProperties, n_elements: int, vehicle_wet_weight: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -118,12 +108,11 @@ def lateral_lumped_model(
     K, M : numpy.ndarray
         Symmetric stiffness (N/m) and diagonal mass (kg) matrices, ``n_elements`` square.
     """
-    L = length
-    c = _check_cable(cable)
-    n = integer("n_elements", n_elements, minimum=1)
-    Wv = nonnegative("vehicle_wet_weight", vehicle_wet_weight)
+    c = cable
+    n = n_elements
+    Wv = vehicle_wet_weight
     w = _heavy(c)
-    h = L / n
+    h = length / n
     s_mid = (np.arange(n) + 0.5) * h
     K = _chain(n, (Wv + w * s_mid) / h)
     mt = c.mass_per_length + c.added_mass_per_length
@@ -132,7 +121,18 @@ def lateral_lumped_model(
     return K, np.diag(m)
 
 
-@checked(K=Array(ndim=2), M=Array(ndim=2))
+def _sizes(K: np.ndarray, M: np.ndarray, n_modes: int) -> None:
+    if K.shape != M.shape:
+        raise ValueError(f"K and M must be square and of one shape, got {K.shape}, {M.shape}")
+    if n_modes > K.shape[0]:
+        raise ValueError(f"n_modes must be in [1, {K.shape[0]}], got {n_modes}")
+
+
+@v.checked(
+    K=v.Square(), M=v.Square(), n_modes=MODES,
+    method=v.OneOf(choices=("auto", "dense", "tridiagonal")),
+    relations=[v.Relation(_sizes, ("n_modes", 10**9))],
+)  # fmt: skip
 def lumped_frequencies(
     K: ArrayLike, M: ArrayLike, n_modes: int = 1, method: str = "auto"
 ) -> np.ndarray:
@@ -158,13 +158,7 @@ def lumped_frequencies(
     """
     Kc = np.asarray(K)
     Mc = np.asarray(M)
-    if Kc.shape[0] != Kc.shape[1] or Kc.shape != Mc.shape:
-        raise ValueError(f"K and M must be square and of one shape, got {Kc.shape}, {Mc.shape}")
-    nm = integer("n_modes", n_modes, minimum=1)
-    if nm > Kc.shape[0]:
-        raise ValueError(f"n_modes must be in [1, {Kc.shape[0]}], got {nm}")
-    if method not in ("auto", "dense", "tridiagonal"):
-        raise ValueError(f"method must be 'auto', 'dense' or 'tridiagonal', got {method!r}")
+    nm = n_modes
     m = np.diag(Mc)
     structured = bool(
         np.all(m > 0.0)
@@ -194,8 +188,7 @@ def lumped_frequencies(
     return np.sqrt(np.clip(lam, 0.0, None))
 
 
-@checked(omega=Positive(), amplitude=Positive(), resonance_tol=Real(low=0.0, high=1.0,
-         low_open=True, high_open=True))  # fmt: skip
+@v.checked(**HEAVE, n_elements=MODES)
 def axial_lumped_forced_tension(
     length: float,
     omega: float,
@@ -244,15 +237,10 @@ def axial_lumped_forced_tension(
     w_, P = omega, amplitude
     K, M = axial_lumped_model(length, cable, n_elements, end_mass)
     n = K.shape[0]
-    h = float(length) / n
+    h = length / n
     wk = lumped_frequencies(K, M, n)
     if np.min(np.abs(1.0 - (w_ / wk[wk > 0]) ** 2), initial=np.inf) <= resonance_tol:
-        warnings.warn(
-            f"omega = {w_:.6g} rad/s is at a natural frequency of the lumped model "
-            f"({n} elements): the undamped dynamic tension is unbounded",
-            ResonanceWarning,
-            stacklevel=2,
-        )
+        _warn_resonance(w_, f"a natural frequency of the lumped model ({n} elements)")
         return (np.arange(n) + 0.5) * h, np.full(n, np.inf)
     rhs = np.zeros(n)
     rhs[-1] = cable.EA / h * P  # -K_ft P: the spring to the top node

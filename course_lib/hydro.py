@@ -43,71 +43,15 @@ Examples
 
 from __future__ import annotations
 
-from .hydro_lifting import (  # noqa: F401
-    FinDerivatives,
-    HeaveDerivatives,
-    SailDerivatives,
-    fin_derivatives,
-    flat_stern_diameter,
-    hoerner_derivatives,
-    jorgensen_coefficients,
-    jorgensen_derivatives,
-    lift_slope_helmbold,
-    lift_slope_lifting_line,
-    lift_slope_slender_wing,
-    neutral_fin_area,
-    sail_sway_derivatives,
-)
-from .hydro_profiles import (  # noqa: F401
-    RHO_SEAWATER,
-    AxisymmetricProfile,
-    cylinder_profile,
-    ellipsoid_profile,
-    profile_from_callable,
-    profile_from_points,
-)
-from .hydro_slender import (  # noqa: F401
-    SlenderBodyDerivatives,
-    added_mass_per_length,
-    aerodynamic_centre,
-    slender_body_derivatives,
-)
-from .hydro_spheroid import (  # noqa: F401
-    LambCoefficients,
-    SpheroidAddedMass,
-    _lamb_series,  # noqa: F401  (the tests reach it here)
-    munk_moment,
-    munk_moment_derivative,
-    spheroid_added_mass,
-    spheroid_lamb_coefficients,
-)
+from . import hydro_lifting, hydro_profiles, hydro_slender, hydro_spheroid
+from .hydro_lifting import *  # noqa: F403
+from .hydro_profiles import *  # noqa: F403
+from .hydro_slender import *  # noqa: F403
+from .hydro_spheroid import *  # noqa: F403
+from .hydro_spheroid import _lamb_series  # noqa: F401  (the tests reach it here)
 
-__all__ = [
-    "RHO_SEAWATER",
-    "AxisymmetricProfile",
-    "cylinder_profile",
-    "ellipsoid_profile",
-    "profile_from_callable",
-    "profile_from_points",
-    "added_mass_per_length",
-    "SlenderBodyDerivatives",
-    "slender_body_derivatives",
-    "LambCoefficients",
-    "spheroid_lamb_coefficients",
-    "SpheroidAddedMass",
-    "spheroid_added_mass",
-    "munk_moment",
-    "munk_moment_derivative",
-    "lift_slope_helmbold",
-    "lift_slope_lifting_line",
-    "lift_slope_slender_wing",
-    "fin_derivatives",
-    "neutral_fin_area",
-    "sail_sway_derivatives",
-    "jorgensen_coefficients",
-    "HeaveDerivatives",
-    "jorgensen_derivatives",
-    "hoerner_derivatives",
-    "aerodynamic_centre",
-    "flat_stern_diameter",
-]
+__all__: list[str] = []
+__all__ += hydro_profiles.__all__
+__all__ += hydro_slender.__all__
+__all__ += hydro_spheroid.__all__
+__all__ += hydro_lifting.__all__

@@ -19,16 +19,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._validate import (
-    Array,
-    Compare,
-    NonNegative,
-    Positive,
-    Real,
-    checked,
-    positive,
-)
-from .hydro_profiles import RHO_SEAWATER
+from . import _validate as v
+from .hydro_profiles import FLOW, RHO_SEAWATER
 
 __all__ = [
     "lift_slope_helmbold",
@@ -48,7 +40,7 @@ __all__ = [
 
 
 # --------------------------------------------------------------------------- lift slopes
-@checked(aspect_ratio=Positive(), section_slope=Positive())
+@v.checked(aspect_ratio=v.Positive(), section_slope=v.Positive())
 def lift_slope_helmbold(aspect_ratio: float, section_slope: float = 2.0 * math.pi) -> float:
     """Helmbold's lift slope of an unswept wing (per radian).
 
@@ -76,7 +68,7 @@ def lift_slope_helmbold(aspect_ratio: float, section_slope: float = 2.0 * math.p
     return a0 * A / (k + math.sqrt(A * A + k * k))
 
 
-@checked(aspect_ratio=Positive())
+@v.checked(aspect_ratio=v.Positive())
 def lift_slope_lifting_line(aspect_ratio: float) -> float:
     """Prandtl's lifting-line lift slope ``2 pi A/(A + 2)`` (elliptic loading), per rad.
 
@@ -94,6 +86,7 @@ def lift_slope_lifting_line(aspect_ratio: float) -> float:
     return 2.0 * math.pi * A / (A + 2.0)
 
 
+@v.checked(aspect_ratio=v.Positive())
 def lift_slope_slender_wing(aspect_ratio: float) -> float:
     """Jones' slender-wing (low aspect ratio) lift slope ``pi A / 2``, per radian.
 
@@ -107,10 +100,14 @@ def lift_slope_slender_wing(aspect_ratio: float) -> float:
     float
         Lift slope per radian.
     """
-    return math.pi * positive("aspect_ratio", aspect_ratio) / 2.0
+    return math.pi * aspect_ratio / 2.0
 
 
 # --------------------------------------------------------------------------- fins, sail
+FIN = dict(lift_slope=v.Positive(), x_fin=v.Real(), **FLOW, x_ref=v.Real())
+"""The rules of a fin's lift slope and station, the flow and the reference station."""
+
+
 class FinDerivatives(NamedTuple):
     """Heave/pitch derivatives of a lifting surface at station x_fin (SI units)."""
 
@@ -120,14 +117,7 @@ class FinDerivatives(NamedTuple):
     M_q: float
 
 
-@checked(
-    area=NonNegative(),
-    lift_slope=Positive(),
-    x_fin=Real(),
-    U=Positive(),
-    rho=Positive(),
-    x_ref=Real(),
-)
+@v.checked(area=v.NonNegative(), **FIN)
 def fin_derivatives(
     area: float,
     lift_slope: float,
@@ -173,15 +163,7 @@ def fin_derivatives(
     return FinDerivatives(Z_w=zw, M_w=-xi * zw, Z_q=-xi * zw, M_q=xi * xi * zw)
 
 
-@checked(
-    M_w_body=NonNegative(),
-    lift_slope=Positive(),
-    x_fin=Real(),
-    U=Positive(),
-    rho=Positive(),
-    x_ref=Real(),
-    relations=[Compare("x_fin", "<", "x_ref")],
-)
+@v.checked(M_w_body=v.NonNegative(), **FIN, relations=[v.Compare("x_fin", "<", "x_ref")])
 def neutral_fin_area(
     M_w_body: float,
     lift_slope: float,
@@ -192,7 +174,8 @@ def neutral_fin_area(
 ) -> float:
     """Fin area that makes the net M_w zero (neutral pitch stability about x_ref).
 
-    ``S = M_w_body / (0.5 rho U C_L_alpha (x_ref - x_fin))``.
+    ``S = M_w_body / (0.5 rho U C_L_alpha (x_ref - x_fin))``: the body's M_w over the
+    M_w of a unit area of fin (:func:`fin_derivatives`).
 
     Parameters
     ----------
@@ -210,11 +193,7 @@ def neutral_fin_area(
     float
         Fin planform area (m^2) that makes the total M_w zero.
     """
-    mw = M_w_body
-    cla = lift_slope
-    xf = x_fin
-    xr = x_ref
-    return mw / (0.5 * rho * U * cla * (xr - xf))
+    return -M_w_body / fin_derivatives(1.0, lift_slope, x_fin, U, rho, x_ref).M_w
 
 
 class SailDerivatives(NamedTuple):
@@ -227,15 +206,14 @@ class SailDerivatives(NamedTuple):
     z_cp: float  # station of the centre of pressure (z down, so < 0 above the axis)
 
 
-@checked(
-    chord=Positive(),
-    height=Positive(),
-    x_sail=Real(),
-    z_root=Real(high=0.0),
-    U=Positive(),
-    rho=Positive(),
-    cp_fraction=Real(low=0.0, high=1.0, low_open=True, high_open=True),
-    x_ref=Real(),
+@v.checked(
+    chord=v.Positive(),
+    height=v.Positive(),
+    x_sail=v.Real(),
+    z_root=v.Real(high=0.0),
+    **FLOW,
+    cp_fraction=v.Real(low=0.0, high=1.0, low_open=True, high_open=True),
+    x_ref=v.Real(),
 )
 def sail_sway_derivatives(
     chord: float,
@@ -293,18 +271,23 @@ def sail_sway_derivatives(
 
 
 # --------------------------------------------------------------------------- Jorgensen
-@checked(
-    alpha=Array(),
-    length=Positive(),
-    volume=Positive(),
-    base_area=NonNegative(),
-    planform_area=NonNegative(),
-    x_planform=NonNegative(),
-    x_moment=NonNegative(),
-    reference_area=Positive(),
-    crossflow_drag=NonNegative(),
-    eta=Real(low=0.0, high=1.0),
-    relations=[Compare("x_planform", "<=", "length"), Compare("x_moment", "<=", "length")],
+BODY = dict(
+    length=v.Positive(), volume=v.Positive(), base_area=v.NonNegative(), x_moment=v.NonNegative()
+)
+"""The rules of a body's length, volume, base area and moment centre (aft of the nose)."""
+AFT = v.Compare("x_moment", "<=", "length")
+"""The moment centre lies on the body."""
+
+
+@v.checked(
+    alpha=v.Array(),
+    **BODY,
+    planform_area=v.NonNegative(),
+    x_planform=v.NonNegative(),
+    reference_area=v.Positive(),
+    crossflow_drag=v.NonNegative(),
+    eta=v.Real(low=0.0, high=1.0),
+    relations=[v.Compare("x_planform", "<=", "length"), AFT],
 )
 def jorgensen_coefficients(
     alpha: float | np.ndarray,
@@ -399,15 +382,7 @@ class HeaveDerivatives:
         return 2
 
 
-@checked(
-    length=Positive(),
-    volume=Positive(),
-    base_area=NonNegative(),
-    x_moment=NonNegative(),
-    U=Positive(),
-    rho=Positive(),
-    relations=[Compare("x_moment", "<=", "length")],
-)
+@v.checked(**BODY, **FLOW, relations=[AFT])
 def jorgensen_derivatives(
     length: float,
     volume: float,
@@ -446,14 +421,7 @@ def jorgensen_derivatives(
 
 
 # --------------------------------------------------------------------------- Hoerner
-@checked(
-    C_z=Real(),
-    C_m=Real(),
-    length=Positive(),
-    diameter=Positive(),
-    U=Positive(),
-    rho=Positive(),
-)
+@v.checked(C_z=v.Real(), C_m=v.Real(), length=v.Positive(), diameter=v.Positive(), **FLOW)
 def hoerner_derivatives(
     C_z: float, C_m: float, length: float, diameter: float, U: float, rho: float = RHO_SEAWATER
 ) -> HeaveDerivatives:
@@ -485,12 +453,8 @@ def hoerner_derivatives(
     return HeaveDerivatives(-q * D * D * cz, q * D * D * L * cm)
 
 
-@checked(
-    M_w_target=Real(),
-    volume=Positive(),
-    x_tail=Real(high=0.0, high_open=True),
-    U=Positive(),
-    rho=Positive(),
+@v.checked(
+    M_w_target=v.Real(), volume=BODY["volume"], x_tail=v.Real(high=0.0, high_open=True), **FLOW
 )
 def flat_stern_diameter(
     M_w_target: float, volume: float, x_tail: float, U: float, rho: float = RHO_SEAWATER
@@ -517,13 +481,10 @@ def flat_stern_diameter(
     float
         Diameter of the flat stern (m) that gives ``M_w_target``.
     """
-    mt = M_w_target
-    V = volume
-    xt = x_tail
-    area = (mt / (rho * U) - V) / xt
+    area = (M_w_target / (rho * U) - volume) / x_tail
     if area < 0.0:
         raise ValueError(
-            f"M_w_target must be <= rho U V = {rho * U * V:.6g} (no flat stern raises M_w), "
-            f"got {mt!r}"
+            f"M_w_target must be <= rho U V = {rho * U * volume:.6g} (no flat stern raises M_w), "
+            f"got {M_w_target!r}"
         )
     return math.sqrt(4.0 * area / math.pi)

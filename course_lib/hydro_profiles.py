@@ -11,25 +11,15 @@ Examples
 from __future__ import annotations
 
 import math
-import weakref
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 from scipy import optimize
 
-from ._validate import (
-    Array,
-    Compare,
-    NonNegative,
-    Positive,
-    Real,
-    checked,
-    finite_array,
-    finite_scalar,
-    nonnegative,
-)
+from . import _validate as v
+from ._validate import finite_scalar
 from .constants import SEAWATER_DENSITY
 
 __all__ = [
@@ -44,20 +34,74 @@ __all__ = [
 RHO_SEAWATER = SEAWATER_DENSITY
 """Density of sea water in kg/m^3 (the default wherever the problems do not state it)."""
 
-_N_CHECK = 65  # sample points where a user-supplied radius function is checked in full
-_CHECKED: weakref.WeakSet[Callable[[float], float]] = weakref.WeakSet()
-"""Radius functions already checked (or built) by a constructor: not scanned twice."""
-_N_SCAN = 2049  # sample points of the scan for a negative dip between them
+_N_SCAN = 2049  # stations of the scan of a user-supplied radius function
+
+FLOW = dict(U=v.Positive(), rho=v.Positive())
+"""The rules of the speed ``U`` (m/s) and the density ``rho`` (kg/m^3) of every formula of
+:mod:`course_lib.hydro`."""
+
+
+# --------------------------------------------------------------------------- relations
+def _positive_length(x_tail: float, x_nose: float) -> None:
+    if not x_nose > x_tail:
+        raise ValueError(f"length = x_nose - x_tail must be > 0, got {x_nose - x_tail!r}")
+
+
+def _inside(breakpoints: Any, x_tail: float, x_nose: float) -> None:
+    bps = np.asarray(breakpoints, dtype=float)
+    if np.any(bps <= x_tail) or np.any(bps >= x_nose):
+        raise ValueError(f"breakpoints must lie strictly inside ({x_tail}, {x_nose}), got {bps}")
+
+
+def _radius(fn: Callable[[float], float], x: float) -> float:
+    """r(x) at one station: a finite real number >= 0, else ValueError naming radius."""
+    try:
+        val = fn(x)
+    except Exception as exc:
+        raise ValueError(f"radius(x) failed at x = {x:.4g}: {exc}") from exc
+    if type(val) is float and 0.0 <= val < math.inf:  # the common case, in one comparison
+        return val
+    r = finite_scalar("radius", val)
+    if r < 0.0:
+        raise ValueError(f"radius must be >= 0 on [x_tail, x_nose], got {r!r} at x = {x:.6g}")
+    return r
+
+
+def _nonnegative_radius(radius: Callable[[float], float], x_tail: float, x_nose: float) -> None:
+    """r(x) >= 0 between the stations of a dense scan too: the lowest local minima of the
+    scan are refined by bounded minimisation (a dip narrower than the spacing can escape)."""
+    xs = np.linspace(x_tail, x_nose, _N_SCAN)
+    rs = np.array([_radius(radius, float(x)) for x in xs])
+    inner = np.flatnonzero((rs[1:-1] <= rs[:-2]) & (rs[1:-1] <= rs[2:])) + 1
+    for i in inner[np.argsort(rs[inner])][:5]:
+        res = optimize.minimize_scalar(
+            lambda x: float(radius(float(x))), bounds=(xs[i - 1], xs[i + 1]), method="bounded",
+            options={"xatol": 1e-12 * (x_nose - x_tail)},
+        )  # fmt: skip
+        _radius(radius, float(res.x))
+
+
+ENDS = [v.Relation(_positive_length, ("x_nose", -1e300))]
+"""x_nose > x_tail, the relation of every profile's ends."""
+RADIUS = v.Instance(
+    types=(cast(type, Callable),), hint="a function r(x) giving one radius per station"
+)
+_PROFILE = dict(radius=RADIUS, x_tail=v.Real(), x_nose=v.Real(), name=v.Instance(types=(str,)),
+                breakpoints=v.Array(ndim=1))  # fmt: skip
+_ON_PROFILE = [*ENDS, v.Relation(_inside, ("breakpoints", [1e300])),
+               v.Relation(_nonnegative_radius, ("radius", lambda x: -1.0))]  # fmt: skip
 
 
 # --------------------------------------------------------------------------- profiles
+@v.checked(**_PROFILE, base_radius=v.NonNegative(), relations=_ON_PROFILE)
 @dataclass(frozen=True)
 class AxisymmetricProfile:
     """A body of revolution: radius r(x) on [x_tail, x_nose] and a flat base radius.
 
     Build one with :func:`cylinder_profile`, :func:`ellipsoid_profile`,
-    :func:`profile_from_callable` or :func:`profile_from_points` (they validate the
-    input); the fields are:
+    :func:`profile_from_callable` or :func:`profile_from_points`; a directly built
+    profile is checked like theirs (the radius function scanned as by
+    :func:`profile_from_callable`). The fields are:
 
     Attributes
     ----------
@@ -71,7 +115,8 @@ class AxisymmetricProfile:
         volume is that of r(x), whatever the base radius (the lecture's flat-tail
         correction).
     breakpoints : tuple of float
-        Interior stations where r(x) has a kink or a jump (help for the quadrature).
+        Interior stations where r(x) has a kink or a jump (help for the quadrature),
+        strictly inside (x_tail, x_nose); stored sorted.
     name : str
         A label for printing.
     """
@@ -80,7 +125,7 @@ class AxisymmetricProfile:
     x_tail: float
     x_nose: float
     base_radius: float = 0.0
-    breakpoints: tuple[float, ...] = field(default_factory=tuple)
+    breakpoints: tuple[float, ...] = ()
     name: str = "profile"
 
     @property
@@ -89,24 +134,14 @@ class AxisymmetricProfile:
         return self.x_nose - self.x_tail
 
     def __post_init__(self) -> None:
-        """A directly built profile is checked like one from the constructors."""
-        xt, xn = _check_ends(self.x_tail, self.x_nose)
-        if self.radius not in _CHECKED:  # the constructors have checked theirs already
-            _check_callable_radius(self.radius, xt, xn)
-        nonnegative("base_radius", self.base_radius)
-        bps = finite_array("breakpoints", list(self.breakpoints), ndim=1)
-        if bps.size and (np.any(bps <= xt) or np.any(bps >= xn)):
-            raise ValueError(f"breakpoints must lie strictly inside ({xt}, {xn}), got {bps}")
+        """The breakpoints as a sorted tuple of floats (the checks give an array)."""
+        object.__setattr__(self, "breakpoints", tuple(float(b) for b in np.sort(self.breakpoints)))
 
     def radius_at(self, x: float) -> float:
         """r(x) at one station, checked: a negative or non-finite radius anywhere the
-        library evaluates the profile (between the sample points of the constructors
-        too) raises ValueError."""
-        val = float(self.radius(x))
-        if not val >= 0.0 or not math.isfinite(val):
-            raise ValueError(f"radius must be finite and >= 0 on [x_tail, x_nose], got {val!r} "
-                             f"at x = {x:.6g}")  # fmt: skip
-        return val
+        library evaluates the profile (between the stations of the scan too) raises
+        ValueError."""
+        return _radius(self.radius, x)
 
     def r(self, x: float | np.ndarray) -> np.ndarray:
         """Radius at the station(s) x (vectorised by a loop for generality)."""
@@ -114,61 +149,14 @@ class AxisymmetricProfile:
         return np.array([self.radius_at(float(xi)) for xi in xs]).reshape(np.shape(x))
 
 
-def _check_callable_radius(radius: Any, x_tail: float, x_nose: float) -> Callable[[float], float]:
-    if not callable(radius):
-        raise ValueError(
-            f"radius must be a callable r(x) giving one radius per station, got "
-            f"{type(radius).__name__}"
-        )
-    fn: Callable[[float], float] = radius
-    for x in np.linspace(x_tail, x_nose, _N_CHECK):
-        try:
-            val = fn(float(x))
-        except Exception as exc:
-            raise ValueError(f"radius(x) failed at x = {x:.4g}: {exc}") from exc
-        arr = np.asarray(val)
-        if arr.shape != () or not np.issubdtype(arr.dtype, np.number):
-            raise ValueError(
-                f"radius must be a function of x (one real radius per station), got "
-                f"{arr.shape!r}-shaped value at x = {x:.4g}"
-            )
-        if np.iscomplexobj(arr) or not math.isfinite(float(arr)):
-            raise ValueError(f"radius must be finite and real, got {val!r} at x = {x:.4g}")
-        if float(arr) < 0.0:
-            raise ValueError(f"radius must be >= 0 on [x_tail, x_nose], got {val!r} at x = {x:.4g}")
-    _check_no_dip(fn, x_tail, x_nose)
-    return fn
+PROFILE = v.Instance(
+    types=(AxisymmetricProfile,),
+    hint="see cylinder_profile, ellipsoid_profile, profile_from_callable",
+)
+"""The rule of every ``profile`` parameter."""
 
 
-def _check_no_dip(fn: Callable[[float], float], x_tail: float, x_nose: float) -> None:
-    """r(x) >= 0 between the samples too: a dense scan, then the lowest local minima refined
-    by bounded minimisation (a dip narrower than the scan's spacing can still escape)."""
-    xs = np.linspace(x_tail, x_nose, _N_SCAN)
-    rs = np.array([float(fn(float(x))) for x in xs])
-    inner = np.flatnonzero((rs[1:-1] <= rs[:-2]) & (rs[1:-1] <= rs[2:])) + 1
-    for i in inner[np.argsort(rs[inner])][:5]:
-        res = optimize.minimize_scalar(
-            lambda x: float(fn(float(x))), bounds=(xs[i - 1], xs[i + 1]), method="bounded",
-            options={"xatol": 1e-12 * (x_nose - x_tail)},
-        )  # fmt: skip
-        rs[i] = min(rs[i], float(res.fun))
-        if rs[i] < 0.0:
-            raise ValueError(
-                f"radius must be >= 0 on [x_tail, x_nose], got {float(res.fun)!r} "
-                f"at x = {res.x:.6g}"
-            )
-    if np.min(rs) < 0.0:
-        raise ValueError(f"radius must be >= 0 on [x_tail, x_nose], got {float(np.min(rs))!r}")
-
-
-def _check_ends(x_tail: Any, x_nose: Any) -> tuple[float, float]:
-    xt = finite_scalar("x_tail", x_tail)
-    xn = finite_scalar("x_nose", x_nose)
-    if xn - xt <= 0.0:
-        raise ValueError(f"length = x_nose - x_tail must be > 0, got {xn - xt!r}")
-    return xt, xn
-
-
+@v.checked(**_PROFILE, base_radius=v.NonNegative(optional=True), relations=_ON_PROFILE)
 def profile_from_callable(
     radius: Callable[[float], float],
     x_tail: float,
@@ -182,9 +170,9 @@ def profile_from_callable(
     Parameters
     ----------
     radius : callable
-        ``radius(x) -> float``: one finite radius >= 0 (m) per station; checked at 65
-        stations (a callable returning arrays or several values is not a function of x
-        and raises).
+        ``radius(x) -> float``: one finite radius >= 0 (m) per station; checked at 2049
+        stations, with the lowest dips between them refined by minimisation (a callable
+        returning arrays or several values is not a function of x and raises).
     x_tail, x_nose : float
         Stern and bow stations (m), x_nose > x_tail.
     base_radius : float, optional
@@ -204,23 +192,17 @@ def profile_from_callable(
         If radius is not callable or not a real non-negative function of x, the length
         is not positive, the base radius is negative or a breakpoint is outside the body.
     """
-    xt, xn = _check_ends(x_tail, x_nose)
-    fn = _check_callable_radius(radius, xt, xn)
-    rb = float(fn(xt)) if base_radius is None else nonnegative("base_radius", base_radius)
-    bps = finite_array("breakpoints", list(breakpoints), ndim=1)
-    _CHECKED.add(fn)
-    return AxisymmetricProfile(fn, xt, xn, rb, tuple(float(b) for b in np.sort(bps)), name)
+    rb = float(radius(x_tail)) if base_radius is None else base_radius
+    return AxisymmetricProfile(radius, x_tail, x_nose, rb, tuple(breakpoints), name)
 
 
-@checked(
-    x=Array(
-        shape=("n",),
-        min_size=2,
-        increasing=True,
-        note=": the radius must be a function of x",
-    ),
-    r=Array(shape=("n",)),
-)
+@v.checked(
+    x=v.Array(shape=("n",), min_size=2, increasing=True,
+              note=": the radius must be a function of x"),
+    r=v.Array(shape=("n",), nonnegative=True),
+    base_radius=v.NonNegative(optional=True),
+    name=v.Instance(types=(str,)),
+)  # fmt: skip
 def profile_from_points(
     x: Sequence[float], r: Sequence[float], base_radius: float | None = None, name: str = "table"
 ) -> AxisymmetricProfile:
@@ -244,24 +226,24 @@ def profile_from_points(
     """
     xs = np.asarray(x)
     rs = np.asarray(r)
-    if np.any(rs < 0.0):
-        raise ValueError(f"r must be >= 0 at every station, got min {rs.min()!r}")
-    rb = float(rs[0]) if base_radius is None else nonnegative("base_radius", base_radius)
+    rb = float(rs[0]) if base_radius is None else base_radius
 
     def fn(xx: float) -> float:
         return float(np.interp(xx, xs, rs))
 
-    _CHECKED.add(fn)
     return AxisymmetricProfile(fn, float(xs[0]), float(xs[-1]), rb, tuple(xs[1:-1]), name)
 
 
-@checked(
-    radius=Positive(),
-    length=Positive(),
-    tail_radius=NonNegative(),
-    taper=NonNegative(),
-    x_mid=Real(),
-    relations=[Compare("tail_radius", "<=", "radius"), Compare("taper", "<", "length", 0.5)],
+_PLACED = dict(length=v.Positive(), x_mid=v.Real())
+"""The rules of a body spanning x_mid -/+ length/2."""
+
+
+@v.checked(
+    radius=v.Positive(),
+    tail_radius=v.NonNegative(),
+    taper=v.NonNegative(),
+    **_PLACED,
+    relations=[v.Compare("tail_radius", "<=", "radius"), v.Compare("taper", "<", "length", 0.5)],
 )
 def cylinder_profile(
     radius: float,
@@ -311,16 +293,14 @@ def cylinder_profile(
 
     bps = (xt + ell, xn - ell) if ell > 0 else ()
     kind = "flat tail" if rt > 0 else "pointed ends"
-    _CHECKED.add(fn)
     return AxisymmetricProfile(fn, xt, xn, rt, bps, f"cylinder ({kind})")
 
 
-@checked(
-    length=Positive(),
-    diameter=Positive(),
-    base_radius=NonNegative(),
-    x_mid=Real(),
-    relations=[Compare("base_radius", "<=", "diameter", 0.5)],
+@v.checked(
+    diameter=v.Positive(),
+    base_radius=v.NonNegative(),
+    **_PLACED,
+    relations=[v.Compare("base_radius", "<=", "diameter", 0.5)],
 )
 def ellipsoid_profile(
     length: float, diameter: float, base_radius: float = 0.0, x_mid: float = 0.0
@@ -351,14 +331,4 @@ def ellipsoid_profile(
         s = (x - xm) / a
         return b * math.sqrt(max(1.0 - s * s, 0.0))
 
-    _CHECKED.add(fn)
     return AxisymmetricProfile(fn, xm - a, xm + a, rb, (), f"ellipsoid L/D = {L / D:.4g}")
-
-
-def _profile(profile: Any) -> AxisymmetricProfile:
-    if not isinstance(profile, AxisymmetricProfile):
-        raise ValueError(
-            "profile must be an AxisymmetricProfile (see cylinder_profile, "
-            f"ellipsoid_profile, profile_from_callable), got {type(profile).__name__}"
-        )
-    return profile

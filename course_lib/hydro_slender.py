@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import integrate
 
-from ._validate import Real, checked, finite_array, finite_scalar, positive
-from .hydro_profiles import _N_CHECK, RHO_SEAWATER, AxisymmetricProfile, _profile
+from . import _validate as v
+from .hydro_profiles import FLOW, PROFILE, RHO_SEAWATER, AxisymmetricProfile
 
 __all__ = [
     "added_mass_per_length",
@@ -29,7 +29,16 @@ __all__ = [
 ]
 
 
+_N_SCALE = 65  # stations where the largest radius is sampled for the quadrature's tolerance
+
+
 # --------------------------------------------------------------------------- slender body
+def _on_the_body(profile: AxisymmetricProfile, x: np.ndarray) -> None:
+    if np.any(x < profile.x_tail) or np.any(x > profile.x_nose):
+        raise ValueError(f"x must be in [x_tail, x_nose] = [{profile.x_tail}, {profile.x_nose}]")
+
+
+@v.checked(profile=PROFILE, x=v.Array(), rho=FLOW["rho"], relations=[v.Relation(_on_the_body)])
 def added_mass_per_length(
     profile: AxisymmetricProfile, x: float | np.ndarray, rho: float = RHO_SEAWATER
 ) -> np.ndarray:
@@ -50,12 +59,7 @@ def added_mass_per_length(
     -------
     ndarray of the shape of x.
     """
-    p = _profile(profile)
-    rho = positive("rho", rho)
-    xs = finite_array("x", x)
-    if np.any(xs < p.x_tail) or np.any(xs > p.x_nose):
-        raise ValueError(f"x must be in [x_tail, x_nose] = [{p.x_tail}, {p.x_nose}]")
-    return rho * math.pi * p.r(xs) ** 2
+    return rho * math.pi * profile.r(x) ** 2
 
 
 @dataclass(frozen=True)
@@ -105,6 +109,7 @@ def _quad(fn: Callable[[float], float], p: AxisymmetricProfile, scale: float) ->
     return float(val)
 
 
+@v.checked(profile=PROFILE, **FLOW, x_ref=v.Real())
 def slender_body_derivatives(
     profile: AxisymmetricProfile, U: float, rho: float = RHO_SEAWATER, x_ref: float = 0.0
 ) -> SlenderBodyDerivatives:
@@ -139,16 +144,14 @@ def slender_body_derivatives(
     -------
     SlenderBodyDerivatives
     """
-    p = _profile(profile)
-    U = positive("U", U)
-    rho = positive("rho", rho)
-    xr = finite_scalar("x_ref", x_ref)
+    p = profile
+    xr = x_ref
     k = rho * math.pi
 
     def r2(x: float) -> float:
         return p.radius_at(x) ** 2
 
-    r2max = max(float(v) for v in p.r(np.linspace(p.x_tail, p.x_nose, _N_CHECK)) ** 2)
+    r2max = max(float(v) for v in p.r(np.linspace(p.x_tail, p.x_nose, _N_SCALE)) ** 2)
     lx = max(abs(p.x_tail - xr), abs(p.x_nose - xr), p.length)
     scale = max(r2max, p.base_radius**2, 1e-300) * p.length
     m0 = k * _quad(r2, p, scale)
@@ -172,7 +175,7 @@ def slender_body_derivatives(
     )
 
 
-@checked(Z_w=Real(), M_w=Real(), x_ref=Real())
+@v.checked(Z_w=v.Real(), M_w=v.Real(), x_ref=v.Real(), relations=[v.Compare("Z_w", "!=", 0.0)])
 def aerodynamic_centre(Z_w: float, M_w: float, x_ref: float = 0.0) -> float:
     """Station where the lift ``Z_w w`` acts to give the moment ``M_w w``.
 
@@ -196,12 +199,4 @@ def aerodynamic_centre(Z_w: float, M_w: float, x_ref: float = 0.0) -> float:
     float
         x_ac, in the units of x_ref.
     """
-    zw = Z_w
-    mw = M_w
-    xr = x_ref
-    if zw == 0.0:
-        raise ValueError(
-            "Z_w must be nonzero: without lift there is no aerodynamic centre "
-            "(M_w alone is a pure couple)"
-        )
-    return xr - mw / zw
+    return x_ref - M_w / Z_w

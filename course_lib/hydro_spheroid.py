@@ -11,12 +11,12 @@ Examples
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from ._validate import Array, NonNegative, Positive, checked, positive
-from .hydro_profiles import RHO_SEAWATER
+from . import _validate as v
+from .hydro_profiles import FLOW, RHO_SEAWATER
 
 __all__ = [
     "LambCoefficients",
@@ -58,7 +58,13 @@ def _lamb_series(e: float) -> tuple[float, float, float]:
     return alpha0, beta0, s
 
 
-@checked(length=Positive(), diameter=Positive())
+PROLATE: dict[str, Any] = dict(
+    length=v.Positive(), diameter=v.Positive(), relations=[v.Compare("diameter", "<=", "length")]
+)
+"""The rules of a prolate spheroid's length and diameter (L >= D > 0)."""
+
+
+@v.checked(**PROLATE)
 def spheroid_lamb_coefficients(length: float, diameter: float) -> LambCoefficients:
     """Lamb's coefficients of a prolate spheroid (length >= diameter).
 
@@ -82,11 +88,7 @@ def spheroid_lamb_coefficients(length: float, diameter: float) -> LambCoefficien
     -------
     LambCoefficients
     """
-    L = length
-    D = diameter
-    if D > L:
-        raise ValueError(f"diameter must be <= length for a prolate spheroid, got D/L = {D / L}")
-    ratio = D / L
+    ratio = diameter / length
     e = math.sqrt(max(1.0 - ratio * ratio, 0.0))
     if e < 0.2:
         alpha0, beta0, s = _lamb_series(e)
@@ -114,6 +116,7 @@ class SpheroidAddedMass(NamedTuple):
     displaced_mass: float
 
 
+@v.checked(**PROLATE, rho=FLOW["rho"])
 def spheroid_added_mass(
     length: float, diameter: float, rho: float = RHO_SEAWATER
 ) -> SpheroidAddedMass:
@@ -135,14 +138,17 @@ def spheroid_added_mass(
         ``m11``, ``m22`` (kg), ``I55`` (kg m^2) and the displaced mass (kg).
     """
     c = spheroid_lamb_coefficients(length, diameter)
-    rho = positive("rho", rho)
     a, b = length / 2.0, diameter / 2.0
     mass = rho * 4.0 / 3.0 * math.pi * a * b * b
     return SpheroidAddedMass(c.k1 * mass, c.k2 * mass, c.k_rot * mass * (a * a + b * b) / 5.0, mass)
 
 
 # --------------------------------------------------------------------------- Munk moment
-@checked(m11=NonNegative(), m22=NonNegative(), U=Positive(), alpha=Array())
+MUNK = dict(m11=v.NonNegative(), m22=v.NonNegative(), U=FLOW["U"])
+"""The rules of the added masses and the speed of the Munk moment."""
+
+
+@v.checked(**MUNK, alpha=v.Array())
 def munk_moment(m11: float, m22: float, U: float, alpha: float | np.ndarray) -> np.ndarray:
     """Munk moment on a body at angle of attack alpha in potential flow.
 
@@ -163,22 +169,17 @@ def munk_moment(m11: float, m22: float, U: float, alpha: float | np.ndarray) -> 
     ndarray
         Pitch moment M (N m), bow-up positive, the shape of ``alpha``.
     """
-    a11 = m11
-    a22 = m22
-    al = np.asarray(alpha)
-    return 0.5 * (a22 - a11) * U**2 * np.sin(2.0 * al)
+    return 0.5 * (m22 - m11) * U**2 * np.sin(2.0 * alpha)
 
 
-@checked(m11=NonNegative(), m22=NonNegative(), U=Positive())
+@v.checked(**MUNK)
 def munk_moment_derivative(m11: float, m22: float, U: float) -> float:
     """The linearised Munk moment ``M_w = U (m22 - m11)`` (kg m/s), > 0 destabilising.
 
     Parameters
     ----------
-    m11, m22 : float
-        In-line and cross-body added masses, kg, >= 0.
-    U : float
-        Speed, m/s, > 0.
+    m11, m22, U : float
+        The added masses (kg, >= 0) and the speed (m/s, > 0), as in :func:`munk_moment`.
 
     Returns
     -------

@@ -1397,7 +1397,7 @@ NOT_CALLED = {
     "cables": {"SEAWATER_DENSITY", "GRAVITY", "ResonanceWarning"},
     "formation": {"Verdict", "FormationSim"},
     "hydro": {"RHO_SEAWATER", "SlenderBodyDerivatives", "HeaveDerivatives",
-              "LambCoefficients", "SpheroidAddedMass"},
+              "LambCoefficients", "SpheroidAddedMass", "FinDerivatives", "SailDerivatives"},
     "dynamics": {"SecondOrderClass"},
     "lqg": {"LTRResult", "LQGDesign"},
     "navigation": {"STANDARD_GRAVITY", "AttitudeEstimate"},

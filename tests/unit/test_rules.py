@@ -130,6 +130,14 @@ def test_instance_takes_abstract_types_and_hints() -> None:
         rule.check("radius", 3)
 
 
+def test_instance_bad_values_are_of_a_wrong_type() -> None:
+    for rule in (v.Instance(types=(str,)), v.Instance(types=(Callable,))):
+        for _label, value, exc in rule.bad_values(None):
+            assert exc is TypeError
+            with pytest.raises(TypeError, match=r"\blabel\b"):
+                rule("label", value)
+
+
 def test_one_of_value_and_type_errors() -> None:
     rule = v.OneOf(choices=(-1, 1))
     assert rule.check("direction", -1) == -1
