@@ -81,15 +81,16 @@ def _nonnegative_radius(radius: Callable[[float], float], x_tail: float, x_nose:
         _radius(radius, float(res.x))
 
 
-ENDS = [v.Relation(_positive_length, ("x_nose", -1e300))]
-"""x_nose > x_tail, the relation of every profile's ends."""
-RADIUS = v.Instance(
+_RADIUS = v.Instance(
     types=(cast(type, Callable),), hint="a function r(x) giving one radius per station"
 )
-_PROFILE = dict(radius=RADIUS, x_tail=v.Real(), x_nose=v.Real(), name=v.Instance(types=(str,)),
+_PROFILE = dict(radius=_RADIUS, x_tail=v.Real(), x_nose=v.Real(), name=v.Instance(types=(str,)),
                 breakpoints=v.Array(ndim=1))  # fmt: skip
-_ON_PROFILE = [*ENDS, v.Relation(_inside, ("breakpoints", [1e300])),
+"""The rules of the fields of a profile (base_radius apart: optional in a constructor)."""
+_ON_PROFILE = [v.Relation(_positive_length, ("x_nose", -1e300)),
+               v.Relation(_inside, ("breakpoints", [1e300])),
                v.Relation(_nonnegative_radius, ("radius", lambda x: -1.0))]  # fmt: skip
+"""x_nose > x_tail, the breakpoints inside and r(x) >= 0 on the body."""
 
 
 # --------------------------------------------------------------------------- profiles
