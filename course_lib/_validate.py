@@ -182,11 +182,15 @@ class Relation:
     test: Callable[..., None]
     bad: tuple[str, Any] | None = None
 
+    @functools.cached_property
+    def _parameters(self) -> tuple[str, ...]:
+        return tuple(inspect.signature(self.test).parameters)  # once, not at every call
+
     def names(self) -> set[str]:
-        return set(inspect.signature(self.test).parameters)
+        return set(self._parameters)
 
     def __call__(self, args: dict[str, Any]) -> None:
-        self.test(**{k: args.get(k) for k in self.names()})
+        self.test(**{k: args.get(k) for k in self._parameters})
 
     def bad_row(self, good: dict[str, Any]) -> tuple[str, Any] | None:
         return self.bad
