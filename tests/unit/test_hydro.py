@@ -355,3 +355,25 @@ def test_negative_radius_between_the_samples_is_caught() -> None:
     dip = lambda x: 1.0 - 2.0 * np.exp(-(((x - 0.0123) / 1e-3) ** 2))
     with pytest.raises(ValueError, match=r"\bradius must be >= 0"):
         hydro.profile_from_callable(dip, -5.0, 5.0)
+
+
+def test_directly_built_profile_scans_the_radius_and_keeps_breakpoints_inside() -> None:
+    dip = lambda x: 1.0 - 2.0 * np.exp(-(((x - 0.0123) / 1e-3) ** 2))
+    with pytest.raises(ValueError, match=r"\bradius must be >= 0"):
+        hydro.AxisymmetricProfile(dip, -5.0, 5.0)
+    with pytest.raises(ValueError, match=r"\bbreakpoints must lie strictly inside"):
+        hydro.AxisymmetricProfile(lambda x: 1.0, -5.0, 5.0, breakpoints=(6.0,))
+    p = hydro.AxisymmetricProfile(lambda x: 1.0, -5.0, 5.0, breakpoints=[1.0, -1.0])
+    assert p.breakpoints == (-1.0, 1.0) and all(type(b) is float for b in p.breakpoints)
+
+
+def test_profile_from_callable_scans_the_radius_once() -> None:
+    """The constructor declares every parameter: the profile it builds is not rescanned."""
+    calls = []
+
+    def radius(x: float) -> float:
+        calls.append(x)
+        return 1.0 + 0.01 * x * x
+
+    hydro.profile_from_callable(radius, -5.0, 5.0)
+    assert 2049 <= len(calls) < 2 * 2049
