@@ -52,6 +52,7 @@ __all__ = [
     "OneOf",
     "Coefficients",
     "LTI",
+    "Text",
 ]
 
 
@@ -515,3 +516,27 @@ class LTI(Rule):
         if self.siso or self.square:
             out.append(("mimo_2x1", ct.ss(-np.eye(2), np.ones((2, 1)), np.eye(2), 0), ValueError))
         return out + super().bad_values(good)
+
+
+@dataclass(frozen=True)
+class Text(Rule):
+    """A non-empty string (a name, a label, a key); ``example`` is quoted in the message
+    (``Text(example="'P22'")``). A string of blanks is empty."""
+
+    example: str = ""
+
+    def check(self, name: str, value: Any) -> str:
+        if not isinstance(value, str) or not value.strip():
+            kind = ValueError if isinstance(value, str) else ArgumentTypeError
+            eg = f" (e.g. {self.example})" if self.example else ""
+            raise kind(
+                f"{name} must be a non-empty string{eg}, got {type(value).__name__} {value!r}"
+            )
+        return value
+
+    def bad_values(self, good: Any) -> list[Bad]:
+        return [
+            ("empty", "", ValueError),
+            ("blank", "  ", ValueError),
+            ("number", 1.0, TypeError),
+        ] + super().bad_values(good)

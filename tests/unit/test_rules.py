@@ -166,3 +166,30 @@ def test_checked_class_checks_and_converts_its_fields() -> None:
         kwargs = {"m": 1.0, "weights": np.ones(2), "flag": True, p: bad}
         with pytest.raises(exc, match=rf"\b{p}\b"):
             _Body(**kwargs)
+
+
+# --- Text (lib-steer) -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("good", ["P22", " K ", "kp"])
+def test_text_keeps_a_nonempty_string(good: str) -> None:
+    assert v.Text().check("name", good) == good
+
+
+def test_text_type_and_value_errors() -> None:
+    rule = v.Text(example="'P22'")
+    with pytest.raises(TypeError, match=r"problem must be a non-empty string \(e.g. 'P22'\)"):
+        rule.check("problem", 22)
+    with pytest.raises(ValueError, match=r"problem must be a non-empty string"):
+        rule.check("problem", "   ")
+    assert not isinstance(_raised(rule, "problem", ""), TypeError)
+    _rejects_every_bad_value(rule, "P22", name="problem")
+    assert v.Text(optional=True)("label", None) is None
+
+
+def _raised(rule: v.Rule, name: str, value: object) -> Exception:
+    try:
+        rule(name, value)
+    except Exception as exc:  # noqa: BLE001 - the test inspects the exception's type
+        return exc
+    raise AssertionError("no exception")
