@@ -23,45 +23,12 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import (
-    LTI,
-    Array,
-    Positive,
-    Real,
-    checked,
-    finite_array,
-    integer,
-    positive,
-)
+from ._validate import LTI, Array, Instance, Integer, Positive, Real, checked
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
 __all__ = ["draw_sector", "mark_poles", "LoopExplorer", "LoopCurves", "loop_curves"]
-
-
-def _siso(name: str, sys: Any) -> ct.TransferFunction | ct.StateSpace:
-    """A SISO python-control system (TransferFunction or StateSpace)."""
-    if not isinstance(sys, ct.TransferFunction | ct.StateSpace):
-        raise ValueError(
-            f"{name} must be a SISO control.TransferFunction or control.StateSpace, "
-            f"got {type(sys).__name__} {sys!r}"
-        )
-    if sys.ninputs != 1 or sys.noutputs != 1:
-        raise ValueError(
-            f"{name} must be SISO (one input, one output), got {sys.noutputs} x {sys.ninputs}"
-        )
-    return sys
-
-
-def _log_range(name: str, value: Any) -> tuple[float, float]:
-    """A pair ``(low, high)`` with ``0 < low < high`` (the ends of a log-spaced grid)."""
-    arr = finite_array(name, value, shape=(2,))
-    if not 0.0 < arr[0] < arr[1]:
-        raise ValueError(
-            f"{name} must be (low, high) with 0 < low < high, got ({arr[0]!r}, {arr[1]!r})"
-        )
-    return float(arr[0]), float(arr[1])
 
 
 @checked(wn_min=Positive(), wn_max=Positive(), zeta_min=Real(low=-1.0, high=1.0))
@@ -220,6 +187,17 @@ def loop_curves(
     )
 
 
+_LOG_RANGE = Array(shape=(2,), positive=True, increasing=True)  # (low, high), 0 < low < high
+
+
+@checked(
+    P=LTI(siso=True),
+    controller=Instance(types=(Callable,), hint="controller(**params) -> TransferFunction"),
+    t_final=Positive(),
+    gain_range=_LOG_RANGE,
+    n_gains=Integer(minimum=10),
+    omega=_LOG_RANGE,
+)
 class LoopExplorer:
     """Root locus, step response and Nyquist plot of ``P C(**params)``, redrawn in place.
 
@@ -256,15 +234,9 @@ class LoopExplorer:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
-        P = _siso("P", P)
-        if not callable(controller):
-            raise ValueError("controller must be a callable returning a TransferFunction")
         self.P = P
         self.controller = controller
-        positive("t_final", t_final)
-        integer("n_gains", n_gains, minimum=10)
-        g_lo, g_hi = _log_range("gain_range", gain_range)
-        w_lo, w_hi = _log_range("omega", omega)
+        (g_lo, g_hi), (w_lo, w_hi) = gain_range, omega
         self.t = np.linspace(0.0, t_final, 300)
         self.gains = np.logspace(np.log10(g_lo), np.log10(g_hi), n_gains)
         self.omega = np.logspace(np.log10(w_lo), np.log10(w_hi), 300)
