@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
@@ -37,7 +37,17 @@ from numpy.typing import ArrayLike
 
 from . import _validate as v
 from . import kelly
-from ._validate import Array, Instance, Integer, NonNegative, OneOf, Positive, Real, checked
+from ._validate import (
+    Array,
+    Compare,
+    Instance,
+    Integer,
+    NonNegative,
+    OneOf,
+    Positive,
+    Real,
+    checked,
+)
 from .graphs import check_laplacian
 from .notebook import axes_or_new
 from .pid import PID
@@ -208,16 +218,8 @@ def default_rho_grid(rho_ref: float) -> np.ndarray:
     return np.round(rho_ref * np.arange(0.1, 2.00001, 0.05), 10)
 
 
-def _checked_grid(rho_grid: ArrayLike, name: str = "rho_grid") -> np.ndarray:
-    """At least two radii > 0, strictly increasing, or ValueError naming ``name``."""
-    grid = v.finite_array(name, rho_grid, ndim=1)
-    if grid.size < 2:
-        raise ValueError(f"{name} must hold at least two radii, got {grid.size}")
-    if np.any(np.diff(grid) <= 0):
-        raise ValueError(f"{name} must be strictly increasing (sorted, no repeats)")
-    if grid[0] <= 0:
-        raise ValueError(f"{name} radii must be > 0, got {grid[0]!r}")
-    return grid
+#: the rule of a gain table's radii: at least two, > 0, strictly increasing
+RADII = Array(ndim=1, min_size=2, positive=True, increasing=True, note=" (sorted, no repeats)")
 
 
 class GainSchedule:
@@ -247,10 +249,12 @@ class GainSchedule:
 
     @checked(
         params=Instance(types=(kelly.KellyParams,)),
+        grid=RADII,
         omega=Real(),
         model=OneOf(choices=kelly.MODELS),
         fixed=Positive(optional=True),
         max_points=Integer(minimum=2),
+        relations=[Compare("omega", "!=", 0.0)],
     )
     def __init__(
         self,
@@ -261,13 +265,11 @@ class GainSchedule:
         fixed: float | None = None,
         max_points: int = 2000,
     ) -> None:
-        if omega == 0:
-            raise ValueError("omega must be nonzero (a circular orbit needs angular velocity)")
         self.params, self.model, self.omega, self.fixed = params, model, omega, fixed
         self.max_points = max_points
         self.held = False
         self.seen = np.array([np.inf, -np.inf])
-        self._build(_checked_grid(grid, "grid"))
+        self._build(grid)
 
     def _build(self, grid: np.ndarray) -> None:
         designs = [
@@ -506,21 +508,12 @@ class _Simulator:
         )
 
 
-def _choice(name: str, value: str, allowed: tuple[str, ...]) -> str:
-    if value not in allowed:
-        raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
-    return value
-
-
 def _shapes_and_relations(
     lap: ArrayLike,
     z_ref: ArrayLike,
     x0: ArrayLike,
     controller: PID,
-    omega_ref: float,
     dt: float,
-    disturbance: Disturbance | None,
-    command_limit: np.ndarray | None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The checks of :func:`simulate_formation` that relate two arguments."""
     lap_m = check_laplacian(lap)
@@ -529,14 +522,8 @@ def _shapes_and_relations(
     x = v.finite_array("x0", x0, shape=(n, 6))
     if np.any(x[:, 0] <= 0):
         raise ValueError("x0: every initial radius x0[:, 0] must be > 0")
-    if omega_ref == 0:
-        raise ValueError("omega_ref must be nonzero")
     if controller.Td > 0 and controller.tau > 0 and dt > controller.tau / 2:
         raise ValueError(f"dt must be <= tau/2 = {controller.tau / 2:g} s (filtered derivative)")
-    if disturbance is not None and not callable(disturbance):
-        raise ValueError(f"disturbance must be a callable d(t) or None, got {disturbance!r}")
-    if command_limit is not None and np.any(command_limit <= 0):
-        raise ValueError("command_limit must be two positive numbers")
     return lap_m, z, x
 
 
@@ -550,12 +537,14 @@ def _shapes_and_relations(
     t_final=Positive(),
     dt=Positive(),
     schedule=OneOf(choices=("reference", "fixed")),
-    rho_grid=Array(ndim=1, optional=True),
+    rho_grid=replace(RADII, optional=True),
     delay=NonNegative(),
+    disturbance=Instance(types=(Callable,), optional=True, hint="d(t) -> (2, N) forces"),
     output_every=Positive(),
     beta_ref0=Real(),
-    command_limit=Array(shape=(2,), optional=True),
+    command_limit=Array(shape=(2,), positive=True, optional=True),
     ramp_time=NonNegative(),
+    relations=[Compare("omega_ref", "!=", 0.0)],
 )
 def simulate_formation(
     params: kelly.KellyParams,
@@ -648,7 +637,7 @@ def simulate_formation(
         The nonlinear plant left its domain (a radius <= 0 or an overflow).
     """
     lim = None if command_limit is None else np.asarray(command_limit, dtype=float)
-    lap_m, z, x = _shapes_and_relations(lap, z_ref, x0, controller, omega_ref, dt, disturbance, lim)
+    lap_m, z, x = _shapes_and_relations(lap, z_ref, x0, controller, dt)
     o = _Options(
         params,
         lap_m,
@@ -665,7 +654,7 @@ def simulate_formation(
         lim,
         ramp_time,
     )
-    grid = default_rho_grid(rho_ref) if rho_grid is None else _checked_grid(rho_grid)
+    grid = default_rho_grid(rho_ref) if rho_grid is None else rho_grid
     if schedule == "fixed":
         table = GainSchedule(
             params, np.array([rho_ref, rho_ref + 1.0]), omega_ref, model, fixed=rho_ref

@@ -415,7 +415,7 @@ def test_default_rho_grid_is_the_course_grid_at_two_metres() -> None:
 
 @pytest.mark.parametrize(
     "grid, words",
-    [([1.0, 3.0, 2.0], "strictly increasing"), ([2.0], "at least two"), ([0.0, 1.0], "> 0"),
+    [([1.0, 3.0, 2.0], "strictly increasing"), ([2.0], "at least 2 value"), ([0.0, 1.0], "> 0"),
      ([1.0, 1.0, 2.0], "strictly increasing")],
 )  # fmt: skip
 def test_bad_rho_grid_is_named(grid: list[float], words: str) -> None:
