@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import nonnegative
+from ._validate import NonNegative, Text, checked
 
 __all__ = [
     "AnswerMismatch",
@@ -141,16 +141,11 @@ def _decode(raw: Any) -> Any:
     return raw
 
 
-def _label(name: str, value: Any) -> str:
-    """A non-empty string naming a key table or entry."""
-    if not isinstance(value, str) or not value.strip():
-        raise ValueError(
-            f"{name} must be a non-empty string (e.g. 'P22', 'K'), "
-            f"got {type(value).__name__} {value!r}"
-        )
-    return value
+_ENTRY = dict(problem=Text(example="'P22'"), name=Text(example="'K'"))  # a key entry
+_TOL = dict(rtol=NonNegative(), atol=NonNegative())
 
 
+@checked(**_ENTRY)
 def expected(problem: str, name: str) -> Any:
     """The key's value for ``[problem] name``.
 
@@ -171,8 +166,6 @@ def expected(problem: str, name: str) -> Any:
     KeyError
         If the key has no such entry.
     """
-    problem = _label("problem", problem)
-    name = _label("name", name)
     found, value = _entry(problem, name)
     if not found:
         raise KeyError(f"the answer key has no entry [{problem}] {name}")
@@ -226,6 +219,7 @@ def _compare(value: Any, key: Any, rtol: float, atol: float) -> tuple[bool, str]
     return ok, f"largest relative difference {rel:.2g}"
 
 
+@checked(**_TOL)
 def verify(problem: str, name: str, value: Any, rtol: float = 1e-3, atol: float = 0.0) -> None:
     """Compare ``value`` with the key entry ``[problem] name``; raise on mismatch.
 
@@ -248,8 +242,6 @@ def verify(problem: str, name: str, value: Any, rtol: float = 1e-3, atol: float 
     AnswerMismatch
         If the key has no such entry, or the value is off the key.
     """
-    rtol = nonnegative("rtol", rtol)
-    atol = nonnegative("atol", atol)
     found, key = _entry(problem, name)
     if not found:
         raise AnswerMismatch(
@@ -279,6 +271,7 @@ def _cells(z: complex, floor: float) -> tuple[int, int] | None:
     return m, a % _N_ANGLE
 
 
+@checked(**_ENTRY, atol=NonNegative())
 def quantised_hashes(problem: str, name: str, value: Any, atol: float = 0.0) -> dict[str, Any]:
     """The student-key entry of one plain-key value: no value, only salted hashes.
 
@@ -297,14 +290,11 @@ def quantised_hashes(problem: str, name: str, value: Any, atol: float = 0.0) -> 
     >>> "2.0" in str(e)
     False
     """
-    problem = _label("problem", problem)
-    name = _label("name", name)
     salt = f"course_lib/{problem}/{name}"
     if isinstance(value, bool | np.bool_):
         return {"kind": "bool", "hash": _digest(salt, "bool", bool(value))}
     if isinstance(value, str):
         return {"kind": "str", "hash": _digest(salt, "str", value)}
-    atol = nonnegative("atol", atol)
     try:
         arr = np.asarray(_decode(value), dtype=complex)
     except (TypeError, ValueError) as exc:
@@ -372,6 +362,13 @@ def _hashed_compare(
     return True, ""
 
 
+@checked(**_ENTRY, **_TOL)
+def _checked_entry(problem: str, name: str, rtol: float, atol: float) -> dict[str, Any] | None:
+    """The student-key entry ``[problem] name`` (None if absent), after the checks of the
+    arguments :func:`require` and :func:`check` share."""
+    return _student_entry(problem, name)
+
+
 def _student_entry(problem: str, name: str) -> dict[str, Any] | None:
     table = load_student_key().get(problem)
     if not isinstance(table, dict):
@@ -390,11 +387,7 @@ def require(problem: str, name: str, value: Any, rtol: float = 1e-2, atol: float
     AnswerMismatch
         If the student key has no such entry, or the value does not match.
     """
-    problem = _label("problem", problem)
-    name = _label("name", name)
-    rtol = nonnegative("rtol", rtol)
-    atol = nonnegative("atol", atol)
-    entry = _student_entry(problem, name)
+    entry = _checked_entry(problem, name, rtol, atol)
     if entry is None:
         raise AnswerMismatch(f"the student key has no entry [{problem}] {name}")
     ok, why = _hashed_compare(problem, name, value, entry, rtol, atol)
@@ -433,11 +426,7 @@ def check(problem: str, name: str, value: Any, rtol: float = 1e-2, atol: float =
     False
     """
     try:
-        problem = _label("problem", problem)
-        name = _label("name", name)
-        rtol = nonnegative("rtol", rtol)
-        atol = nonnegative("atol", atol)
-        entry = _student_entry(problem, name)
+        entry = _checked_entry(problem, name, rtol, atol)
     except Exception as exc:  # a broken key file must not break a student's notebook
         print(f"Could not read the answer key: {exc}")
         return False
