@@ -16,9 +16,17 @@ from __future__ import annotations
 import hashlib
 import random
 import re
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.axes import Axes
+from numpy.typing import ArrayLike
+
+from ._validate import Array, Compare, Integer, Real, Text, checked
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["setup", "SEED", "handout_slider", "slider_frames", "offline_jshtml"]
 
@@ -81,7 +89,22 @@ def setup(seed: int = SEED) -> np.random.Generator:
 _SLIDERS: list[dict] = []
 
 
-def handout_slider(draw, name: str, values, value: float, *, label: str | None = None) -> None:
+# ``draw`` is the caller's code: it stays undeclared so that the course_lib calls it makes
+# keep their own checks (a fully declared function switches off the checks of inner calls).
+@checked(
+    name=Text(),
+    values=Array(ndim=1, min_size=2, increasing=True),
+    value=Real(),
+    label=Text(optional=True),
+)
+def handout_slider(
+    draw: Callable[[float], Figure],
+    name: str,
+    values: ArrayLike,
+    value: float,
+    *,
+    label: str | None = None,
+) -> None:
     """Show ``draw(value)`` and record a kernel-free slider over ``values`` for the handout.
 
     Parameters
@@ -118,20 +141,11 @@ def handout_slider(draw, name: str, values, value: float, *, label: str | None =
     """
     if not callable(draw):
         raise TypeError(f"draw must be a callable v -> Figure, got {type(draw).__name__}")
-    if not isinstance(name, str) or not name.strip():
-        raise ValueError(f"name must be a non-empty string, got {name!r}")
-    grid = np.asarray(values, dtype=float)
-    if grid.ndim != 1 or not 2 <= grid.size <= 60 or not np.all(np.isfinite(grid)):
-        raise ValueError(f"values must be 2 to 60 finite numbers, got shape {grid.shape}")
-    if np.any(np.diff(grid) <= 0):
-        raise ValueError("values must be strictly increasing")
-    v = float(value)
-    if not np.isfinite(v):
-        raise ValueError(f"value must be finite, got {value!r}")
+    grid, v = values, value
+    if grid.size > 60:
+        raise ValueError(f"values must be 2 to 60 positions, got {grid.size}")
     import matplotlib.pyplot as plt
 
-    if label is not None and not isinstance(label, str):
-        raise TypeError(f"label must be a string or None, got {type(label).__name__}")
     fig = draw(v)
     if not hasattr(fig, "savefig"):
         raise TypeError(f"draw(v) must return a matplotlib Figure, got {type(fig).__name__}")
@@ -150,6 +164,7 @@ def handout_slider(draw, name: str, values, value: float, *, label: str | None =
     _SLIDERS.append({"draw": draw, "name": name, "values": grid, "value": v, "label": label})
 
 
+@checked(dpi=Integer(minimum=20), relations=[Compare("dpi", "<=", 300)])
 def slider_frames(dpi: int = 72) -> list[dict]:
     """Render every recorded slider: a list, in call order, of ``{"name", "label",
     "values", "value", "frames"}`` with each frame a base64 PNG (for ``tools.handouts``).
@@ -172,8 +187,6 @@ def slider_frames(dpi: int = 72) -> list[dict]:
 
     import matplotlib.pyplot as plt
 
-    if isinstance(dpi, bool) or not isinstance(dpi, int) or not 20 <= dpi <= 300:
-        raise ValueError(f"dpi must be an integer in [20, 300], got {dpi!r}")
     out = []
     for s in _SLIDERS:
         frames = []
