@@ -383,7 +383,7 @@ class Instance(Rule):
     """An instance of one of ``types`` (abstract types such as ``Callable`` and
     ``Mapping`` too); ``hint`` says where to get one (``"from cable_properties"``)."""
 
-    types: tuple[type, ...] = ()
+    types: tuple[Any, ...] = ()  # classes, or abstract types such as Callable
     hint: str = ""
 
     def check(self, name: str, value: Any) -> Any:

@@ -37,17 +37,6 @@ from numpy.typing import ArrayLike
 
 from . import _validate as v
 from . import kelly
-from ._validate import (
-    Array,
-    Compare,
-    Instance,
-    Integer,
-    NonNegative,
-    OneOf,
-    Positive,
-    Real,
-    checked,
-)
 from .graphs import check_laplacian
 from .notebook import axes_or_new
 from .pid import PID
@@ -133,13 +122,13 @@ class FormationSim:
         return ax
 
 
-@checked(
-    rng=Instance(types=(np.random.Generator,)),
-    n=Integer(minimum=1),
-    t_final=Positive(),
-    sigma=NonNegative(),
-    corr_time=Positive(),
-    dt=Positive(),
+@v.checked(
+    rng=v.Instance(types=(np.random.Generator,)),
+    n=v.Integer(minimum=1),
+    t_final=v.Positive(),
+    sigma=v.NonNegative(),
+    corr_time=v.Positive(),
+    dt=v.Positive(),
 )
 def gust_disturbance(
     rng: np.random.Generator,
@@ -219,7 +208,7 @@ def default_rho_grid(rho_ref: float) -> np.ndarray:
 
 
 #: the rule of a gain table's radii: at least two, > 0, strictly increasing
-RADII = Array(ndim=1, min_size=2, positive=True, increasing=True, note=" (sorted, no repeats)")
+RADII = v.Array(ndim=1, min_size=2, positive=True, increasing=True, note=" (sorted, no repeats)")
 
 
 class GainSchedule:
@@ -247,14 +236,14 @@ class GainSchedule:
         with a RuntimeWarning.
     """
 
-    @checked(
-        params=Instance(types=(kelly.KellyParams,)),
+    @v.checked(
+        params=v.Instance(types=(kelly.KellyParams,)),
         grid=RADII,
-        omega=Real(),
-        model=OneOf(choices=kelly.MODELS),
-        fixed=Positive(optional=True),
-        max_points=Integer(minimum=2),
-        relations=[Compare("omega", "!=", 0.0)],
+        omega=v.Real(),
+        model=v.OneOf(choices=kelly.MODELS),
+        fixed=v.Positive(optional=True),
+        max_points=v.Integer(minimum=2),
+        relations=[v.Compare("omega", "!=", 0.0)],
     )
     def __init__(
         self,
@@ -527,24 +516,24 @@ def _shapes_and_relations(
     return lap_m, z, x
 
 
-@checked(
-    params=Instance(types=(kelly.KellyParams,)),
-    controller=Instance(types=(PID,)),
-    plant=OneOf(choices=("lpv", "nonlinear")),
-    model=OneOf(choices=kelly.MODELS),
-    rho_ref=Positive(),
-    omega_ref=Real(),
-    t_final=Positive(),
-    dt=Positive(),
-    schedule=OneOf(choices=("reference", "fixed")),
+@v.checked(
+    params=v.Instance(types=(kelly.KellyParams,)),
+    controller=v.Instance(types=(PID,)),
+    plant=v.OneOf(choices=("lpv", "nonlinear")),
+    model=v.OneOf(choices=kelly.MODELS),
+    rho_ref=v.Positive(),
+    omega_ref=v.Real(),
+    t_final=v.Positive(),
+    dt=v.Positive(),
+    schedule=v.OneOf(choices=("reference", "fixed")),
     rho_grid=replace(RADII, optional=True),
-    delay=NonNegative(),
-    disturbance=Instance(types=(Callable,), optional=True, hint="d(t) -> (2, N) forces"),
-    output_every=Positive(),
-    beta_ref0=Real(),
-    command_limit=Array(shape=(2,), positive=True, optional=True),
-    ramp_time=NonNegative(),
-    relations=[Compare("omega_ref", "!=", 0.0)],
+    delay=v.NonNegative(),
+    disturbance=v.Instance(types=(Callable,), optional=True, hint="d(t) -> (2, N) forces"),
+    output_every=v.Positive(),
+    beta_ref0=v.Real(),
+    command_limit=v.Array(shape=(2,), positive=True, optional=True),
+    ramp_time=v.NonNegative(),
+    relations=[v.Compare("omega_ref", "!=", 0.0)],
 )
 def simulate_formation(
     params: kelly.KellyParams,
@@ -654,7 +643,7 @@ def simulate_formation(
         lim,
         ramp_time,
     )
-    grid = default_rho_grid(rho_ref) if rho_grid is None else rho_grid
+    grid = default_rho_grid(rho_ref) if rho_grid is None else np.asarray(rho_grid)
     if schedule == "fixed":
         table = GainSchedule(
             params, np.array([rho_ref, rho_ref + 1.0]), omega_ref, model, fixed=rho_ref

@@ -141,7 +141,7 @@ def handout_slider(
     """
     if not callable(draw):
         raise TypeError(f"draw must be a callable v -> Figure, got {type(draw).__name__}")
-    grid, v = values, value
+    grid, v = np.asarray(values, dtype=float), value
     if grid.size > 60:
         raise ValueError(f"values must be 2 to 60 positions, got {grid.size}")
     import matplotlib.pyplot as plt

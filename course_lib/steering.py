@@ -27,6 +27,7 @@ import math
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import control as ct
 import numpy as np
@@ -34,20 +35,7 @@ from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from ._validate import (
-    LTI,
-    Array,
-    Instance,
-    Integer,
-    NonNegative,
-    OneOf,
-    Positive,
-    Real,
-    checked,
-    finite_array,
-    finite_scalar,
-    positive,
-)
+from . import _validate as v
 
 __all__ = [
     "sway_yaw_matrices",
@@ -74,44 +62,34 @@ SWAY_YAW_KEYS = (
 )  # fmt: skip
 
 
-def _coefficients(
-    coefficients: Mapping[str, float] | None, given: dict[str, float | None]
-) -> dict[str, float]:
-    """The 13 coefficients from a mapping and/or keywords, each checked once."""
-    merged = dict(coefficients or {})
-    for key, val in given.items():
-        if val is not None:
-            if key in merged:
-                raise ValueError(f"{key} is given twice (in coefficients and as a keyword)")
-            merged[key] = val
-    unknown = set(merged) - set(SWAY_YAW_KEYS)
-    if unknown:
-        raise ValueError(f"coefficients has unknown keys {sorted(unknown)}")
-    missing = [k for k in SWAY_YAW_KEYS if k not in merged]
-    if missing:
-        raise ValueError(f"coefficients is missing {missing}")
-    out = {k: finite_scalar(k, merged[k]) for k in SWAY_YAW_KEYS}
-    for k in ("m", "Iz"):
-        positive(k, out[k])
-    return out
+#: the rule of the 13 coefficients, however they are given (checked once, merged)
+SWAY_YAW_COEFFICIENTS = v.Coefficients(keys=SWAY_YAW_KEYS, positive=("m", "Iz"), extra=False)
 
 
+def _merged(values: tuple[Any, ...], named: dict[str, Any]) -> dict[str, Any]:
+    """One mapping of the coefficients from the positional values (one mapping, or numbers
+    in the order of SWAY_YAW_KEYS) and the keywords (``m=`` may hold the mapping; a None
+    keyword is unset); a coefficient given twice is an error."""
+    if values and isinstance(values[0], Mapping):
+        merged, values = dict(values[0]), values[1:]
+    else:
+        merged = dict(named.pop("m")) if isinstance(named.get("m"), Mapping) else {}
+    if len(values) > len(SWAY_YAW_KEYS):
+        raise TypeError(f"coefficients: at most {len(SWAY_YAW_KEYS)} positional values")
+    for key, val in [*zip(SWAY_YAW_KEYS, values, strict=False), *named.items()]:
+        if val is None:
+            continue  # an unset keyword
+        if key in merged:
+            raise ValueError(f"{key} is given twice (in coefficients and as a keyword)")
+        merged[key] = val
+    return merged
+
+
+@v.checked(convention=v.OneOf(choices=("course", "fossen")))
 def sway_yaw_matrices(
-    m: float | Mapping[str, float] | None = None,
-    Iz: float | None = None,
-    xG: float | None = None,
-    Yvdot: float | None = None,
-    Yrdot: float | None = None,
-    Yv: float | None = None,
-    Yr: float | None = None,
-    Ydelta: float | None = None,
-    Nvdot: float | None = None,
-    Nrdot: float | None = None,
-    Nv: float | None = None,
-    Nr: float | None = None,
-    Ndelta: float | None = None,
-    *,
+    *values: float | Mapping[str, float],
     convention: str = "course",
+    **named: float | Mapping[str, float] | None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Linear nondimensional sway/yaw model ``x' = A x + B delta`` with ``x = [v', r']``.
 
@@ -125,19 +103,21 @@ def sway_yaw_matrices(
     hold the rigid-body terms (they are the course's ``Yr - m`` and ``Nr - m xG``) and the
     rudder angle has the opposite sign, so ``Ydelta`` and ``Ndelta`` change sign.
 
+    The 13 coefficients (:data:`SWAY_YAW_KEYS`) are given by name, in that order
+    positionally, or as one mapping (positional or ``m=``), which keywords may complete.
+
     Parameters
     ----------
-    m : float or mapping
-        Nondimensional mass (> 0); or a mapping holding all 13 coefficients by name
-        (the other keywords then stay unset).
-    Iz : float
-        Nondimensional yaw moment of inertia (> 0).
-    xG : float
-        Longitudinal position of the centre of mass (nondimensional, + forward).
-    Yvdot, Yrdot, Yv, Yr, Ydelta, Nvdot, Nrdot, Nv, Nr, Ndelta : float
-        Hydrodynamic derivatives (nondimensional).
+    *values : float or mapping
+        The coefficients ``m, Iz, xG, Yvdot, Yrdot, Yv, Yr, Ydelta, Nvdot, Nrdot, Nv, Nr,
+        Ndelta`` in this order, or one mapping holding them by name.
     convention : {"course", "fossen"}
         How ``Yr``, ``Nr`` and the rudder sign are defined (see above).
+    **named : float
+        The coefficients by name: ``m`` (nondimensional mass, > 0; or the mapping),
+        ``Iz`` (yaw moment of inertia, > 0), ``xG`` (centre of mass, + forward) and the
+        hydrodynamic derivatives ``Yvdot, Yrdot, Yv, Yr, Ydelta, Nvdot, Nrdot, Nv, Nr,
+        Ndelta`` (all nondimensional).
 
     Returns
     -------
@@ -157,13 +137,7 @@ def sway_yaw_matrices(
     >>> bool(np.allclose(sway_yaw_matrices(mss, convention="fossen")[0], A))
     True
     """
-    OneOf(choices=("course", "fossen"))("convention", convention)
-    mapping = m if isinstance(m, Mapping) else None
-    m_val: float | None = None if isinstance(m, Mapping) else m
-    given: dict[str, float | None] = dict(m=m_val, Iz=Iz, xG=xG, Yvdot=Yvdot,
-                 Yrdot=Yrdot, Yv=Yv, Yr=Yr, Ydelta=Ydelta, Nvdot=Nvdot, Nrdot=Nrdot,
-                 Nv=Nv, Nr=Nr, Ndelta=Ndelta)  # fmt: skip
-    c = _coefficients(mapping, given)
+    c = SWAY_YAW_COEFFICIENTS("coefficients", _merged(values, named))
     mass, mx = c["m"], c["m"] * c["xG"]
     M = np.array([[mass - c["Yvdot"], mx - c["Yrdot"]], [mx - c["Nvdot"], c["Iz"] - c["Nrdot"]]])
     # The rigid-body plus added mass matrix must be positive definite (added mass of a
@@ -200,10 +174,14 @@ class RateFactors:
         return ct.tf([self.K, self.K * self.z1], den)
 
 
-_TWO_STATE = dict(A=Array(shape=(2, 2)), B=Array(), C=Array(optional=True))
+_TWO_STATE = dict(
+    A=v.Array(shape=(2, 2)),
+    B=v.Array(shape=(2, 1), vector="column"),  # (2,) or (2, 1)
+    C=v.Array(shape=(1, 2), vector="row", optional=True),  # (2,) or (1, 2)
+)
 
 
-@checked(**_TWO_STATE)
+@v.checked(**_TWO_STATE)
 def rate_transfer_factors(A: ArrayLike, B: ArrayLike, C: ArrayLike | None = None) -> RateFactors:
     """Factor the yaw-rate transfer function of a 2-state model as ``K (s+z1)/((s+p1)(s+p2))``.
 
@@ -224,11 +202,7 @@ def rate_transfer_factors(A: ArrayLike, B: ArrayLike, C: ArrayLike | None = None
     """
     A = np.asarray(A)
     B = np.asarray(B).reshape(-1)
-    if B.shape != (2,):
-        raise ValueError(f"B must have 2 entries, got shape {B.shape}")
     C = np.array([0.0, 1.0]) if C is None else np.asarray(C).reshape(-1)
-    if C.shape != (2,):
-        raise ValueError(f"C must have 2 entries, got shape {C.shape}")
     (a11, a12), (a21, a22) = A
     # C adj(sI - A) B = s (C.B) + (c1 (-a22 b1 + a12 b2) + c2 (a21 b1 - a11 b2))
     num1 = C @ B
@@ -245,7 +219,7 @@ def rate_transfer_factors(A: ArrayLike, B: ArrayLike, C: ArrayLike | None = None
                        p2=complex(poles[1]))  # fmt: skip
 
 
-@checked(**_TWO_STATE)
+@v.checked(**_TWO_STATE)
 def heading_transfer_function(
     A: ArrayLike, B: ArrayLike, C: ArrayLike | None = None
 ) -> ct.TransferFunction:
@@ -263,10 +237,10 @@ def heading_transfer_function(
     return rate_transfer_factors(A, B, C).tf() / ct.tf("s")
 
 
-_PID = dict(kp=Real(), tau_d=NonNegative(), tau_i=Positive(allow_inf=True))
+_PID = dict(kp=v.Real(), tau_d=v.NonNegative(), tau_i=v.Positive(allow_inf=True))
 
 
-@checked(**_PID, tau_f=NonNegative())
+@v.checked(**_PID, tau_f=v.NonNegative())
 def pid_controller(
     kp: float, tau_d: float, tau_i: float, tau_f: float = 0.0
 ) -> ct.TransferFunction:
@@ -297,7 +271,7 @@ def pid_controller(
     return shape if kp > 0 else (-shape if kp < 0 else 0.0 * shape)
 
 
-@checked(poles=Array(ndim=1, complex=True), n=Integer(minimum=1))
+@v.checked(poles=v.Array(ndim=1, complex=True), n=v.Integer(minimum=1))
 def slow_poles(poles: ArrayLike, n: int = 3) -> np.ndarray:
     """The ``n`` poles of smallest magnitude, sorted by magnitude then imaginary part.
 
@@ -318,17 +292,15 @@ def slow_poles(poles: ArrayLike, n: int = 3) -> np.ndarray:
     return p[order[:n]]
 
 
-_SECTOR = dict(
-    wn_min=Positive(), wn_max=Positive(), zeta_min=Real(low=-1.0, high=1.0)
+_SECTOR: dict[str, v.Rule | list[v.Compare]] = dict(
+    wn_min=v.Positive(),
+    wn_max=v.Positive(),
+    zeta_min=v.Real(low=-1.0, high=1.0),
+    relations=[v.Compare("wn_max", ">", "wn_min")],
 )  # the sector: wn_min <= |p| <= wn_max, zeta >= zeta_min
 
 
-def _check_sector(wn_min: float, wn_max: float) -> None:
-    if wn_max <= wn_min:
-        raise ValueError(f"wn_max must be > wn_min, got {wn_max} <= {wn_min}")
-
-
-@checked(poles=Array(ndim=1, complex=True), **_SECTOR)
+@v.checked(poles=v.Array(ndim=1, complex=True), **_SECTOR)
 def sector_check(
     poles: ArrayLike, wn_min: float, wn_max: float, zeta_min: float
 ) -> tuple[bool, np.ndarray, np.ndarray]:
@@ -348,7 +320,6 @@ def sector_check(
     wn, zeta : ndarray
         ``wn = |p|`` and ``zeta = -Re(p)/|p|``.
     """
-    _check_sector(wn_min, wn_max)
     p = np.asarray(poles, dtype=complex)
     wn = np.abs(p)
     zeta = -p.real / np.where(wn > 0, wn, 1.0)
@@ -389,13 +360,13 @@ def _n_closed(poly: tuple[np.ndarray, np.ndarray], kp: float, n_slow: int) -> No
         raise ValueError(f"n_slow must be <= the number of closed-loop poles ({n}), got {n_slow}")
 
 
-_SECTOR_ARGS = dict(
-    P=LTI(to="tf", siso=True), tau_d=_PID["tau_d"], tau_i=_PID["tau_i"], **_SECTOR,
-    n_slow=Integer(minimum=1),
+_SECTOR_ARGS: dict[str, v.Rule | list[v.Compare]] = dict(
+    P=v.LTI(to="tf", siso=True), tau_d=_PID["tau_d"], tau_i=_PID["tau_i"], **_SECTOR,
+    n_slow=v.Integer(minimum=1),
 )  # fmt: skip
 
 
-@checked(**_SECTOR_ARGS, kp=Real())
+@v.checked(**_SECTOR_ARGS, kp=v.Real())
 def sector_excess(
     P: ct.TransferFunction | ct.StateSpace,
     tau_d: float,
@@ -429,7 +400,6 @@ def sector_excess(
     -------
     float
     """
-    _check_sector(wn_min, wn_max)
     poly = _pid_loop_polynomials(P, tau_d, tau_i)
     _n_closed(poly, kp, n_slow)
     return _excess(poly, kp, (wn_min, wn_max, zeta_min), n_slow)
@@ -462,7 +432,7 @@ class GainInterval(tuple[float, float]):
         return self[1]
 
 
-@checked(**_SECTOR_ARGS, kp_max=Positive(), n_grid=Integer(minimum=10))
+@v.checked(**_SECTOR_ARGS, kp_max=v.Positive(), n_grid=v.Integer(minimum=10))
 def sector_gain_interval(
     P: ct.TransferFunction | ct.StateSpace,
     tau_d: float,
@@ -503,7 +473,6 @@ def sector_gain_interval(
         If no gain in the range meets the sector, or if it is met on disjoint pieces
         (then the answer is not one interval).
     """
-    _check_sector(wn_min, wn_max)
     poly = _pid_loop_polynomials(P, tau_d, tau_i)
     _n_closed(poly, kp_max, n_slow)
     sector = (wn_min, wn_max, zeta_min)
@@ -534,7 +503,7 @@ def sector_gain_interval(
     return out
 
 
-@checked(P=LTI(to="tf", siso=True), wc=Positive())
+@v.checked(P=v.LTI(to="tf", siso=True), wc=v.Positive())
 def loopshaping_controller(
     P: ct.TransferFunction | ct.StateSpace, wc: float
 ) -> ct.TransferFunction:
@@ -586,7 +555,7 @@ class PIDGains:
         return value
 
 
-@checked(**_PID, L=Positive(), U=Positive())
+@v.checked(**_PID, L=v.Positive(), U=v.Positive())
 def dimensional_pid_gains(kp: float, tau_d: float, tau_i: float, L: float, U: float) -> PIDGains:
     """P, I and D gains on the real time scale for a PID designed in nondimensional time.
 
@@ -609,6 +578,7 @@ def dimensional_pid_gains(kp: float, tau_d: float, tau_i: float, L: float, U: fl
     return PIDGains(Kp=kp, Ki=kp / (tau_i * T), Kd=kp * tau_d * T, time_scale=T)
 
 
+@v.checked(K=v.Positive(), n1=v.Real(), n3=v.Positive(), T=v.Positive())
 @dataclass(frozen=True)
 class SpiralCurve:
     """Steady turning of the nonlinear Nomoto model ``T r' + n1 r + n3 r^3 = K delta``.
@@ -624,19 +594,15 @@ class SpiralCurve:
     n3: float
     T: float = 1.0
 
-    def __post_init__(self) -> None:
-        positive("K", self.K)
-        finite_scalar("n1", self.n1)
-        positive("n3", self.n3)
-        positive("T", self.T)
-
     @property
     def stable(self) -> bool:
         return self.n1 > 0
 
+    @v.checked(r=v.Array())
     def rudder(self, r: ArrayLike) -> np.ndarray:
-        r = finite_array("r", r)
-        return (self.n1 * r + self.n3 * r**3) / self.K
+        """The steady rudder angle ``delta(r)`` of yaw rates ``r`` (any shape)."""
+        x = np.asarray(r)
+        return (self.n1 * x + self.n3 * x**3) / self.K
 
     @property
     def r_zero(self) -> float:
@@ -655,8 +621,8 @@ class SpiralCurve:
         return float(-(self.n1 * r + self.n3 * r**3) / self.K) if self.n1 < 0 else 0.0
 
 
-@checked(curve=Instance(types=(SpiralCurve,)), delta_max=Positive(),
-         n_steps=Integer(minimum=3), settle=Positive())  # fmt: skip
+@v.checked(curve=v.Instance(types=(SpiralCurve,)), delta_max=v.Positive(),
+         n_steps=v.Integer(minimum=3), settle=v.Positive())  # fmt: skip
 def spiral_test_simulation(
     curve: SpiralCurve, delta_max: float, n_steps: int = 41, settle: float = 60.0
 ) -> tuple[np.ndarray, np.ndarray]:

@@ -22,9 +22,9 @@ def test_sway_yaw_matrices_reduces_to_identity_mass_case():
 
 def test_sway_yaw_matrices_bad_input():
     coef = values(load_data("container_ship")["coefficients"])
-    with pytest.raises(ValueError, match="m must be > 0"):
+    with pytest.raises(ValueError, match=r"coefficients\['m'\] must be > 0"):
         steering.sway_yaw_matrices(**{**coef, "m": -0.1})
-    with pytest.raises(ValueError, match="Nv must be finite"):
+    with pytest.raises(ValueError, match=r"coefficients\['Nv'\] must be finite"):
         steering.sway_yaw_matrices(**{**coef, "Nv": np.nan})
     with pytest.raises(ValueError, match="positive definite"):
         steering.sway_yaw_matrices(**{**coef, "Yvdot": 0.1})
@@ -50,7 +50,7 @@ def test_rate_factors_other_output():
 def test_rate_factors_bad_input():
     with pytest.raises(ValueError, match="A must have shape"):
         steering.rate_transfer_factors(np.eye(3), B)
-    with pytest.raises(ValueError, match="B must have 2 entries"):
+    with pytest.raises(ValueError, match=r"B must have shape \(2, 1\)"):
         steering.rate_transfer_factors(A, [1, 2, 3])
     with pytest.raises(ValueError, match="C B = 0"):
         steering.rate_transfer_factors(A, [1, 0])
@@ -235,3 +235,18 @@ def test_sector_excess_equals_feedback_poles():
 def test_dimensional_gains_accept_no_integral_action():
     g = steering.dimensional_pid_gains(1.5, 2.0, math.inf, 100.0, 5.0)
     assert g["Ki"] == 0.0 and g["Kd"] == pytest.approx(1.5 * 2.0 * 20.0)
+
+
+def test_sway_yaw_coefficients_given_once_in_any_form():
+    coef = values(load_data("container_ship")["coefficients"])
+    ordered = [coef[k] for k in steering.SWAY_YAW_KEYS]
+    A1, _ = steering.sway_yaw_matrices(*ordered)
+    A2, _ = steering.sway_yaw_matrices(*ordered[:12], Ndelta=coef["Ndelta"])
+    A3, _ = steering.sway_yaw_matrices(m=coef, convention="course")
+    assert np.array_equal(A1, A2) and np.array_equal(A1, A3)
+    with pytest.raises(ValueError, match=r"\bm is given twice"):
+        steering.sway_yaw_matrices(*ordered, m=1.0)
+    with pytest.raises(TypeError, match="at most 13 positional"):
+        steering.sway_yaw_matrices(*ordered, 1.0)
+    with pytest.raises(ValueError, match=r"coefficients has unknown keys \['Xu'\]"):
+        steering.sway_yaw_matrices(**coef, Xu=1.0)
