@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import Positive, Real, checked, finite_array, nonnegative, positive
+from ._validate import Array, NonNegative, Positive, Real, checked
 from .constants import GRAVITY
 
 __all__ = [
@@ -64,13 +64,17 @@ class AttitudeEstimate:
     plausible: bool
 
 
+_READING = dict(f=Array(shape=(3,)), g=Positive())  # a reading f and the local gravity g
+
+
 def _reading(f: ArrayLike) -> np.ndarray:
-    arr = finite_array("f", f, shape=(3,))
+    arr = np.asarray(f, dtype=float)
     if not np.any(arr):
         raise ValueError("f must not be the zero vector (free fall gives no attitude)")
     return arr
 
 
+@checked(**_READING, tolerance=NonNegative())
 def gravity_magnitude_check(
     f: ArrayLike, g: float = STANDARD_GRAVITY, tolerance: float = 0.01
 ) -> tuple[float, float, bool]:
@@ -94,13 +98,12 @@ def gravity_magnitude_check(
     magnitude, relative_error, plausible : float, float, bool
     """
     arr = _reading(f)
-    g_ = positive("g", g)
-    tol = nonnegative("tolerance", tolerance)
     mag = float(np.linalg.norm(arr))
-    rel = (mag - g_) / g_
-    return mag, float(rel), bool(abs(rel) <= tol)
+    rel = (mag - g) / g
+    return mag, float(rel), bool(abs(rel) <= tolerance)
 
 
+@checked(**_READING, tolerance=NonNegative())
 def roll_pitch_from_gravity(
     f: ArrayLike, g: float = STANDARD_GRAVITY, tolerance: float = 0.01
 ) -> AttitudeEstimate:
@@ -131,6 +134,7 @@ def roll_pitch_from_gravity(
     return AttitudeEstimate(roll=roll, pitch=pitch, magnitude=mag, relative_error=rel, plausible=ok)
 
 
+@checked(**_READING)
 def small_angle_roll_pitch(f: ArrayLike, g: float = STANDARD_GRAVITY) -> tuple[float, float]:
     """Small-angle estimates ``roll ~ f_y / g``, ``pitch ~ f_x / g`` (rad).
 
@@ -150,8 +154,7 @@ def small_angle_roll_pitch(f: ArrayLike, g: float = STANDARD_GRAVITY) -> tuple[f
         rad.
     """
     arr = _reading(f)
-    g_ = positive("g", g)
-    return float(arr[1] / g_), float(arr[0] / g_)
+    return float(arr[1] / g), float(arr[0] / g)
 
 
 @checked(roll=Real(), pitch=Real(), g=Positive())
@@ -173,7 +176,5 @@ def specific_force_at_rest(roll: float, pitch: float, g: float = STANDARD_GRAVIT
     (3,) ndarray
         m/s^2.
     """
-    phi = roll
-    theta = pitch
-    g_ = g
-    return g_ * np.array([np.sin(theta), np.cos(theta) * np.sin(phi), np.cos(theta) * np.cos(phi)])
+    phi, theta = roll, pitch
+    return g * np.array([np.sin(theta), np.cos(theta) * np.sin(phi), np.cos(theta) * np.cos(phi)])
