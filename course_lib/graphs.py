@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import _validate as v
-from ._validate import Array, Integer, Positive, Real, checked
+from ._validate import Array, Boolean, Integer, OneOf, Positive, Real, checked
 
 __all__ = [
     "laplacian",
@@ -69,17 +69,20 @@ def _adjacency_from(graph: ArrayLike | nx.Graph) -> np.ndarray:
     return adj
 
 
-def _has_spanning_tree(adj: np.ndarray) -> bool:
+def _require_spanning_tree(adj: np.ndarray, name: str) -> None:
     """Information flows j -> i along adj[i, j] != 0; a spanning tree exists iff the
-    condensation of that flow graph has exactly one source."""
+    condensation of that flow graph has exactly one source. ValueError naming ``name``
+    if there is none (the formation cannot be reached)."""
     g = nx.DiGraph()
     g.add_nodes_from(range(adj.shape[0]))
     ii, jj = np.nonzero(adj)
     g.add_edges_from(zip(jj.tolist(), ii.tolist(), strict=True))
     cond = nx.condensation(g)
-    return sum(1 for c in cond.nodes if cond.in_degree(c) == 0) == 1
+    if sum(1 for c in cond.nodes if cond.in_degree(c) == 0) != 1:
+        raise ValueError(f"{name}: the sensing graph is disconnected (it has no spanning tree)")
 
 
+@checked(normalise=Boolean())
 def laplacian(graph: ArrayLike | nx.Graph, *, normalise: bool = True) -> np.ndarray:
     """Interconnection (Laplacian) matrix of a sensing graph, row-normalised by default.
 
@@ -106,8 +109,6 @@ def laplacian(graph: ArrayLike | nx.Graph, *, normalise: bool = True) -> np.ndar
         without a spanning tree (the formation cannot be reached). A single leader that
         senses nobody is allowed (its row is zero).
     """
-    if not isinstance(normalise, bool | np.bool_):
-        raise ValueError(f"normalise must be True or False, got {normalise!r}")
     adj = _adjacency_from(graph)
     n = adj.shape[0]
     if n < 2:
@@ -116,8 +117,7 @@ def laplacian(graph: ArrayLike | nx.Graph, *, normalise: bool = True) -> np.ndar
         raise ValueError("adjacency must have nonnegative weights")
     if np.any(np.diag(adj) != 0):
         raise ValueError("adjacency must have a zero diagonal (a vehicle does not sense itself)")
-    if not _has_spanning_tree(adj):
-        raise ValueError("adjacency: the sensing graph is disconnected (it has no spanning tree)")
+    _require_spanning_tree(adj, "adjacency")
     deg = adj.sum(axis=1)
     if not normalise:
         return np.diag(deg) - adj
@@ -156,8 +156,7 @@ def check_laplacian(lap: ArrayLike, tol: float = 1e-9) -> np.ndarray:
     off = lap - np.diag(np.diag(lap))
     if np.any(off > tol * scale):
         raise ValueError("L must be a Laplacian: off-diagonal entries must be <= 0")
-    if not _has_spanning_tree(-off):
-        raise ValueError("L: the graph is disconnected (no spanning tree)")
+    _require_spanning_tree(-off, "L")
     return lap
 
 
@@ -217,7 +216,7 @@ def interconnection(lap: ArrayLike, k: int = 2) -> np.ndarray:
     return np.kron(lap, np.eye(k))
 
 
-@checked(eig=Array(ndim=1, complex=True), tol=Positive())
+@checked(eig=Array(ndim=1, complex=True), tol=Positive(), include_zero=Boolean())
 def distinct_eigenvalues(
     eig: ArrayLike, tol: float = 1e-8, *, include_zero: bool = True
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -239,8 +238,6 @@ def distinct_eigenvalues(
     values : array, sorted by real then imaginary part
     counts : int array
     """
-    if not isinstance(include_zero, bool | np.bool_):
-        raise ValueError(f"include_zero must be True or False, got {include_zero!r}")
     e = np.asarray(eig, dtype=complex)
     e = e[np.lexsort((np.round(e.imag / tol), np.round(e.real / tol)))]
     vals: list[complex] = []
@@ -278,7 +275,7 @@ def formation_offsets(lap: ArrayLike, y_target: ArrayLike) -> np.ndarray:
     return lap @ y
 
 
-@checked(n=Integer(minimum=2), radius=Positive(), beta0=Real())
+@checked(n=Integer(minimum=2), radius=Positive(), beta0=Real(), direction=OneOf(choices=(-1, 1)))
 def hexagon_target(n: int, radius: float, beta0: float = 0.0, direction: int = -1) -> np.ndarray:
     """Targets ``[r_i, beta_i]`` of n vehicles equally spaced on a circle.
 
@@ -300,8 +297,6 @@ def hexagon_target(n: int, radius: float, beta0: float = 0.0, direction: int = -
     -------
     (n, 2) array
     """
-    if direction not in (-1, 1):
-        raise ValueError(f"direction must be -1 or +1, got {direction!r}")
     i = np.arange(1, n + 1)
     return np.column_stack([np.full(n, radius), beta0 + direction * 2 * np.pi * i / n])
 
