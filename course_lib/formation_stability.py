@@ -58,6 +58,7 @@ __all__ = [
 
 Matrices: TypeAlias = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 LOOP = LTI(to="ss", square=True, tuple4=True)  # the rule of every ``loop`` parameter
+GAINS = Array(ndim=1, complex=True)  # the rule of every ``lams`` parameter (1-D gains)
 
 
 class ScalarGain(Gain):
@@ -190,7 +191,7 @@ def _gains(lams: np.ndarray) -> np.ndarray:
     return lams_arr
 
 
-@checked(loop=LOOP, lams=Array(complex=True))
+@checked(loop=LOOP, lams=GAINS)
 def verdicts(loop: StateSpaceLike, lams: ArrayLike, **nyquist_kwargs: Any) -> list[Verdict]:
     """Per-eigenvalue stability of the formation: Nyquist count and closed-loop poles.
 
@@ -209,8 +210,6 @@ def verdicts(loop: StateSpaceLike, lams: ArrayLike, **nyquist_kwargs: Any) -> li
     list of Verdict, one per lambda.
     """
     lams_arr = _gains(np.asarray(lams))
-    if lams_arr.ndim != 1:
-        raise ValueError(f"lams must be a 1-D list of gains, got shape {lams_arr.shape}")
     results = det_nyquist_many(loop, lams_arr, **nyquist_kwargs)
     closed = np.atleast_3d(scaled_closed_loop(loop, lams_arr))
     out = []
@@ -345,7 +344,11 @@ def _crossings(mats: Matrices, lam: complex, sign: float, w: np.ndarray) -> list
     return out
 
 
-@checked(loop=LOOP, lam=ScalarGain(), w=Array(ndim=1, optional=True))
+@checked(
+    loop=LOOP,
+    lam=ScalarGain(),
+    w=Array(ndim=1, positive=True, increasing=True, optional=True),
+)
 def delay_margin(loop: StateSpaceLike, lam: complex, w: ArrayLike | None = None) -> float:
     """Largest sensing delay h for which the lambda loop ``det[I + lam e^{-sh} G(s)]`` stays stable.
 
@@ -378,8 +381,6 @@ def delay_margin(loop: StateSpaceLike, lam: complex, w: ArrayLike | None = None)
     if lam == 0:
         raise ValueError("lam must be nonzero")
     grid = None if w is None else np.asarray(w)
-    if grid is not None and (np.any(grid <= 0) or np.any(np.diff(grid) <= 0)):
-        raise ValueError("w must be increasing positive frequencies")
     if np.max(np.linalg.eigvals(scaled_closed_loop(mats, lam)).real) >= 0:
         return 0.0
     real = not any(np.iscomplexobj(m) for m in mats) and lam.imag == 0
@@ -447,7 +448,7 @@ def max_stable_gain(loop: StateSpaceLike, g_max: float | None = None, tol: float
     return float(lo)
 
 
-@checked(loop=LOOP, lams=Array(complex=True), chunk=Integer(minimum=1))
+@checked(loop=LOOP, lams=GAINS, chunk=Integer(minimum=1))
 def max_real_per_eigenvalue(
     loop: StateSpaceLike, lams: ArrayLike, chunk: int = 20000
 ) -> np.ndarray:
@@ -470,9 +471,7 @@ def max_real_per_eigenvalue(
     ndarray of float, one per lambda (< 0: that loop is stable).
     """
     mats = state_space_matrices(loop)
-    lams_arr = np.atleast_1d(np.asarray(lams))
-    if lams_arr.ndim != 1:
-        raise ValueError(f"lams must be a 1-D list of gains, got shape {lams_arr.shape}")
+    lams_arr = np.asarray(lams)
     out = np.empty(lams_arr.size)
     for start in range(0, lams_arr.size, chunk):
         lam = lams_arr[start : start + chunk]
