@@ -27,11 +27,13 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import _validate as v
+from ._validate import NonNegative, Positive, checked
 
 __all__ = ["PID"]
 
 
+@checked(Kp=Positive(), Ti=Positive(optional=True, allow_inf=True), Td=NonNegative(),
+         tau=NonNegative())  # fmt: skip
 @dataclass(frozen=True)
 class PID:
     """PID controller ``K(s) = Kp (1 + 1/(Ti s) + Td s / (tau s + 1))``.
@@ -57,16 +59,8 @@ class PID:
     tau: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "Kp", v.positive("Kp", self.Kp))
-        ti = self.Ti
-        if ti is not None:
-            if isinstance(ti, int | float | np.floating) and math.isinf(ti) and ti > 0:
-                ti = None
-            else:
-                ti = v.positive("Ti", ti)
-        object.__setattr__(self, "Ti", ti)
-        object.__setattr__(self, "Td", v.nonnegative("Td", self.Td))
-        object.__setattr__(self, "tau", v.nonnegative("tau", self.tau))
+        if self.Ti is not None and math.isinf(self.Ti):  # no integral action
+            object.__setattr__(self, "Ti", None)
 
     @property
     def proper(self) -> bool:
