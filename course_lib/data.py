@@ -20,6 +20,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from ._validate import Text, checked
+
 __all__ = ["data_dir", "load_data"]
 
 _ROOT = Path(__file__).resolve().parent.parent
@@ -41,6 +43,12 @@ def data_dir() -> Path:
     return _ROOT / "data"
 
 
+def _data_names() -> list[str]:
+    """The stems of the data files (without the answer key and the points table)."""
+    return sorted(p.stem for p in data_dir().glob("*.toml") if p.stem not in ("answers", "points"))
+
+
+@checked(name=Text(example="'container_ship'"))
 def load_data(name: str) -> dict[str, Any]:
     """Load ``data/<name>.toml`` and return its tables.
 
@@ -57,14 +65,11 @@ def load_data(name: str) -> dict[str, Any]:
     -------
     dict
     """
-    if not isinstance(name, str) or not name or "/" in name or "\\" in name:
+    if "/" in name or "\\" in name:
         raise ValueError(f"name must be a data file name like 'container_ship', got {name!r}")
     path = data_dir() / f"{name}.toml"
     if not path.exists():
-        available = sorted(
-            p.stem for p in data_dir().glob("*.toml") if p.stem not in ("answers", "points")
-        )
-        raise ValueError(f"name {name!r}: no data/{name}.toml; available: {available}")
+        raise ValueError(f"name {name!r}: no data/{name}.toml; available: {_data_names()}")
     with open(path, "rb") as fh:
         return tomllib.load(fh)
 
