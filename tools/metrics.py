@@ -14,7 +14,9 @@ Counted with :mod:`ast` and :mod:`tokenize` over every ``course_lib/*.py``:
     name imported from ``course_lib._validate`` (or ``_checks``) or to an attribute of it
     (``positive("m", m)``, ``_validate.finite_array(...)``), i.e. a check written in the
     body rather than declared; the bare conversions ``as_array`` and ``as_state_space``
-    (no check) do not count.
+    (no check) do not count;
+  - a statement calling a rule held by a module-level name (``RULE("x", x)``,
+    ``FLOW["U"].check("U", U)``; ``.coerce`` is a conversion, not a check).
 
   ``_validate.py``, ``_rules.py`` and ``_checks.py`` themselves (the rule vocabulary and its
   building blocks, whose bodies are the checks) are listed but left out of the total. The
@@ -118,12 +120,46 @@ def _is_validate_call(node: ast.AST | None, funcs: set[str], modules: set[str]) 
     return isinstance(f, ast.Attribute) and isinstance(f.value, ast.Name) and f.value.id in modules
 
 
-def _is_check(stmt: ast.stmt, funcs: set[str], modules: set[str]) -> bool:
+def _root_name(expr: ast.AST) -> str:
+    """The name at the root of ``a.b[c](d).e``: ``a``."""
+    while isinstance(expr, ast.Attribute | ast.Subscript | ast.Call):
+        expr = expr.func if isinstance(expr, ast.Call) else expr.value
+    return expr.id if isinstance(expr, ast.Name) else ""
+
+
+def _rule_tables(tree: ast.Module, funcs: set[str], modules: set[str]) -> set[str]:
+    """Module-level names bound to a rule or to a table holding rules
+    (``_RADIUS = v.Instance(...)``, ``FLOW = dict(U=v.Positive(), ...)``)."""
+    names: set[str] = set()
+    for stmt in tree.body:
+        targets = stmt.targets if isinstance(stmt, ast.Assign) else []
+        targets = [stmt.target] if isinstance(stmt, ast.AnnAssign) else targets
+        value = getattr(stmt, "value", None)
+        if value is None or not any(
+            _is_validate_call(sub, funcs, modules) for sub in ast.walk(value)
+        ):
+            continue
+        names |= {t.id for t in targets if isinstance(t, ast.Name)}
+    return names
+
+
+def _applies_rule(node: ast.AST | None, tables: set[str]) -> bool:
+    """A call of a rule from a module-level table in a body (``RULE("x", x)``,
+    ``FLOW["U"].check("U", U)``), but not its conversion (``.coerce``)."""
+    if not isinstance(node, ast.Call) or not tables:
+        return False
+    f = node.func
+    if isinstance(f, ast.Attribute) and f.attr in ("coerce", "dims", "bad_values"):
+        return False
+    return _root_name(f) in tables
+
+
+def _is_check(stmt: ast.stmt, funcs: set[str], modules: set[str], tables: set[str]) -> bool:
     if isinstance(stmt, ast.If) and not stmt.orelse and stmt.body:
         return _raises_check_error(stmt.body[-1])
     value = getattr(stmt, "value", None)
     return isinstance(stmt, ast.Expr | ast.Assign | ast.AnnAssign | ast.Return) and (
-        _is_validate_call(value, funcs, modules)
+        _is_validate_call(value, funcs, modules) or _applies_rule(value, tables)
     )
 
 
@@ -158,6 +194,7 @@ def module_figures(path: Path) -> ModuleFigures:
     tree = ast.parse(source)
     code_lines, ignores = _code_lines(source)
     funcs, modules = _validate_names(tree)
+    tables = _rule_tables(tree, funcs, modules)
     body: set[int] = set()
     checks: set[int] = set()
     decl: set[int] = set()
@@ -176,7 +213,7 @@ def module_figures(path: Path) -> ModuleFigures:
         for stmt in stmts:
             body |= _stmt_lines(stmt, code_lines)
         for sub in ast.walk(ast.Module(body=stmts, type_ignores=[])):
-            if isinstance(sub, ast.stmt) and _is_check(sub, funcs, modules):
+            if isinstance(sub, ast.stmt) and _is_check(sub, funcs, modules, tables):
                 checks |= _stmt_lines(sub, code_lines)
         args = node.args
         for arg in args.posonlyargs + args.args + args.kwonlyargs + [args.vararg, args.kwarg]:

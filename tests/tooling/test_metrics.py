@@ -43,3 +43,26 @@ def test_report_states_the_share_with_the_vocabulary(tmp_path: Path) -> None:
     text = metrics.report(metrics.collect(tmp_path))
     assert "with them: 6 check lines of 8 body lines = 75.0%" in text
     assert "total" in text and "66.7%" in text
+
+
+TABLES = """
+from . import _validate as v
+
+RULE = v.Positive()
+FLOW = dict(U=v.Positive(), rho=v.Positive())
+PLAIN = dict(a=1)
+
+
+def f(x, U):
+    x = RULE("x", x)
+    U = FLOW["U"].check("U", U)
+    y = FLOW["U"].coerce(U)
+    z = PLAIN["a"]
+    return x + y + z
+"""
+
+
+def test_a_rule_applied_in_a_body_is_a_check(tmp_path: Path) -> None:
+    (tmp_path / "mod.py").write_text(TABLES)
+    (fig,) = metrics.collect(tmp_path)
+    assert (fig.body, fig.checks) == (5, 2)  # RULE(...) and .check(...); not coerce/PLAIN
