@@ -53,6 +53,7 @@ __all__ = [
     "Coefficients",
     "LTI",
     "Text",
+    "Record",
 ]
 
 
@@ -567,3 +568,40 @@ class Text(Rule):
             ("blank", "  ", ValueError),
             ("number", 1.0, TypeError),
         ] + super().bad_values(good)
+
+
+@dataclass(frozen=True)
+class Record(Rule):
+    """An instance of the checked class ``of`` (a small dataclass describing one thing,
+    such as a design sector), or its fields as a tuple in field order or as a mapping,
+    which is built into one (so the class's own declaration checks it). A field's error
+    names the parameter too (``sector: wn_max must be > wn_min = 0.5, got 0.3``)."""
+
+    of: type | None = None
+
+    def check(self, name: str, value: Any) -> Any:
+        cls = self.of
+        if cls is None or isinstance(value, cls):
+            return value
+        if not isinstance(value, tuple | list | Mapping):
+            raise ArgumentTypeError(
+                f"{name} must be a {cls.__name__} (or its fields as a tuple or a mapping), "
+                f"got {type(value).__name__}"
+            )
+        try:
+            return self.coerce(value)
+        except ArgumentTypeError as exc:
+            raise ArgumentTypeError(f"{name}: {exc}") from None
+        except TypeError as exc:  # a wrong number of fields, or an unknown one
+            raise ArgumentTypeError(f"{name}: {exc}") from None
+        except ValueError as exc:
+            raise ValueError(f"{name}: {exc}") from None
+
+    def coerce(self, value: Any) -> Any:
+        cls = self.of
+        if cls is None or value is None or isinstance(value, cls):
+            return value
+        return cls(**value) if isinstance(value, Mapping) else cls(*value)
+
+    def bad_values(self, good: Any) -> list[Bad]:
+        return [("str", "abc", TypeError), ("no_fields", (), TypeError)] + super().bad_values(good)

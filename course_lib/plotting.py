@@ -8,7 +8,7 @@ Examples
 --------
 >>> from matplotlib.figure import Figure
 >>> ax = Figure().add_subplot()
->>> draw_sector(ax, 0.3, 0.5, 0.7)                 # the autopilot's pole sector
+>>> draw_sector(ax, (0.3, 0.5, 0.7))               # the autopilot's pole sector
 >>> ax.has_data()
 True
 """
@@ -23,7 +23,8 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import LTI, Array, Instance, Integer, Positive, Real, checked
+from ._validate import LTI, Array, Instance, Integer, Positive, Record, checked
+from .steering import SECTOR, Sector, SectorLike
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -31,22 +32,19 @@ if TYPE_CHECKING:
 __all__ = ["draw_sector", "mark_poles", "LoopExplorer", "LoopCurves", "loop_curves"]
 
 
-@checked(wn_min=Positive(), wn_max=Positive(), zeta_min=Real(low=-1.0, high=1.0))
-def draw_sector(ax, wn_min: float, wn_max: float, zeta_min: float, **kw) -> None:
+@checked(sector=SECTOR)
+def draw_sector(ax, sector: SectorLike, **kw) -> None:
     """Shade the design sector ``wn_min <= |s| <= wn_max``, damping ``>= zeta_min``.
-
-    ``wn_min`` and ``wn_max`` are > 0, ``zeta_min`` in [-1, 1].
 
     Parameters
     ----------
     ax : matplotlib Axes
-    wn_min, wn_max : float
-        Natural-frequency band, 0 < wn_min < wn_max.
-    zeta_min : float
-        Smallest damping ratio, in [-1, 1].
+    sector : Sector or (wn_min, wn_max, zeta_min)
+        The design sector (:class:`course_lib.steering.Sector`).
     **kw
         Passed to ``ax.fill``.
     """
+    wn_min, wn_max, zeta_min = sector
     phi = np.arccos(zeta_min)  # angle from the negative real axis
     th = np.linspace(np.pi - phi, np.pi + phi, 60)
     xs = np.concatenate([wn_max * np.cos(th), wn_min * np.cos(th[::-1])])
@@ -197,6 +195,7 @@ _LOG_RANGE = Array(shape=(2,), positive=True, increasing=True)  # (low, high), 0
     gain_range=_LOG_RANGE,
     n_gains=Integer(minimum=10),
     omega=_LOG_RANGE,
+    sector=Record(of=Sector, optional=True),
 )
 class LoopExplorer:
     """Root locus, step response and Nyquist plot of ``P C(**params)``, redrawn in place.
@@ -216,6 +215,12 @@ class LoopExplorer:
         Number of root-locus gains (>= 10).
     omega : (float, float)
         Frequency range of the Nyquist curve, rad/s (log-spaced), ``0 < low < high``.
+    xlim, ylim : (float, float)
+        Limits of the root-locus axes.
+    sector : Sector or (wn_min, wn_max, zeta_min), optional
+        A design sector to shade on the root locus.
+    figsize : (float, float)
+        Figure size, inches.
     """
 
     def __init__(
@@ -228,7 +233,7 @@ class LoopExplorer:
         omega: tuple[float, float] = (1e-3, 1e2),
         xlim: tuple[float, float] = (-1.5, 0.5),
         ylim: tuple[float, float] = (-1.0, 1.0),
-        sector: tuple[float, float, float] | None = None,
+        sector: SectorLike | None = None,
         figsize: tuple[float, float] = (10.5, 3.4),
     ):
         from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -247,7 +252,7 @@ class LoopExplorer:
         self.ax_rl, self.ax_st, self.ax_ny = self.fig.subplots(1, 3)
         ax = self.ax_rl
         if sector is not None:
-            draw_sector(ax, *sector)
+            draw_sector(ax, sector)
         self._locus_lines: list | None = None
         (self._poles,) = ax.plot([], [], "s", ms=7, mfc="none", mec="tab:red", mew=2,
                                  label="closed-loop poles")  # fmt: skip

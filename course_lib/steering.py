@@ -16,7 +16,7 @@ An illustrative ship (not the course's container ship, whose numbers are the exe
 >>> round(f.K, 3), round(f.z1, 3), round(f.p2, 3)
 (1.364, 1.111, 2.905)
 >>> P = heading_transfer_function(A, B)
->>> lo, hi = sector_gain_interval(P, 2.0, 6.0, 0.3, 0.5, 0.7)
+>>> lo, hi = sector_gain_interval(P, 2.0, 6.0, Sector(0.3, 0.5, 0.7))
 >>> round(lo, 4), round(hi, 4)
 (1.2045, 2.0136)
 """
@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -44,6 +44,7 @@ __all__ = [
     "heading_transfer_function",
     "pid_controller",
     "slow_poles",
+    "Sector",
     "sector_check",
     "sector_excess",
     "GainInterval",
@@ -292,27 +293,63 @@ def slow_poles(poles: ArrayLike, n: int = 3) -> np.ndarray:
     return p[order[:n]]
 
 
-_SECTOR: dict[str, v.Rule | list[v.Compare]] = dict(
-    wn_min=v.Positive(),
-    wn_max=v.Positive(),
-    zeta_min=v.Real(low=-1.0, high=1.0),
+@v.checked(
+    wn_min=v.Positive(), wn_max=v.Positive(), zeta_min=v.Real(low=-1.0, high=1.0),
     relations=[v.Compare("wn_max", ">", "wn_min")],
-)  # the sector: wn_min <= |p| <= wn_max, zeta >= zeta_min
+)  # fmt: skip
+@dataclass(frozen=True)
+class Sector:
+    """A pole-placement design sector: ``wn_min <= |p| <= wn_max`` and damping
+    ``zeta = -Re(p)/|p| >= zeta_min``. Unpacks like the tuple ``(wn_min, wn_max,
+    zeta_min)``; wherever a ``sector`` is asked for, that tuple is accepted too.
 
-
-@v.checked(poles=v.Array(ndim=1, complex=True), **_SECTOR)
-def sector_check(
-    poles: ArrayLike, wn_min: float, wn_max: float, zeta_min: float
-) -> tuple[bool, np.ndarray, np.ndarray]:
-    """Are all ``poles`` in the sector ``wn_min <= |p| <= wn_max``, ``zeta >= zeta_min``?
-
-    Parameters
+    Attributes
     ----------
-    poles : 1-D array of complex
     wn_min, wn_max : float
         Natural-frequency band, 0 < wn_min < wn_max.
     zeta_min : float
         Smallest damping ratio, in [-1, 1].
+    """
+
+    wn_min: float
+    wn_max: float
+    zeta_min: float
+
+    def __iter__(self) -> Iterator[float]:
+        return iter((self.wn_min, self.wn_max, self.zeta_min))
+
+    def margins(self, poles: ArrayLike) -> np.ndarray:
+        """``wn - wn_min``, ``wn_max - wn`` and ``zeta - zeta_min`` of every pole (a
+        (3, n) array: all >= 0 inside the sector)."""
+        return _margins(poles, self)
+
+
+SectorLike = Sector | tuple[float, float, float]
+"""A :class:`Sector` or its three numbers ``(wn_min, wn_max, zeta_min)``."""
+
+
+def _margins(poles: ArrayLike, sector: SectorLike) -> np.ndarray:
+    wn_min, wn_max, zeta_min = sector
+    p = np.asarray(poles, dtype=complex).reshape(-1)
+    wn = np.abs(p)
+    zeta = -p.real / np.where(wn > 0, wn, 1.0)
+    return np.array([wn - wn_min, wn_max - wn, zeta - zeta_min])
+
+
+"""A :class:`Sector` or its three numbers ``(wn_min, wn_max, zeta_min)``."""
+SECTOR = v.Record(of=Sector)
+"""The rule of every ``sector`` parameter: a :class:`Sector` or its three numbers."""
+
+
+@v.checked(poles=v.Array(ndim=1, complex=True), sector=SECTOR)
+def sector_check(poles: ArrayLike, sector: SectorLike) -> tuple[bool, np.ndarray, np.ndarray]:
+    """Are all ``poles`` in the sector?
+
+    Parameters
+    ----------
+    poles : 1-D array of complex
+    sector : Sector or (wn_min, wn_max, zeta_min)
+        The design sector.
 
     Returns
     -------
@@ -323,8 +360,7 @@ def sector_check(
     p = np.asarray(poles, dtype=complex)
     wn = np.abs(p)
     zeta = -p.real / np.where(wn > 0, wn, 1.0)
-    ok = bool(np.all((wn >= wn_min) & (wn <= wn_max) & (zeta >= zeta_min)))
-    return ok, wn, zeta
+    return bool(np.all(_margins(p, sector) >= 0)), wn, zeta
 
 
 def _pid_loop_polynomials(
@@ -343,15 +379,12 @@ def _pid_loop_polynomials(
     return a, b
 
 
-def _excess(poly: tuple[np.ndarray, np.ndarray], kp: float, sector: tuple[float, float, float],
-            n_slow: int) -> float:  # fmt: skip
+def _excess(
+    poly: tuple[np.ndarray, np.ndarray], kp: float, sector: SectorLike, n_slow: int
+) -> float:
     a, b = poly
     c = np.trim_zeros(a + kp * b, "f")
-    p = slow_poles(np.roots(c), n_slow)
-    wn = np.abs(p)
-    wn_min, wn_max, zeta_min = sector
-    zeta = -p.real / np.where(wn > 0, wn, 1.0)
-    return float(np.min(np.concatenate([wn - wn_min, wn_max - wn, zeta - zeta_min])))
+    return float(np.min(_margins(slow_poles(np.roots(c), n_slow), sector)))
 
 
 def _n_closed(poly: tuple[np.ndarray, np.ndarray], kp: float, n_slow: int) -> None:
@@ -361,7 +394,7 @@ def _n_closed(poly: tuple[np.ndarray, np.ndarray], kp: float, n_slow: int) -> No
 
 
 _SECTOR_ARGS: dict[str, v.Rule | list[v.Compare]] = dict(
-    P=v.LTI(to="tf", siso=True), tau_d=_PID["tau_d"], tau_i=_PID["tau_i"], **_SECTOR,
+    P=v.LTI(to="tf", siso=True), tau_d=_PID["tau_d"], tau_i=_PID["tau_i"], sector=SECTOR,
     n_slow=v.Integer(minimum=1),
 )  # fmt: skip
 
@@ -372,9 +405,7 @@ def sector_excess(
     tau_d: float,
     tau_i: float,
     kp: float,
-    wn_min: float = 0.3,
-    wn_max: float = 0.5,
-    zeta_min: float = 0.7,
+    sector: SectorLike,
     n_slow: int = 3,
 ) -> float:
     """How far inside the sector the slow closed-loop poles of ``P C(kp)`` lie.
@@ -391,8 +422,8 @@ def sector_excess(
         PID times (see :func:`pid_controller`; ``tau_i = inf``: no integral action).
     kp : float
         PID gain.
-    wn_min, wn_max, zeta_min : float
-        The sector; the defaults (0.3, 0.5, 0.7) are the course's (problem P26).
+    sector : Sector or (wn_min, wn_max, zeta_min)
+        The design sector (problem P26's is in ``data/container_ship.toml``).
     n_slow : int
         How many of the slowest closed-loop poles must lie in the sector (default 3).
 
@@ -402,7 +433,7 @@ def sector_excess(
     """
     poly = _pid_loop_polynomials(P, tau_d, tau_i)
     _n_closed(poly, kp, n_slow)
-    return _excess(poly, kp, (wn_min, wn_max, zeta_min), n_slow)
+    return _excess(poly, kp, sector, n_slow)
 
 
 class SectorSearchWarning(UserWarning):
@@ -437,9 +468,8 @@ def sector_gain_interval(
     P: ct.TransferFunction | ct.StateSpace,
     tau_d: float,
     tau_i: float,
-    wn_min: float = 0.3,
-    wn_max: float = 0.5,
-    zeta_min: float = 0.7,
+    sector: SectorLike,
+    *,
     n_slow: int = 3,
     kp_max: float = 20.0,
     n_grid: int = 400,
@@ -453,11 +483,11 @@ def sector_gain_interval(
 
     Parameters
     ----------
-    P, tau_d, tau_i, wn_min, wn_max, zeta_min, n_slow
-        As :func:`sector_excess`; the default sector (0.3, 0.5, 0.7) and ``n_slow = 3``
-        are the course's (problem P26).
+    P, tau_d, tau_i, sector, n_slow
+        As :func:`sector_excess`.
     kp_max : float
-        Largest gain searched (> 0); the default 20 covers the course's ship.
+        Largest gain searched (> 0). An interval that reaches it is flagged
+        (``at_high_limit``, with a warning): then raise ``kp_max``.
     n_grid : int
         Points of each grid (>= 10).
 
@@ -475,7 +505,6 @@ def sector_gain_interval(
     """
     poly = _pid_loop_polynomials(P, tau_d, tau_i)
     _n_closed(poly, kp_max, n_slow)
-    sector = (wn_min, wn_max, zeta_min)
     f = lambda k: _excess(poly, k, sector, n_slow)
     ks = np.union1d(np.linspace(kp_max / n_grid, kp_max, n_grid),
                     np.geomspace(kp_max * 1e-6, kp_max, n_grid))  # fmt: skip

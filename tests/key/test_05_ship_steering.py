@@ -159,9 +159,8 @@ def slow_eigs(kp):
 
 
 def in_sector(kp):
-    return steering.sector_check(
-        slow_eigs(kp), PILOT["wn_min"], PILOT["wn_max"], PILOT["zeta_min"]
-    )[0]
+    sector = steering.Sector(PILOT["wn_min"], PILOT["wn_max"], PILOT["zeta_min"])
+    return steering.sector_check(slow_eigs(kp), sector)[0]
 
 
 def test_P26_sector_interval_and_design_by_state_space_eigenvalues():

@@ -78,6 +78,11 @@ class Kind:
 
 
 POS = Kind("pos")
+# a design sector (wn_min, wn_max, zeta_min): each field wrong in turn, the fields swapped,
+# too few of them, not a sector at all
+BAD_SECTOR = [("wn_min_negative", (-0.3, 0.5, 0.7)), ("swapped", (0.5, 0.3, 0.7)),
+              ("zeta_above_one", (0.3, 0.5, 2.0)), ("nan", (NAN, 0.5, 0.7)),
+              ("short", (0.3, 0.5)), ("str", "abc"), ("none", None)]  # fmt: skip
 NONNEG = Kind("nonneg")
 REAL = Kind("real")
 OBJ = Kind("obj")
@@ -935,27 +940,30 @@ TABLE: dict[str, tuple[Callable[..., Any], dict[str, Any], Spec]] = {
         dict(poles=[-1.0, -2.0, -3.0 + 1j, -3.0 - 1j], n=3),
         dict(poles=ARR(np.ones((2, 2))), n=INT(1)),
     ),
+    "steering.Sector": (
+        steering.Sector,
+        dict(wn_min=0.3, wn_max=0.5, zeta_min=0.7),
+        dict(wn_min=POS, wn_max=POS,
+             zeta_min=[("above_one", 2.0), ("nan", NAN), ("str", "abc"), ("none", None)]),
+    ),
     "steering.sector_check": (
         steering.sector_check,
-        dict(poles=[-0.3 + 0.2j, -0.3 - 0.2j], wn_min=0.3, wn_max=0.5, zeta_min=0.7),
-        dict(poles=ARR(np.ones((2, 2))), wn_min=POS, wn_max=POS,
-             zeta_min=[("above_one", 2.0), ("nan", NAN), ("str", "abc"), ("none", None)]),
+        dict(poles=[-0.3 + 0.2j, -0.3 - 0.2j], sector=(0.3, 0.5, 0.7)),
+        dict(poles=ARR(np.ones((2, 2))), sector=BAD_SECTOR),
     ),
     "steering.sector_gain_interval": (
         steering.sector_gain_interval,
-        dict(P=P_SHIP, tau_d=2.0, tau_i=6.0, n_grid=40),
+        dict(P=P_SHIP, tau_d=2.0, tau_i=6.0, sector=(0.3, 0.5, 0.7), n_grid=40),
         dict(P=[("str", "abc"), ("none", None)], tau_d=NONNEG,
              tau_i=[("negative", -1.0), ("zero", 0.0), ("nan", NAN), ("str", "abc")],
-             wn_min=POS, wn_max=POS, zeta_min=[("nan", NAN), ("above_one", 2.0)],
-             n_slow=INT(1), kp_max=POS, n_grid=INT(10)),
+             sector=BAD_SECTOR, n_slow=INT(1), kp_max=POS, n_grid=INT(10)),
     ),
     "steering.sector_excess": (
         steering.sector_excess,
-        dict(P=P_SHIP, tau_d=2.0, tau_i=6.0, kp=1.3),
+        dict(P=P_SHIP, tau_d=2.0, tau_i=6.0, kp=1.3, sector=(0.3, 0.5, 0.7)),
         dict(P=[("str", "abc"), ("none", None)], tau_d=NONNEG, kp=REAL,
              tau_i=[("negative", -1.0), ("zero", 0.0), ("nan", NAN), ("str", "abc")],
-             wn_min=POS, wn_max=POS, zeta_min=[("nan", NAN), ("above_one", 2.0)],
-             n_slow=INT(1)),
+             sector=BAD_SECTOR, n_slow=INT(1)),
     ),
     "steering.loopshaping_controller": (
         steering.loopshaping_controller,
@@ -1079,9 +1087,8 @@ TABLE: dict[str, tuple[Callable[..., Any], dict[str, Any], Spec]] = {
     # ---- plotting ----
     "plotting.draw_sector": (
         plotting.draw_sector,
-        dict(ax=_ax, wn_min=0.3, wn_max=0.5, zeta_min=0.7),
-        dict(wn_min=POS, wn_max=POS, zeta_min=[("above_one", 2.0), ("nan", NAN), ("str", "abc"),
-                                               ("none", None)]),
+        dict(ax=_ax, sector=(0.3, 0.5, 0.7)),
+        dict(sector=BAD_SECTOR),
     ),
     "plotting.mark_poles": (
         plotting.mark_poles,
@@ -1409,7 +1416,7 @@ NOT_CALLED = {
     # the declaration mechanism itself (tested in test_validate.py)
     "_validate": {"ArgumentTypeError", "Rule", "Real", "Positive", "NonNegative", "Integer",
                   "Boolean", "Gain", "Array", "Square", "Weight", "Instance", "OneOf",
-                  "Coefficients", "LTI", "Text", "Compare",
+                  "Coefficients", "LTI", "Text", "Record", "Compare",
                   "Relation", "checked",
                   "unchecked", "declared", "bad_input_rows", "as_state_space"},
 }  # fmt: skip

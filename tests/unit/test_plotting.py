@@ -51,8 +51,8 @@ def _sector_ax():
 def test_draw_sector_zeta_min_in_range(zeta_min):
     from course_lib.plotting import draw_sector
 
-    with pytest.raises(ValueError, match=r"\bzeta_min\b"):
-        draw_sector(_sector_ax(), 0.3, 0.5, zeta_min)
+    with pytest.raises(ValueError, match=r"\bsector\b.*\bzeta_min\b"):
+        draw_sector(_sector_ax(), (0.3, 0.5, zeta_min))
 
 
 _P = ct.tf([1.0], [1.0, 1.0, 0.0])

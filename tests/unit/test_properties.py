@@ -708,14 +708,14 @@ def test_sector_gain_interval_edges_are_sector_edges(a11, a22, a12, a21, b1, b2)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", steering.SectorSearchWarning)
-            iv = steering.sector_gain_interval(P, 2.0, 6.0, *sector, kp_max=20.0)
+            iv = steering.sector_gain_interval(P, 2.0, 6.0, sector, kp_max=20.0)
     except ValueError:
         assume(False)
         return
 
     def excess(kp: float) -> float:
         poles = ct.feedback(P * steering.pid_controller(kp, 2.0, 6.0), 1).poles()
-        _, wn, zeta = steering.sector_check(steering.slow_poles(poles, 3), *sector)
+        _, wn, zeta = steering.sector_check(steering.slow_poles(poles, 3), sector)
         return float(min(np.min(wn - sector[0]), np.min(sector[1] - wn), np.min(zeta - sector[2])))
 
     event(f"limits: {iv.at_low_limit}, {iv.at_high_limit}")

@@ -201,3 +201,28 @@ def _raised(rule: v.Rule, name: str, value: object) -> Exception:
     except Exception as exc:  # noqa: BLE001 - the test inspects the exception's type
         return exc
     raise AssertionError("no exception")
+
+
+# --- Record ----------------------------------------------------------------------------
+
+
+@v.checked(lo=v.Real(), hi=v.Real(), relations=[v.Compare("hi", ">", "lo")])
+@dataclass(frozen=True)
+class _Band:
+    lo: float
+    hi: float
+
+
+def test_record_builds_the_class_from_a_tuple_or_a_mapping() -> None:
+    rule = v.Record(of=_Band)
+    band = _Band(1.0, 2.0)
+    assert rule.check("band", band) is band
+    assert rule.check("band", (1, 2)) == band == rule.check("band", {"lo": 1, "hi": 2})
+    with pytest.raises(ValueError, match=r"^band: hi must be > lo"):
+        rule.check("band", (2.0, 1.0))
+    with pytest.raises(TypeError, match=r"^band: "):
+        rule.check("band", (1.0,))
+    with pytest.raises(TypeError, match=r"band must be a _Band \(or its fields"):
+        rule.check("band", 1.5)
+    _rejects_every_bad_value(rule, band, name="band")
+    assert v.Record(of=_Band, optional=True)("band", None) is None

@@ -9,6 +9,7 @@ import pytest
 from course_lib import steering
 from course_lib.data import load_data, values
 
+SECTOR = steering.Sector(0.3, 0.5, 0.7)  # an illustrative sector (P26's numbers)
 A = np.array([[-0.90, -0.42], [-4.8, -2.3]])
 B = np.array([-0.13, 1.4])
 
@@ -74,27 +75,27 @@ def test_slow_poles_and_sector():
     p = np.array([-10, -0.3 + 0.1j, -0.3 - 0.1j, -0.4])
     slow = steering.slow_poles(p, 3)
     assert -10 not in slow
-    ok, wn, zeta = steering.sector_check(slow, 0.3, 0.5, 0.7)
+    ok, wn, zeta = steering.sector_check(slow, SECTOR)
     assert ok
-    assert not steering.sector_check([-0.1 + 0.4j], 0.3, 0.5, 0.7)[0]  # too lightly damped
-    with pytest.raises(ValueError, match="wn_max must be > wn_min"):
-        steering.sector_check(p, 0.5, 0.3, 0.7)
+    assert not steering.sector_check([-0.1 + 0.4j], SECTOR)[0]  # too lightly damped
+    with pytest.raises(ValueError, match="sector: wn_max must be > wn_min"):
+        steering.sector_check(p, (0.5, 0.3, 0.7))
     with pytest.raises(ValueError, match="n must be <="):
         steering.slow_poles(p, 5)
 
 
 def test_sector_gain_interval_brackets_the_sector():
     P = steering.heading_transfer_function(A, B)
-    lo, hi = steering.sector_gain_interval(P, 2.0, 6.0)
+    lo, hi = steering.sector_gain_interval(P, 2.0, 6.0, SECTOR)
     inside = lambda k: steering.sector_check(
         steering.slow_poles(ct.feedback(P * steering.pid_controller(k, 2, 6), 1).poles(), 3),
-        0.3, 0.5, 0.7)[0]  # fmt: skip
+        SECTOR)[0]  # fmt: skip
     assert inside(lo * (1 + 1e-6)) and inside(hi * (1 - 1e-6)) and inside(0.5 * (lo + hi))
     assert not inside(lo * (1 - 1e-3)) and not inside(hi * (1 + 1e-3))
     with pytest.raises(ValueError, match="no gain"):
-        steering.sector_gain_interval(P, 2.0, 6.0, 0.3, 0.5, 0.7, kp_max=0.5)
+        steering.sector_gain_interval(P, 2.0, 6.0, SECTOR, kp_max=0.5)
     with pytest.raises(TypeError, match="P must be"):
-        steering.sector_gain_interval("P", 2.0, 6.0)
+        steering.sector_gain_interval("P", 2.0, 6.0, SECTOR)
 
 
 def test_loopshaping_gives_integrator_loop():
@@ -146,18 +147,18 @@ def test_spiral_test_simulation_stable_follows_curve():
 def test_sector_gain_interval_names_n_slow(n_slow):
     P = steering.heading_transfer_function(A, B)
     with pytest.raises(ValueError, match=r"\bn_slow\b"):
-        steering.sector_gain_interval(P, 2.0, 6.0, n_slow=n_slow, n_grid=20)
+        steering.sector_gain_interval(P, 2.0, 6.0, SECTOR, n_slow=n_slow, n_grid=20)
 
 
 def test_sector_excess_sign_matches_sector_check():
     P = steering.heading_transfer_function(A, B)
     for kp in (0.5, 1.3, 2.5):
-        ex = steering.sector_excess(P, 2.0, 6.0, kp)
+        ex = steering.sector_excess(P, 2.0, 6.0, kp, SECTOR)
         poles = ct.feedback(P * steering.pid_controller(kp, 2.0, 6.0), 1).poles()
-        ok = steering.sector_check(steering.slow_poles(poles, 3), 0.3, 0.5, 0.7)[0]
+        ok = steering.sector_check(steering.slow_poles(poles, 3), SECTOR)[0]
         assert (ex >= 0) == ok
     with pytest.raises(ValueError, match="n_slow must be <="):
-        steering.sector_excess(P, 2.0, 6.0, 1.3, n_slow=9)
+        steering.sector_excess(P, 2.0, 6.0, 1.3, SECTOR, n_slow=9)
 
 
 def test_rate_factors_of_a_ship_with_complex_poles_match_python_control():
@@ -204,18 +205,18 @@ def test_sector_gain_interval_flags_the_search_limits():
     P1 = 1 / (s * (s + 1))
     for kp_max in (2.0, 60.0):
         with pytest.warns(steering.SectorSearchWarning, match="kp_max"):
-            r = steering.sector_gain_interval(P1, 2.0, 6.0, 0.01, 20.0, 0.2, n_slow=1,
+            r = steering.sector_gain_interval(P1, 2.0, 6.0, (0.01, 20.0, 0.2), n_slow=1,
                                               kp_max=kp_max)  # fmt: skip
         assert r.at_high_limit and not r.at_low_limit and r.high == kp_max
         assert r.low == pytest.approx(0.0394991598, rel=1e-8)  # not kp_max / n_grid
-        ex = lambda k: steering.sector_excess(P1, 2.0, 6.0, k, 0.01, 20.0, 0.2, n_slow=1)
+        ex = lambda k: steering.sector_excess(P1, 2.0, 6.0, k, (0.01, 20.0, 0.2), n_slow=1)
         assert ex(r.low * (1 - 1e-6)) < 0 < ex(r.low * (1 + 1e-6))
 
 
 def test_sector_functions_accept_state_space():
     P = steering.heading_transfer_function(A, B)
-    a = steering.sector_gain_interval(P, 2.0, 6.0)
-    b = steering.sector_gain_interval(ct.ss(P), 2.0, 6.0)
+    a = steering.sector_gain_interval(P, 2.0, 6.0, SECTOR)
+    b = steering.sector_gain_interval(ct.ss(P), 2.0, 6.0, SECTOR)
     np.testing.assert_allclose(a, b, rtol=1e-9)
     Ca = steering.loopshaping_controller(ct.ss(P), 0.2)
     np.testing.assert_allclose(Ca(0.3j), steering.loopshaping_controller(P, 0.2)(0.3j))
@@ -227,9 +228,9 @@ def test_sector_excess_equals_feedback_poles():
     for kp, ti in ((0.7, 6.0), (1.3, 6.0), (2.0, math.inf)):
         poles = ct.feedback(P * steering.pid_controller(kp, 2.0, ti), 1).poles()
         slow = steering.slow_poles(poles, 3)
-        _, wn, zeta = steering.sector_check(slow, 0.3, 0.5, 0.7)
+        _, wn, zeta = steering.sector_check(slow, SECTOR)
         ref = min(np.min(wn - 0.3), np.min(0.5 - wn), np.min(zeta - 0.7))
-        assert steering.sector_excess(P, 2.0, ti, kp) == pytest.approx(ref, abs=1e-9)
+        assert steering.sector_excess(P, 2.0, ti, kp, SECTOR) == pytest.approx(ref, abs=1e-9)
 
 
 def test_dimensional_gains_accept_no_integral_action():
@@ -250,3 +251,30 @@ def test_sway_yaw_coefficients_given_once_in_any_form():
         steering.sway_yaw_matrices(*ordered, 1.0)
     with pytest.raises(ValueError, match=r"coefficients has unknown keys \['Xu'\]"):
         steering.sway_yaw_matrices(**coef, Xu=1.0)
+
+
+def test_sector_takes_a_sector_or_its_three_numbers():
+    P = steering.heading_transfer_function(A, B)
+    by_object = steering.sector_gain_interval(P, 2.0, 6.0, SECTOR)
+    by_tuple = steering.sector_gain_interval(P, 2.0, 6.0, (0.3, 0.5, 0.7))
+    by_mapping = steering.sector_gain_interval(
+        P, 2.0, 6.0, dict(wn_min=0.3, wn_max=0.5, zeta_min=0.7)
+    )
+    assert tuple(by_object) == tuple(by_tuple) == tuple(by_mapping)
+    assert tuple(SECTOR) == (0.3, 0.5, 0.7)
+    with pytest.raises(TypeError, match=r"\bsector\b"):
+        steering.sector_gain_interval(P, 2.0, 6.0)  # no course default any more
+    with pytest.raises(ValueError, match=r"sector: zeta_min must be in \[-1, 1\]"):
+        steering.sector_check([-0.3], (0.3, 0.5, 1.5))
+
+
+def test_sector_margins_against_the_definitions():
+    rng = np.random.default_rng(7)
+    poles = rng.normal(size=20) + 1j * rng.normal(size=20)
+    m = SECTOR.margins(poles)
+    wn = np.hypot(poles.real, poles.imag)
+    zeta = -poles.real / wn
+    np.testing.assert_allclose(m, [wn - 0.3, 0.5 - wn, zeta - 0.7])
+    inside = (wn >= 0.3) & (wn <= 0.5) & (zeta >= 0.7)
+    for p, ok in zip(poles, inside, strict=True):
+        assert steering.sector_check([p], SECTOR)[0] == ok
