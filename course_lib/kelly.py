@@ -33,14 +33,25 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import _validate as v
 from . import lqg
-from ._validate import Array, Instance, OneOf, Positive, Real, checked
+from ._validate import (
+    Array,
+    Compare,
+    Instance,
+    OneOf,
+    Positive,
+    Real,
+    Relation,
+    Square,
+    Weight,
+    checked,
+)
 from .data import load_data, values
 
 __all__ = [
@@ -60,6 +71,7 @@ __all__ = [
 MODELS = ("thesis", "derived")
 
 
+@checked(m=Positive(), mu=Positive(), J=Positive(), psi=Positive(), r_f=Positive())
 @dataclass(frozen=True)
 class KellyParams:
     """Physical parameters of one Kelly vehicle (SI units).
@@ -84,18 +96,22 @@ class KellyParams:
     psi: float
     r_f: float
 
-    def __post_init__(self) -> None:
-        for name in ("m", "mu", "J", "psi", "r_f"):
-            v.positive(name, getattr(self, name))
-
 
 PARAMS = Instance(types=(KellyParams,))  # the rule of every ``p`` parameter
-ORBIT = dict(p=PARAMS, rho=Positive(), xidot=Real())
+# the orbit (rho, xidot); a circular orbit needs angular velocity: xidot != 0
+ORBIT: dict[str, Any] = dict(
+    p=PARAMS, rho=Positive(), xidot=Real(), relations=[Compare("xidot", "!=", 0.0)]
+)
 
 
-def _nonzero(xidot: float) -> None:
-    if xidot == 0.0:
-        raise ValueError("xidot must be nonzero (a circular orbit needs angular velocity)")
+def _states_and_forces(x: np.ndarray, u: np.ndarray) -> None:
+    if x.ndim > 2 or x.shape[:1] != (6,) or u.shape != (2,) + x.shape[1:]:
+        raise ValueError(
+            f"x and u must have shapes (6,) and (2,), or (6, n) and (2, n), got {x.shape} "
+            f"and {u.shape}"
+        )
+    if np.any(x[0] <= 0):
+        raise ValueError("x[0] (the radius r) must be > 0")
 
 
 @checked(which=OneOf(choices=("stabiltest", "compute")))
@@ -122,7 +138,9 @@ def load_params(which: str = "stabiltest") -> tuple[KellyParams, float, float]:
     return p, float(tab["rho"]), float(tab["xidot"])
 
 
-@checked(x=Array(), u=Array(), p=PARAMS)
+@checked(
+    x=Array(), u=Array(), p=PARAMS, relations=[Relation(_states_and_forces, ("x", np.ones(5)))]
+)
 def polar_dynamics(x: np.ndarray, u: np.ndarray, p: KellyParams) -> np.ndarray:
     """Right-hand side of equation 3, vectorised over vehicles.
 
@@ -138,16 +156,6 @@ def polar_dynamics(x: np.ndarray, u: np.ndarray, p: KellyParams) -> np.ndarray:
     -------
     xdot : array, the shape of ``x``.
     """
-    if x.ndim not in (1, 2):
-        raise ValueError(f"x must have shape (6,) or (6, n), got {x.shape}")
-    if u.ndim not in (1, 2):
-        raise ValueError(f"u must have shape (2,) or (2, n), got {u.shape}")
-    if x.shape[0] != 6 or u.shape[0] != 2 or x.shape[1:] != u.shape[1:]:
-        raise ValueError(
-            f"x must have shape (6, ...) and u (2, ...) alike, got {x.shape}, {u.shape}"
-        )
-    if np.any(x[0] <= 0):
-        raise ValueError("x[0] (the radius r) must be > 0")
     return _polar_rhs(x, u, p)
 
 
@@ -189,7 +197,6 @@ def equilibrium(p: KellyParams, rho: float, xidot: float) -> tuple[float, np.nda
     u_nom : array, shape (2,)
         ``[F_R, F_L]`` on the orbit, N.
     """
-    _nonzero(xidot)
     fc = -p.m * rho * xidot**2  # F cos(alpha0)
     fs = p.mu * rho * xidot  # F sin(alpha0)
     alpha0 = float(np.arctan2(fs, fc))
@@ -231,7 +238,6 @@ def linearise(
     B : (6, 2) array
     C : (2, 6) array
     """
-    _nonzero(xidot)
     m, mu = p.m, p.mu
     a = np.zeros((6, 6))
     a[:3, 3:] = np.eye(3)
@@ -305,11 +311,21 @@ def _weights() -> tuple[tuple[float, ...], tuple[float, ...]]:
     return tuple(tab["Q_diag"]), tuple(tab["R_diag"])
 
 
+def _thesis_weights_fit(a: np.ndarray, b: np.ndarray, q: Any, r: Any) -> None:
+    """The default weights (the thesis's, for 6 states and 2 inputs) must fit the plant."""
+    sizes = (len(a), b.shape[1])
+    for name, given, default, k in zip("qr", (q, r), lqr_weights(), sizes, strict=True):
+        if given is None and len(default) != k:
+            raise ValueError(f"{name} must be given: the default (the thesis's) is {len(default)}"
+                             f" x {len(default)}, the plant needs {k} x {k}")  # fmt: skip
+
+
 @checked(
-    a=v.Square(n="n"),
-    b=v.Array(shape=("n", "m"), vector="column"),
-    q=v.Array(optional=True),
-    r=v.Array(optional=True),
+    a=Square(n="n"),
+    b=Array(shape=("n", "m"), vector="column"),
+    q=Weight(n="n", optional=True),
+    r=Weight(definite=True, n="m", optional=True),
+    relations=[Relation(_thesis_weights_fit, ("q", None))],
 )
 def lqr_gain(
     a: ArrayLike, b: ArrayLike, q: ArrayLike | None = None, r: ArrayLike | None = None
@@ -339,7 +355,9 @@ def lqr_gain(
     return lqg._lqr_gain(a, b, q, r, names=("a", "b", "q", "r"))
 
 
-@checked(a=v.Square())
+@checked(
+    a=Square(n="n"), b=Array(shape=("n", "m")), c=Array(shape=("m", "n")), k=Array(shape=("m", "n"))
+)
 def precompensator(a: np.ndarray, b: np.ndarray, c: np.ndarray, k: np.ndarray) -> np.ndarray:
     """Static pre-compensator T = (C (-A + B K)^{-1} B)^{-1}, so that P(0) = I.
 
@@ -352,10 +370,6 @@ def precompensator(a: np.ndarray, b: np.ndarray, c: np.ndarray, k: np.ndarray) -
     -------
     T : (m, m) array
     """
-    n = a.shape[0]
-    b = v.finite_array("b", b, shape=(n, None))
-    c = v.finite_array("c", c, shape=(b.shape[1], n))
-    k = v.finite_array("k", k, shape=(b.shape[1], n))
     acl = a - b @ k
     if np.max(np.linalg.eigvals(acl).real) >= 0:
         raise ValueError("k must make A - B K stable (T needs a stable closed loop)")

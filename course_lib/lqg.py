@@ -32,7 +32,7 @@ from matplotlib.axes import Axes
 from numpy.typing import ArrayLike
 
 from ._checks import as_array
-from ._validate import Array, Instance, Positive, Relation, Square, checked
+from ._validate import Array, Instance, Positive, Relation, Square, Weight, checked
 from .notebook import axes_or_new
 
 __all__ = [
@@ -58,8 +58,11 @@ _B = Array(shape=("n", "m"), vector="column")
 _C = Array(shape=("p", "n"), vector="row")
 _K = Array(shape=("m", "n"))
 _H = Array(shape=("n", "p"))
-_WEIGHT = Array()  # a scalar or a matrix; shape and sign checked by _weight
 _FREQS = Array(ndim=1, min_size=1, positive=True)
+# LQR weights and noise intensities (a number w means w I); k is the width of G
+_Q, _R = Weight(n="n"), Weight(definite=True, n="m")
+_V1, _V2 = Weight(n="k"), Weight(definite=True, n="p")
+_G = Array(shape=("n", "k"), optional=True)
 
 
 @checked(A=_A, B=_B, C=_C)
@@ -123,36 +126,19 @@ def uncontrollable_modes(
     return np.asarray(bad, dtype=complex)
 
 
-def _fmt_modes(modes: np.ndarray) -> str:
-    return ", ".join(f"{z.real:.4g}{z.imag:+.4g}j" if z.imag else f"{z.real:.4g}" for z in modes)
+def _require_stabilizable(A: np.ndarray, B: np.ndarray, pair: str, kind: str, why: str) -> None:
+    """The one PBH check of every LQR and Kalman design: the unstable eigenvalues of ``A``
+    that ``B`` cannot reach make ``pair`` not ``kind`` (stabilizable or, dually with
+    ``(A^T, C^T)``, detectable); ``why`` says what such a mode lacks."""
+    bad = uncontrollable_modes(A, B, unstable_only=True)
+    if bad.size:
+        modes = ", ".join(f"{z.real:.4g}{z.imag:+.4g}j" if z.imag else f"{z.real:.4g}" for z in bad)
+        raise ValueError(f"{pair} is not {kind}: the mode(s) at s = {modes} {why} and not stable")
 
 
-def _weight(name: str, W: ArrayLike, n: int, definite: bool) -> np.ndarray:
-    """A symmetric n x n weight (a scalar means ``W I``), positive (semi)definite.
-
-    The one check of every LQR weight and noise intensity in course_lib (also behind
-    :func:`course_lib.kelly.lqr_gain`). Returns the exactly symmetric part, as
-    :func:`control.lqr` wants it.
-    """
-    arr = as_array(W)
-    M = float(arr) * np.eye(n) if arr.ndim == 0 else arr
-    if M.shape != (n, n):
-        kind = "square" if M.ndim != 2 or M.shape[0] != M.shape[1] else f"{n} x {n}"
-        raise ValueError(f"{name} must be {kind} (or a number), got shape {M.shape}")
-    scale = max(1.0, float(np.abs(M).max()))
-    if not np.allclose(M, M.T, rtol=1e-10, atol=1e-12 * scale):
-        raise ValueError(f"{name} must be symmetric")
-    M = 0.5 * (M + M.T)
-    lam = np.linalg.eigvalsh(M)
-    if definite and (lam.min() <= 0.0 or lam.min() <= 1e-14 * float(lam.max())):
-        raise ValueError(
-            f"{name} must be positive definite, its smallest eigenvalue is {lam.min():.4g}"
-        )
-    if not definite and lam.min() < -1e-12 * max(1.0, float(np.abs(lam).max())):
-        raise ValueError(
-            f"{name} must be positive semidefinite, its smallest eigenvalue is {lam.min():.4g}"
-        )
-    return M
+def _full(W: np.ndarray, n: int) -> np.ndarray:
+    """A weight as an n x n matrix (a number ``w`` means ``w I``)."""
+    return float(W) * np.eye(n) if np.ndim(W) == 0 else np.asarray(W)
 
 
 def _lqr_gain(
@@ -162,25 +148,13 @@ def _lqr_gain(
     R: ArrayLike,
     names: tuple[str, str, str, str] = ("A", "B", "Q", "R"),
 ) -> np.ndarray:
-    """:func:`lqr_gain` with the parameters' names as the caller spells them."""
+    """:func:`lqr_gain` on checked arguments, with the parameters' names as the caller
+    spells them (for the messages)."""
     na, nb, nq, nr = names
     Am, Bm = as_array(A), as_array(B)
-    n = Am.shape[0]
-    Bm = Bm.reshape(n, 1) if Bm.ndim == 1 else Bm
-    Qm = _weight(nq, Q, n, definite=False)
-    Rm = _weight(nr, R, Bm.shape[1], definite=True)
-    bad = uncontrollable_modes(Am, Bm, unstable_only=True)
-    if bad.size:
-        raise ValueError(
-            f"({na}, {nb}) is not stabilizable: the mode(s) at s = {_fmt_modes(bad)} are "
-            "uncontrollable and not stable"
-        )
-    bad = uncontrollable_modes(Am.T, Qm, unstable_only=True)
-    if bad.size:
-        raise ValueError(
-            f"({na}, {nq}) is not detectable: the mode(s) at s = {_fmt_modes(bad)} are not "
-            f"weighted by {nq} and not stable"
-        )
+    Qm, Rm = _full(as_array(Q), Am.shape[0]), _full(as_array(R), Bm.shape[1])
+    _require_stabilizable(Am, Bm, f"({na}, {nb})", "stabilizable", "are uncontrollable")
+    _require_stabilizable(Am.T, Qm, f"({na}, {nq})", "detectable", f"are not weighted by {nq}")
     try:
         K = np.asarray(control.lqr(Am, Bm, Qm, Rm)[0], dtype=float)
     except (ValueError, np.linalg.LinAlgError) as exc:
@@ -196,7 +170,7 @@ def _lqr_gain(
     return K
 
 
-@checked(A=_A, B=_B, Q=_WEIGHT, R=_WEIGHT)
+@checked(A=_A, B=_B, Q=_Q, R=_R)
 def lqr_gain(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike) -> np.ndarray:
     """The LQR gain ``K`` of ``u = -K x`` for ``x' = A x + B u``, with checks.
 
@@ -226,7 +200,15 @@ def lqr_gain(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike) -> np.ndarr
     return _lqr_gain(A, B, Q, R)
 
 
-@checked(A=_A, C=_C, V1=_WEIGHT, V2=_WEIGHT, G=Array(shape=("n", "k"), optional=True))
+def _noise_fits_identity(A: np.ndarray, V1: np.ndarray, G: np.ndarray | None) -> None:
+    if G is None and V1.ndim == 2 and V1.shape[0] != A.shape[0]:  # G = I: V1 is n x n
+        raise ValueError(f"V1 must be {A.shape[0]} x {A.shape[0]} (G is I), got {V1.shape}")
+
+
+_NOISE = Relation(_noise_fits_identity, bad=("V1", np.eye(3)))
+
+
+@checked(A=_A, C=_C, V1=_V1, V2=_V2, G=_G, relations=[_NOISE])
 def kalman_gain(
     A: ArrayLike, C: ArrayLike, V1: ArrayLike, V2: ArrayLike, G: ArrayLike | None = None
 ) -> np.ndarray:
@@ -257,23 +239,11 @@ def kalman_gain(
         ``(A, G V1 G^T)`` is not stabilizable.
     """
     Am, Cm = np.asarray(A), np.asarray(C)
-    n, p = Am.shape[0], Cm.shape[0]
-    Gm = np.eye(n) if G is None else np.asarray(G)
-    k = Gm.shape[1]
-    V1m = _weight("V1", V1, k, definite=False)
-    V2m = _weight("V2", V2, p, definite=True)
-    bad = uncontrollable_modes(Am.T, Cm.T, unstable_only=True)
-    if bad.size:
-        raise ValueError(
-            f"(A, C) is not detectable: the mode(s) at s = {_fmt_modes(bad)} are "
-            "unobservable and not stable"
-        )
-    bad = uncontrollable_modes(Am, Gm @ V1m @ Gm.T, unstable_only=True)
-    if bad.size:
-        raise ValueError(
-            f"(A, G V1 G^T) is not stabilizable: the mode(s) at s = {_fmt_modes(bad)} "
-            "receive no process noise and are not stable"
-        )
+    Gm = np.eye(Am.shape[0]) if G is None else np.asarray(G)
+    V1m, V2m = _full(np.asarray(V1), Gm.shape[1]), _full(np.asarray(V2), Cm.shape[0])
+    _require_stabilizable(Am.T, Cm.T, "(A, C)", "detectable", "are unobservable")
+    why = "receive no process noise"
+    _require_stabilizable(Am, Gm @ V1m @ Gm.T, "(A, G V1 G^T)", "stabilizable", why)
     H, _, _ = control.lqe(Am, Gm, Cm, V1m, V2m)
     return np.asarray(H, dtype=float)
 
@@ -435,8 +405,9 @@ _SQUARE = Relation(_square_plant, bad=("B", np.ones((2, 2))))
 
 
 @checked(
-    A=_A, B=_B, C=_C, H=_H, rho=_FREQS, omega=_FREQS, Q=Array(optional=True), relations=[_SQUARE]
-)
+    A=_A, B=_B, C=_C, H=_H, rho=_FREQS, omega=_FREQS, Q=Weight(n="n", optional=True),
+    relations=[_SQUARE],
+)  # fmt: skip
 def ltr_sweep(
     A: ArrayLike,
     B: ArrayLike,
@@ -566,11 +537,11 @@ def ltr_frequencies(A: ArrayLike, H: ArrayLike, C: ArrayLike) -> np.ndarray:
     B=_B,
     C=_C,
     rho=_FREQS,
-    V1=_WEIGHT,
-    V2=_WEIGHT,
-    G=Array(shape=("n", "k"), optional=True),
+    V1=_V1,
+    V2=_V2,
+    G=_G,
     omega=Array(ndim=1, min_size=1, positive=True, optional=True),
-    relations=[_SQUARE],
+    relations=[_SQUARE, _NOISE],
 )
 def lqg_ltr_design(
     A: ArrayLike,

@@ -90,7 +90,7 @@ def test_design_collects_the_pieces():
     "Q, R, match",
     [
         (np.ones((2, 3)), 1.0, "Q must be square"),
-        (np.eye(3), 1.0, "Q must be 2 x 2"),
+        (np.eye(3), 1.0, r"Q must have shape \(n, n\) with n = 2 \(the n of A\)"),
         (np.diag([1.0, -1.0]), 1.0, "Q must be positive semidefinite"),
         (np.eye(2), 0.0, "R must be positive definite"),
         (np.eye(2), -2.0, "R must be positive definite"),
