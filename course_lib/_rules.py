@@ -52,6 +52,7 @@ __all__ = [
     "OneOf",
     "Coefficients",
     "LTI",
+    "States",
 ]
 
 
@@ -515,3 +516,27 @@ class LTI(Rule):
         if self.siso or self.square:
             out.append(("mimo_2x1", ct.ss(-np.eye(2), np.ones((2, 1)), np.eye(2), 0), ValueError))
         return out + super().bad_values(good)
+
+
+@dataclass(frozen=True)
+class States(Array):
+    """One state vector of ``n`` entries, shape ``(n,)``, or several as the columns of an
+    ``(n, k)`` array (a trajectory, or one state per vehicle); finite, returned with its
+    shape (a function of it can answer in the same shape)."""
+
+    n: int = 1
+
+    def check(self, name: str, value: Any) -> np.ndarray:
+        arr = finite_array(name, value, allow_complex=self.complex)
+        if arr.ndim not in (1, 2) or arr.shape[0] != self.n:
+            raise ValueError(
+                f"{name} must have shape ({self.n},) or ({self.n}, k), got {arr.shape}"
+            )
+        return arr
+
+    def _wrong_shape(self, good: np.ndarray) -> np.ndarray | None:
+        return np.ones(self.n + 1)
+
+    def bad_values(self, good: Any) -> list[Bad]:
+        good = np.ones(self.n) if good is None else good
+        return [("three_d", np.ones((self.n, 1, 1)), ValueError)] + super().bad_values(good)

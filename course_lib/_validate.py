@@ -79,6 +79,7 @@ from ._rules import (
     Real,
     Rule,
     Square,
+    States,
     Weight,
 )
 
@@ -98,6 +99,7 @@ __all__ = [
     "OneOf",
     "Coefficients",
     "LTI",
+    "States",
     "Compare",
     "Relation",
     "checked",

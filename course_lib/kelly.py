@@ -49,6 +49,7 @@ from ._validate import (
     Real,
     Relation,
     Square,
+    States,
     Weight,
     checked,
 )
@@ -105,11 +106,8 @@ ORBIT: dict[str, Any] = dict(
 
 
 def _states_and_forces(x: np.ndarray, u: np.ndarray) -> None:
-    if x.ndim > 2 or x.shape[:1] != (6,) or u.shape != (2,) + x.shape[1:]:
-        raise ValueError(
-            f"x and u must have shapes (6,) and (2,), or (6, n) and (2, n), got {x.shape} "
-            f"and {u.shape}"
-        )
+    if u.shape[1:] != x.shape[1:]:
+        raise ValueError(f"u must hold one force pair per state of x, got {u.shape}, {x.shape}")
     if np.any(x[0] <= 0):
         raise ValueError("x[0] (the radius r) must be > 0")
 
@@ -139,7 +137,10 @@ def load_params(which: str = "stabiltest") -> tuple[KellyParams, float, float]:
 
 
 @checked(
-    x=Array(), u=Array(), p=PARAMS, relations=[Relation(_states_and_forces, ("x", np.ones(5)))]
+    x=States(n=6),
+    u=States(n=2),
+    p=PARAMS,
+    relations=[Relation(_states_and_forces, ("u", np.ones((2, 3))))],
 )
 def polar_dynamics(x: np.ndarray, u: np.ndarray, p: KellyParams) -> np.ndarray:
     """Right-hand side of equation 3, vectorised over vehicles.

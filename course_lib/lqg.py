@@ -325,14 +325,14 @@ def kf_closed_loop(A: ArrayLike, C: ArrayLike, H: ArrayLike) -> control.StateSpa
 
     Parameters
     ----------
-    A, C : array_like
-        The plant's state and output matrices, shapes (n, n) and (p, n).
-    H : array_like, shape (n, p)
-        Kalman-filter gain.
+    A, C, H : array_like
+        The plant's state and output matrices and the Kalman-filter gain, as in
+        :func:`kf_loop`.
 
     Returns
     -------
     control.StateSpace
+        Input the measurement ``y``, output the estimate ``yhat``.
     """
     loop = kf_loop(A, C, H)
     return control.feedback(loop, np.eye(loop.noutputs))
@@ -516,8 +516,10 @@ def ltr_frequencies(A: ArrayLike, H: ArrayLike, C: ArrayLike) -> np.ndarray:
     Parameters
     ----------
     A : array_like, shape (n, n)
-    H : array_like, shape (n, p)
-    C : array_like, shape (p, n)
+        The plant's state matrix.
+    H, C : array_like, shapes (n, p) and (p, n)
+        The Kalman-filter gain and the output matrix (the filter's poles are the
+        eigenvalues of ``A - H C``).
 
     Returns
     -------

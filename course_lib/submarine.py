@@ -34,17 +34,7 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import (
-    Array,
-    NonNegative,
-    Positive,
-    Real,
-    checked,
-    finite_array,
-    finite_scalar,
-    in_range,
-    positive,
-)
+from ._validate import Array, Coefficients, Compare, NonNegative, Positive, Real, States, checked
 from .constants import GRAVITY
 
 __all__ = [
@@ -89,6 +79,11 @@ PITCH_HEAVE_KEYS = (
     "M_delta",
 )
 
+# the coefficients, by name (a mapping) or one by one; m and I_y are > 0
+_COEFFS = Coefficients(keys=PITCH_HEAVE_KEYS, positive=("m", "I_y"))
+_EACH = {k: Positive() if k in _COEFFS.positive else Real() for k in PITCH_HEAVE_KEYS}
+_SPEED = dict(U=Positive(), L=Positive())  # forward speed (m/s) and length (m)
+
 
 def _mass_and_force(c: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     m, xG = c["m"], c["x_G"]
@@ -112,6 +107,7 @@ def _mass_and_force(c: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray, np.
     return mass, force, control
 
 
+@checked(**_EACH)
 def pitch_heave_matrices(
     m: float,
     I_y: float,
@@ -197,18 +193,7 @@ def pitch_heave_matrices(
     return pitch_heave_from_mapping(coeffs)
 
 
-def _checked(coeffs: Mapping[str, float]) -> dict[str, float]:
-    if not isinstance(coeffs, Mapping):
-        raise ValueError(f"coeffs must be a mapping of coefficient names, got {type(coeffs)}")
-    missing = [k for k in PITCH_HEAVE_KEYS if k not in coeffs]
-    if missing:
-        raise ValueError(f"coeffs is missing {missing}; needs {list(PITCH_HEAVE_KEYS)}")
-    c = {k: finite_scalar(k, coeffs[k]) for k in PITCH_HEAVE_KEYS}
-    positive("m", c["m"])
-    positive("I_y", c["I_y"])
-    return c
-
-
+@checked(coeffs=_COEFFS)
 def pitch_heave_from_mapping(coeffs: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray]:
     """:func:`pitch_heave_matrices` from a mapping with the keys :data:`PITCH_HEAVE_KEYS`.
 
@@ -225,8 +210,7 @@ def pitch_heave_from_mapping(coeffs: Mapping[str, float]) -> tuple[np.ndarray, n
     A : (4, 4) ndarray
     B : (4, 1) ndarray
     """
-    c = _checked(coeffs)
-    mass, force, control = _mass_and_force(c)
+    mass, force, control = _mass_and_force(coeffs)
     top = mass[:2, :2]
     if not (top[0, 0] > 0 and np.linalg.det(top) > 0):
         raise ValueError(
@@ -238,6 +222,7 @@ def pitch_heave_from_mapping(coeffs: Mapping[str, float]) -> tuple[np.ndarray, n
     return A, B
 
 
+@checked(coeffs=_COEFFS)
 def vertical_stability_parameter(coeffs: Mapping[str, float]) -> float:
     """Dynamic stability parameter of the heave/pitch pair without hydrostatics.
 
@@ -255,7 +240,7 @@ def vertical_stability_parameter(coeffs: Mapping[str, float]) -> float:
     -------
     float
     """
-    c = _checked(coeffs)
+    c = coeffs
     return c["Z_w"] * (c["M_q"] - c["m"] * c["x_G"]) - c["M_w"] * (c["Z_q"] + c["m"])
 
 
@@ -285,7 +270,7 @@ def hydrostatic_BG(M_theta: float, m: float, U: float, g: float = GRAVITY) -> fl
     return -M_theta * U**2 / (m * g)
 
 
-@checked(U=Positive(), L=Positive())
+@checked(**_SPEED)
 def state_scale(U: float, L: float) -> np.ndarray:
     """The diagonal ``T`` with ``x = T x'`` for ``x = [w, q, theta, z]``: diag(U, U/L, 1, L).
 
@@ -306,7 +291,7 @@ def state_scale(U: float, L: float) -> np.ndarray:
 _B4 = Array(shape=(4, 1), vector="column")
 
 
-@checked(A=Array(shape=(4, 4)), B=_B4, U=Positive(), L=Positive())
+@checked(A=Array(shape=(4, 4)), B=_B4, **_SPEED)
 def to_dimensional(
     A: np.ndarray, B: np.ndarray, U: float, L: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -331,7 +316,7 @@ def to_dimensional(
     return (U / L) * T @ np.asarray(A) @ np.linalg.inv(T), (U / L) * T @ np.asarray(B)
 
 
-@checked(A_d=Array(shape=(4, 4)), B_d=_B4, U=Positive(), L=Positive())
+@checked(A_d=Array(shape=(4, 4)), B_d=_B4, **_SPEED)
 def to_nondimensional(
     A_d: np.ndarray, B_d: np.ndarray, U: float, L: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -339,21 +324,20 @@ def to_nondimensional(
 
     Parameters
     ----------
-    A_d : (4, 4) array_like
-    B_d : (4, 1) or (4,) array_like
-    U, L : float
-        Speed (m/s) and length (m), both > 0.
+    A_d, B_d, U, L
+        The dimensional model (shapes as ``A``, ``B`` of :func:`to_dimensional`), the
+        speed and the length.
 
     Returns
     -------
-    A : (4, 4) ndarray
-    B : (4, 1) ndarray
+    A, B : ndarray
+        The nondimensional model, shapes (4, 4) and (4, 1).
     """
     Ti = np.linalg.inv(T := state_scale(U, L))
     return (L / U) * Ti @ np.asarray(A_d) @ T, (L / U) * Ti @ np.asarray(B_d)
 
 
-@checked(t_prime=Array())
+@checked(t_prime=Array(), **_SPEED)
 def dimensional_time(t_prime: ArrayLike, U: float, L: float) -> np.ndarray:
     """``t = t' L / U`` (seconds) for nondimensional times ``t'`` (>= 0 not required).
 
@@ -367,35 +351,32 @@ def dimensional_time(t_prime: ArrayLike, U: float, L: float) -> np.ndarray:
     -------
     ndarray
     """
-    t_prime = np.asarray(t_prime)
-    return t_prime * positive("L", L) / positive("U", U)
+    return np.asarray(t_prime) * L / U
 
 
-@checked(t=Array())
+@checked(t=Array(), **_SPEED)
 def nondimensional_time(t: ArrayLike, U: float, L: float) -> np.ndarray:
-    """``t' = t U / L`` for dimensional times ``t`` in seconds.
+    """Inverse of :func:`dimensional_time`: ``t' = t U / L`` for times ``t`` in seconds.
 
     Parameters
     ----------
-    t : float or array_like
-    U, L : float
-        Speed (m/s) and length (m), both > 0.
+    t, U, L
+        Times (s, a number or an array), speed and length as in :func:`dimensional_time`.
 
     Returns
     -------
     ndarray
     """
-    t = np.asarray(t)
-    return t * positive("U", U) / positive("L", L)
+    return np.asarray(t) * U / L
 
 
-def _states(name: str, x: ArrayLike) -> np.ndarray:
-    arr = finite_array(name, x)
-    if arr.ndim not in (1, 2) or arr.shape[0] != 4:
-        raise ValueError(f"{name} must have shape (4,) or (4, n), got {arr.shape}")
-    return arr
+def _scaled_states(x: np.ndarray, U: float, L: float, power: int) -> np.ndarray:
+    """``diag(T)**power * x`` for a state (4,) or states by columns (4, n)."""
+    d = np.diag(state_scale(U, L)) ** power
+    return (d if x.ndim == 1 else d[:, None]) * x
 
 
+@checked(x_prime=States(n=4), **_SPEED)
 def dimensional_states(x_prime: ArrayLike, U: float, L: float) -> np.ndarray:
     """``[w, q, theta, z] = [w' U, q' U/L, theta, z' L]``; shape (4,) or (4, n).
 
@@ -409,29 +390,31 @@ def dimensional_states(x_prime: ArrayLike, U: float, L: float) -> np.ndarray:
     -------
     ndarray, same shape
     """
-    x_prime = _states("x_prime", x_prime)
-    d = np.diag(state_scale(U, L))
-    return (d if x_prime.ndim == 1 else d[:, None]) * x_prime
+    return _scaled_states(np.asarray(x_prime), U, L, 1)
 
 
+@checked(x=States(n=4), **_SPEED)
 def nondimensional_states(x: ArrayLike, U: float, L: float) -> np.ndarray:
-    """``[w', q', theta, z'] = [w/U, q L/U, theta, z/L]``; shape (4,) or (4, n).
+    """Inverse of :func:`dimensional_states`: ``[w', q', theta, z'] = [w/U, q L/U, theta,
+    z/L]``.
 
     Parameters
     ----------
-    x : array_like, shape (4,) or (4, n)
-    U, L : float
-        Speed (m/s) and length (m), both > 0.
+    x, U, L
+        Dimensional states (shapes as ``x_prime`` of :func:`dimensional_states`), speed
+        and length.
 
     Returns
     -------
-    ndarray, same shape
+    ndarray, the shape of ``x``
     """
-    x = _states("x", x)
-    d = np.diag(state_scale(U, L))
-    return x / (d if x.ndim == 1 else d[:, None])
+    return _scaled_states(np.asarray(x), U, L, -1)
 
 
+_GAIN = Array(shape=(1, 4), vector="row")  # a gain on the four states
+
+
+@checked(K_prime=_GAIN, **_SPEED)
 def dimensional_gain(K_prime: ArrayLike, U: float, L: float) -> np.ndarray:
     """Gain on dimensional states, ``K = K' T^-1``, so that ``K x = K' x'``.
 
@@ -445,29 +428,24 @@ def dimensional_gain(K_prime: ArrayLike, U: float, L: float) -> np.ndarray:
     -------
     (1, 4) ndarray
     """
-    K_prime = finite_array("K_prime", K_prime).reshape(1, -1)
-    if K_prime.shape != (1, 4):
-        raise ValueError(f"K_prime must have 4 entries, got {K_prime.size}")
-    return K_prime @ np.linalg.inv(state_scale(U, L))
+    return np.asarray(K_prime) @ np.linalg.inv(state_scale(U, L))
 
 
+@checked(K=_GAIN, **_SPEED)
 def nondimensional_gain(K: ArrayLike, U: float, L: float) -> np.ndarray:
-    """Gain on nondimensional states, ``K' = K T`` (inverse of :func:`dimensional_gain`).
+    """Inverse of :func:`dimensional_gain`: the gain on nondimensional states, ``K' = K T``.
 
     Parameters
     ----------
-    K : array_like, shape (4,) or (1, 4)
-    U, L : float
-        Speed (m/s) and length (m), both > 0.
+    K, U, L
+        Gain on the dimensional states (shapes as ``K_prime`` of :func:`dimensional_gain`),
+        speed and length.
 
     Returns
     -------
     (1, 4) ndarray
     """
-    K = finite_array("K", K).reshape(1, -1)
-    if K.shape != (1, 4):
-        raise ValueError(f"K must have 4 entries, got {K.size}")
-    return K @ state_scale(U, L)
+    return np.asarray(K) @ state_scale(U, L)
 
 
 # ---------------------------------------------------------------- roll (P11)
@@ -516,7 +494,7 @@ def fin_derivative_at_speed(K_delta_ref: float, U_ref: float, U: float) -> float
     return K_delta_ref * (U / U_ref) ** 2
 
 
-@checked(stiffness=Real(), K_delta=Real())
+@checked(stiffness=Real(), K_delta=Real(), relations=[Compare("K_delta", "!=", 0.0)])
 def roll_gain_range(stiffness: float, K_delta: float) -> tuple[float, float]:
     """The gains ``k`` of ``delta = k phi`` that make the roll stiffness positive.
 
@@ -541,8 +519,6 @@ def roll_gain_range(stiffness: float, K_delta: float) -> tuple[float, float]:
     ValueError
         If ``K_delta`` is zero (the fins then have no effect).
     """
-    if K_delta == 0.0:
-        raise ValueError("K_delta must be nonzero (the fins must produce a moment)")
     edge = stiffness / K_delta
     return (edge, float("inf")) if K_delta < 0 else (float("-inf"), edge)
 
@@ -578,7 +554,11 @@ def roll_closed_loop_poles(
 # ---------------------------------------------------------------- responses
 
 
-@checked(t=Array(ndim=1), y=Array(ndim=1))
+@checked(
+    y=Array(shape=("n",)),
+    t=Array(shape=("n",), min_size=2, increasing=True),
+    threshold=Real(low=0.0, high=1.0, low_open=True, high_open=True),
+)
 def settling_time(t: ArrayLike, y: ArrayLike, threshold: float = 0.02) -> float:
     """Time after which ``|y|`` stays within ``threshold * max|y|`` (a decay towards zero).
 
@@ -602,13 +582,7 @@ def settling_time(t: ArrayLike, y: ArrayLike, threshold: float = 0.02) -> float:
         ``inf`` if it has not settled by ``t[-1]``).
     """
     t = np.asarray(t)
-    y = np.asarray(y)
-    if t.size < 2 or y.shape != t.shape:
-        raise ValueError(f"t and y must be 1-D of the same length >= 2, got {t.shape}, {y.shape}")
-    if np.any(np.diff(t) <= 0):
-        raise ValueError("t must be strictly increasing")
-    threshold = in_range("threshold", threshold, 0.0, 1.0, low_open=True, high_open=True)
-    a = np.abs(y)
+    a = np.abs(np.asarray(y))
     band = threshold * float(a.max())
     outside = np.nonzero(a > band)[0]
     if outside.size == 0:

@@ -1409,7 +1409,7 @@ NOT_CALLED = {
     # the declaration mechanism itself (tested in test_validate.py)
     "_validate": {"ArgumentTypeError", "Rule", "Real", "Positive", "NonNegative", "Integer",
                   "Boolean", "Gain", "Array", "Square", "Weight", "Instance", "OneOf",
-                  "Coefficients", "LTI", "Compare",
+                  "Coefficients", "LTI", "States", "Compare",
                   "Relation", "checked",
                   "unchecked", "declared", "bad_input_rows", "as_state_space"},
 }  # fmt: skip

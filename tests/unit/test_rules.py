@@ -166,3 +166,17 @@ def test_checked_class_checks_and_converts_its_fields() -> None:
         kwargs = {"m": 1.0, "weights": np.ones(2), "flag": True, p: bad}
         with pytest.raises(exc, match=rf"\b{p}\b"):
             _Body(**kwargs)
+
+
+# --- States: one state vector or states by columns --------------------------------------
+
+
+def test_states_accepts_a_vector_or_columns_and_keeps_the_shape() -> None:
+    rule = v.States(n=4)
+    assert rule.check("x", [1, 2, 3, 4]).shape == (4,)
+    assert rule.check("x", np.ones((4, 7))).shape == (4, 7)
+    for bad in (np.ones(3), np.ones((3, 4)), np.ones((4, 1, 1)), np.ones(())):
+        with pytest.raises(ValueError, match=r"\bx must have shape \(4,\) or \(4, k\)"):
+            rule.check("x", bad)
+    _rejects_every_bad_value(rule, np.ones(4), name="x")
+    _rejects_every_bad_value(v.States(n=2), None, name="u")

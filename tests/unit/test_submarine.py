@@ -198,5 +198,6 @@ def test_settling_time_of_an_exponential():
     ],
 )
 def test_bad_input_names_the_parameter(call, name):
-    with pytest.raises(ValueError, match=rf"^{name}\b"):
+    # the parameter, or the entry of the mapping: coeffs['m']
+    with pytest.raises(ValueError, match=rf"^(coeffs\[')?{name}\b"):
         call()
