@@ -463,8 +463,9 @@ class LTI(Rule):
     """A python-control LTI system, TransferFunction or StateSpace (any form python-control
     accepts), converted to ``to`` ("ss", "tf" or None to keep it). ``siso`` and ``square``
     restrict the number of inputs and outputs; ``tuple4`` also accepts a tuple
-    ``(A, B, C, D)`` (complex matrices allowed) when ``to="ss"`` (returned as that tuple);
-    ``scalar`` also accepts a finite real number (a static gain).
+    ``(A, B, C, D)`` (complex matrices allowed) when ``to="ss"`` (returned as that tuple
+    of arrays). With ``to="ss"`` the matrices must be finite and the tuple's shapes
+    consistent. ``scalar`` also accepts a finite real number (a static gain).
     """
 
     to: str | None = None
@@ -483,26 +484,43 @@ class LTI(Rule):
         ):
             return finite_scalar(name, value)  # a static gain
         if self.tuple4 and isinstance(value, tuple) and len(value) == 4:
-            return value
+            return self._matrices(name, value)
         if not isinstance(value, ct.TransferFunction | ct.StateSpace) or not value.isctime():
             raise ArgumentTypeError(
                 f"{name} must be a continuous-time control.TransferFunction or "
                 f"control.StateSpace, got {type(value).__name__}"
             )
-        if self.siso and (value.ninputs != 1 or value.noutputs != 1):
+        self._inputs_outputs(name, value.noutputs, value.ninputs)
+        out = self.coerce(value)
+        if self.to == "ss":
+            self._matrices(name, (out.A, out.B, out.C, out.D))
+        return out
+
+    def _inputs_outputs(self, name: str, p: int, m: int) -> None:
+        if self.siso and (m != 1 or p != 1):
+            raise ValueError(f"{name} must be SISO, got {p} outputs x {m} inputs")
+        if self.square and m != p:
+            raise ValueError(f"{name} must be square (as many outputs as inputs), got {p} x {m}")
+
+    def _matrices(self, name: str, value: tuple[Any, ...]) -> tuple[np.ndarray, ...]:
+        a, b, c, d = (
+            finite_array(f"{name}.{k}", x, ndim=2, allow_complex=True)
+            for k, x in zip("ABCD", value, strict=True)
+        )
+        n = a.shape[0]
+        if a.shape[1] != n or b.shape[0] != n or c.shape[1] != n or d.shape != (len(c), b.shape[1]):
             raise ValueError(
-                f"{name} must be SISO, got {value.noutputs} outputs x {value.ninputs} inputs"
+                f"{name} must be (A, B, C, D) of shapes (n, n), (n, m), (p, n), (p, m), got "
+                f"{a.shape}, {b.shape}, {c.shape}, {d.shape}"
             )
-        if self.square and value.ninputs != value.noutputs:
-            raise ValueError(
-                f"{name} must be square (as many outputs as inputs), got "
-                f"{value.noutputs} x {value.ninputs}"
-            )
-        return self.coerce(value)
+        self._inputs_outputs(name, c.shape[0], b.shape[1])
+        return a, b, c, d
 
     def coerce(self, value: Any) -> Any:
         import control as ct
 
+        if self.tuple4 and isinstance(value, tuple):
+            return tuple(np.asarray(x, complex if np.iscomplexobj(x) else float) for x in value)
         if self.to == "ss" and isinstance(value, ct.TransferFunction):
             return as_state_space(value)
         if self.to == "tf" and isinstance(value, ct.StateSpace):
@@ -515,6 +533,14 @@ class LTI(Rule):
         out: list[Bad] = [("str", "abc", TypeError)]
         if self.siso or self.square:
             out.append(("mimo_2x1", ct.ss(-np.eye(2), np.ones((2, 1)), np.eye(2), 0), ValueError))
+        if self.to == "ss":
+            out.append(("nan_matrix", ct.ss([[np.nan]], [[1.0]], [[1.0]], [[0.0]]), ValueError))
+        if self.tuple4:
+            one = np.ones((1, 1))
+            out.append(("tuple_nan", (np.full((1, 1), np.nan), one, one, one), ValueError))
+            out.append(("tuple_shapes", (np.eye(2), np.ones((3, 1)), one, one), ValueError))
+            if self.siso or self.square:
+                out.append(("tuple_2x1", (one, one, np.ones((2, 1)), np.ones((2, 1))), ValueError))
         return out + super().bad_values(good)
 
 

@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, TypeAlias
+from typing import Any, TypeAlias, TypedDict, Unpack
 
 import control as ct
 import numpy as np
@@ -50,7 +50,7 @@ from numpy.typing import ArrayLike
 from scipy.sparse.csgraph import connected_components
 
 from . import _validate as v
-from ._validate import LTI, Array, Gain, Integer, Positive, Real, checked
+from ._validate import LTI, Array, Gain, Integer, Positive, Real, Relation, checked
 
 __all__ = [
     "DetNyquistResult",
@@ -72,6 +72,7 @@ StateSpaceLike: TypeAlias = (
     "ct.StateSpace | ct.TransferFunction | tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike]"
 )
 Matrices = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+_SYS = LTI(to="ss", square=True, tuple4=True)  # a square loop G, (A, B, C, D) too
 
 
 class NyquistAccuracyWarning(RuntimeWarning):
@@ -151,7 +152,7 @@ class DetNyquistResult:
         return ax
 
 
-@checked(sys=LTI(to="ss", square=True, tuple4=True))
+@checked(sys=_SYS)
 def state_space_matrices(sys: StateSpaceLike) -> Matrices:
     """(A, B, C, D) of a square loop, complex allowed.
 
@@ -165,24 +166,8 @@ def state_space_matrices(sys: StateSpaceLike) -> Matrices:
     A, B, C, D : ndarray
         Shapes (n, n), (n, m), (m, n), (m, m).
     """
-    a, b, c, d = (sys.A, sys.B, sys.C, sys.D) if isinstance(sys, ct.StateSpace) else sys
-    a = v.finite_array("sys.A", a, ndim=2, allow_complex=True)
-    n = a.shape[0]
-    if a.shape != (n, n):
-        raise ValueError(f"sys.A must be square, got shape {a.shape}")
-    b = v.finite_array("sys.B", b, ndim=2, allow_complex=True)
-    c = v.finite_array("sys.C", c, ndim=2, allow_complex=True)
-    d = v.finite_array("sys.D", d, ndim=2, allow_complex=True)
-    m = b.shape[1]
-    if b.shape[0] != n or c.shape[1] != n or d.shape != (c.shape[0], m):
-        raise ValueError(
-            f"sys matrices have inconsistent shapes {a.shape}, {b.shape}, {c.shape}, {d.shape}"
-        )
-    if c.shape[0] != m:
-        raise ValueError(
-            "sys must be square (as many outputs as inputs) for det[I + lambda G], "
-            f"got {c.shape[0]} x {m}"
-        )
+    mats = (sys.A, sys.B, sys.C, sys.D) if isinstance(sys, ct.StateSpace) else sys
+    a, b, c, d = (np.asarray(x) for x in mats)  # checked by the LTI rule
     return a, b, c, d
 
 
@@ -205,7 +190,7 @@ def _closed_loop(
     return np.asarray(out)
 
 
-@checked(sys=LTI(to="ss", square=True, tuple4=True), lam=Array(complex=True))
+@checked(sys=_SYS, lam=Array(complex=True))
 def scaled_closed_loop(sys: StateSpaceLike, lam: ArrayLike) -> np.ndarray:
     """State matrix of the loop closed through the gain lambda: u = -lam y.
 
@@ -303,7 +288,34 @@ def _axis_segment(w0: float, w1: float, scale: float, n: int) -> np.ndarray:
     return 1j * scale * np.sinh(u)
 
 
-@checked(poles_on_axis=Array(complex=True), radius=Positive(), indent=Array(), n=Integer(minimum=8))
+def _axis_points(poles_on_axis: np.ndarray, indent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The frequencies of the axis poles, increasing, and one indentation radius each."""
+    ws = np.sort(poles_on_axis.imag)
+    return ws, np.broadcast_to(np.asarray(indent, float), ws.shape)
+
+
+def _contour_fits(poles_on_axis: np.ndarray, radius: float, indent: np.ndarray) -> None:
+    """The semicircles must fit: one radius or one per pole, inside the big semicircle
+    and not overlapping."""
+    if indent.size not in (1, poles_on_axis.size):
+        raise ValueError(f"indent must be one radius or one per pole, got {indent.size}")
+    ws, radii = _axis_points(poles_on_axis, indent)
+    if ws.size and np.max(np.abs(ws) + radii) >= radius:
+        raise ValueError(
+            "radius must exceed every imaginary-axis pole by more than indent: poles_on_axis "
+            f"reach |Im p| = {np.max(np.abs(ws))!r}, radius = {radius!r}, indent = {indent!r}"
+        )
+    if np.any(np.diff(ws) <= radii[1:] + radii[:-1]):
+        raise ValueError("indent must be smaller than half the gap between imaginary-axis poles")
+
+
+@checked(
+    poles_on_axis=Array(complex=True, ndim=1),
+    radius=Positive(),
+    indent=Array(positive=True),
+    n=Integer(minimum=8),
+    relations=[Relation(_contour_fits, ("poles_on_axis", np.array([20j])))],
+)
 def d_contour(
     poles_on_axis: ArrayLike, radius: float, indent: ArrayLike, n: int = 400
 ) -> tuple[list[np.ndarray], list[int]]:
@@ -313,7 +325,7 @@ def d_contour(
     ----------
     poles_on_axis : array of complex
         Imaginary-axis poles to indent around (to the right), e.g. from :func:`axis_poles`;
-        finite, 0-D or 1-D, only the imaginary parts are used.
+        finite, 1-D, only the imaginary parts are used.
     radius : float
         Radius R of the big semicircle (> every |pole| + indent).
     indent : float or array of float
@@ -329,22 +341,7 @@ def d_contour(
     kinds : list of int
         0 axis, 1 small semicircle, 2 big semicircle, per piece.
     """
-    poles = np.asarray(poles_on_axis)
-    if poles.ndim > 1:
-        raise ValueError(f"poles_on_axis must be 1-D, got shape {poles.shape}")
-    ws = np.sort(poles.ravel().imag)
-    radii = np.broadcast_to(np.asarray(indent, float), ws.shape) if np.ndim(indent) else None
-    if radii is None:
-        radii = np.full(ws.shape, float(np.asarray(indent)))
-    if np.ndim(indent) == 0 and not float(np.asarray(indent)) > 0 or np.any(radii <= 0):
-        raise ValueError(f"indent must be > 0, got {indent!r}")
-    if ws.size and np.max(np.abs(ws) + radii) >= radius:
-        raise ValueError(
-            "radius must exceed every imaginary-axis pole by more than indent: poles_on_axis "
-            f"reach |Im p| = {np.max(np.abs(ws))!r}, radius = {radius!r}, indent = {indent!r}"
-        )
-    if ws.size > 1 and np.any(np.diff(ws) <= radii[1:] + radii[:-1]):
-        raise ValueError("indent must be smaller than half the gap between imaginary-axis poles")
+    ws, radii = _axis_points(np.asarray(poles_on_axis), np.asarray(indent))
     scale = float(np.min(radii)) if ws.size else float(np.asarray(indent).min(initial=1.0))
     pieces: list[np.ndarray] = []
     kinds: list[int] = []
@@ -558,7 +555,19 @@ _NYQ_RULES: dict[str, v.Rule] = dict(
 )  # fmt: skip
 
 
-@checked(sys=LTI(to="ss", square=True, tuple4=True), lams=Array(complex=True), **_NYQ_RULES)
+class _Options(TypedDict, total=False):
+    """The keyword options of :func:`det_nyquist_many`, passed on by :func:`det_nyquist`."""
+
+    radius: float | None
+    indent: float | None
+    n: int
+    max_step: float
+    max_iter: int
+    tol: float
+    axis_tol: float
+
+
+@checked(sys=_SYS, lams=Array(complex=True, ndim=1, min_size=1), **_NYQ_RULES)
 def det_nyquist_many(
     sys: StateSpaceLike,
     lams: ArrayLike,
@@ -577,10 +586,32 @@ def det_nyquist_many(
 
     Parameters
     ----------
-    sys, radius, indent, n, max_step, max_iter, tol, axis_tol
-        As :func:`det_nyquist`.
+    sys : control.StateSpace, control.TransferFunction or tuple (A, B, C, D)
+        The square loop transfer matrix G(s) (e.g. P(s) K(s)); complex matrices allowed.
     lams : array_like
-        A non-empty 1-D array of finite gains (real or complex).
+        A non-empty 1-D array of finite gains (real or complex): Laplacian eigenvalues,
+        complex for a directed graph.
+    radius : float, optional
+        Big-semicircle radius (> 0); must exceed every open- and closed-loop pole
+        magnitude. Default 10 (1 + max(||A_cl||, |eig A|)), which bounds every closed-loop
+        pole.
+    indent : float, optional
+        Radius of the small semicircles around imaginary-axis poles of G (> 0); must lie
+        between the spread of each axis-pole cluster and the distance to the nearest other
+        open- or closed-loop pole. Default per cluster: min(1e-3, 0.05 x that distance),
+        kept above the cluster.
+    n : int
+        Points per contour piece before refinement, >= 8 (default 150).
+    max_step : float
+        Largest argument change allowed between neighbouring points, rad, in (0, pi/2]
+        (default 0.3).
+    max_iter : int
+        Refinement passes, >= 1 (default 40); a :class:`NyquistAccuracyWarning` says when
+        they run out before ``max_step`` is met.
+    tol : float
+        |det| below this on the contour counts as a closed-loop pole on the contour; > 0.
+    axis_tol : float
+        Tolerance for "on the imaginary axis", relative to ||A||_2; > 0.
 
     Returns
     -------
@@ -589,9 +620,7 @@ def det_nyquist_many(
     """
     mats = state_space_matrices(sys)
     a = mats[0]
-    lams = np.atleast_1d(np.asarray(lams, dtype=complex))
-    if lams.ndim != 1 or lams.size == 0:
-        raise ValueError(f"lams must be a non-empty 1-D array of gains, got shape {lams.shape}")
+    lams = np.asarray(lams, dtype=complex)
     eig = np.linalg.eigvals(a)
     scale = _scale(a)
     acl = _closed_loop(*mats, lams)
@@ -628,18 +657,11 @@ def det_nyquist_many(
     return out
 
 
-@checked(sys=LTI(to="ss", square=True, tuple4=True), lam=Gain(), **_NYQ_RULES)
+# Only lam is declared here: sys and the options are declared (and checked) once, by
+# det_nyquist_many, which this passes them on to.
+@checked(lam=Gain())
 def det_nyquist(
-    sys: StateSpaceLike,
-    lam: complex = 1.0,
-    *,
-    radius: float | None = None,
-    indent: float | None = None,
-    n: int = 150,
-    max_step: float = 0.3,
-    max_iter: int = 40,
-    tol: float = 1e-9,
-    axis_tol: float = 1e-7,
+    sys: StateSpaceLike, lam: complex = 1.0, **options: Unpack[_Options]
 ) -> DetNyquistResult:
     """Winding number of det[I + lam G(s)] about the origin on an indented D-contour.
 
@@ -650,27 +672,10 @@ def det_nyquist(
     lam : complex
         Gain multiplying G (a Laplacian eigenvalue; complex for a directed graph); a finite
         real or complex scalar.
-    radius : float, optional
-        Big-semicircle radius (> 0); must exceed every open- and closed-loop pole
-        magnitude. Default 10 (1 + max(||A_cl||, |eig A|)), which bounds every closed-loop
-        pole.
-    indent : float, optional
-        Radius of the small semicircles around imaginary-axis poles of G (> 0); must lie
-        between the spread of each axis-pole cluster and the distance to the nearest other
-        open- or closed-loop pole. Default per cluster: min(1e-3, 0.05 x that distance),
-        kept above the cluster.
-    n : int
-        Points per contour piece before refinement, >= 8 (default 150).
-    max_step : float
-        Largest argument change allowed between neighbouring points, rad, in (0, pi/2]
-        (default 0.3).
-    max_iter : int
-        Refinement passes, >= 1 (default 40); a :class:`NyquistAccuracyWarning` says when
-        they run out before ``max_step`` is met.
-    tol : float
-        |det| below this on the contour counts as a closed-loop pole on the contour; > 0.
-    axis_tol : float
-        Tolerance for "on the imaginary axis", relative to ||A||_2; > 0.
+    **options
+        ``radius``, ``indent``, ``n``, ``max_step``, ``max_iter``, ``tol`` and
+        ``axis_tol``, keyword only, as in :func:`det_nyquist_many` (the contour's big and
+        small radii, its resolution and refinement, and the tolerances).
 
     Returns
     -------
@@ -679,7 +684,4 @@ def det_nyquist(
         the contour and the curve, and the check against the closed-loop eigenvalues
         (``closed_loop_poles``, ``eig_rhp``, ``on_axis``, ``agrees``).
     """
-    return det_nyquist_many(
-        sys, np.array([lam]), radius=radius, indent=indent, n=n, max_step=max_step,
-        max_iter=max_iter, tol=tol, axis_tol=axis_tol,
-    )[0]  # fmt: skip
+    return det_nyquist_many(sys, np.array([lam]), **options)[0]

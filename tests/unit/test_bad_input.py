@@ -412,7 +412,7 @@ TABLE: dict[str, tuple[Callable[..., Any], dict[str, Any], Spec]] = {
         dict(plant=LOOP, k=formation.PID(1.0, 2.0)),
         dict(plant=[("str", "abc", "plant"), ("none", None, "plant"),
                     ("nan", (np.array([[NAN]]), np.ones((1, 1)), np.ones((1, 1)),
-                             np.zeros((1, 1))), "sys")],
+                             np.zeros((1, 1))), "plant")],
              k=OBJ),
     ),
     "formation.lambda_loop_poles": (
