@@ -259,14 +259,10 @@ def weather_vane_coefficients(
     -------
     A, B, C : float
     """
-    i = inertia
-    k = n_theta
-    d = n_thetadot
-    a = n_thetaddot
-    big_a = i - a
+    big_a = inertia - n_thetaddot
     if big_a == 0.0:
         raise ValueError("inertia - n_thetaddot must be nonzero (A = 0 is not second order)")
-    return float(big_a), float(-d), float(-k)
+    return float(big_a), float(-n_thetadot), float(-n_theta)
 
 
 # The coefficients of ``A y'' + B y' + C y``: finite, A nonzero (second order).
@@ -283,17 +279,15 @@ def state_matrix(A: float, B: float, C: float) -> np.ndarray:
 
     Parameters
     ----------
-    A : float
-        Nonzero.
-    B, C : float
-        Finite.
+    A, B, C : float
+        The coefficients of ``A y'' + B y' + C y``: finite, ``A`` nonzero (the equation
+        is of second order). The other functions of this section take them alike.
 
     Returns
     -------
     (2, 2) ndarray
     """
-    a, b, c = A, B, C
-    return np.array([[-b / a, -c / a], [1.0, 0.0]])
+    return np.array([[-B / A, -C / A], [1.0, 0.0]])
 
 
 # --------------------------------------------------------------------------- P10
@@ -306,10 +300,8 @@ def second_order_roots(A: float, B: float, C: float) -> np.ndarray:
 
     Parameters
     ----------
-    A : float
-        Nonzero.
-    B, C : float
-        Finite.
+    A, B, C : float
+        The coefficients, as in :func:`state_matrix`.
 
     Returns
     -------
@@ -341,11 +333,8 @@ def second_order_parameters(m: float, b: float, k: float) -> tuple[float, float,
     -------
     omega_n, zeta, omega_d : float
     """
-    m_ = m
-    b_ = b
-    k_ = k
-    wn = np.sqrt(k_ / m_)
-    zeta = b_ / (2.0 * np.sqrt(k_ * m_))
+    wn = np.sqrt(k / m)
+    zeta = b / (2.0 * np.sqrt(k * m))
     wd = wn * np.sqrt(1.0 - zeta**2) if zeta < 1.0 else 0.0
     return float(wn), float(zeta), float(wd)
 
@@ -382,10 +371,8 @@ def classify_second_order(A: float, B: float, C: float) -> SecondOrderClass:
 
     Parameters
     ----------
-    A : float
-        Nonzero.
-    B, C : float
-        Finite.
+    A, B, C : float
+        The coefficients of the equation (see :func:`state_matrix`).
 
     Returns
     -------
@@ -437,10 +424,10 @@ def second_order_free(
     ----------
     t : array_like
         Times (finite).
-    A : float
-        Nonzero.
-    B, C, x0, v0 : float
-        Finite.
+    A, B, C : float
+        The coefficients (see :func:`state_matrix`).
+    x0, v0 : float
+        Initial position and velocity, finite.
 
     Returns
     -------
@@ -466,17 +453,13 @@ def second_order_impulse(t: ArrayLike, A: float, B: float, C: float) -> np.ndarr
 
     Parameters
     ----------
-    t : array_like
-        Times (finite).
-    A : float
-        Nonzero.
-    B, C : float
-        Finite.
+    t, A, B, C
+        Times and coefficients, as in :func:`second_order_free`.
 
     Returns
     -------
     ndarray
-        The response at ``t``, same shape.
+        The impulse response at ``t``.
     """
     a, b, c = A, B, C
     tt = np.asarray(t)
@@ -500,17 +483,13 @@ def second_order_step(t: ArrayLike, A: float, B: float, C: float) -> np.ndarray:
 
     Parameters
     ----------
-    t : array_like
-        Times (finite).
-    A, C : float
-        Nonzero.
-    B : float
-        Finite.
+    t, A, B, C
+        As in :func:`second_order_free`, and ``C`` nonzero (a static gain ``1/C``).
 
     Returns
     -------
     ndarray
-        The response at ``t``, same shape.
+        The step response, the shape of ``t``.
     """
     a, b, c = A, B, C
     tt = np.asarray(t)

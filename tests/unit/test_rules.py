@@ -180,3 +180,22 @@ def test_states_accepts_a_vector_or_columns_and_keeps_the_shape() -> None:
             rule.check("x", bad)
     _rejects_every_bad_value(rule, np.ones(4), name="x")
     _rejects_every_bad_value(v.States(n=2), None, name="u")
+
+
+# --- LTI: the matrices of a tuple (A, B, C, D) and of a state-space system -------------
+
+
+def test_lti_checks_the_matrices_of_a_tuple_and_of_a_state_space() -> None:
+    import control as ct
+
+    rule = v.LTI(to="ss", square=True, tuple4=True)
+    a, b, _, _ = rule.check("G", ([[1j]], [[1]], [[1]], [[0]]))
+    assert a.dtype == complex and b.dtype == float
+    with pytest.raises(ValueError, match=r"\bG must be \(A, B, C, D\) of shapes"):
+        rule.check("G", (np.eye(2), np.ones((3, 1)), np.ones((1, 2)), np.zeros((1, 1))))
+    with pytest.raises(ValueError, match=r"\bG must be square"):
+        rule.check("G", (np.eye(2), np.ones((2, 1)), np.ones((2, 2)), np.zeros((2, 1))))
+    with pytest.raises(ValueError, match=r"\bG\.A must contain only finite"):
+        rule.check("G", ct.ss([[np.inf]], [[1.0]], [[1.0]], [[0.0]]))
+    assert isinstance(rule.check("G", ct.tf([1.0], [1.0, 1.0])), ct.StateSpace)
+    _rejects_every_bad_value(rule, None, name="G")
