@@ -38,7 +38,6 @@ from ._validate import (
     Real,
     Rule,
     checked,
-    finite_array,
 )
 
 __all__ = [
@@ -187,7 +186,7 @@ def dead_reckoning_track(
     """
     u = speed
     psi, t1, t2, t3 = psi_max, t_up, t_hold_end, t_end
-    tt = np.clip(finite_array("t", t), 0.0, None)
+    tt = np.clip(np.asarray(t), 0.0, None)
     x1, y1 = _ramp_integrals(psi / t1, np.minimum(tt, t1), 0.0)
     hold = np.clip(tt, t1, t2) - t1
     x2, y2 = hold * np.cos(psi), hold * np.sin(psi)
@@ -228,13 +227,8 @@ def vane_derivatives(
     N_theta, N_thetadot : float
         N m/rad and N m s/rad.
     """
-    r = rho
-    u = speed
-    s = area
-    a = lift_slope
-    arm_ = arm
-    n_theta = -0.5 * r * u**2 * s * a * arm_
-    n_thetadot = -0.5 * r * u * s * a * arm_**2
+    n_theta = -0.5 * rho * speed**2 * area * lift_slope * arm
+    n_thetadot = -0.5 * rho * speed * area * lift_slope * arm**2
     return float(n_theta), float(n_thetadot)
 
 

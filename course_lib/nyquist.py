@@ -359,8 +359,13 @@ def d_contour(
     return pieces, kinds
 
 
-@checked(a=v.Square(complex=True), b=Array(ndim=2, complex=True), c=Array(ndim=2, complex=True),
-         d=Array(ndim=2, complex=True), s=Array(complex=True))  # fmt: skip
+@checked(
+    a=v.Square(complex=True, n="n"),
+    b=Array(shape=("n", "m"), complex=True),
+    c=Array(shape=("p", "n"), complex=True),
+    d=Array(shape=("p", "m"), complex=True),
+    s=Array(complex=True),
+)
 def evaluate(a: ArrayLike, b: ArrayLike, c: ArrayLike, d: ArrayLike, s: ArrayLike) -> np.ndarray:
     """G(s) = C (sI - A)^{-1} B + D at the points ``s``; shape (len(s), p, m).
 
@@ -377,10 +382,6 @@ def evaluate(a: ArrayLike, b: ArrayLike, c: ArrayLike, d: ArrayLike, s: ArrayLik
     ndarray of complex, shape (s.size, p, m)
     """
     a, b, c, d = (np.asarray(x) for x in (a, b, c, d))
-    n = a.shape[0]
-    for name, arr, want in (("b", b, (n, None)), ("c", c, (None, n))):
-        v.finite_array(name, arr, shape=want, allow_complex=True)
-    v.finite_array("d", d, shape=(c.shape[0], b.shape[1]), allow_complex=True)
     try:
         return _evaluate(a, b, c, d, np.asarray(s))
     except np.linalg.LinAlgError as exc:
