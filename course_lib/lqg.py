@@ -32,7 +32,7 @@ from matplotlib.axes import Axes
 from numpy.typing import ArrayLike
 
 from ._checks import as_array
-from ._validate import Array, Instance, Positive, Relation, Square, Weight, checked
+from ._validate import Array, Boolean, Positive, Relation, Square, Weight, checked
 from .notebook import axes_or_new
 
 __all__ = [
@@ -94,7 +94,7 @@ def _rank_deficient(M: np.ndarray, tol: float) -> bool:
     return bool(s.size == 0 or s[-1] <= tol * max(1.0, s[0]))
 
 
-@checked(A=_A, B=Array(shape=("n", "m")), unstable_only=Instance(types=(bool,)), tol=Positive())
+@checked(A=_A, B=Array(shape=("n", "m")), unstable_only=Boolean(), tol=Positive())
 def uncontrollable_modes(
     A: ArrayLike, B: ArrayLike, unstable_only: bool = False, tol: float = 1e-9
 ) -> np.ndarray:
