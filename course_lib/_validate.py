@@ -80,6 +80,7 @@ from ._rules import (
     Record,
     Rule,
     Square,
+    States,
     Text,
     Weight,
 )
@@ -102,6 +103,7 @@ __all__ = [
     "LTI",
     "Text",
     "Record",
+    "States",
     "Compare",
     "Relation",
     "checked",

@@ -38,7 +38,6 @@ from ._validate import (
     Real,
     Rule,
     checked,
-    finite_array,
 )
 
 __all__ = [
@@ -187,7 +186,7 @@ def dead_reckoning_track(
     """
     u = speed
     psi, t1, t2, t3 = psi_max, t_up, t_hold_end, t_end
-    tt = np.clip(finite_array("t", t), 0.0, None)
+    tt = np.clip(np.asarray(t), 0.0, None)
     x1, y1 = _ramp_integrals(psi / t1, np.minimum(tt, t1), 0.0)
     hold = np.clip(tt, t1, t2) - t1
     x2, y2 = hold * np.cos(psi), hold * np.sin(psi)
@@ -228,13 +227,8 @@ def vane_derivatives(
     N_theta, N_thetadot : float
         N m/rad and N m s/rad.
     """
-    r = rho
-    u = speed
-    s = area
-    a = lift_slope
-    arm_ = arm
-    n_theta = -0.5 * r * u**2 * s * a * arm_
-    n_thetadot = -0.5 * r * u * s * a * arm_**2
+    n_theta = -0.5 * rho * speed**2 * area * lift_slope * arm
+    n_thetadot = -0.5 * rho * speed * area * lift_slope * arm**2
     return float(n_theta), float(n_thetadot)
 
 
@@ -259,14 +253,10 @@ def weather_vane_coefficients(
     -------
     A, B, C : float
     """
-    i = inertia
-    k = n_theta
-    d = n_thetadot
-    a = n_thetaddot
-    big_a = i - a
+    big_a = inertia - n_thetaddot
     if big_a == 0.0:
         raise ValueError("inertia - n_thetaddot must be nonzero (A = 0 is not second order)")
-    return float(big_a), float(-d), float(-k)
+    return float(big_a), float(-n_thetadot), float(-n_theta)
 
 
 # The coefficients of ``A y'' + B y' + C y``: finite, A nonzero (second order).
@@ -283,17 +273,15 @@ def state_matrix(A: float, B: float, C: float) -> np.ndarray:
 
     Parameters
     ----------
-    A : float
-        Nonzero.
-    B, C : float
-        Finite.
+    A, B, C : float
+        The coefficients of ``A y'' + B y' + C y``: finite, ``A`` nonzero (the equation
+        is of second order). The other functions of this section take them alike.
 
     Returns
     -------
     (2, 2) ndarray
     """
-    a, b, c = A, B, C
-    return np.array([[-b / a, -c / a], [1.0, 0.0]])
+    return np.array([[-B / A, -C / A], [1.0, 0.0]])
 
 
 # --------------------------------------------------------------------------- P10
@@ -306,10 +294,8 @@ def second_order_roots(A: float, B: float, C: float) -> np.ndarray:
 
     Parameters
     ----------
-    A : float
-        Nonzero.
-    B, C : float
-        Finite.
+    A, B, C : float
+        The coefficients, as in :func:`state_matrix`.
 
     Returns
     -------
@@ -341,11 +327,8 @@ def second_order_parameters(m: float, b: float, k: float) -> tuple[float, float,
     -------
     omega_n, zeta, omega_d : float
     """
-    m_ = m
-    b_ = b
-    k_ = k
-    wn = np.sqrt(k_ / m_)
-    zeta = b_ / (2.0 * np.sqrt(k_ * m_))
+    wn = np.sqrt(k / m)
+    zeta = b / (2.0 * np.sqrt(k * m))
     wd = wn * np.sqrt(1.0 - zeta**2) if zeta < 1.0 else 0.0
     return float(wn), float(zeta), float(wd)
 
@@ -382,10 +365,8 @@ def classify_second_order(A: float, B: float, C: float) -> SecondOrderClass:
 
     Parameters
     ----------
-    A : float
-        Nonzero.
-    B, C : float
-        Finite.
+    A, B, C : float
+        The coefficients of the equation (see :func:`state_matrix`).
 
     Returns
     -------
@@ -437,10 +418,10 @@ def second_order_free(
     ----------
     t : array_like
         Times (finite).
-    A : float
-        Nonzero.
-    B, C, x0, v0 : float
-        Finite.
+    A, B, C : float
+        The coefficients (see :func:`state_matrix`).
+    x0, v0 : float
+        Initial position and velocity, finite.
 
     Returns
     -------
@@ -466,17 +447,13 @@ def second_order_impulse(t: ArrayLike, A: float, B: float, C: float) -> np.ndarr
 
     Parameters
     ----------
-    t : array_like
-        Times (finite).
-    A : float
-        Nonzero.
-    B, C : float
-        Finite.
+    t, A, B, C
+        Times and coefficients, as in :func:`second_order_free`.
 
     Returns
     -------
     ndarray
-        The response at ``t``, same shape.
+        The impulse response at ``t``.
     """
     a, b, c = A, B, C
     tt = np.asarray(t)
@@ -500,17 +477,13 @@ def second_order_step(t: ArrayLike, A: float, B: float, C: float) -> np.ndarray:
 
     Parameters
     ----------
-    t : array_like
-        Times (finite).
-    A, C : float
-        Nonzero.
-    B : float
-        Finite.
+    t, A, B, C
+        As in :func:`second_order_free`, and ``C`` nonzero (a static gain ``1/C``).
 
     Returns
     -------
     ndarray
-        The response at ``t``, same shape.
+        The step response, the shape of ``t``.
     """
     a, b, c = A, B, C
     tt = np.asarray(t)

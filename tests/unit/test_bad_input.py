@@ -417,7 +417,7 @@ TABLE: dict[str, tuple[Callable[..., Any], dict[str, Any], Spec]] = {
         dict(plant=LOOP, k=formation.PID(1.0, 2.0)),
         dict(plant=[("str", "abc", "plant"), ("none", None, "plant"),
                     ("nan", (np.array([[NAN]]), np.ones((1, 1)), np.ones((1, 1)),
-                             np.zeros((1, 1))), "sys")],
+                             np.zeros((1, 1))), "plant")],
              k=OBJ),
     ),
     "formation.lambda_loop_poles": (
@@ -1416,7 +1416,7 @@ NOT_CALLED = {
     # the declaration mechanism itself (tested in test_validate.py)
     "_validate": {"ArgumentTypeError", "Rule", "Real", "Positive", "NonNegative", "Integer",
                   "Boolean", "Gain", "Array", "Square", "Weight", "Instance", "OneOf",
-                  "Coefficients", "LTI", "Text", "Record", "Compare",
+                  "Coefficients", "LTI", "Text", "Record", "States", "Compare",
                   "Relation", "checked",
                   "unchecked", "declared", "bad_input_rows", "as_state_space"},
 }  # fmt: skip
