@@ -37,7 +37,6 @@ from ._checks import (
 )
 
 __all__ = [
-    "Bad",
     "Rule",
     "Real",
     "Positive",

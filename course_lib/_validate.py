@@ -18,8 +18,10 @@ rule is written once and tested automatically.
   parameters skip the checks of the callee (all the arguments were checked at that
   boundary): only the cheap conversion is applied. So an internal chain of public
   functions evaluated on a grid does not re-validate at every point. A function that
-  declares only some of its parameters does not switch the inner checks off.
-* Rules that relate two parameters (``wn_max > wn_min``) stay in the body.
+  declares only some of its parameters, or takes ``*args`` / ``**kwargs`` (forwarded
+  unchecked), does not switch the inner checks off.
+* Relations between parameters (``wn_max > wn_min``) are declared with :class:`Compare`
+  or :class:`Relation` (``checked(relations=[...])``).
 
 The scalar helpers (:func:`positive`, :func:`finite_array`, ...) are the building blocks
 of the rules and stay usable on their own.
@@ -54,6 +56,7 @@ from typing import Any, ParamSpec, TypeVar, cast
 
 import numpy as np
 
+from . import _rules
 from ._checks import (
     ArgumentTypeError,
     as_state_space,
@@ -65,45 +68,11 @@ from ._checks import (
     positive,
     square_matrix,
 )
-from ._rules import (
-    LTI,
-    Array,
-    Boolean,
-    Coefficients,
-    Gain,
-    Instance,
-    Integer,
-    NonNegative,
-    OneOf,
-    Positive,
-    Real,
-    Record,
-    Rule,
-    Square,
-    States,
-    Text,
-    Weight,
-)
+from ._rules import *  # noqa: F403  (the rule vocabulary, re-exported: one list, _rules.__all__)
+from ._rules import Rule
 
 __all__ = [
     "ArgumentTypeError",
-    "Rule",
-    "Real",
-    "Positive",
-    "NonNegative",
-    "Integer",
-    "Boolean",
-    "Gain",
-    "Array",
-    "Square",
-    "Weight",
-    "Instance",
-    "OneOf",
-    "Coefficients",
-    "LTI",
-    "Text",
-    "Record",
-    "States",
     "Compare",
     "Relation",
     "checked",
@@ -119,6 +88,7 @@ __all__ = [
     "square_matrix",
     "integer",
 ]
+__all__ += _rules.__all__
 
 P = ParamSpec("P")
 R = TypeVar("R")
@@ -279,11 +249,10 @@ def checked(
             raise TypeError(f"{func.__qualname__}: rules for unknown parameters {unknown}")
         defaults = {n: p.default for n, p in sig.parameters.items() if p.default is not p.empty}
 
-        plain = {
-            n for n, prm in sig.parameters.items()
-            if prm.kind not in (prm.VAR_POSITIONAL, prm.VAR_KEYWORD) and n != "self"
-        }  # fmt: skip
-        boundary = set(rules) >= plain  # every parameter declared: inner calls may skip
+        # Every parameter declared: inner calls may skip their checks. A ``*args`` or
+        # ``**kwargs`` is never declared, so what it forwards is checked by the callee.
+        params = {n for n in sig.parameters if n != "self"}
+        boundary = set(rules) >= params
 
         @functools.wraps(func)
         def wrapper(*args: P.args, **kwargs: P.kwargs) -> R:

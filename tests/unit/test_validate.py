@@ -99,3 +99,24 @@ def test_rule_for_unknown_parameter_fails_at_import():
 def test_type_errors_are_value_errors_too():
     err = v.ArgumentTypeError("x")
     assert isinstance(err, TypeError) and isinstance(err, ValueError)
+
+
+@v.checked(x=v.Positive())
+def _forwarding(x, **options):
+    return _inner(x, **options)
+
+
+def test_forwarded_keywords_are_checked_by_the_callee():
+    # **options is never declared, so _forwarding is no boundary: _inner checks A
+    with pytest.raises(ValueError, match=r"\bA must have shape"):
+        _forwarding(1.0, A=np.eye(3))
+
+
+def test_forwarded_options_of_formation_verdicts_are_checked():
+    import control as ct
+
+    from course_lib import formation
+
+    loop = ct.ss(ct.tf([1.0], [1.0, 1.0]))
+    with pytest.raises(ValueError, match=r"\bn\b"):
+        formation.verdicts(loop, [1.0], n=2)
