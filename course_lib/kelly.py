@@ -312,24 +312,24 @@ def _weights() -> tuple[tuple[float, ...], tuple[float, ...]]:
     return tuple(tab["Q_diag"]), tuple(tab["R_diag"])
 
 
-def _thesis_weights_fit(a: np.ndarray, b: np.ndarray, q: Any, r: Any) -> None:
+def _thesis_weights_fit(A: np.ndarray, B: np.ndarray, Q: Any, R: Any) -> None:
     """The default weights (the thesis's, for 6 states and 2 inputs) must fit the plant."""
-    sizes = (len(a), b.shape[1])
-    for name, given, default, k in zip("qr", (q, r), lqr_weights(), sizes, strict=True):
+    sizes = (len(A), B.shape[1])
+    for name, given, default, k in zip("QR", (Q, R), lqr_weights(), sizes, strict=True):
         if given is None and len(default) != k:
             raise ValueError(f"{name} must be given: the default (the thesis's) is {len(default)}"
                              f" x {len(default)}, the plant needs {k} x {k}")  # fmt: skip
 
 
 @checked(
-    a=Square(n="n"),
-    b=Array(shape=("n", "m"), vector="column"),
-    q=Weight(n="n", optional=True),
-    r=Weight(definite=True, n="m", optional=True),
-    relations=[Relation(_thesis_weights_fit, ("q", None))],
+    A=Square(n="n"),
+    B=Array(shape=("n", "m"), vector="column"),
+    Q=Weight(n="n", optional=True),
+    R=Weight(definite=True, n="m", optional=True),
+    relations=[Relation(_thesis_weights_fit, ("Q", None))],
 )
 def lqr_gain(
-    a: ArrayLike, b: ArrayLike, q: ArrayLike | None = None, r: ArrayLike | None = None
+    A: ArrayLike, B: ArrayLike, Q: ArrayLike | None = None, R: ArrayLike | None = None
 ) -> np.ndarray:
     """LQR state feedback ``u = -K e`` with the thesis weights by default.
 
@@ -339,45 +339,45 @@ def lqr_gain(
 
     Parameters
     ----------
-    a : (n, n) array
-    b : (n, m) array
-    q, r : arrays, optional
-        Weights: ``q`` (n, n) symmetric positive semidefinite, ``r`` (m, m) symmetric
-        positive definite (a scalar means ``r I``); default :func:`lqr_weights`.
+    A : (n, n) array
+    B : (n, m) array
+    Q, R : arrays, optional
+        Weights: ``Q`` (n, n) symmetric positive semidefinite, ``R`` (m, m) symmetric
+        positive definite (a scalar means ``R I``); default :func:`lqr_weights`.
 
     Returns
     -------
     K : (m, n) array
     """
-    if q is None or r is None:
-        q0, r0 = lqr_weights()
-        q = q0 if q is None else q
-        r = r0 if r is None else r
-    return lqg._lqr_gain(a, b, q, r, names=("a", "b", "q", "r"))
+    if Q is None or R is None:
+        Q0, R0 = lqr_weights()
+        Q = Q0 if Q is None else Q
+        R = R0 if R is None else R
+    return lqg._lqr_gain(A, B, Q, R)
 
 
 @checked(
-    a=Square(n="n"), b=Array(shape=("n", "m")), c=Array(shape=("m", "n")), k=Array(shape=("m", "n"))
+    A=Square(n="n"), B=Array(shape=("n", "m")), C=Array(shape=("m", "n")), K=Array(shape=("m", "n"))
 )
-def precompensator(a: np.ndarray, b: np.ndarray, c: np.ndarray, k: np.ndarray) -> np.ndarray:
+def precompensator(A: np.ndarray, B: np.ndarray, C: np.ndarray, K: np.ndarray) -> np.ndarray:
     """Static pre-compensator T = (C (-A + B K)^{-1} B)^{-1}, so that P(0) = I.
 
     Parameters
     ----------
-    a, b, c, k : arrays
+    A, B, C, K : arrays
         Plant (n x n, n x m, m x n) and LQR gain (m x n) with A - B K stable.
 
     Returns
     -------
     T : (m, m) array
     """
-    acl = a - b @ k
+    acl = A - B @ K
     if np.max(np.linalg.eigvals(acl).real) >= 0:
-        raise ValueError("k must make A - B K stable (T needs a stable closed loop)")
-    dc_gain = c @ np.linalg.solve(-acl, b)
+        raise ValueError("K must make A - B K stable (T needs a stable closed loop)")
+    dc_gain = C @ np.linalg.solve(-acl, B)
     if np.linalg.cond(dc_gain) > 1e12:
         raise ValueError(
-            "c: C (B K - A)^{-1} B is singular, so no pre-compensator T gives P(0) = I "
+            "C: C (B K - A)^{-1} B is singular, so no pre-compensator T gives P(0) = I "
             "(the outputs cannot all be held by the inputs)"
         )
     return np.asarray(np.linalg.inv(dc_gain))

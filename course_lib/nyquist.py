@@ -262,13 +262,13 @@ def _axis_clusters(
     return np.asarray(centres, complex)[order], np.asarray(spreads, float)[order], member
 
 
-@checked(a=v.Square(complex=True), tol=Positive())
-def axis_poles(a: ArrayLike, tol: float = 1e-7) -> np.ndarray:
+@checked(A=v.Square(complex=True), tol=Positive())
+def axis_poles(A: ArrayLike, tol: float = 1e-7) -> np.ndarray:
     """The imaginary-axis poles of A: centres of eigenvalue clusters on the axis.
 
     Parameters
     ----------
-    a : (n, n) array_like
+    A : (n, n) array_like
         Finite square matrix (complex allowed).
     tol : float
         Tolerance for "on the axis", relative to ||A||_2; > 0.
@@ -278,7 +278,7 @@ def axis_poles(a: ArrayLike, tol: float = 1e-7) -> np.ndarray:
     ndarray of complex
         ``1j * w`` for each distinct axis frequency ``w``, increasing.
     """
-    arr = np.asarray(a)
+    arr = np.asarray(A)
     return _axis_clusters(np.linalg.eigvals(arr), _scale(arr), tol)[0]
 
 
@@ -360,32 +360,31 @@ def d_contour(
 
 
 @checked(
-    a=v.Square(complex=True, n="n"),
-    b=Array(shape=("n", "m"), complex=True),
-    c=Array(shape=("p", "n"), complex=True),
-    d=Array(shape=("p", "m"), complex=True),
+    A=v.Square(complex=True, n="n"),
+    B=Array(shape=("n", "m"), complex=True),
+    C=Array(shape=("p", "n"), complex=True),
+    D=Array(shape=("p", "m"), complex=True),
     s=Array(complex=True),
 )
-def evaluate(a: ArrayLike, b: ArrayLike, c: ArrayLike, d: ArrayLike, s: ArrayLike) -> np.ndarray:
+def evaluate(A: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike, s: ArrayLike) -> np.ndarray:
     """G(s) = C (sI - A)^{-1} B + D at the points ``s``; shape (len(s), p, m).
 
     Parameters
     ----------
-    a, b, c, d : array_like
+    A, B, C, D : array_like
         Finite state-space matrices, shapes (n, n), (n, m), (p, n) and (p, m); complex
         allowed.
     s : array of complex
-        Finite points (any shape, flattened), none of them an eigenvalue of ``a``.
+        Finite points (any shape, flattened), none of them an eigenvalue of ``A``.
 
     Returns
     -------
     ndarray of complex, shape (s.size, p, m)
     """
-    a, b, c, d = (np.asarray(x) for x in (a, b, c, d))
     try:
-        return _evaluate(a, b, c, d, np.asarray(s))
+        return _evaluate(np.asarray(A), np.asarray(B), np.asarray(C), np.asarray(D), np.asarray(s))
     except np.linalg.LinAlgError as exc:
-        raise ValueError("s must not contain an eigenvalue of a (a pole of G)") from exc
+        raise ValueError("s must not contain an eigenvalue of A (a pole of G)") from exc
 
 
 def _evaluate(

@@ -698,17 +698,17 @@ TABLE: dict[str, tuple[Callable[..., Any], dict[str, Any], Spec]] = {
     "kelly.lqr_weights": (kelly.lqr_weights, dict(), dict()),
     "kelly.lqr_gain": (
         kelly.lqr_gain,
-        dict(a=A_UNST, b=B2, q=np.eye(2), r=np.eye(1)),
-        dict(a=ARR(np.ones((2, 3))), b=ARR(np.ones((3, 1))),
-             q=[("shape", np.eye(3)), ("nan", _with_first(np.eye(2), NAN)),
+        dict(A=A_UNST, B=B2, Q=np.eye(2), R=np.eye(1)),
+        dict(A=ARR(np.ones((2, 3))), B=ARR(np.ones((3, 1))),
+             Q=[("shape", np.eye(3)), ("nan", _with_first(np.eye(2), NAN)),
                 ("negative", -np.eye(2)), ("str", "abc")],
-             r=[("shape", np.eye(2)), ("nan", [[NAN]]), ("zero", [[0.0]]), ("str", "abc")]),
+             R=[("shape", np.eye(2)), ("nan", [[NAN]]), ("zero", [[0.0]]), ("str", "abc")]),
     ),
     "kelly.precompensator": (
         kelly.precompensator,
-        dict(a=A_UNST, b=B2, c=C2, k=np.array([[3.0, 2.0]])),
-        dict(a=ARR(np.ones((2, 3))), b=ARR(np.ones((3, 1))), c=ARR(np.ones((1, 3))),
-             k=[("shape", np.ones((1, 3))), ("nan", [[NAN, 2.0]]), ("unstable", [[0.0, 0.0]]),
+        dict(A=A_UNST, B=B2, C=C2, K=np.array([[3.0, 2.0]])),
+        dict(A=ARR(np.ones((2, 3))), B=ARR(np.ones((3, 1))), C=ARR(np.ones((1, 3))),
+             K=[("shape", np.ones((1, 3))), ("nan", [[NAN, 2.0]]), ("unstable", [[0.0, 0.0]]),
                 ("str", "abc"), ("none", None)]),
     ),
     "kelly.closed_loop_plant": (
@@ -848,8 +848,8 @@ TABLE: dict[str, tuple[Callable[..., Any], dict[str, Any], Spec]] = {
     ),
     "nyquist.axis_poles": (
         nyquist.axis_poles,
-        dict(a=np.array([[0.0, 1.0], [-1.0, 0.0]])),
-        dict(a=ARR(np.ones((2, 3))), tol=POS),
+        dict(A=np.array([[0.0, 1.0], [-1.0, 0.0]])),
+        dict(A=ARR(np.ones((2, 3))), tol=POS),
     ),
     "nyquist.d_contour": (
         nyquist.d_contour,
@@ -861,9 +861,9 @@ TABLE: dict[str, tuple[Callable[..., Any], dict[str, Any], Spec]] = {
     ),
     "nyquist.evaluate": (
         nyquist.evaluate,
-        dict(a=A2, b=B2, c=C2, d=np.zeros((1, 1)), s=np.array([1j, 2j])),
-        dict(a=ARR(np.ones((2, 3))), b=ARR(np.ones((3, 1))), c=ARR(np.ones((1, 3))),
-             d=ARR(np.ones((2, 2))), s=ARR(ANY_SHAPE)),
+        dict(A=A2, B=B2, C=C2, D=np.zeros((1, 1)), s=np.array([1j, 2j])),
+        dict(A=ARR(np.ones((2, 3))), B=ARR(np.ones((3, 1))), C=ARR(np.ones((1, 3))),
+             D=ARR(np.ones((2, 2))), s=ARR(ANY_SHAPE)),
     ),
     "nyquist.det_nyquist": (
         nyquist.det_nyquist,
@@ -1269,10 +1269,10 @@ TABLE.update(
             dict(tau=0.1),
             dict(tau=[("improper", 0.0), ("negative", -1.0), ("nan", NAN), ("str", "abc")]),
         ),
-        "kelly.lqr_gain[tiny r]": (
+        "kelly.lqr_gain[tiny R]": (
             kelly.lqr_gain,
-            dict(a=_A_LQR, b=_B_LQR, q=np.diag([1.0, 0.0]), r=1e-6),
-            dict(r=[("tiny", 1e-12), ("tinier", 1e-16)]),
+            dict(A=_A_LQR, B=_B_LQR, Q=np.diag([1.0, 0.0]), R=1e-6),
+            dict(R=[("tiny", 1e-12), ("tinier", 1e-16)]),
         ),
         "lqg.lqr_gain[tiny R]": (
             lqg.lqr_gain,
@@ -1287,8 +1287,8 @@ TABLE.update(
         ),
         "kelly.precompensator[singular]": (
             kelly.precompensator,
-            dict(a=np.diag([-1.0, -2.0]), b=np.eye(2), c=np.eye(2), k=np.zeros((2, 2))),
-            dict(b=[("singular_dc_gain", np.array([[1.0, 0.0], [0.0, 0.0]]), "c")]),
+            dict(A=np.diag([-1.0, -2.0]), B=np.eye(2), C=np.eye(2), K=np.zeros((2, 2))),
+            dict(B=[("singular_dc_gain", np.array([[1.0, 0.0], [0.0, 0.0]]), "C")]),
         ),
         "formation.delay_margin[complex]": (
             formation.delay_margin,

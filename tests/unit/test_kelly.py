@@ -95,15 +95,15 @@ def test_kelly_lqr_gain_is_the_lqg_design_with_thesis_weights() -> None:
     a, b, _ = kelly.linearise(p, rho, xd)
     q, r = kelly.lqr_weights()
     np.testing.assert_array_equal(kelly.lqr_gain(a, b), lqg.lqr_gain(a, b, q, r))
-    with pytest.raises(ValueError, match=r"\(a, b\) is not stabilizable"):
+    with pytest.raises(ValueError, match=r"\(A, B\) is not stabilizable"):
         kelly.lqr_gain(np.eye(2), np.zeros((2, 1)), np.eye(2), 1.0)
 
 
 def test_tiny_r_and_singular_dc_gain_are_named() -> None:
-    with pytest.raises(ValueError, match=r"(?<![A-Za-z])r is too small"):
+    with pytest.raises(ValueError, match=r"(?<![A-Za-z])R is too small"):
         kelly.lqr_gain([[0.0, 1.0], [-2.0, -3.0]], _B, np.diag([1.0, 0.0]), 1e-12)
     a, b = np.diag([-1.0, -2.0]), np.array([[1.0, 0.0], [0.0, 0.0]])
-    with pytest.raises(ValueError, match=r"(?<![A-Za-z])c: .*singular"):
+    with pytest.raises(ValueError, match=r"(?<![A-Za-z])C: .*singular"):
         kelly.precompensator(a, b, np.eye(2), np.zeros((2, 2)))
 
 
@@ -142,13 +142,13 @@ _B = np.array([[0.0], [1.0]])
         (lambda p: kelly.polar_dynamics(np.ones((6, 2, 2)), np.ones((2, 2, 2)), p), "x"),
         (lambda p: kelly.polar_dynamics(np.ones(6), [1.0, np.inf], p), "u"),
         (lambda p: kelly.polar_dynamics(np.ones(6), None, p), "u"),
-        (lambda p: kelly.lqr_gain(_A, _B, np.eye(3), np.eye(1)), "q"),
-        (lambda p: kelly.lqr_gain(_A, _B, [[1.0, 1.0], [0.0, 1.0]], np.eye(1)), "q"),
-        (lambda p: kelly.lqr_gain(_A, _B, np.diag([1.0, -1.0]), np.eye(1)), "q"),
-        (lambda p: kelly.lqr_gain(_A, _B, np.eye(2), -1.0), "r"),
-        (lambda p: kelly.lqr_gain(_A, _B, np.eye(2), [[np.nan]]), "r"),
-        (lambda p: kelly.lqr_gain(_A, _B, np.eye(2), np.eye(2)), "r"),
-        (lambda p: kelly.lqr_gain(_A, _B, None, None), "q"),  # thesis weights are 6 x 6
+        (lambda p: kelly.lqr_gain(_A, _B, np.eye(3), np.eye(1)), "Q"),
+        (lambda p: kelly.lqr_gain(_A, _B, [[1.0, 1.0], [0.0, 1.0]], np.eye(1)), "Q"),
+        (lambda p: kelly.lqr_gain(_A, _B, np.diag([1.0, -1.0]), np.eye(1)), "Q"),
+        (lambda p: kelly.lqr_gain(_A, _B, np.eye(2), -1.0), "R"),
+        (lambda p: kelly.lqr_gain(_A, _B, np.eye(2), [[np.nan]]), "R"),
+        (lambda p: kelly.lqr_gain(_A, _B, np.eye(2), np.eye(2)), "R"),
+        (lambda p: kelly.lqr_gain(_A, _B, None, None), "Q"),  # thesis weights are 6 x 6
     ],
 )
 def test_bad_arguments_name_the_parameter(call, name) -> None:
