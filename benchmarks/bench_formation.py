@@ -51,7 +51,7 @@ def ring_checks() -> None:
     for label, k in cases.items():
         loop = fm.loop_transfer(plant, k)
         for n in sizes:
-            lap = fm.laplacian(fm.ring_adjacency(n))
+            lap = fm.laplacian(fm.ring_adjacency(n), normalise=True)
             per_nyq = _per_eigenvalue_nyquist(loop, n)
             per_fast, _ = fm.ring_verdict(loop, n)
             brute = fm.brute_force_stable(loop, lap)
@@ -67,7 +67,7 @@ def ring_checks() -> None:
     )
 
     loop = fm.loop_transfer(plant, fm.PID(1.0, 2.0, 1.0))
-    lap200 = fm.laplacian(fm.ring_adjacency(200))
+    lap200 = fm.laplacian(fm.ring_adjacency(200), normalise=True)
     t_brute = median_time(lambda: fm.brute_force_stable(loop, lap200), repeat=1, warmup=0)
     t_nyq = median_time(lambda: _per_eigenvalue_nyquist(loop, 200), repeat=5)
     t_fast = median_time(lambda: fm.ring_verdict(loop, 200), repeat=7)
@@ -86,7 +86,7 @@ def simulations() -> None:
     p, rho, xd = kelly.load_params("stabiltest")
     alpha0, _ = kelly.equilibrium(p, rho, xd)
     for n, target in ((6, 5.0), (60, 60.0)):
-        lap = fm.laplacian(fm.ring_adjacency(n))
+        lap = fm.laplacian(fm.ring_adjacency(n), normalise=True)
         # a gentle "wave" formation about the common orbit, started on the orbit itself
         phase = 2 * np.pi * np.arange(n) / n
         goal = np.column_stack([rho + 0.2 * np.sin(phase), 0.2 * np.cos(phase)])

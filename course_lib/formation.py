@@ -19,7 +19,7 @@ eigenvalue ``lambda_i`` of L, is stable.
 Examples
 --------
 >>> import control as ct
->>> lap = laplacian(ring_adjacency(6))
+>>> lap = laplacian(ring_adjacency(6), normalise=True)
 >>> lams = distinct_eigenvalues(ring_eigenvalues(6), include_zero=False)[0]
 >>> loop = loop_transfer(ct.ss(ct.tf([1.0], [1.0, 2.0, 1.0])), PID(1.0, 2.0))
 >>> all(r.stable for r in verdicts(loop, lams)) == brute_force_stable(loop, lap)

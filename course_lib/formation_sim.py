@@ -15,7 +15,7 @@ Examples
 >>> from course_lib.graphs import formation_offsets, hexagon_target, laplacian, ring_adjacency
 >>> from course_lib.pid import PID
 >>> params, rho, xidot = kelly.load_params("stabiltest")
->>> lap = laplacian(ring_adjacency(3))
+>>> lap = laplacian(ring_adjacency(3), normalise=True)
 >>> z_ref = formation_offsets(lap, hexagon_target(3, rho))
 >>> x0 = np.zeros((3, 6))
 >>> x0[:, 0] = [1.5, 2.0, 2.5]

@@ -83,8 +83,8 @@ def _require_spanning_tree(adj: np.ndarray, name: str) -> None:
 
 
 @checked(normalise=Boolean())
-def laplacian(graph: ArrayLike | nx.Graph, *, normalise: bool = True) -> np.ndarray:
-    """Interconnection (Laplacian) matrix of a sensing graph, row-normalised by default.
+def laplacian(graph: ArrayLike | nx.Graph, *, normalise: bool) -> np.ndarray:
+    """Interconnection (Laplacian) matrix of a sensing graph, row-normalised or plain.
 
     Parameters
     ----------
@@ -92,10 +92,10 @@ def laplacian(graph: ArrayLike | nx.Graph, *, normalise: bool = True) -> np.ndar
         Adjacency: ``adj[i, j] > 0`` when vehicle i senses vehicle j (weights allowed,
         diagonal must be zero). For a DiGraph an arc ``j -> i`` means i senses j; an
         undirected Graph senses both ways. Edge weights are the ``weight`` attribute.
-    normalise : bool, keyword only
-        True (the thesis's interconnection matrix, the default):
-        ``L = I - D^{-1} adj`` with D the row sums, so each row is an average; False: the
-        plain graph Laplacian ``L = D - adj``.
+    normalise : bool, keyword only (no default: the two conventions differ)
+        True (the thesis's interconnection matrix): ``L = I - D^{-1} adj`` with D the
+        row sums, so each row is an average; False: the plain graph Laplacian
+        ``L = D - adj`` (networkx's ``laplacian_matrix``).
 
     Returns
     -------

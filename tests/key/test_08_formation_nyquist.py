@@ -301,7 +301,7 @@ def _hexagon_case() -> tuple:
     from course_lib import kelly
 
     p, _, _ = kelly.load_params("stabiltest")
-    lap = fm.laplacian(fm.ring_adjacency(6))
+    lap = fm.laplacian(fm.ring_adjacency(6), normalise=True)
     case1 = values(load_data("formation_thesis")["case1"])
     x0 = np.zeros((6, 6))
     x0[:, 0], x0[:, 1], x0[:, 2] = case1["r0"], case1["beta0"], case1["beta0"]

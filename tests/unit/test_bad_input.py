@@ -155,7 +155,7 @@ C2 = np.array([[1.0, 0.0]])
 A_UNST = np.array([[0.0, 1.0], [2.0, -1.0]])
 LOOP = ct.ss(ct.tf([2.0], [1.0, 3.0, 2.0]))  # SISO loop used where a loop is wanted
 LOOP_TF = ct.tf([1.0], [1.0, 1.0, 0.0])
-RING6 = formation.laplacian(formation.ring_adjacency(6))
+RING6 = formation.laplacian(formation.ring_adjacency(6), normalise=True)
 DSRV = dict(data.values(data.load_data("dsrv")["coefficients"]))
 DSRV["M_theta"] = DSRV.pop("M_theta_U2") / 2.0**2  # at U = 2 m/s, as in test_submarine.py
 A4 = np.diag([-1.0, -2.0, -3.0, -4.0])
@@ -377,7 +377,7 @@ TABLE: dict[str, tuple[Callable[..., Any], dict[str, Any], Spec]] = {
     # ---- formation ----
     "formation.laplacian": (
         formation.laplacian,
-        dict(graph=formation.ring_adjacency(4)),
+        dict(graph=formation.ring_adjacency(4), normalise=True),
         dict(graph=[("shape", np.ones((2, 3)), "adjacency"),
                     ("nan", _with_first(formation.ring_adjacency(4), NAN), "adjacency"),
                     ("inf", _with_first(formation.ring_adjacency(4), INF), "adjacency"),
@@ -1231,7 +1231,7 @@ TABLE.update(
     {
         "formation.laplacian[weights]": (
             formation.laplacian,
-            dict(graph=_ring_with_weight(2.0)),
+            dict(graph=_ring_with_weight(2.0), normalise=False),
             dict(graph=[("str_weight", _ring_with_weight("abc")),
                         ("none_weight", _ring_with_weight(None)),
                         ("nan_weight", _ring_with_weight(NAN)),

@@ -12,7 +12,7 @@ from course_lib import kelly
 
 
 def test_ring_of_six_is_the_thesis_matrix() -> None:
-    lap = fm.laplacian(fm.ring_adjacency(6))
+    lap = fm.laplacian(fm.ring_adjacency(6), normalise=True)
     h = np.eye(6)
     for i in range(6):
         h[i, (i + 1) % 6] = h[i, (i - 1) % 6] = -0.5
@@ -21,35 +21,35 @@ def test_ring_of_six_is_the_thesis_matrix() -> None:
 
 @pytest.mark.parametrize("n", [3, 6, 7, 50])
 def test_ring_closed_form_eigenvalues(n: int) -> None:
-    lap = fm.laplacian(fm.ring_adjacency(n))
+    lap = fm.laplacian(fm.ring_adjacency(n), normalise=True)
     np.testing.assert_allclose(
         np.sort(np.linalg.eigvalsh(lap)), np.sort(fm.ring_eigenvalues(n)), atol=1e-12
     )
 
 
 def test_networkx_graphs() -> None:
-    lap = fm.laplacian(nx.cycle_graph(6))
-    np.testing.assert_allclose(lap, fm.laplacian(fm.ring_adjacency(6)))
-    star = fm.laplacian(nx.star_graph(4))
+    lap = fm.laplacian(nx.cycle_graph(6), normalise=True)
+    np.testing.assert_allclose(lap, fm.laplacian(fm.ring_adjacency(6), normalise=True))
+    star = fm.laplacian(nx.star_graph(4), normalise=True)
     np.testing.assert_allclose(star.sum(axis=1), 0, atol=1e-15)
     # directed cycle: each vehicle senses its predecessor only (arc i -> i+1)
-    lap_d = fm.laplacian(nx.cycle_graph(5, create_using=nx.DiGraph))
+    lap_d = fm.laplacian(nx.cycle_graph(5, create_using=nx.DiGraph), normalise=True)
     eig = np.linalg.eigvals(lap_d)
     np.testing.assert_allclose(
         np.sort_complex(eig), np.sort_complex(1 - np.exp(2j * np.pi * np.arange(5) / 5)), atol=1e-12
     )
     # a directed path has a spanning tree (rooted at the leader)
-    fm.laplacian(nx.path_graph(4, create_using=nx.DiGraph))
+    fm.laplacian(nx.path_graph(4, create_using=nx.DiGraph), normalise=True)
 
 
 def test_bad_graphs() -> None:
     with pytest.raises(ValueError, match="square"):
-        fm.laplacian(np.ones((2, 3)))
+        fm.laplacian(np.ones((2, 3)), normalise=True)
     two = np.zeros((4, 4))
     two[0, 1] = two[1, 0] = two[2, 3] = two[3, 2] = 1
     with pytest.raises(ValueError, match="disconnected"):
-        fm.laplacian(two)
-    leader = fm.laplacian(np.array([[0.0, 0.0], [1.0, 0.0]]))  # vehicle 0 leads
+        fm.laplacian(two, normalise=True)
+    leader = fm.laplacian(np.array([[0.0, 0.0], [1.0, 0.0]]), normalise=True)  # vehicle 0 leads
     np.testing.assert_array_equal(leader, [[0.0, 0.0], [-1.0, 1.0]])
     with pytest.raises(ValueError, match="rows must sum to zero"):
         fm.check_laplacian(np.eye(3))
@@ -59,7 +59,7 @@ def test_bad_graphs() -> None:
     # two vehicles that each only sense nobody in a directed graph w/o root
     g = nx.DiGraph([(0, 2), (1, 2)])
     with pytest.raises(ValueError):
-        fm.laplacian(g)
+        fm.laplacian(g, normalise=True)
 
 
 def test_distinct_eigenvalues() -> None:
@@ -101,7 +101,7 @@ def test_verdicts_agree_with_brute_force_on_random_graphs() -> None:
             adj = (rng.random((6, 6)) < 0.4).astype(float)
             np.fill_diagonal(adj, 0)
             adj[np.arange(6), (np.arange(6) + 1) % 6] = 1  # keep a directed cycle: a spanning tree
-            lap = fm.laplacian(adj)
+            lap = fm.laplacian(adj, normalise=True)
             vals, _ = fm.distinct_eigenvalues(np.linalg.eigvals(lap), tol=1e-6)
             vals = vals[np.abs(vals) > 1e-9]
             vs = fm.verdicts(g, vals)
@@ -110,7 +110,7 @@ def test_verdicts_agree_with_brute_force_on_random_graphs() -> None:
 
 
 def test_formation_offsets_of_the_thesis_targets() -> None:
-    lap = fm.laplacian(fm.ring_adjacency(6))
+    lap = fm.laplacian(fm.ring_adjacency(6), normalise=True)
     z = fm.formation_offsets(lap, fm.hexagon_target(6, 2.0))
     want = np.zeros((6, 2))
     want[0, 1], want[5, 1] = np.pi, -np.pi
@@ -134,7 +134,7 @@ def test_bad_controller_and_targets() -> None:
 
 def _six() -> tuple:
     p, rho, xd = kelly.load_params("stabiltest")
-    lap = fm.laplacian(fm.ring_adjacency(6))
+    lap = fm.laplacian(fm.ring_adjacency(6), normalise=True)
     zr = fm.formation_offsets(lap, fm.hexagon_target(6, 2.0))
     x0 = np.zeros((6, 6))
     x0[:, 0] = [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
@@ -268,7 +268,9 @@ def test_fast_ring_verdict_matches_brute_force_and_nyquist() -> None:
         g = fm.loop_transfer(plant, k)
         for n in (3, 6, 9):
             stable, worst = fm.ring_verdict(g, n)
-            assert stable == fm.brute_force_stable(g, fm.laplacian(fm.ring_adjacency(n)))
+            assert stable == fm.brute_force_stable(
+                g, fm.laplacian(fm.ring_adjacency(n), normalise=True)
+            )
             vals, _ = fm.distinct_eigenvalues(fm.ring_eigenvalues(n))
             rows = fm.verdicts(g, vals[vals > 1e-9])
             assert stable == all(r.stable for r in rows)
@@ -428,7 +430,7 @@ def test_schedule_grows_instead_of_clamping() -> None:
     """An orbit at 10 m on the course's 0.2 .. 4 m table: the table grows (no clamp) and the
     run equals one on a table that covers 10 m from the start."""
     p, _, xd = kelly.load_params("stabiltest")
-    lap = fm.laplacian(fm.ring_adjacency(6))
+    lap = fm.laplacian(fm.ring_adjacency(6), normalise=True)
     zr = fm.formation_offsets(lap, fm.hexagon_target(6, 10.0))
     a0, _ = kelly.equilibrium(p, 10.0, xd)
     x0 = np.zeros((6, 6))

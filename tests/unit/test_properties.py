@@ -448,7 +448,7 @@ def test_axial_eigenvalues_solve_frequency_equation(mass_ratio, n_modes) -> None
 @settings(max_examples=30, **SETTINGS)
 @given(n=st.integers(3, 40))
 def test_ring_eigenvalues_closed_form_equals_numpy(n) -> None:
-    lap = formation.laplacian(formation.ring_adjacency(n))
+    lap = formation.laplacian(formation.ring_adjacency(n), normalise=True)
     num = np.sort(np.linalg.eigvals(lap).real)
     np.testing.assert_allclose(np.sort(formation.ring_eigenvalues(n)), num, atol=1e-10)
 
