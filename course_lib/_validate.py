@@ -49,7 +49,7 @@ import contextvars
 import functools
 import inspect
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, ParamSpec, TypeVar, cast
 
 import numpy as np
@@ -138,12 +138,21 @@ _OPS: dict[str, Callable[[float, float], bool]] = {
 }
 
 
+def _lookup(args: dict[str, Any], name: str) -> Any:
+    """The argument ``name``, or the attribute of an argument ``"parameter.attribute"``."""
+    root, _, attr = name.partition(".")
+    value = args.get(root)
+    return getattr(value, attr) if attr and value is not None else value
+
+
 @dataclass(frozen=True)
 class Compare:
     """A relation between two scalar parameters, ``a op b`` (``op`` one of
     ``<, <=, >, >=, !=``); ``b`` is a parameter's name or a number, ``scale`` multiplies
-    ``b`` (``Compare("base_radius", "<=", "diameter", scale=0.5)``). Declared with
-    ``checked(relations=...)``; a violation raises ``ValueError`` naming ``a``."""
+    ``b`` (``Compare("base_radius", "<=", "diameter", scale=0.5)``). A name may also be an
+    attribute of a parameter, ``"parameter.attribute"`` (``Compare("unit_fin.M_w", "<",
+    0.0)``). Declared with ``checked(relations=...)``; a violation raises ``ValueError``
+    naming ``a``."""
 
     a: str
     op: str
@@ -151,14 +160,15 @@ class Compare:
     scale: float = 1.0
 
     def names(self) -> set[str]:
-        return {self.a} | ({self.b} if isinstance(self.b, str) else set())
+        both = {self.a} | ({self.b} if isinstance(self.b, str) else set())
+        return {name.partition(".")[0] for name in both}
 
     def _limit(self, args: dict[str, Any]) -> float | None:
-        b = args.get(self.b) if isinstance(self.b, str) else self.b
+        b = _lookup(args, self.b) if isinstance(self.b, str) else self.b
         return None if b is None else float(b) * self.scale
 
     def __call__(self, args: dict[str, Any]) -> None:
-        a, limit = args.get(self.a), self._limit(args)
+        a, limit = _lookup(args, self.a), self._limit(args)
         if a is None or limit is None or _OPS[self.op](float(a), limit):
             return
         what = f"{self.scale:g} {self.b}" if self.scale != 1.0 else f"{self.b}"
@@ -172,7 +182,14 @@ class Compare:
             return None
         step = 1.0 + abs(limit)
         value = {"<": limit, "<=": limit + step, ">": limit, ">=": limit - step, "!=": limit}
-        return self.a, value[self.op]
+        root, _, attr = self.a.partition(".")
+        if not attr:
+            return root, value[self.op]
+        obj = good.get(root)  # a copy of the good object with the attribute made bad
+        if obj is None:
+            return None
+        change = {attr: value[self.op]}
+        return root, obj._replace(**change) if hasattr(obj, "_replace") else replace(obj, **change)
 
 
 @dataclass(frozen=True)

@@ -104,10 +104,6 @@ def lift_slope_slender_wing(aspect_ratio: float) -> float:
 
 
 # --------------------------------------------------------------------------- fins, sail
-FIN = dict(lift_slope=v.Positive(), x_fin=v.Real(), **FLOW, x_ref=v.Real())
-"""The rules of a fin's lift slope and station, the flow and the reference station."""
-
-
 class FinDerivatives(NamedTuple):
     """Heave/pitch derivatives of a lifting surface at station x_fin (SI units)."""
 
@@ -117,7 +113,7 @@ class FinDerivatives(NamedTuple):
     M_q: float
 
 
-@v.checked(area=v.NonNegative(), **FIN)
+@v.checked(area=v.NonNegative(), lift_slope=v.Positive(), x_fin=v.Real(), **FLOW, x_ref=v.Real())
 def fin_derivatives(
     area: float,
     lift_slope: float,
@@ -163,37 +159,41 @@ def fin_derivatives(
     return FinDerivatives(Z_w=zw, M_w=-xi * zw, Z_q=-xi * zw, M_q=xi * xi * zw)
 
 
-@v.checked(M_w_body=v.NonNegative(), **FIN, relations=[v.Compare("x_fin", "<", "x_ref")])
-def neutral_fin_area(
-    M_w_body: float,
-    lift_slope: float,
-    x_fin: float,
-    U: float,
-    rho: float = RHO_SEAWATER,
-    x_ref: float = 0.0,
-) -> float:
+@v.checked(
+    M_w_body=v.NonNegative(),
+    unit_fin=v.Instance(types=(FinDerivatives,), hint="from fin_derivatives(1.0, ...)"),
+    relations=[v.Compare("unit_fin.M_w", "<", 0.0)],
+)
+def neutral_fin_area(M_w_body: float, unit_fin: FinDerivatives) -> float:
     """Fin area that makes the net M_w zero (neutral pitch stability about x_ref).
 
-    ``S = M_w_body / (0.5 rho U C_L_alpha (x_ref - x_fin))``: the body's M_w over the
-    M_w of a unit area of fin (:func:`fin_derivatives`).
+    The fins' derivatives are proportional to their area, so the area is the body's M_w
+    over the M_w of one square metre of the fin, ``S = -M_w_body / M_w(1 m^2)`` (from
+    :func:`fin_derivatives`, ``S = M_w_body / (0.5 rho U C_L_alpha (x_ref - x_fin))``).
 
     Parameters
     ----------
     M_w_body : float
         M_w of the body without the fins (kg m/s), >= 0 (a destabilising body).
-    lift_slope : float
-        Fin lift slope per radian, > 0.
-    x_fin : float
-        Fin station, aft of x_ref (x_fin < x_ref).
-    U, rho, x_ref : float
-        Speed (> 0), density (> 0), reference station.
+    unit_fin : FinDerivatives
+        The derivatives of 1 m^2 of the fin about x_ref,
+        ``fin_derivatives(1.0, lift_slope, x_fin, U, rho, x_ref)``; its M_w must be < 0
+        (a fin aft of x_ref, x_fin < x_ref, which stabilises).
 
     Returns
     -------
     float
         Fin planform area (m^2) that makes the total M_w zero.
+
+    Examples
+    --------
+    >>> unit_fin = fin_derivatives(1.0, lift_slope=3.0, x_fin=-4.0, U=2.0, rho=1000.0)
+    >>> unit_fin.M_w                      # per m^2 of fin: -4 (0.5 rho U C_L_alpha)
+    -12000.0
+    >>> neutral_fin_area(6000.0, unit_fin)
+    0.5
     """
-    return -M_w_body / fin_derivatives(1.0, lift_slope, x_fin, U, rho, x_ref).M_w
+    return -M_w_body / unit_fin.M_w
 
 
 class SailDerivatives(NamedTuple):

@@ -609,10 +609,13 @@ TABLE: dict[str, tuple[Callable[..., Any], dict[str, Any], Spec]] = {
     ),
     "hydro.neutral_fin_area": (
         hydro.neutral_fin_area,
-        dict(M_w_body=100.0, lift_slope=3.0, x_fin=-4.0, U=2.0),
-        dict(M_w_body=NONNEG, lift_slope=POS,
-             x_fin=[("forward", 1.0), ("nan", NAN), ("str", "abc"), ("none", None)],
-             U=POS, rho=POS, x_ref=REAL),
+        dict(M_w_body=100.0, unit_fin=hydro.fin_derivatives(1.0, 3.0, -4.0, 2.0)),
+        dict(M_w_body=NONNEG,
+             unit_fin=[("forward", hydro.fin_derivatives(1.0, 3.0, 1.0, 2.0)),
+                       ("at_reference", hydro.fin_derivatives(1.0, 3.0, 0.0, 2.0)),
+                       ("plain_tuple", (-3e3, -12e3, -12e3, -48e3), "unit_fin", TypeError),
+                       ("str", "abc", "unit_fin", TypeError),
+                       ("none", None, "unit_fin", TypeError)]),
     ),
     "hydro.sail_sway_derivatives": (
         hydro.sail_sway_derivatives,

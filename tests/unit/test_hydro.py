@@ -154,7 +154,7 @@ def test_callable_profile_matches_ellipsoid():
         (lambda: hydro.spheroid_lamb_coefficients(1.0, 2.0), "diameter"),
         (lambda: hydro.spheroid_lamb_coefficients(0.0, 2.0), "length"),
         (lambda: hydro.lift_slope_helmbold(0.0), "aspect_ratio"),
-        (lambda: hydro.neutral_fin_area(1.0, 3.6, 2.0, 1.0), "x_fin"),
+        (lambda: hydro.neutral_fin_area(1.0, hydro.fin_derivatives(1, 3.6, 2, 1)), "unit_fin"),
         (lambda: hydro.fin_derivatives(-1.0, 3.6, -8.0, 2.0), "area"),
         (lambda: hydro.sail_sway_derivatives(4, 3, 5, 1.0, 10.0), "z_root"),
         (lambda: hydro.flat_stern_diameter(2e9, 10.0, -5.0, 1.0), "M_w_target"),
@@ -260,7 +260,7 @@ def test_fin_signs_and_neutral_area_by_root():
     f = hydro.fin_derivatives(1.0, cla, xf, U, RHO)
     assert f.Z_w < 0 and f.M_w < 0 and f.M_q < 0
     mw_body = 18000.0
-    S = hydro.neutral_fin_area(mw_body, cla, xf, U, RHO)
+    S = hydro.neutral_fin_area(mw_body, f)
     root = brentq(lambda s: mw_body + hydro.fin_derivatives(s, cla, xf, U, RHO).M_w, 0, 100)
     close(S, root, rtol=1e-9)
     # at that area the aerodynamic centre of body (pure couple) + fin is at the reference

@@ -1,3 +1,5 @@
+from typing import NamedTuple
+
 import numpy as np
 import pytest
 
@@ -99,3 +101,24 @@ def test_rule_for_unknown_parameter_fails_at_import():
 def test_type_errors_are_value_errors_too():
     err = v.ArgumentTypeError("x")
     assert isinstance(err, TypeError) and isinstance(err, ValueError)
+
+
+class _Pair(NamedTuple):
+    low: float
+    high: float
+
+
+@v.checked(pair=v.Instance(types=(_Pair,)), relations=[v.Compare("pair.low", "<", "pair.high")])
+def _spread(pair):
+    return pair.high - pair.low
+
+
+def test_compare_an_attribute_of_a_parameter():
+    assert _spread(_Pair(1.0, 3.0)) == 2.0
+    with pytest.raises(ValueError, match=r"\bpair\.low must be < pair\.high = 1\.0, got 2\.0"):
+        _spread(_Pair(2.0, 1.0))
+    rows = v.bad_input_rows(_spread, {"pair": _Pair(1.0, 3.0)})
+    [(param, label, bad, exc)] = [row for row in rows if row[1] == "relation"]
+    assert (param, bad, exc) == ("pair", _Pair(3.0, 3.0), ValueError)
+    with pytest.raises(exc, match=r"\bpair\b"):
+        _spread(bad)
