@@ -42,7 +42,9 @@ def main() -> None:
     )
     report(
         "forced lumped solution, 800 elements",
-        median_time(lambda: cb.axial_lumped_forced_tension(L, 1.4, 2.0, cable, 800, M)),
+        median_time(
+            lambda: cb.axial_lumped_forced_tension(cb.HeavingCable(cable, L, 1.4, 2.0, M), 800)
+        ),
     )
     report(
         "analytic axial frequencies with end mass, 10 modes (root finder)",
@@ -57,7 +59,7 @@ def main() -> None:
         import numpy as np
 
         s = np.linspace(0.0, L, 401)
-        cb.dynamic_tension(s, L, 2 * math.pi / 4.5, 2.0, cable, M)
+        cb.dynamic_tension(s, cb.HeavingCable(cable, L, 2 * math.pi / 4.5, 2.0, M))
         cb.static_tension(s, cable)
         cb.axial_natural_frequencies(L, cable, M)
 

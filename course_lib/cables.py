@@ -50,6 +50,7 @@ __all__ = [
     "axial_eigenvalues",
     "axial_natural_frequencies",
     "axial_threshold_length",
+    "HeavingCable",
     "dynamic_tension",
     "static_tension",
     "critical_angle",
@@ -323,24 +324,69 @@ ALONG: dict[str, Any] = dict(
     s=v.Array(), length=v.Positive(), relations=[v.Relation(_along, ("s", -1.0))]
 )
 """Positions ``s`` on a cable of a given length, 0 <= s <= length."""
-HEAVE: dict[str, v.Rule] = dict(
-    length=v.Positive(), omega=v.Positive(), amplitude=v.Positive(), cable=CABLE,
-    end_mass=v.NonNegative(), resonance_tol=v.Real(low=0.0, high=1.0, low_open=True,
-                                                   high_open=True),
+
+
+@v.checked(
+    cable=CABLE, length=v.Positive(), omega=v.Positive(), amplitude=v.Positive(),
+    end_mass=v.NonNegative(),
 )  # fmt: skip
-"""The rules of a cable whose top heaves harmonically (analytic and lumped)."""
+@dataclass(frozen=True)
+class HeavingCable:
+    """A cable hanging from a ship whose heave moves the cable's top as ``P cos(omega t)``.
+
+    The forced axial problem that :func:`dynamic_tension` solves analytically and
+    :func:`axial_lumped_forced_tension` with a lumped-mass model: the cable is fixed to
+    the ship at its top (``s = length``) and carries the vehicle at its lower end
+    (``s = 0``). Every field is checked on construction (``length``, ``omega`` and
+    ``amplitude`` finite and > 0, ``end_mass`` finite and >= 0).
+
+    Attributes
+    ----------
+    cable : CableProperties
+        The cable.
+    length : float
+        Deployed length ``L`` (m).
+    omega : float
+        Heave frequency (rad/s).
+    amplitude : float
+        Heave amplitude ``P`` of the top (m).
+    end_mass : float
+        Vehicle mass (material plus added) at the lower end (kg), 0 for a free end.
+
+    Examples
+    --------
+    >>> cable = cable_properties(diameter=0.03, modulus=100e9, density=5000.0)
+    >>> heaving = HeavingCable(cable, length=4000.0, omega=1.4, amplitude=2.0, end_mass=100.0)
+    >>> s_mid, T_lumped = axial_lumped_forced_tension(heaving, n_elements=400)
+    >>> T = dynamic_tension(s_mid, heaving)        # the analytic tension at the same points
+    >>> round(float(T[-1]) / 1e3, 2)               # kN, in the top element
+    138.21
+    >>> bool(np.allclose(T_lumped, T, atol=1e-5 * np.max(np.abs(T))))
+    True
+    """
+
+    cable: CableProperties
+    length: float
+    omega: float
+    amplitude: float
+    end_mass: float = 0.0
 
 
-@v.checked(**{**HEAVE, **ALONG})
-def dynamic_tension(
-    s: ArrayLike,
-    length: float,
-    omega: float,
-    amplitude: float,
-    cable: CableProperties,
-    end_mass: float = 0.0,
-    resonance_tol: float = 1e-6,
-) -> np.ndarray:
+def _on_cable(s: np.ndarray, heaving: HeavingCable) -> None:
+    _along(s, heaving.length)
+
+
+HEAVING: v.Rule = v.Instance(types=(HeavingCable,), hint="from HeavingCable(cable, length, ...)")
+"""The rule of every ``heaving`` parameter (the heaving cable)."""
+RESONANCE_TOL: v.Rule = v.Real(low=0.0, high=1.0, low_open=True, high_open=True)
+"""The rule of every ``resonance_tol``: how near a natural frequency is at resonance."""
+
+
+@v.checked(
+    s=v.Array(), heaving=HEAVING, resonance_tol=RESONANCE_TOL,
+    relations=[v.Relation(_on_cable, ("s", -1.0))],
+)  # fmt: skip
+def dynamic_tension(s: ArrayLike, heaving: HeavingCable, resonance_tol: float = 1e-6) -> np.ndarray:
     """Dynamic tension along a cable whose top heaves harmonically (undamped).
 
     With ``s`` measured up from the vehicle, ``k = omega sqrt(m/EA)`` and
@@ -357,16 +403,8 @@ def dynamic_tension(
     ----------
     s : float or array_like
         Positions along the cable measured up from the vehicle (m), in ``[0, length]``.
-    length : float
-        Deployed length ``L`` (m), > 0.
-    omega : float
-        Heave frequency (rad/s), > 0.
-    amplitude : float
-        Heave amplitude ``P`` of the top (m), > 0.
-    cable : CableProperties
-        The cable.
-    end_mass : float, optional
-        Vehicle mass (kg), >= 0.
+    heaving : HeavingCable
+        The cable, its length and end mass, and the top's heave (``omega``, ``amplitude``).
     resonance_tol : float, optional
         If the normalised denominator ``|cos(kL) - mu sin(kL)| / sqrt(1 + mu^2)`` is at or
         below this value the forcing is *at resonance*: a :class:`ResonanceWarning` is
@@ -383,14 +421,15 @@ def dynamic_tension(
     ResonanceWarning
         At resonance (see ``resonance_tol``).
     """
-    L, w_, P, c, M = length, omega, amplitude, cable, end_mass
+    h = heaving
+    L, P, c, M = h.length, h.amplitude, h.cable, h.end_mass
     pos = np.asarray(s)
-    k = w_ * math.sqrt(c.mass_per_length / c.EA)
+    k = h.omega * math.sqrt(c.mass_per_length / c.EA)
     mu = M * k / c.mass_per_length
     num = c.EA * P * k * (np.sin(k * pos) + mu * np.cos(k * pos))
     den = math.cos(k * L) - mu * math.sin(k * L)
     if abs(den) / math.sqrt(1.0 + mu * mu) <= resonance_tol:
-        _warn_resonance(w_, f"an axial natural frequency of the cable (L = {L:.6g} m)")
+        _warn_resonance(h.omega, f"an axial natural frequency of the cable (L = {L:.6g} m)")
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(num == 0.0, 0.0, np.copysign(np.inf, num) * math.copysign(1.0, den))
     return num / den

@@ -18,7 +18,16 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from . import _validate as v
-from .cables import CABLE, HEAVE, MODES, CableProperties, _heavy, _warn_resonance
+from .cables import (
+    CABLE,
+    HEAVING,
+    MODES,
+    RESONANCE_TOL,
+    CableProperties,
+    HeavingCable,
+    _heavy,
+    _warn_resonance,
+)
 
 __all__ = [
     "axial_lumped_model",
@@ -188,37 +197,23 @@ def lumped_frequencies(
     return np.sqrt(np.clip(lam, 0.0, None))
 
 
-@v.checked(**HEAVE, n_elements=MODES)
+@v.checked(heaving=HEAVING, n_elements=MODES, resonance_tol=RESONANCE_TOL)
 def axial_lumped_forced_tension(
-    length: float,
-    omega: float,
-    amplitude: float,
-    cable: CableProperties,
-    n_elements: int,
-    end_mass: float = 0.0,
-    resonance_tol: float = 1e-6,
+    heaving: HeavingCable, n_elements: int, resonance_tol: float = 1e-6
 ) -> tuple[np.ndarray, np.ndarray]:
     """Steady harmonic tension of the lumped-mass model with the top heaving.
 
     Solves ``(K_ff - omega^2 M_ff) u_f = -K_ft P`` (a banded solve) for the free nodes with
-    the top node's displacement ``P`` prescribed, then takes the element tensions
-    ``EA (u_{e+1} - u_e)/h``.
+    the top node's displacement ``P`` prescribed (the model is :func:`axial_lumped_model`
+    of the heaving cable), then takes the element tensions ``EA (u_{e+1} - u_e)/h``.
     The sign convention is that of :func:`dynamic_tension` (which is ``-EA du/ds``).
 
     Parameters
     ----------
-    length : float
-        Deployed length (m), > 0.
-    omega : float
-        Heave frequency (rad/s), > 0.
-    amplitude : float
-        Heave amplitude ``P`` (m), > 0.
-    cable : CableProperties
-        The cable.
+    heaving : HeavingCable
+        The cable, its length and end mass, and the top's heave (``omega``, ``amplitude``).
     n_elements : int
         Number of elements, >= 1.
-    end_mass : float, optional
-        Vehicle mass (kg), >= 0.
     resonance_tol : float, optional
         If ``|1 - (omega / omega_k)^2|`` is at or below this value for a natural frequency
         ``omega_k`` of the lumped model, the forcing is at resonance: a
@@ -234,10 +229,10 @@ def axial_lumped_forced_tension(
     ResonanceWarning
         At resonance (see ``resonance_tol``), as :func:`dynamic_tension`.
     """
-    w_, P = omega, amplitude
-    K, M = axial_lumped_model(length, cable, n_elements, end_mass)
+    w_, P, cable = heaving.omega, heaving.amplitude, heaving.cable
+    K, M = axial_lumped_model(heaving.length, cable, n_elements, heaving.end_mass)
     n = K.shape[0]
-    h = length / n
+    h = heaving.length / n
     wk = lumped_frequencies(K, M, n)
     if np.min(np.abs(1.0 - (w_ / wk[wk > 0]) ** 2), initial=np.inf) <= resonance_tol:
         _warn_resonance(w_, f"a natural frequency of the lumped model ({n} elements)")

@@ -143,6 +143,7 @@ def _types() -> list[tuple[str, Any]]:
 # ---------------------------------------------------------------------------
 
 CABLE = cables.cable_properties(diameter=0.02, modulus=1e11, density=5000.0)
+HEAVING = cables.HeavingCable(CABLE, length=1000.0, omega=0.5, amplitude=1.0, end_mass=100.0)
 KP, K_RHO, K_XIDOT = kelly.load_params("stabiltest")
 A2 = np.array([[-1.0, 0.5], [0.0, -2.0]])
 B2 = np.array([[0.0], [1.0]])
@@ -228,13 +229,18 @@ TABLE: dict[str, tuple[Callable[..., Any], dict[str, Any], Spec]] = {
         dict(wave_period=8.0, cable=CABLE, end_mass=100.0),
         dict(wave_period=POS, cable=OBJ, end_mass=NONNEG),
     ),
+    "cables.HeavingCable": (
+        cables.HeavingCable,
+        dict(cable=CABLE, length=1000.0, omega=0.5, amplitude=1.0, end_mass=100.0),
+        dict(cable=OBJ, length=POS, omega=POS, amplitude=POS, end_mass=NONNEG),
+    ),
     "cables.dynamic_tension": (
         cables.dynamic_tension,
-        dict(s=np.array([0.0, 500.0]), length=1000.0, omega=0.5, amplitude=1.0, cable=CABLE,
-             end_mass=100.0),
+        dict(s=np.array([0.0, 500.0]), heaving=HEAVING),
         dict(s=[("negative", -1.0), ("beyond", 2000.0), ("nan", NAN), ("inf", INF),
                 ("str", "abc"), ("none", None)],
-             length=POS, omega=POS, amplitude=POS, cable=OBJ, end_mass=NONNEG,
+             heaving=[("cable", CABLE, "heaving", TypeError), ("str", "abc", "heaving", TypeError),
+                      ("none", None, "heaving", TypeError)],
              resonance_tol=[("negative", -1.0), ("zero", 0.0), ("one", 1.0), ("nan", NAN),
                             ("str", "abc"), ("none", None)]),
     ),
@@ -299,10 +305,10 @@ TABLE: dict[str, tuple[Callable[..., Any], dict[str, Any], Spec]] = {
     ),
     "cables.axial_lumped_forced_tension": (
         cables.axial_lumped_forced_tension,
-        dict(length=1000.0, omega=0.5, amplitude=1.0, cable=CABLE, n_elements=10,
-             end_mass=100.0),
-        dict(length=POS, omega=POS, amplitude=POS, cable=OBJ, n_elements=INT(1),
-             end_mass=NONNEG),
+        dict(heaving=HEAVING, n_elements=10),
+        dict(heaving=[("cable", CABLE, "heaving", TypeError), ("str", "abc", "heaving", TypeError),
+                      ("none", None, "heaving", TypeError)],
+             n_elements=INT(1)),
     ),
     # ---- dynamics ----
     "dynamics.imbalance_force": (

@@ -103,11 +103,12 @@ def test_dynamic_tension_boundary_conditions_and_ode(cable):
     L, omega, P = 4000.0, 2 * math.pi / 4.5, 2.0
     k = omega * math.sqrt(cable.mass_per_length / cable.EA)
     # free lower end: no tension at s = 0
-    assert cb.dynamic_tension(0.0, L, omega, P, cable) == 0.0
+    heaving = cb.HeavingCable(cable, L, omega, P)
+    assert cb.dynamic_tension(0.0, heaving) == 0.0
     # T'' + k^2 T = 0 (tension obeys the wave equation too)
     s = np.linspace(100.0, 3900.0, 7)
     h = 1.0
-    T = lambda x: cb.dynamic_tension(x, L, omega, P, cable)
+    T = lambda x: cb.dynamic_tension(x, heaving)
     d2 = (T(s + h) - 2 * T(s) + T(s - h)) / h**2
     np.testing.assert_allclose(d2, -(k**2) * T(s), rtol=1e-4)
     # the source's formula
@@ -119,10 +120,11 @@ def test_dynamic_tension_top_is_consistent_with_prescribed_heave(cable):
     # tension implies; the displacement reached at the top must be the heave amplitude.
     L, omega, P, M = 3000.0, 1.1, 2.0, 500.0
     k = omega * math.sqrt(cable.mass_per_length / cable.EA)
-    T0 = cb.dynamic_tension(0.0, L, omega, P, cable, M)
+    heaving = cb.HeavingCable(cable, L, omega, P, M)
+    T0 = cb.dynamic_tension(0.0, heaving)
     u0 = T0 / (M * omega**2)  # vehicle: M (-omega^2 u0) = EA u_s(0) = -T0
     s = np.linspace(0.0, L, 20001)
-    T = cb.dynamic_tension(s, L, omega, P, cable, M)
+    T = cb.dynamic_tension(s, heaving)
     from scipy.integrate import trapezoid
 
     uL = u0 - trapezoid(T, s) / cable.EA
@@ -134,34 +136,48 @@ def test_dynamic_tension_quasistatic_limit(cable):
     # at low frequency the cable moves rigidly: the tension change is the inertia m omega^2 P s
     s = np.array([500.0, 4000.0])
     omega = 1e-3
-    T = cb.dynamic_tension(s, 4000.0, omega, 2.0, cable, 100.0)
+    T = cb.dynamic_tension(s, cb.HeavingCable(cable, 4000.0, omega, 2.0, 100.0))
     expect = (cable.mass_per_length * s + 100.0) * omega**2 * 2.0
     np.testing.assert_allclose(T, expect, rtol=1e-6)
+
+
+def test_heaving_cable_is_checked_and_converted(cable):
+    heaving = cb.HeavingCable(cable, 4000, 1, 2)
+    assert (heaving.length, heaving.omega, heaving.amplitude, heaving.end_mass) == (
+        4000.0, 1.0, 2.0, 0.0)  # fmt: skip
+    assert isinstance(heaving.length, float) and isinstance(heaving.omega, float)
+    with pytest.raises(TypeError, match=r"\bcable\b"):
+        cb.HeavingCable("steel", 4000.0, 1.0, 2.0)
+    with pytest.raises(ValueError, match=r"\bamplitude\b"):
+        cb.HeavingCable(cable, 4000.0, 1.0, math.nan)
+    with pytest.raises(TypeError, match=r"\bheaving\b"):
+        cb.axial_lumped_forced_tension(cable, 50)
 
 
 def test_dynamic_tension_matches_lumped_forced_solution(cable):
     omega = 2 * math.pi / 4.5
     for M in (0.0, 100.0):
-        s, Tn = cb.axial_lumped_forced_tension(4000.0, omega, 2.0, cable, 800, M)
-        Ta = cb.dynamic_tension(s, 4000.0, omega, 2.0, cable, M)
+        heaving = cb.HeavingCable(cable, 4000.0, omega, 2.0, M)
+        s, Tn = cb.axial_lumped_forced_tension(heaving, 800)
+        Ta = cb.dynamic_tension(s, heaving)
         np.testing.assert_allclose(Tn, Ta, rtol=2e-5, atol=1e-3)
 
 
 def test_resonance_gives_inf_and_a_warning(cable):
     omega1 = cb.axial_natural_frequencies(4000.0, cable, 0.0)[0]
     with pytest.warns(cb.ResonanceWarning, match="natural frequency"):
-        T = cb.dynamic_tension([0.0, 4000.0], 4000.0, omega1, 2.0, cable)
+        T = cb.dynamic_tension([0.0, 4000.0], cb.HeavingCable(cable, 4000.0, omega1, 2.0))
     assert T[0] == 0.0 and np.isinf(T[1])
     omega1m = cb.axial_natural_frequencies(4000.0, cable, 100.0)[0]
     with pytest.warns(cb.ResonanceWarning):
-        T = cb.dynamic_tension(4000.0, 4000.0, omega1m, 2.0, cable, 100.0)
+        T = cb.dynamic_tension(4000.0, cb.HeavingCable(cable, 4000.0, omega1m, 2.0, 100.0))
     assert np.isinf(T)
 
 
 def test_off_resonance_no_warning(cable):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        T = cb.dynamic_tension(4000.0, 4000.0, 1.0, 2.0, cable)
+        T = cb.dynamic_tension(4000.0, cb.HeavingCable(cable, 4000.0, 1.0, 2.0))
     assert np.isfinite(T)
 
 
@@ -279,10 +295,12 @@ def test_dense_solver_for_general_matrices():
         (lambda c: cb.axial_natural_frequencies(4000.0, c, -1.0), "end_mass"),
         (lambda c: cb.axial_natural_frequencies(4000.0, c, 0.0, 0), "n_modes"),
         (lambda c: cb.axial_eigenvalues(-0.1), "mass_ratio"),
-        (lambda c: cb.dynamic_tension(10.0, -4000.0, 1.0, 2.0, c), "length"),
-        (lambda c: cb.dynamic_tension(5000.0, 4000.0, 1.0, 2.0, c), "s must lie"),
-        (lambda c: cb.dynamic_tension(10.0, 4000.0, 0.0, 2.0, c), "omega"),
-        (lambda c: cb.dynamic_tension(10.0, 4000.0, 1.0, 2.0, c, resonance_tol=2.0), "resonance"),
+        (lambda c: cb.HeavingCable(c, -4000.0, 1.0, 2.0), "length"),
+        (lambda c: cb.dynamic_tension(5000.0, cb.HeavingCable(c, 4000.0, 1.0, 2.0)), "s must lie"),
+        (lambda c: cb.HeavingCable(c, 4000.0, 0.0, 2.0), "omega"),
+        (lambda c: cb.HeavingCable(c, 4000.0, 1.0, 2.0, -1.0), "end_mass"),
+        (lambda c: cb.dynamic_tension(10.0, c), "heaving"),
+        (lambda c: cb.dynamic_tension(10.0, cb.HeavingCable(c, 4e3, 1.0, 2.0), 2.0), "resonance"),
         (lambda c: cb.static_tension(-1.0, c), "s must be"),
         (lambda c: cb.critical_angle(0.0, c, 1.2), "speed"),
         (lambda c: cb.critical_angle(1.0, c, 0.0), "normal_drag_coefficient"),
@@ -321,10 +339,11 @@ def test_lumped_forced_tension_at_resonance_warns_and_is_infinite() -> None:
     K, M = cb.axial_lumped_model(1000.0, cable, 50, 100.0)
     w1 = float(cb.lumped_frequencies(K, M, 1)[0])
     with pytest.warns(cb.ResonanceWarning, match="natural frequency of the lumped model"):
-        _, T = cb.axial_lumped_forced_tension(1000.0, w1, 1.0, cable, 50, 100.0)
+        _, T = cb.axial_lumped_forced_tension(cb.HeavingCable(cable, 1e3, w1, 1.0, 100.0), 50)
     assert np.all(np.isinf(T))
     # just off resonance: finite and large, no warning
-    _, T = cb.axial_lumped_forced_tension(1000.0, w1 * (1 + 1e-3), 1.0, cable, 50, 100.0)
+    off = cb.HeavingCable(cable, 1000.0, w1 * (1 + 1e-3), 1.0, 100.0)
+    _, T = cb.axial_lumped_forced_tension(off, 50)
     assert np.all(np.isfinite(T))
 
 
