@@ -93,16 +93,6 @@ def test_declared_rules_generate_rows():
             _inner(**kwargs)
 
 
-def test_rule_for_unknown_parameter_fails_at_import():
-    with pytest.raises(TypeError, match="unknown parameters"):
-        v.checked(y=v.Real())(lambda x: x)
-
-
-def test_type_errors_are_value_errors_too():
-    err = v.ArgumentTypeError("x")
-    assert isinstance(err, TypeError) and isinstance(err, ValueError)
-
-
 class _Pair(NamedTuple):
     low: float
     high: float
@@ -122,3 +112,13 @@ def test_compare_an_attribute_of_a_parameter():
     assert (param, bad, exc) == ("pair", _Pair(3.0, 3.0), ValueError)
     with pytest.raises(exc, match=r"\bpair\b"):
         _spread(bad)
+
+
+def test_rule_for_unknown_parameter_fails_at_import():
+    with pytest.raises(TypeError, match="unknown parameters"):
+        v.checked(y=v.Real())(lambda x: x)
+
+
+def test_type_errors_are_value_errors_too():
+    err = v.ArgumentTypeError("x")
+    assert isinstance(err, TypeError) and isinstance(err, ValueError)
