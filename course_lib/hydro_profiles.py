@@ -149,6 +149,26 @@ class AxisymmetricProfile:
         xs = np.atleast_1d(np.asarray(x, dtype=float))
         return np.array([self.radius_at(float(xi)) for xi in xs]).reshape(np.shape(x))
 
+    def shifted(self, dx: float) -> AxisymmetricProfile:
+        """The same body moved ``dx`` metres along x (e.g. to put its midpoint at a
+        reference station): ``r'(x) = r(x - dx)``.
+
+        Parameters
+        ----------
+        dx : float
+            Shift, m (finite).
+
+        Returns
+        -------
+        AxisymmetricProfile
+        """
+        shift = finite_scalar("dx", dx)
+        fn = self.radius
+        return AxisymmetricProfile(
+            lambda x: fn(x - shift), self.x_tail + shift, self.x_nose + shift,
+            self.base_radius, tuple(b + shift for b in self.breakpoints), self.name,
+        )  # fmt: skip
+
 
 PROFILE = v.Instance(
     types=(AxisymmetricProfile,),
@@ -235,15 +255,11 @@ def profile_from_points(
     return AxisymmetricProfile(fn, float(xs[0]), float(xs[-1]), rb, tuple(xs[1:-1]), name)
 
 
-_PLACED = dict(length=v.Positive(), x_mid=v.Real())
-"""The rules of a body spanning x_mid -/+ length/2."""
-
-
 @v.checked(
     radius=v.Positive(),
     tail_radius=v.NonNegative(),
     taper=v.NonNegative(),
-    **_PLACED,
+    length=v.Positive(),
     relations=[v.Compare("tail_radius", "<=", "radius"), v.Compare("taper", "<", "length", 0.5)],
 )
 def cylinder_profile(
@@ -251,7 +267,6 @@ def cylinder_profile(
     length: float,
     tail_radius: float = 0.0,
     taper: float = 0.0,
-    x_mid: float = 0.0,
 ) -> AxisymmetricProfile:
     """A circular cylinder that tapers (linearly, over ``taper``) to its end radii.
 
@@ -270,8 +285,6 @@ def cylinder_profile(
         Radius of the flat tail, m, in [0, radius].
     taper : float
         Length of each tapered end, m, in [0, length/2).
-    x_mid : float
-        Station of the midpoint (the body spans x_mid -/+ length/2).
 
     Returns
     -------
@@ -281,8 +294,7 @@ def cylinder_profile(
     L = length
     rt = tail_radius
     ell = taper
-    xm = x_mid
-    xt, xn = xm - L / 2, xm + L / 2
+    xt, xn = -L / 2, L / 2  # the midpoint at x = 0 (AxisymmetricProfile.shifted moves it)
 
     def fn(x: float) -> float:
         if ell > 0.0:
@@ -300,13 +312,14 @@ def cylinder_profile(
 @v.checked(
     diameter=v.Positive(),
     base_radius=v.NonNegative(),
-    **_PLACED,
+    length=v.Positive(),
     relations=[v.Compare("base_radius", "<=", "diameter", 0.5)],
 )
 def ellipsoid_profile(
-    length: float, diameter: float, base_radius: float = 0.0, x_mid: float = 0.0
+    length: float, diameter: float, base_radius: float = 0.0
 ) -> AxisymmetricProfile:
-    """A prolate ellipsoid of revolution r(x) = (D/2) sqrt(1 - (2(x - x_mid)/L)^2).
+    """A prolate ellipsoid of revolution r(x) = (D/2) sqrt(1 - (2 x / L)^2), its midpoint at
+    x = 0 (:meth:`AxisymmetricProfile.shifted` moves it).
 
     Parameters
     ----------
@@ -315,8 +328,6 @@ def ellipsoid_profile(
     base_radius : float
         Radius of a flat base added at the stern (m, in [0, D/2]); the volume stays the
         ellipsoid's (the flat-tail correction of slender-body theory).
-    x_mid : float
-        Station of the midpoint.
 
     Returns
     -------
@@ -325,11 +336,10 @@ def ellipsoid_profile(
     L = length
     D = diameter
     rb = base_radius
-    xm = x_mid
     a, b = L / 2, D / 2
 
     def fn(x: float) -> float:
-        s = (x - xm) / a
+        s = x / a
         return b * math.sqrt(max(1.0 - s * s, 0.0))
 
-    return AxisymmetricProfile(fn, xm - a, xm + a, rb, (), f"ellipsoid L/D = {L / D:.4g}")
+    return AxisymmetricProfile(fn, -a, a, rb, (), f"ellipsoid L/D = {L / D:.4g}")

@@ -528,12 +528,12 @@ TABLE: dict[str, tuple[Callable[..., Any], dict[str, Any], Spec]] = {
     "hydro.cylinder_profile": (
         hydro.cylinder_profile,
         dict(radius=0.5, length=10.0, tail_radius=0.1, taper=2.0),
-        dict(radius=POS, length=POS, tail_radius=NONNEG, taper=NONNEG, x_mid=REAL),
+        dict(radius=POS, length=POS, tail_radius=NONNEG, taper=NONNEG),
     ),
     "hydro.ellipsoid_profile": (
         hydro.ellipsoid_profile,
         dict(length=10.0, diameter=1.0, base_radius=0.1),
-        dict(length=POS, diameter=POS, base_radius=NONNEG, x_mid=REAL),
+        dict(length=POS, diameter=POS, base_radius=NONNEG),
     ),
     "hydro.profile_from_callable": (
         hydro.profile_from_callable,

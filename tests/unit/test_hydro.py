@@ -5,6 +5,8 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
@@ -377,3 +379,35 @@ def test_profile_from_callable_scans_the_radius_once() -> None:
 
     hydro.profile_from_callable(radius, -5.0, 5.0)
     assert 2049 <= len(calls) < 2 * 2049
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    L=st.floats(2.0, 40.0),
+    ratio=st.floats(3.0, 15.0),
+    dx=st.floats(-30.0, 30.0),
+    x_ref=st.floats(-5.0, 5.0),
+    flat=st.booleans(),
+)
+def test_a_shifted_body_has_the_same_derivatives_about_the_shifted_station(
+    L: float, ratio: float, dx: float, x_ref: float, flat: bool
+) -> None:
+    """Moving the body and the reference station together changes nothing (the physics
+    is translation invariant); the radius moves with the body."""
+    D = L / ratio
+    body = hydro.ellipsoid_profile(L, D, base_radius=0.3 * D / 2 if flat else 0.0)
+    moved = body.shifted(dx)
+    assert (moved.x_tail, moved.x_nose) == pytest.approx((body.x_tail + dx, body.x_nose + dx))
+    xs = np.linspace(body.x_tail, body.x_nose, 9)[1:-1]  # r'(x) is infinite at the ends
+    np.testing.assert_allclose(moved.r(xs + dx), body.r(xs), rtol=1e-9)
+    a = hydro.slender_body_derivatives(body, 1.0, RHO, x_ref=x_ref)
+    b = hydro.slender_body_derivatives(moved, 1.0, RHO, x_ref=x_ref + dx)
+    for name in ("Z_w", "M_w", "Z_q", "M_q"):
+        assert getattr(b, name) == pytest.approx(getattr(a, name), rel=1e-7, abs=1e-9 * RHO * L**3)
+
+
+def test_shifted_keeps_kinks_and_names_dx() -> None:
+    cyl = hydro.cylinder_profile(0.5, 10.0, 0.2, taper=2.0).shifted(4.0)
+    assert cyl.breakpoints == pytest.approx((1.0, 7.0))
+    with pytest.raises(ValueError, match=r"\bdx\b"):
+        cyl.shifted(float("nan"))
