@@ -31,6 +31,8 @@ import urllib.parse
 import urllib.request
 from pathlib import Path
 
+from tools.course import sandbox
+
 ROOT = Path(__file__).resolve().parent.parent
 HUB_DIR = ROOT / "hub"
 STATE = Path(os.environ.get("HUB_STATE", ROOT / "build" / "hub"))
@@ -48,6 +50,11 @@ PROXY = HUB_DIR / "node_modules" / ".bin" / "configurable-http-proxy"
 # nbgrader's instructor-only parts: hidden from every server, enabled per instructor.
 INSTRUCTOR_SERVER_EXTENSIONS = ["nbgrader.server_extensions.formgrader"]
 INSTRUCTOR_LAB_PLUGINS = ["@jupyter/nbgrader:formgrader", "@jupyter/nbgrader:create-assignment"]
+# The grading sandbox of `make autograde` (tools/course/sandbox.py) as a module of the
+# single-user environment (tools/ is not on the users' path), and the folder of its
+# kernels' Unix sockets in each instructor's Jupyter runtime folder.
+SANDBOX_MODULE = "course_sandbox"
+SANDBOX_SOCKETS = "course-grading"
 
 
 def run(cmd: list[str], **kw) -> None:
@@ -114,6 +121,85 @@ LAB_NOTIFICATIONS = {"fetchNews": "false", "checkForUpdates": False}
 FRAMES = {"headers": {"Content-Security-Policy": "frame-ancestors 'self'"}}
 
 
+#: The instructors' nbgrader settings: their course folder and, where bubblewrap can make
+#: a sandbox, the grading kernel (``{sandbox}`` is filled in by :func:`write_settings`).
+INSTRUCTOR_NBGRADER = """\
+# Written by tools/hub.py: an instructor's course folder is ~/course.
+import os
+
+c = get_config()  # noqa: F821
+c.CourseDirectory.root = os.path.expanduser("~/course")
+{sandbox}"""
+
+#: Autograding (the Formgrader's, an instructor's nbgrader) in the sandbox.
+SANDBOX_SETTINGS = """\
+# Autograding runs the student's code in the bubblewrap sandbox of `make autograde`
+# (tools/course/sandbox.py, installed here as the module {module}): the kernelspec
+# {kernel} of this environment. The sandbox has no network, so the kernel talks over
+# Unix sockets, in a folder of the instructor's runtime folder that holds nothing else
+# (the sandbox can write there) and that only they can enter.
+from jupyter_core.paths import jupyter_runtime_dir  # noqa: E402
+
+_sockets = os.path.join(jupyter_runtime_dir(), "{sockets}")
+os.makedirs(_sockets, mode=0o700, exist_ok=True)
+os.chmod(_sockets, 0o700)
+c.Execute.kernel_name = "{kernel}"
+c.KernelManager.transport = "ipc"
+c.KernelManager.ip = os.path.join(_sockets, "kernel")
+"""
+
+NO_SANDBOX = """\
+# NO SANDBOX: bubblewrap could not make one on this machine when tools/hub.py wrote this
+# file, so autograding runs the student's code as the instructor (see README).
+"""
+
+
+def sandbox_available() -> str | None:
+    """bwrap if it can make the grading sandbox for the course's (unprivileged) users.
+
+    tools.course.sandbox's own probe, and when this runs as root the same probe again as
+    the user ``nobody``: root may create namespaces where other users may not.
+    """
+    exe = sandbox.available()
+    if exe is None or os.geteuid() != 0 or shutil.which("runuser") is None:
+        return exe
+    probe = ["runuser", "-u", "nobody", "--", exe, "--unshare-all", *sandbox.SYSTEM, "/bin/true"]
+    try:
+        r = subprocess.run(probe, capture_output=True, timeout=20, cwd="/")
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return exe if r.returncode == 0 else None
+
+
+def _warn_no_sandbox() -> None:
+    bar = "!" * 88
+    print(
+        f"{bar}\nWARNING: bubblewrap (bwrap) cannot make a sandbox on this machine, so "
+        "autograding\nin the Formgrader runs the STUDENTS' CODE AS THE INSTRUCTOR: a hostile "
+        "submission can\nread or delete the gradebook and the source notebooks. Install the "
+        "Debian package\nbubblewrap (and allow unprivileged user namespaces), then run "
+        f"`make hub` again.\n{bar}",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+def write_kernelspec(venv_dir: Path = VENV, bwrap: str | None = None) -> Path | None:
+    """The kernelspec ``course-sandbox`` of the environment (its python runs the
+    installed sandbox module), or none if ``bwrap`` is None. Returns its folder."""
+    folder = venv_dir / "share" / "jupyter" / "kernels" / sandbox.KERNEL_NAME
+    if bwrap is None:
+        shutil.rmtree(folder, ignore_errors=True)
+        return None
+    spec = sandbox.kernelspec(ROOT)
+    spec["argv"] = [str(venv_dir / "bin" / "python"), "-m", SANDBOX_MODULE]
+    spec["argv"] += ["-f", "{connection_file}"]
+    spec["env"] = {}  # the module is installed: no checkout on the path
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "kernel.json").write_text(json.dumps(spec, indent=1) + "\n", encoding="utf-8")
+    return folder
+
+
 def write_settings(venv_dir: Path = VENV) -> None:
     """nbgrader's course-wide settings into the single-user environment, and the
     instructors' extra config folder beside them: the hub puts it first on
@@ -151,22 +237,30 @@ def write_settings(venv_dir: Path = VENV) -> None:
     (inst / "labconfig" / "page_config.json").write_text(
         json.dumps({"disabledExtensions": plugins}, indent=1) + "\n", encoding="utf-8"
     )
-    (inst / "nbgrader_config.py").write_text(
-        "# Written by tools/hub.py: an instructor's course folder is ~/course.\n"
-        "import os\n\nc = get_config()  # noqa: F821\n"
-        'c.CourseDirectory.root = os.path.expanduser("~/course")\n',
-        encoding="utf-8",
-    )
+    bwrap = sandbox_available()
+    if write_kernelspec(venv_dir, bwrap) is None:
+        _warn_no_sandbox()
+        grading = NO_SANDBOX
+    else:
+        print(f"autograding runs in the bubblewrap sandbox ({bwrap}, kernel {sandbox.KERNEL_NAME})")
+        grading = SANDBOX_SETTINGS.format(
+            module=SANDBOX_MODULE, kernel=sandbox.KERNEL_NAME, sockets=SANDBOX_SOCKETS
+        )
+    text = INSTRUCTOR_NBGRADER.format(sandbox=grading)
+    (inst / "nbgrader_config.py").write_text(text, encoding="utf-8")
 
 
 def _install_feedback(py: Path) -> None:
-    """grading's feedback preprocessor (tools/course/feedback.py) as a module of the
-    environment, for the course-wide nbgrader settings."""
+    """grading's modules into the environment: the feedback preprocessor
+    (tools/course/feedback.py, for the course-wide nbgrader settings) as course_feedback
+    and the sandbox launcher (tools/course/sandbox.py, the kernelspec course-sandbox's
+    argv) as course_sandbox."""
     site = subprocess.run(
         [str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
         capture_output=True, text=True, check=True,
     ).stdout.strip()  # fmt: skip
     shutil.copy(ROOT / "tools" / "course" / "feedback.py", Path(site) / "course_feedback.py")
+    shutil.copy(ROOT / "tools" / "course" / "sandbox.py", Path(site) / f"{SANDBOX_MODULE}.py")
 
 
 def _inputs_digest() -> str:
@@ -176,6 +270,7 @@ def _inputs_digest() -> str:
         *requirement_files(),
         ROOT / "pyproject.toml",
         ROOT / "tools" / "course" / "feedback.py",
+        ROOT / "tools" / "course" / "sandbox.py",
     ]
     files += sorted((ROOT / "course_lib").rglob("*.py")) + sorted((ROOT / "data").glob("*"))
     for f in files:

@@ -133,3 +133,40 @@ def test_the_built_environment_holds_the_locked_versions():
 def test_the_hub_config_compiles():
     compile((ROOT / "hub" / "jupyterhub_config.py").read_text(), "jupyterhub_config.py", "exec")
     assert sys.version_info >= (3, 11)
+
+
+@pytest.mark.parametrize("bwrap", [None, "/usr/bin/bwrap"])
+def test_instructors_grade_in_the_sandbox_only_where_bwrap_works(
+    tmp_path, monkeypatch, capsys, bwrap
+):
+    """The instructors' settings name the sandbox kernel where bwrap can make a sandbox;
+    elsewhere they grade as before, and tools.hub says so loudly."""
+    import json
+
+    from traitlets.config import Config
+
+    monkeypatch.setattr(hubtool, "sandbox_available", lambda: bwrap)
+    venv = tmp_path / "venv"
+    hubtool.write_settings(venv)
+    text = (venv / "etc" / "jupyter-instructor" / "nbgrader_config.py").read_text()
+    spec = venv / "share" / "jupyter" / "kernels" / "course-sandbox" / "kernel.json"
+    monkeypatch.setenv("JUPYTER_RUNTIME_DIR", str(tmp_path / "runtime"))
+    c = Config()
+    exec(compile(text, "nbgrader_config.py", "exec"), {"get_config": lambda: c})
+    assert c.CourseDirectory.root.endswith("/course")
+    sockets = tmp_path / "runtime" / hubtool.SANDBOX_SOCKETS
+    err = capsys.readouterr().err
+    if bwrap is None:
+        assert "kernel_name" not in c.Execute and "NO SANDBOX" in text
+        assert not spec.exists() and not sockets.exists()
+        assert "WARNING" in err and "AS THE INSTRUCTOR" in err
+    else:
+        assert c.Execute.kernel_name == "course-sandbox" and c.KernelManager.transport == "ipc"
+        assert c.KernelManager.ip == str(sockets / "kernel")
+        assert sockets.is_dir() and (sockets.stat().st_mode & 0o777) == 0o700
+        argv = json.loads(spec.read_text())["argv"]
+        assert argv == [str(venv / "bin" / "python"), "-m", hubtool.SANDBOX_MODULE, "-f",
+                        "{connection_file}"]  # fmt: skip
+        assert "WARNING" not in err
+    # every user's (the students') settings keep the ordinary kernel
+    assert "kernel_name" not in (venv / "etc" / "jupyter" / "nbgrader_config.py").read_text()
