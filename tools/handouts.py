@@ -42,6 +42,7 @@ from nbconvert import HTMLExporter
 from nbconvert.filters.markdown_mistune import IPythonRenderer, MarkdownWithMath
 
 from .nbtools import BUILD, ROOT, normalise, notebooks, read
+from .nbtools import execute as run_notebook
 from .student import student_notebook
 
 OUT = BUILD / "handouts"
@@ -87,28 +88,24 @@ class NotebookFailed(RuntimeError):
     """A notebook raised while the handout build executed it."""
 
 
-def execute(path: Path, timeout: int = 600) -> tuple[nbformat.NotebookNode, list[dict], float]:
+def execute(
+    path: Path, timeout: int | None = None
+) -> tuple[nbformat.NotebookNode, list[dict], float]:
     """Run ``path`` top to bottom in a fresh kernel; then render its sliders' frames there.
 
-    Returns the executed, normalised notebook (widget views dropped), the frames of every
-    ``handout_slider`` in call order, and the wall time in seconds.
+    ``timeout``: the time limit of one cell, s (default :func:`tools.nbtools.cell_timeout`);
+    a cell that times out, or a kernel that dies, runs the notebook once more (see
+    :func:`tools.nbtools.execute`). Returns the executed, normalised notebook (widget
+    views dropped), the frames of every ``handout_slider`` in call order, and the wall
+    time in seconds.
     """
-    from nbclient import NotebookClient
     from nbclient.exceptions import CellExecutionError
 
     t0 = time.perf_counter()
-    nb = read(path)
-    nb.cells.append(nbformat.v4.new_code_cell(FRAMES_CELL))
-    client = NotebookClient(
-        nb,
-        timeout=timeout,
-        kernel_name="python3",
-        resources={"metadata": {"path": str(path.parent)}},
-        record_timing=False,
-        store_widget_state=True,  # (False trips an nbclient bug with Output widgets)
-    )
+    source = read(path)
+    source.cells.append(nbformat.v4.new_code_cell(FRAMES_CELL))
     try:
-        client.execute()
+        nb = run_notebook(source, path.parent, name=path.name, timeout=timeout)
     except CellExecutionError as exc:
         raise NotebookFailed(f"{path.name}: {exc.ename}: {exc.evalue}") from None
     last = nb.cells.pop()

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import copy
 import json
+import os
+import sys
 from pathlib import Path
 
 import nbformat
@@ -14,6 +17,14 @@ BUILD = ROOT / "build"
 KERNELSPEC = {"display_name": "Python 3 (ipykernel)", "language": "python", "name": "python3"}
 LANGUAGE_INFO = {"name": "python", "pygments_lexer": "ipython3", "file_extension": ".py"}
 WIDGET_MIME = "application/vnd.jupyter.widget-view+json"
+# The time limit of one cell when the tools execute a notebook (handouts, regen and the
+# tests), in seconds; NOTEBOOK_CELL_TIMEOUT overrides it. The slowest cell of the
+# workbook, the handouts' slider frames of 05, takes about 25 s on a loaded two-core
+# machine. A kernel can stall: ipykernel 7 sometimes loses the reply to an
+# execute request (the kernel is idle, the client waits for ever; see ipykernel
+# issue 1554). The limit catches that, and the whole notebook runs once more.
+CELL_TIMEOUT = 120
+RETRIES = 1
 
 
 def notebooks() -> list[Path]:
@@ -22,6 +33,59 @@ def notebooks() -> list[Path]:
 
 def read(path: Path) -> nbformat.NotebookNode:
     return nbformat.read(path, as_version=4)
+
+
+def cell_timeout() -> int:
+    return int(os.environ.get("NOTEBOOK_CELL_TIMEOUT", CELL_TIMEOUT))
+
+
+def execute(
+    nb: nbformat.NotebookNode,
+    cwd: Path,
+    *,
+    name: str = "notebook",
+    timeout: int | None = None,
+    retries: int = RETRIES,
+    **client_options,
+) -> nbformat.NotebookNode:
+    """Run a copy of ``nb`` top to bottom in a fresh ``python3`` kernel in ``cwd``.
+
+    Every cell has ``timeout`` seconds (default :func:`cell_timeout`). When a cell times
+    out or the kernel dies, the whole notebook runs again from a fresh copy in a fresh
+    kernel, up to ``retries`` times, each retry said on stderr; the last failure is
+    raised (``nbclient``'s ``CellTimeoutError`` or ``DeadKernelError``). An error
+    raised by a cell is not retried. Returns the executed copy; ``nb`` is not changed.
+    """
+    from nbclient import NotebookClient
+    from nbclient.exceptions import CellTimeoutError, DeadKernelError
+
+    options = {"record_timing": False, "store_widget_state": True} | client_options
+    # (store_widget_state=False trips an nbclient bug with Output widgets)
+    limit = cell_timeout() if timeout is None else timeout
+    for attempt in range(retries + 1):
+        run = copy.deepcopy(nb)
+        client = NotebookClient(
+            run,
+            timeout=limit,
+            kernel_name="python3",
+            resources={"metadata": {"path": str(cwd)}},
+            **options,
+        )
+        try:
+            client.execute()
+        except (CellTimeoutError, DeadKernelError) as exc:
+            if attempt == retries:
+                raise
+            what = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+            print(
+                f"{name}: {type(exc).__name__}: {what} - executing it again in a fresh "
+                f"kernel (retry {attempt + 1} of {retries})",
+                file=sys.stderr,
+                flush=True,
+            )
+            continue
+        return run
+    raise AssertionError("unreachable")
 
 
 def normalise(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:

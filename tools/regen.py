@@ -9,22 +9,13 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from nbclient import NotebookClient
-
-from .nbtools import normalise, notebooks, read, write
+from .nbtools import execute, normalise, notebooks, read, write
 
 
-def regen(path: Path, timeout: int = 600) -> None:
-    nb = read(path)
-    client = NotebookClient(
-        nb,
-        timeout=timeout,
-        kernel_name="python3",
-        resources={"metadata": {"path": str(path.parent)}},
-        record_timing=False,
-        store_widget_state=True,  # (False trips an nbclient bug with Output widgets)
-    )
-    client.execute()
+def regen(path: Path, timeout: int | None = None) -> None:
+    """Execute ``path`` (a time limit per cell, one retry of the whole notebook on a
+    timeout or a dead kernel: :func:`tools.nbtools.execute`) and store its outputs."""
+    nb = execute(read(path), path.parent, name=path.name, timeout=timeout)
     write(normalise(nb), path)
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from tools import student
-from tools.nbtools import notebooks
+from tools.nbtools import execute, notebooks
 
 ROOT = Path(__file__).resolve().parents[2]
 NOTEBOOKS = notebooks()
@@ -193,9 +193,8 @@ def pasted(nb, name: str):
 
 @pytest.mark.parametrize("path", [_param(p, PASTED_FAILS_TODAY) for p in ALL])
 def test_student_edition_with_the_solutions_pasted_back_runs(path, monkeypatch):
-    """Costs one run of each notebook (about as long as its nbval run)."""
-    from nbclient import NotebookClient
-
+    """Costs one run of each notebook (about as long as its nbval run); a kernel that
+    stalls is caught by the cell limit and the notebook runs once more (nbtools.execute)."""
     if path == FIXTURE_NB:
         from tools.course import key
 
@@ -203,9 +202,8 @@ def test_student_edition_with_the_solutions_pasted_back_runs(path, monkeypatch):
         target = Path(os.environ.get("TMPDIR", "/tmp")) / f"fixture-key-{os.getpid()}.json"
         target.write_text(key.render(fx, [path]))
         monkeypatch.setenv("COURSE_LIB_KEY", str(target))
-    nb = pasted(nbformat.read(path, as_version=4), path.name)
-    NotebookClient(nb, timeout=900, kernel_name="python3", allow_errors=True,
-                   resources={"metadata": {"path": str(path.parent)}}).execute()  # fmt: skip
+    source = pasted(nbformat.read(path, as_version=4), path.name)
+    nb = execute(source, path.parent, name=f"{path.stem} (pasted)", allow_errors=True)
     errors, not_yet = [], []
     for i, cell in enumerate(nb.cells):
         for out in cell.get("outputs", []):
