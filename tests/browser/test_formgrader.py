@@ -7,19 +7,16 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import subprocess
-import sys
 import tempfile
-import time
-import urllib.request
 from pathlib import Path
 from unittest import mock
 
 import pytest
 
+from tools import lab as labtool
 from tools.course import key, release
 
-from .test_jupyterlab import TOKEN, free_port
+from .labserver import TOKEN, running
 
 ROOT = Path(__file__).resolve().parents[2]
 FIXTURE = ROOT / "tests" / "fixtures" / "course"
@@ -42,50 +39,10 @@ def course():
 @pytest.fixture(scope="module")
 def lab(course):
     c, extra = course
-    cfg = c.parent / ".jupyter"
-    port = free_port()
-    env = {
-        **release.env_for(c),
-        **extra,
-        "JUPYTER_CONFIG_DIR": str(cfg),
-        "JUPYTER_RUNTIME_DIR": str(c.parent / ".runtime"),
-    }
-    cmd = [
-        sys.executable,
-        "-m",
-        "jupyterlab",
-        "--no-browser",
-        f"--port={port}",
-        "--ip=127.0.0.1",
-        f"--ServerApp.token={TOKEN}",
-        f"--ServerApp.root_dir={c}",
-        "--LabApp.news_url=None",
-        "--allow-root",
-        f"--LabApp.workspaces_dir={c.parent / 'workspaces'}",
-        "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
-    ]
-    log = open(c.parent / "lab.log", "w")
-    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=c)
-    url = f"http://127.0.0.1:{port}"
-    try:
-        for _ in range(240):
-            try:
-                urllib.request.urlopen(f"{url}/api/status?token={TOKEN}", timeout=2)
-                break
-            except OSError:
-                if proc.poll() is not None:
-                    raise RuntimeError((c.parent / "lab.log").read_text()) from None
-                time.sleep(0.5)
-        else:
-            raise RuntimeError("JupyterLab did not start in 120 s")
+    args = [*labtool.lab_args(c), f"--LabApp.workspaces_dir={c.parent / 'workspaces'}"]
+    with running(c.parent, args, cwd=c, env={**release.env_for(c), **extra},
+                 start_timeout=240) as url:  # fmt: skip
         yield url
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-        log.close()
 
 
 def test_formgrader_lists_the_assignments(browser, lab, shots):
