@@ -1,6 +1,7 @@
 """One JupyterLab server for a browser test: started on a free port with a token, its
 configuration and runtime files in a folder of its own, waited for until it answers,
-and stopped afterwards (the launch the JupyterLab, settings and Formgrader tests share)."""
+and stopped afterwards (the launch the JupyterLab, settings and Formgrader tests share);
+and Run All Cells in an open notebook (the JupyterLab and hub tests)."""
 
 from __future__ import annotations
 
@@ -80,3 +81,25 @@ def running(
         except subprocess.TimeoutExpired:
             proc.kill()
         log.close()
+
+
+PROMPTS = "[...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')].map(e => e.textContent)"
+IDLE = "() => document.body.innerText.includes('| Idle')"
+
+
+def run_all(
+    page, *, idle_s: float = 90, run_s: float = 240, settle_s: float = 60, wait_start: bool = True
+) -> None:
+    """Run All Cells in the open notebook and wait until no cell is left to run.
+
+    Waits first for the kernel (the status bar reads "Python 3 (ipykernel) | Idle" once
+    it is connected), up to ``idle_s``; then, with ``wait_start``, for Run All to mark
+    queued cells "[*]"; then up to ``run_s`` for none to be left, and for the kernel to
+    be idle again (up to ``settle_s``)."""
+    page.wait_for_function(IDLE, timeout=idle_s * 1000)
+    page.click("li.lm-MenuBar-item:has-text('Run')")
+    page.click("li.lm-Menu-item:has-text('Run All Cells')")
+    if wait_start:
+        page.wait_for_function(f"() => {PROMPTS}.some(t => t.includes('*'))", timeout=60_000)
+    page.wait_for_function(f"() => !{PROMPTS}.some(t => t.includes('*'))", timeout=run_s * 1000)
+    page.wait_for_function(IDLE, timeout=settle_s * 1000)

@@ -24,6 +24,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "hub"))
 import hubharness  # noqa: E402
 from hubharness import ASSIGNMENT, Hub, User  # noqa: E402
 
+from . import labserver  # noqa: E402
+
 pytestmark = pytest.mark.hub
 BEGIN, END = "### BEGIN SOLUTION", "### END SOLUTION"
 STUB = "# YOUR CODE HERE\nraise NotImplementedError()"
@@ -132,15 +134,8 @@ def formgrader_action(page, row: str, cls: str) -> str:
 
 
 def run_all(page):
-    page.wait_for_function("() => document.body.innerText.includes('| Idle')", timeout=180_000)
-    page.click("li.lm-MenuBar-item:has-text('Run')")
-    page.click("li.lm-Menu-item:has-text('Run All Cells')")
-    prompts = (
-        "[...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')].map(e => e.textContent)"
-    )
     # Run All stops at the first unsolved exercise (its stub raises NotImplementedError)
-    page.wait_for_function(f"() => !{prompts}.some(t => t.includes('*'))", timeout=600_000)
-    page.wait_for_function("() => document.body.innerText.includes('| Idle')", timeout=120_000)
+    labserver.run_all(page, idle_s=180, run_s=600, settle_s=120, wait_start=False)
 
 
 def student_works(browser, hub: Hub, user: User, text: str, shots: Path, tag: str) -> None:

@@ -10,7 +10,7 @@ import pytest
 
 from tools import lab as labtool
 
-from .labserver import TOKEN, running
+from .labserver import TOKEN, run_all, running
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -41,18 +41,7 @@ def test_run_all_and_move_a_slider(browser, lab, shots):
     page.goto(f"{lab}/lab/tree/05_ship_steering.ipynb?token={TOKEN}")
     page.wait_for_selector(".jp-Notebook", timeout=90_000)
     page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=60_000)
-    # wait for the kernel to be idle before running everything
-    # the status bar reads "Python 3 (ipykernel) | Idle" once the kernel is connected
-    page.wait_for_function("() => document.body.innerText.includes('| Idle')", timeout=90_000)
-    page.click("li.lm-MenuBar-item:has-text('Run')")
-    page.click("li.lm-Menu-item:has-text('Run All Cells')")
-    # Run All marks queued cells "[*]": wait for that, then for none to be left
-    prompts = (
-        "[...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')].map(e => e.textContent)"
-    )
-    page.wait_for_function(f"() => {prompts}.some(t => t.includes('*'))", timeout=60_000)
-    page.wait_for_function(f"() => !{prompts}.some(t => t.includes('*'))", timeout=240_000)
-    page.wait_for_function("() => document.body.innerText.includes('| Idle')", timeout=60_000)
+    run_all(page, idle_s=90, run_s=240)
     # locators (not element handles) re-resolve if JupyterLab re-renders the output
     slider = page.locator(".widget-interact .widget-slider .noUi-handle").first
     slider.wait_for(state="attached", timeout=60_000)
