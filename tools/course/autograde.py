@@ -163,18 +163,50 @@ def _init_worker(course: str, env: dict[str, str]) -> None:
     _API = NbGraderAPI(CourseDirectory(config=cfg), config=cfg)
 
 
+def stalled_cells(graded_nb: Path) -> list[str]:
+    """Cells that timed out with no sign that the kernel ran them: only the timeout's
+    error, no output and no KeyboardInterrupt from the interrupt that follows a timeout.
+    That is a kernel that lost the request (ipykernel 7 can: it idles, the grader waits),
+    not a student's endless loop (which the interrupt stops with a KeyboardInterrupt)."""
+    try:
+        nb = nbformat.read(graded_nb, as_version=4)
+    except Exception:
+        return []
+    out = []
+    for c in nb.cells:
+        outputs = c.get("outputs", [])
+        if [o.get("ename") for o in outputs] == ["CellTimeoutError"]:
+            out.append(c.get("metadata", {}).get("nbgrader", {}).get("grade_id", c.get("id", "?")))
+    return out
+
+
 def _autograde(student: str, assignment: str) -> tuple[bool, str, float]:
-    """``nbgrader autograde`` of one submission, in a worker (retried if the db is busy).
+    """``nbgrader autograde`` of one submission, in a worker (retried if the db is busy;
+    graded once more if a cell stalled, see :func:`stalled_cells`, or the kernel died).
     Returns (success, log, seconds spent grading it)."""
     assert _API is not None
     t0 = time.perf_counter()
+    graded_nb = Path("autograded", student, assignment, f"{assignment}.ipynb")
     log = ""
-    for attempt in range(3):
+    regraded = False
+    for attempt in range(4):
         r = _API.autograde(assignment, student, force=True, create=True)
         log = (r.get("log") or "") + (r.get("error") or "")
-        if r.get("success") or "database is locked" not in log or attempt == 2:
-            break
-        time.sleep(1 + attempt)
+        if not r.get("success") and "database is locked" in log and attempt < 2:
+            time.sleep(1 + attempt)
+            continue
+        stalled = stalled_cells(graded_nb) if r.get("success") else []
+        died = "DeadKernelError" in log or "Kernel died" in log
+        if (stalled or died) and not regraded:
+            regraded = True
+            why = f"cells {', '.join(stalled)} timed out unrun" if stalled else "the kernel died"
+            print(
+                f"autograde {student}/{assignment}: {why}; grading it once more",
+                file=sys.stderr,
+                flush=True,
+            )
+            continue
+        break
     return bool(r.get("success")), log, time.perf_counter() - t0
 
 
@@ -225,8 +257,6 @@ def autograde(
 ) -> list[Outcome]:
     """Grade every submission of the course (see the module docstring); ``students``
     limits the run to some students."""
-    import multiprocessing
-
     _quiet()
     env = env_for(course)
     env["COURSE_SANDBOX"] = "bwrap" if sandboxed else "none"
@@ -246,7 +276,22 @@ def autograde(
         fresh = graded_nb.exists() and graded_nb.stat().st_mtime >= sub_nb.stat().st_mtime
         if force or not fresh:
             todo.append((student, assignment))
-    workers = max(1, min(jobs or os.cpu_count() or 2, len(todo) or 1))
+    if todo:
+        _grade_all(course, todo, jobs, env, outcomes)
+    return _collect(course, outcomes, env)
+
+
+def _grade_all(
+    course: Path,
+    todo: list[tuple[str, str]],
+    jobs: int | None,
+    env: dict[str, str],
+    outcomes: dict[tuple[str, str], Outcome],
+) -> None:
+    """``nbgrader autograde`` of the submissions ``todo`` in a pool of graders."""
+    import multiprocessing
+
+    workers = max(1, min(jobs or os.cpu_count() or 2, len(todo)))
     ctx = multiprocessing.get_context("spawn")
     # a watchdog above nbgrader's per-cell limit: a submission whose grading hangs
     # (a kernel that never answers) is reported, and the others are still graded
@@ -275,6 +320,13 @@ def autograde(
             for proc in list(getattr(pool, "_processes", {}).values()):
                 proc.kill()
         pool.shutdown(wait=not hung, cancel_futures=True)
+
+
+def _collect(
+    course: Path, outcomes: dict[tuple[str, str], Outcome], env: dict[str, str]
+) -> list[Outcome]:
+    """Scores and faults from the gradebook and the graded notebooks; the report, the
+    feedback and grades.csv."""
     checksums: dict[str, dict[str, str]] = {}
     for (student, assignment), o in outcomes.items():
         try:

@@ -41,9 +41,14 @@ SYSTEM = ["--ro-bind", "/usr", "/usr"] + [
 
 
 def build_mpl_cache(folder: Path) -> None:
-    """matplotlib's font cache for the sandbox (else every kernel rebuilds it, seconds)."""
+    """matplotlib's font cache for the sandbox (else every kernel rebuilds it, seconds);
+    kept when the folder already has one (a release run again)."""
     import subprocess
 
+    from matplotlib.font_manager import FontManager
+
+    if (folder / f"fontlist-v{FontManager.__version__}.json").exists():
+        return
     folder.mkdir(parents=True, exist_ok=True)
     code = "import matplotlib.font_manager as f; f._load_fontmanager(try_read_cache=False)"
     env = {**os.environ, "MPLCONFIGDIR": str(folder)}
