@@ -12,8 +12,13 @@ export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 SHELL := /bin/bash
-# Each notebook runs in its own process; two workers on a two-core machine.
-NBVAL_FLAGS := --nbval --nbval-current-env --nbval-sanitize-with tests/nbval_sanitize.cfg -p no:cacheprovider
+# Each notebook runs in its own process; two workers on a two-core machine. A cell has
+# 120 s (the slowest takes ~20 s): a kernel that loses a reply fails fast, not in 2000 s.
+NBVAL_FLAGS := --nbval --nbval-current-env --nbval-sanitize-with tests/nbval_sanitize.cfg \
+	--nbval-cell-timeout=120 -p no:cacheprovider
+# make test's share-out: tests grouped by file, or by their xdist_group (a grading course,
+# a pasted student edition), the longest groups first (tests/conftest.py).
+TEST_DIST := -n 2 --dist loadgroup --no-loadscope-reorder
 
 .PHONY: help venv test unit nbval lint handouts handouts-screenshots student lab regen bench metrics \
 	browser lock clean key release autograde lab-instructor hub hub-stop hub-test
@@ -46,7 +51,7 @@ venv: $(STAMP)
 # Static checks and the tests both run; either failing fails the target.
 test: $(STAMP)
 	@$(BIN)/python -m tools.lint; lint=$$?; \
-	$(BIN)/python -m pytest -q -n 2 --dist loadscope --doctest-modules course_lib tests $(NBVAL_FLAGS) $(NOTEBOOKS); tests=$$?; \
+	$(BIN)/python -m pytest -q $(TEST_DIST) --doctest-modules course_lib tests $(NBVAL_FLAGS) $(NOTEBOOKS); tests=$$?; \
 	if [ $$lint -ne 0 ]; then echo "make test: static checks FAILED"; fi; \
 	exit $$(( lint || tests ))
 

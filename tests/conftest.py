@@ -1,7 +1,44 @@
 import matplotlib
+import pytest
 
 matplotlib.use("Agg")
 
 # Fixture notebooks (tests/fixtures/) are inputs of the grading tests, not notebooks of the
 # workbook: strict nbval must not collect them when `make test` passes --nbval.
 collect_ignore_glob = ["fixtures/*"]
+
+# How `make test` shares out its tests (pytest -n 2 --dist loadgroup --no-loadscope-reorder):
+# a test marked xdist_group runs on the worker of its group (a grading course, a pasted
+# student edition: tests/tooling); every other test is grouped with its file, as under
+# --dist loadscope (a notebook's nbval cells share one kernel, a module's fixtures are
+# built once). The groups are handed out longest first, so that the two workers finish
+# together: the costliest, in seconds of one worker on a loaded two-core machine.
+LONGEST_FIRST = [
+    "tests/browser/test_handouts.py",  # the handout build (8 notebooks, PDFs) and 33 pages: ~250
+    "grading-08_formation_nyquist",  # ~200
+    "grading-05_ship_steering",  # ~120
+    "grading-06_nyquist_stability",  # ~85
+    "grading-fixture",  # ~70
+    "tests/key/test_mutation.py",  # ~60
+    "notebooks/08_formation_nyquist.ipynb",  # ~40
+    "tests/browser/test_jupyterlab.py",  # ~35
+    "tests/tooling/test_grading_package.py",  # ~30
+    "pasted-08_formation_nyquist",  # ~25
+    "tests/browser/test_formgrader.py",  # ~25
+]
+
+
+def group_of(item: pytest.Item) -> str:
+    marks = [
+        m.args[0] if m.args else m.kwargs.get("name") for m in item.iter_markers("xdist_group")
+    ]
+    return "_".join(sorted(str(m) for m in marks)) if marks else item.nodeid.split("::")[0]
+
+
+@pytest.hookimpl(trylast=True)  # after pytest's own ordering by fixture
+def pytest_collection_modifyitems(config, items):
+    rank = {g: i for i, g in enumerate(LONGEST_FIRST)}
+    for item in items:
+        if not any(item.iter_markers("xdist_group")):
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
+    items.sort(key=lambda item: rank.get(group_of(item), len(rank)))

@@ -18,9 +18,9 @@ KERNELSPEC = {"display_name": "Python 3 (ipykernel)", "language": "python", "nam
 LANGUAGE_INFO = {"name": "python", "pygments_lexer": "ipython3", "file_extension": ".py"}
 WIDGET_MIME = "application/vnd.jupyter.widget-view+json"
 # The time limit of one cell when the tools execute a notebook (handouts, regen and the
-# tests), in seconds; NOTEBOOK_CELL_TIMEOUT overrides it. The slowest cell of the
-# workbook, the handouts' slider frames of 05, takes about 25 s on a loaded two-core
-# machine. A kernel can stall: ipykernel 7 sometimes loses the reply to an
+# tests), in seconds; NOTEBOOK_CELL_TIMEOUT overrides it. The slowest cell measured,
+# cell 23 of 08, takes 18 s under strict nbval on a loaded two-core machine. A kernel
+# can stall: ipykernel 7 sometimes loses the reply to an
 # execute request (the kernel is idle, the client waits for ever; see ipykernel
 # issue 1554). The limit catches that, and the whole notebook runs once more.
 CELL_TIMEOUT = 120

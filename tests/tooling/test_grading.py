@@ -42,9 +42,11 @@ NO_BWRAP = "bubblewrap (bwrap) cannot make a sandbox here: apt-get install bubbl
 
 
 def cases():
-    yield pytest.param("00_fixture", id="fixture")
+    # one xdist group per course: its tests share the course, and the courses are
+    # built on either worker (make test: --dist loadgroup)
+    yield pytest.param("00_fixture", id="fixture", marks=pytest.mark.xdist_group("grading-fixture"))
     for stem in GRADED:
-        marks = [pytest.mark.grading_notebooks]
+        marks = [pytest.mark.grading_notebooks, pytest.mark.xdist_group(f"grading-{stem}")]
         if stem in NOT_YET:
             marks.append(pytest.mark.xfail(strict=True, reason="not yet in the conventions"))
         yield pytest.param(stem, id=stem, marks=marks)

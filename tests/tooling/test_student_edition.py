@@ -119,9 +119,13 @@ UNDECLARED_TODAY: set[str] = set()
 PASTED_FAILS_TODAY: set[str] = set()
 
 
-def _param(path: Path, failing: set[str]):
+def _param(path: Path, failing: set[str], group: str | None = None):
+    """``group``: an xdist group of its own (one notebook run each, on either worker)."""
     marks = [pytest.mark.xfail(strict=True, reason="not yet in the exercise conventions")]
-    return pytest.param(path, id=path.stem, marks=marks if path.stem in failing else [])
+    marks = marks if path.stem in failing else []
+    if group:
+        marks.append(pytest.mark.xdist_group(f"{group}-{path.stem}"))
+    return pytest.param(path, id=path.stem, marks=marks)
 
 
 IPYTHON_NAMES = {"display", "get_ipython", "In", "Out", "_", "__", "exit", "quit"}
@@ -191,7 +195,7 @@ def pasted(nb, name: str):
     return st
 
 
-@pytest.mark.parametrize("path", [_param(p, PASTED_FAILS_TODAY) for p in ALL])
+@pytest.mark.parametrize("path", [_param(p, PASTED_FAILS_TODAY, "pasted") for p in ALL])
 def test_student_edition_with_the_solutions_pasted_back_runs(path, monkeypatch):
     """Costs one run of each notebook (about as long as its nbval run); a kernel that
     stalls is caught by the cell limit and the notebook runs once more (nbtools.execute)."""
