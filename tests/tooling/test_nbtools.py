@@ -78,3 +78,75 @@ def test_the_limit_comes_from_the_environment(monkeypatch):
     assert nbtools.cell_timeout() == nbtools.CELL_TIMEOUT
     monkeypatch.setenv("NOTEBOOK_CELL_TIMEOUT", "300")
     assert nbtools.cell_timeout() == 300
+
+
+# --- the same rule in grading (tools.course.autograde): nbgrader runs the kernel -------
+def graded_notebook(path, *outputs_per_cell) -> None:
+    from nbformat.v4 import new_output
+
+    cells = []
+    for i, enames in enumerate(outputs_per_cell):
+        c = new_code_cell(f"x{i} = 1")
+        c.metadata["nbgrader"] = {"grade_id": f"cell-{i}"}
+        c.outputs = [new_output("error", ename=e, evalue="", traceback=[]) for e in enames]
+        cells.append(c)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    nbformat.write(new_notebook(cells=cells), path)
+
+
+def test_a_cell_that_timed_out_unrun_is_a_stall_but_an_interrupted_loop_is_not(tmp_path):
+    from tools.course import autograde
+
+    nb = tmp_path / "graded.ipynb"
+    graded_notebook(nb, [], ["CellTimeoutError"], ["KeyboardInterrupt", "CellTimeoutError"])
+    assert autograde.stalled_cells(nb) == ["cell-1"]
+    graded_notebook(nb, ["ValueError"], ["KeyboardInterrupt", "CellTimeoutError"])
+    assert autograde.stalled_cells(nb) == []
+    assert autograde.stalled_cells(tmp_path / "missing.ipynb") == []
+
+
+class FakeNbgrader:
+    """nbgrader's API as the grading worker calls it: the first run of a submission
+    leaves a stalled cell (or a dead kernel's log), the next a clean notebook ("always":
+    every run stalls)."""
+
+    def __init__(self, course, first: str):
+        self.course, self.first, self.calls = course, first, 0
+
+    def autograde(self, assignment, student, force, create):
+        self.calls += 1
+        nb = self.course / "autograded" / student / assignment / f"{assignment}.ipynb"
+        stalled = self.first == "always" or (self.calls == 1 and self.first == "stall")
+        graded_notebook(nb, [], ["CellTimeoutError"] if stalled else [])
+        if self.calls == 1 and self.first == "dies":
+            return {"success": False, "log": "nbclient.exceptions.DeadKernelError: Kernel died"}
+        return {"success": True, "log": ""}
+
+
+@pytest.mark.parametrize(("first", "said"), [("stall", "cells cell-1 timed out unrun"),
+                                             ("dies", "the kernel died"),
+                                             ("clean", None)])  # fmt: skip
+def test_a_stalled_or_dead_grading_run_is_graded_once_more(tmp_path, monkeypatch, capfd,
+                                                           first, said):  # fmt: skip
+    from tools.course import autograde
+
+    fake = FakeNbgrader(tmp_path, first)
+    monkeypatch.chdir(tmp_path)  # a grading worker runs in the course folder
+    monkeypatch.setattr(autograde, "_API", fake)
+    ok, _, _ = autograde._autograde("ann", "a1")
+    err = capfd.readouterr().err
+    assert ok and fake.calls == (1 if said is None else 2)
+    if said is None:
+        assert "once more" not in err
+    else:
+        assert f"autograde ann/a1: {said}; grading it once more" in err
+
+
+def test_a_stall_that_comes_back_is_not_graded_a_third_time(tmp_path, monkeypatch):
+    from tools.course import autograde
+
+    fake = FakeNbgrader(tmp_path, "always")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(autograde, "_API", fake)
+    ok, _, _ = autograde._autograde("ann", "a1")
+    assert ok and fake.calls == 2  # the second stall stands: a fault in the report
