@@ -64,22 +64,26 @@ def running(
                 time.sleep(0.25)
         yield url
     finally:
-        # the server's own shutdown stops its kernels and exits at once (on SIGTERM a
-        # server with a kernel open took more than 20 s: the wait below, then a kill)
+        # the server's own shutdown stops its kernels and exits, in about a second (on
+        # SIGTERM a server with a kernel open waited out a 20 s grace, then was killed);
+        # a server still there after 10 s (a kernel caught starting) is ended: it only
+        # served this test
         if proc.poll() is None:
             try:
                 req = urllib.request.Request(
                     f"{url}/api/shutdown?token={TOKEN}", method="POST", data=b""
                 )
-                urllib.request.urlopen(req, timeout=10)
-                proc.wait(timeout=20)
+                urllib.request.urlopen(req, timeout=5)
+                proc.wait(timeout=10)
             except (OSError, subprocess.TimeoutExpired):
                 pass
-        proc.terminate()
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
         log.close()
 
 

@@ -13,7 +13,7 @@ from nbformat.v4 import new_code_cell, new_notebook
 
 from tools import handouts, nbtools, regen
 
-LIMIT = 5  # s: the fake stall's cell limit (the cells themselves take milliseconds)
+LIMIT = 3  # s: the fake stall's cell limit (the cells themselves take milliseconds)
 FIRST_RUN = """import pathlib
 _marker = pathlib.Path("first-run")
 first = not _marker.exists()
