@@ -13,7 +13,8 @@ export OMP_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 SHELL := /bin/bash
 # Each notebook runs in its own process; two workers on a two-core machine. A cell has
-# 120 s (the slowest takes ~20 s): a kernel that loses a reply fails fast, not in 2000 s.
+# 120 s (the slowest, 08 cell 23, takes 18-37 s): a kernel that loses a reply fails fast,
+# not in 2000 s.
 NBVAL_FLAGS := --nbval --nbval-current-env --nbval-sanitize-with tests/nbval_sanitize.cfg \
 	--nbval-cell-timeout=120 -p no:cacheprovider
 # make test's share-out: tests grouped by file, or by their xdist_group (a grading course,

@@ -19,10 +19,10 @@ LANGUAGE_INFO = {"name": "python", "pygments_lexer": "ipython3", "file_extension
 WIDGET_MIME = "application/vnd.jupyter.widget-view+json"
 # The time limit of one cell when the tools execute a notebook (handouts, regen and the
 # tests), in seconds; NOTEBOOK_CELL_TIMEOUT overrides it. The slowest cell measured,
-# cell 23 of 08, takes 18 s under strict nbval on a loaded two-core machine. A kernel
-# can stall: ipykernel 7 sometimes loses the reply to an
-# execute request (the kernel is idle, the client waits for ever; see ipykernel
-# issue 1554). The limit catches that, and the whole notebook runs once more.
+# cell 23 of 08, takes 18 to 37 s under strict nbval on the loaded two-core machine
+# (the handouts' slider frames at most 8 s, those of 05). A kernel can stall: ipykernel
+# 7 sometimes leaves an execute request unread (the kernel idles, the client waits for
+# ever; ipykernel issue 1554). The limit catches that; the notebook runs once more.
 CELL_TIMEOUT = 120
 RETRIES = 1
 

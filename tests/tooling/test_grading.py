@@ -88,7 +88,7 @@ class Graded:
         else:
             self.plain = key.PLAIN_KEY
             self.paths, self.points = [ROOT / "notebooks" / f"{stem}.ipynb"], release.POINTS
-            self.env["COURSE_CELL_TIMEOUT"] = "120"  # the slowest cell (08) takes ~20 s
+            self.env["COURSE_CELL_TIMEOUT"] = "120"  # the slowest cell (08) takes 18-37 s
         with mock.patch.dict(os.environ, self.env):
             self.status = release.release(self.course, self.paths, 10, self.points)
         assert self.status == {stem: "ok"}, self.status
