@@ -42,9 +42,11 @@ NO_BWRAP = "bubblewrap (bwrap) cannot make a sandbox here: apt-get install bubbl
 
 
 def cases():
-    yield pytest.param("00_fixture", id="fixture")
+    # one xdist group per course: its tests share the course, and the courses are
+    # built on either worker (make test: --dist loadgroup)
+    yield pytest.param("00_fixture", id="fixture", marks=pytest.mark.xdist_group("grading-fixture"))
     for stem in GRADED:
-        marks = [pytest.mark.grading_notebooks]
+        marks = [pytest.mark.grading_notebooks, pytest.mark.xdist_group(f"grading-{stem}")]
         if stem in NOT_YET:
             marks.append(pytest.mark.xfail(strict=True, reason="not yet in the conventions"))
         yield pytest.param(stem, id=stem, marks=marks)
@@ -86,7 +88,7 @@ class Graded:
         else:
             self.plain = key.PLAIN_KEY
             self.paths, self.points = [ROOT / "notebooks" / f"{stem}.ipynb"], release.POINTS
-            self.env["COURSE_CELL_TIMEOUT"] = "300"
+            self.env["COURSE_CELL_TIMEOUT"] = "120"  # the slowest cell (08) takes 18-37 s
         with mock.patch.dict(os.environ, self.env):
             self.status = release.release(self.course, self.paths, 10, self.points)
         assert self.status == {stem: "ok"}, self.status
