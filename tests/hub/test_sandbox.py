@@ -111,7 +111,8 @@ def generated(hub: Hub) -> Path:
     return course
 
 
-def test_the_hub_grades_in_the_sandbox_where_bwrap_works():
+def test_the_hub_grades_in_the_sandbox_where_bwrap_works(hub: Hub):
+    # the hub fixture builds the environment (and skips outside `make hub-test`)
     cfg = (VENV / "etc" / "jupyter-instructor" / "nbgrader_config.py").read_text()
     spec = VENV / "share" / "jupyter" / "kernels" / sandbox.KERNEL_NAME / "kernel.json"
     if sandbox.available() is None:  # then `make hub` warned and grades as before
