@@ -21,6 +21,7 @@ import shutil
 import socket
 import subprocess
 import sys
+import time
 import urllib.error
 import urllib.parse
 import urllib.request
@@ -343,3 +344,17 @@ def api_token(hub: Hub, user: User) -> str:
     if t.status != 201:
         raise RuntimeError(f"no token for {user.name}: {t.status} {t.body[:200]}")
     return t.json()["token"]
+
+
+def start_server(hub: Hub, token: str, name: str, timeout: float = 240) -> None:
+    """Start ``name``'s single-user server with their API token and wait until the hub
+    says it is ready (a running server is fine too)."""
+    c = Client(hub.url, token)
+    r = c.request("POST", f"/hub/api/users/{name}/server", {})
+    assert r.status in (201, 202, 400), r  # 400: already running
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if c.get(f"/hub/api/users/{name}").json().get("servers", {}).get("", {}).get("ready"):
+            return
+        time.sleep(1)
+    raise AssertionError(f"the server of {name} was not ready in {timeout} s")

@@ -7,28 +7,15 @@ import json
 import shutil
 import subprocess
 import tempfile
-import time
 import urllib.parse
 from pathlib import Path
 
 import pytest
-from hubharness import NOTEBOOK, Client, Hub, api_token
+from hubharness import NOTEBOOK, Client, Hub, api_token, start_server
 
 import tools.hub as hubtool
 
 pytestmark = pytest.mark.hub
-
-
-def _start(hub: Hub, token: str, name: str, timeout: float = 240) -> None:
-    c = Client(hub.url, token)
-    r = c.request("POST", f"/hub/api/users/{name}/server", {})
-    assert r.status in (201, 202, 400), r
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if c.get(f"/hub/api/users/{name}").json().get("servers", {}).get("", {}).get("ready"):
-            return
-        time.sleep(1)
-    raise AssertionError(f"the server of {name} was not ready in {timeout} s")
 
 
 @pytest.fixture
@@ -63,7 +50,7 @@ def _pull(hub: Hub, token: str, name: str, repo: str) -> list[dict]:
 def test_the_link_pulls_the_workbook_into_the_home(hub: Hub, workbook_repo: Path):
     student = hub.students[-1]
     token = api_token(hub, student)
-    _start(hub, token, student.name)
+    start_server(hub, token, student.name)
     repo = f"file://{workbook_repo}"
     link = hubtool.link(repo, "main", host=hub.url)
     assert link.startswith(f"{hub.url}/hub/user-redirect/git-pull?")

@@ -4,10 +4,8 @@ because the thing it protects is missing."""
 
 from __future__ import annotations
 
-import time
-
 import pytest
-from hubharness import ASSIGNMENT, EXCHANGE, Client, Hub, api_token
+from hubharness import ASSIGNMENT, EXCHANGE, Client, Hub, api_token, start_server
 
 pytestmark = pytest.mark.hub
 
@@ -44,20 +42,6 @@ def course(hub: Hub):
 @pytest.fixture(scope="module")
 def tokens(hub: Hub):
     return {u.name: api_token(hub, u) for u in hub.users}
-
-
-def _server(hub: Hub, token: str, name: str, timeout: float = 240) -> None:
-    """Start ``name``'s server with their token and wait until it is ready."""
-    c = Client(hub.url, token)
-    r = c.request("POST", f"/hub/api/users/{name}/server", {})
-    assert r.status in (201, 202, 400), r  # 400: already running
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        info = c.get(f"/hub/api/users/{name}").json()
-        if info.get("servers", {}).get("", {}).get("ready"):
-            return
-        time.sleep(1)
-    raise AssertionError(f"the server of {name} was not ready in {timeout} s")
 
 
 def test_a_student_cannot_read_another_students_home(hub: Hub, course):
@@ -115,7 +99,7 @@ def test_a_student_cannot_read_the_instructors_source_or_gradebook(hub: Hub, cou
 def test_a_student_cannot_reach_another_users_server(hub: Hub, tokens):
     s1, s2 = hub.students
     for s in (s1, s2):
-        _server(hub, tokens[s.name], s.name)
+        start_server(hub, tokens[s.name], s.name)
     mine = Client(hub.url, tokens[s1.name]).get(f"/user/{s1.name}/api/contents")
     assert mine.status == 200, mine  # control
     for path in (
@@ -184,7 +168,7 @@ def test_unauthenticated_requests_get_only_the_login_page(hub: Hub):
 
 def test_one_users_token_does_not_work_for_another(hub: Hub, tokens):
     s1, s2 = hub.students
-    _server(hub, tokens[s2.name], s2.name)
+    start_server(hub, tokens[s2.name], s2.name)
     own = Client(hub.url, tokens[s2.name])
     assert own.get(f"/hub/api/users/{s2.name}").status == 200  # control
     assert own.get(f"/user/{s2.name}/api/status").status == 200

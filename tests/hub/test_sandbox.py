@@ -15,11 +15,10 @@ import json
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
-from hubharness import ASSIGNMENT, ROOT, VENV, Client, Hub, User, api_token
+from hubharness import ASSIGNMENT, ROOT, VENV, Client, Hub, User, api_token, start_server
 
 pytestmark = pytest.mark.hub
 
@@ -88,19 +87,6 @@ def _submit(prof: User, student: str, nb: dict) -> None:
     )
 
 
-def _server(hub: Hub, token: str, name: str, timeout: float = 240) -> None:
-    """Start ``name``'s server with their token and wait until it is ready."""
-    c = Client(hub.url, token)
-    r = c.request("POST", f"/hub/api/users/{name}/server", {})
-    assert r.status in (201, 202, 400), r  # 400: already running
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if c.get(f"/hub/api/users/{name}").json().get("servers", {}).get("", {}).get("ready"):
-            return
-        time.sleep(1)
-    raise AssertionError(f"the server of {name} was not ready in {timeout} s")
-
-
 @pytest.fixture(scope="module")
 def generated(hub: Hub) -> Path:
     prof = hub.instructor
@@ -153,7 +139,7 @@ def test_a_hostile_submission_graded_as_the_formgrader_does_cannot_touch_the_cou
         f"autograde {s_honest}",
     )  # fmt: skip
     token = api_token(hub, prof)
-    _server(hub, token, prof.name)
+    start_server(hub, token, prof.name)
     r = Client(hub.url, token).request(
         "POST",
         f"/user/{prof.name}/formgrader/api/submission/{ASSIGNMENT}/{s_hostile}/autograde",
