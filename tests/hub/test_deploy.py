@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import hubharness
 import pytest
 import yaml
 
@@ -103,10 +104,12 @@ def test_tools_hub_venv_installs_exactly_the_runtime_lock_hub_pins_and_the_wheel
     assert not clash, f"hub/requirements-hub.txt pins differently from the lock: {sorted(clash)}"
 
 
-def test_the_built_environment_holds_the_locked_versions():
+def test_the_built_environment_holds_the_locked_versions(request):
     """What build/hub/venv has installed is the lock and the hub's pins (nothing else,
     nothing at another version) and course_lib."""
     py = hubtool.VENV / "bin" / "python"
+    if not (hubtool.VENV / ".hub-installed").exists() and hubharness.skip_reason() is None:
+        request.getfixturevalue("hub")  # `make hub-test`: the hub fixture builds it
     if not (hubtool.VENV / ".hub-installed").exists():
         pytest.skip(f"{hubtool.VENV} not built (python -m tools.hub venv)")
     frozen = subprocess.run(
