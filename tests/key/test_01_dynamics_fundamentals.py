@@ -147,19 +147,25 @@ def test_p6_eigenvalues_and_matrix_exponential():
     np.testing.assert_allclose(theta_t, expected("P6", "theta_T"), rtol=1e-8)
 
 
+def _simulate_p6(a, b, c, x0, t_end, method, rtol, atol):
+    """a theta'' + b theta' + c theta = 0 as [theta', theta], integrated to t_end."""
+    return solve_ivp(
+        lambda t, x: [(-b * x[0] - c * x[1]) / a, x[0]],
+        (0.0, t_end),
+        x0,
+        method=method,
+        rtol=rtol,
+        atol=atol,
+        dense_output=True,
+    )
+
+
 def test_p6_stability_from_long_simulation():
     """Stable means the simulated state has died out; unstable means it has blown up."""
     d = DATA["P6"]
     verdict = []
     for a, b, c in _cases():
-        sol = solve_ivp(
-            lambda t, x, a=a, b=b, c=c: [(-b * x[0] - c * x[1]) / a, x[0]],
-            (0.0, 20.0),
-            [d["thetadot0"], d["theta0"]],
-            method="RK45",
-            rtol=1e-9,
-            atol=1e-12,
-        )
+        sol = _simulate_p6(a, b, c, [d["thetadot0"], d["theta0"]], 20.0, "RK45", 1e-9, 1e-12)
         size = np.abs(sol.y[:, -1]).max()
         assert size < 1e-6 or size > 1e3, "neither decayed nor grew"
         verdict.append(bool(size < 1e-6))
@@ -172,15 +178,7 @@ def test_p6_growth_rate_from_simulation():
     d = DATA["P6"]
     rates = expected("P6", "max_real_eigenvalue")
     for (a, b, c), rate in zip(_cases(), rates, strict=True):
-        sol = solve_ivp(
-            lambda t, x, a=a, b=b, c=c: [(-b * x[0] - c * x[1]) / a, x[0]],
-            (0.0, 16.0),
-            [d["thetadot0"], d["theta0"]],
-            method="DOP853",
-            rtol=1e-12,
-            atol=1e-25,
-            dense_output=True,
-        )
+        sol = _simulate_p6(a, b, c, [d["thetadot0"], d["theta0"]], 16.0, "DOP853", 1e-12, 1e-25)
         disc = b * b - 4 * a * c
         if disc > 0:
             t1, t2 = 12.0, 16.0
