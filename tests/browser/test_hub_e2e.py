@@ -33,11 +33,7 @@ STUB = "# YOUR CODE HERE\nraise NotImplementedError()"
 
 @pytest.fixture(scope="module")
 def hub():
-    reason = hubharness.skip_reason()
-    if reason:
-        pytest.skip(reason)
-    with hubharness.running_hub() as h:
-        yield h
+    yield from hubharness.hub_for_tests()
 
 
 @pytest.fixture(scope="module")

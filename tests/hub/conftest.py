@@ -21,8 +21,4 @@ def pytest_configure(config):
 
 @pytest.fixture(scope="session")
 def hub():
-    reason = hubharness.skip_reason()
-    if reason:
-        pytest.skip(reason)
-    with hubharness.running_hub() as h:
-        yield h
+    yield from hubharness.hub_for_tests()

@@ -25,9 +25,12 @@ import time
 import urllib.error
 import urllib.parse
 import urllib.request
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 VENV = ROOT / "build" / "hub" / "venv"
@@ -170,6 +173,17 @@ def _cleanup_stale() -> None:
     if EXCHANGE.exists():
         for d in EXCHANGE.glob("hubtest-*"):
             shutil.rmtree(d, ignore_errors=True)
+
+
+def hub_for_tests() -> Iterator[Hub]:
+    """The body of a ``hub`` fixture: skip (with the reason) where the hub tests cannot
+    run, else a running hub of the tests' own, removed afterwards. The hub tests share
+    one for the session; the end-to-end test starts a fresh one (no earlier submissions)."""
+    reason = skip_reason()
+    if reason:
+        pytest.skip(reason)
+    with running_hub() as h:
+        yield h
 
 
 @contextmanager
