@@ -1,0 +1,13 @@
+"""The instructor's side of grading: what nbgrader needs beyond its own code.
+
+This subpackage is for graders only (``make autograde``, the Formgrader on the class
+hub); students' notebooks never import it. It ships in the same wheel as the rest of
+course_lib, so a course folder needs no checkout of the workbook: its generated
+``nbgrader_config.py`` imports from the installed package.
+
+Modules
+-------
+staging
+    A submission is data, never a path: :func:`staging.stage` copies only regular
+    files, bounded in size and number, into a fresh folder before any grading step.
+"""
