@@ -150,6 +150,27 @@ def test_P22_critical_gains_by_hurwitz_determinants():
         assert hurwitz_min(char_poly((0.02, 0.1), k)) > 0, k
 
 
+def test_P22_root_locus_ends_of_the_proposed_zeros():
+    """Which branch ends where (the discussion of P22.2): sign changes of the
+    characteristic polynomial on the real segments, and its roots at a large gain."""
+    zp = (0.02, 0.1)
+    p1, p2, z1 = expected("P22", "p1"), expected("P22", "p2"), expected("P22", "z1")
+    for k in np.logspace(-4, 6, 101):
+        f = np.poly1d(char_poly(zp, k))
+        # the branch from -p1 is held on [-0.02, -p1]: a sign change at every gain
+        assert f(-zp[0]) * f(-p1) < 0, k
+        roots = np.roots(char_poly(zp, k))
+        real = roots[np.abs(roots.imag) < 1e-9].real
+        assert np.sum((real > -zp[0]) & (real < -p1)) == 1, k
+        assert np.sum(real < -p2) == 1, k  # the branch from -p2, towards -inf
+    roots = np.sort(np.roots(char_poly(zp, 1e6)).real)
+    close(roots[1:], [-z1, -zp[1], -zp[0]], rtol=1e-4)
+    assert roots[0] < -1e6  # about -K k
+    # just off the origin the two new roots are complex: they leave the real axis there
+    small = np.roots(char_poly(zp, 1e-6))
+    assert np.sum(np.abs(small.imag) > 1e-6) == 2
+
+
 # ---- P26: the root-locus PID ----------------------------------------------------------
 
 
