@@ -189,6 +189,18 @@ def test_p15_substitute_and_the_factor():
     assert expected("P15", "K_v_ratio") > 10  # "a large factor"
 
 
+def test_p15_slender_limit_is_the_long_chord_limit():
+    """-(pi/2) rho U h^2 |z_cp| is K_v of the elliptic-load sail as the chord grows."""
+    h, z_root = P15["height"], P15["z_tip"] + P15["height"]
+    limits = [sail_by_elliptic_load(f * h, h, z_root)[3] for f in (1e4, 1e5)]
+    close(expected("P15", "K_v_slender_limit"), limits[0], rtol=1e-4)
+    close(limits[0], limits[1], rtol=1e-4)  # independent of the chord
+    # the homework sail is short of the limit by 2c/(c + sqrt(c^2 + h^2)) < 1
+    c = P15["chord"]
+    close(expected("P15", "K_v") / expected("P15", "K_v_slender_limit"),
+          2 * c / (c + math.hypot(c, h)), rtol=1e-5)  # fmt: skip
+
+
 # ---------------------------------------------------------------- P17 Lamb, mpmath
 mpmath.mp.dps = 30
 
@@ -324,6 +336,36 @@ def test_p19_flat_sterns():
     _, _, k1, k2, _ = lamb_mp(P19["L_over_D"])
     d_m = brentq(lambda d: sbt(d, (k2 - k1) * V19) - target, 0.0, D19, xtol=1e-13)
     close(expected("P19", "d_stern_munk"), d_m, rtol=1e-9)
+
+
+def finned_circle_carryover(a, s):
+    """Lift of fins and hull due to the fins over the exposed fins' lift, slender body:
+    from the cross-flow added mass rho pi s^2 (1 - a^2/s^2 + a^4/s^4) of a circle of
+    radius a with two flat fins to semi-span s, less the hull's rho pi a^2, over that of
+    the exposed fins joined, rho pi (s - a)^2."""
+    return (s**2 * (1 - a**2 / s**2 + a**4 / s**4) - a**2) / (s - a) ** 2
+
+
+def test_p19_carryover_from_the_finned_circle():
+    a19 = L19 / 2
+    radius = D19 / 2 * math.sqrt(a19**2 - XF**2) / a19  # hull radius at the fin station
+    span = lambda area: math.sqrt(P19["fin_aspect_ratio"] * area)  # noqa: E731
+    close(expected("P19", "fin_a_over_s"), radius / (radius + span(P19["fin_area"])), rtol=1e-12)
+    factor = lambda area: finned_circle_carryover(radius, radius + span(area))  # noqa: E731
+    close(expected("P19", "fin_carryover_factor"), factor(P19["fin_area"]), rtol=1e-10)
+    cla = helmbold_rearranged(P19["fin_reflection_factor"] * P19["fin_aspect_ratio"])
+    target = HOERNER["C_m"] * (D19 / L19) ** 2
+    mw = target + factor(P19["fin_area"]) * S19 * cla * XF / L19**3
+    zw = -HOERNER["C_z"] * (D19 / L19) ** 2 - factor(P19["fin_area"]) * S19 * cla / L19**2
+    x_ac = brentq(lambda xp: mw * L19 + xp * zw, -L19, L19, xtol=1e-13)
+    close(expected("P19", "x_ac_net_carryover"), x_ac, rtol=1e-9)
+    S = S19
+    for _ in range(200):  # fixed point S = target / (factor(S) * fin moment per area)
+        S = target / (factor(S / P19["n_fins"]) * cla * -XF / L19**3)
+    close(expected("P19", "fin_area_needed_carryover"), S, rtol=1e-9)
+    # the carry-over lifts the fin force above the doubled case, so the two cases of the
+    # table are no bracket: less fin area than either
+    assert factor(P19["fin_area"]) > 1 and S < expected("P19", "fin_area_needed")
 
 
 def test_p19_lift_slope_models_by_root_finding():
