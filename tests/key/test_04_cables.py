@@ -124,6 +124,21 @@ def test_P20_tension_phase_and_slack_part_of_the_cycle():
     assert 2 * t_cross / period == pytest.approx(expected("P20", "slack_fraction_top"), rel=1e-9)
 
 
+def test_P20_amplification_over_the_rigid_cable():
+    """The shot top tension against the force that moves the whole cable rigidly with the
+    ship (the integral of m omega^2 P along it), and that force against the static tension."""
+    omega = 2 * math.pi / P20["heave_period"]
+    P = P20["heave_amplitude"]
+    rigid = quad(lambda s: M_LEN * omega**2 * P, 0.0, L)[0]
+    T = dynamic_tension_top(L, P20["heave_period"], P, P20["vehicle_mass"])
+    assert T / rigid == pytest.approx(expected("P20", "tension_amplification"), rel=1e-8)
+    assert rigid / static_tension_top(L) == pytest.approx(
+        expected("P20", "inertial_over_static_top"), rel=1e-9
+    )
+    # the rigid-cable force alone cannot unload the cable; the amplification does
+    assert rigid < static_tension_top(L) < T
+
+
 def test_P21_axial_frequency_with_vehicle():
     omega1 = first_axial_frequency(L, P21["vehicle_mass"])
     assert omega1 == pytest.approx(expected("P21", "omega1_axial"), rel=RTOL)
