@@ -106,11 +106,12 @@ def test_p2_segments_by_quadrature():
 
 
 # ----------------------------------------------------------------------------- P6
-def _tail_moment(theta, thetadot):
+def _tail_moment(theta, thetadot, arm=None):
     d = DATA["P6"]
-    alpha = theta + d["tail_arm"] * thetadot / d["U_a"]
+    arm = d["tail_arm"] if arm is None else arm
+    alpha = theta + arm * thetadot / d["U_a"]
     lift = 0.5 * d["rho_air"] * d["U_a"] ** 2 * d["tail_area"] * d["lift_slope"] * alpha
-    return -d["tail_arm"] * lift
+    return -arm * lift
 
 
 def test_p6_vane_derivatives_by_finite_differences():
@@ -119,6 +120,23 @@ def test_p6_vane_derivatives_by_finite_differences():
     n_thd = (_tail_moment(0.0, h) - _tail_moment(0.0, -h)) / (2 * h)
     assert n_th == pytest.approx(expected("P6", "N_theta_vane"), rel=1e-8)
     assert n_thd == pytest.approx(expected("P6", "N_thetadot_vane"), rel=1e-8)
+
+
+def test_p6_tail_damps_on_either_side_of_the_pivot():
+    """N_thetadot < 0 (a moment against the rotation rate, B > 0) for the tail aft and
+    ahead; only the stiffness changes sign. A free swing of the tail-ahead vane diverges
+    while the moment still does negative work on the rotation."""
+    d, h = DATA["P6"], 1e-6
+    a = d["inertia"] + d["added_inertia"]
+    for arm, restoring in ((d["tail_arm"], True), (-d["tail_arm"], False)):
+        n_th = (_tail_moment(h, 0.0, arm) - _tail_moment(-h, 0.0, arm)) / (2 * h)
+        n_thd = (_tail_moment(0.0, h, arm) - _tail_moment(0.0, -h, arm)) / (2 * h)
+        assert n_thd == pytest.approx(expected("P6", "N_thetadot_vane"), rel=1e-8)
+        assert n_thd < 0 and (n_th < 0) == restoring
+        # the rate part of the moment times the rate: the power it puts in is negative
+        assert _tail_moment(0.0, 0.3, arm) * 0.3 < 0
+        poles = np.roots([a, -n_thd, -n_th])
+        assert (poles.real.max() < 0) == restoring
 
 
 def test_p6_vane_damping_ratio_from_poles():
