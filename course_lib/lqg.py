@@ -136,9 +136,15 @@ def _require_stabilizable(A: np.ndarray, B: np.ndarray, pair: str, kind: str, wh
         raise ValueError(f"{pair} is not {kind}: the mode(s) at s = {modes} {why} and not stable")
 
 
+def _symmetric(W: np.ndarray) -> np.ndarray:
+    """The exactly symmetric part of a covariance or weight (a product such as
+    ``G V G^T`` is symmetric only up to rounding, which python-control refuses)."""
+    return 0.5 * (W + W.T)
+
+
 def _full(W: np.ndarray, n: int) -> np.ndarray:
-    """A weight as an n x n matrix (a number ``w`` means ``w I``)."""
-    return float(W) * np.eye(n) if np.ndim(W) == 0 else np.asarray(W)
+    """A weight as a symmetric n x n matrix (a number ``w`` means ``w I``)."""
+    return float(W) * np.eye(n) if np.ndim(W) == 0 else _symmetric(np.asarray(W))
 
 
 def _lqr_gain(
@@ -215,7 +221,9 @@ def kalman_gain(
     """The Kalman-filter gain ``H`` for ``x' = A x + G w``, ``y = C x + v``, with checks.
 
     ``w`` and ``v`` are white with intensities ``V1`` and ``V2``; the filter is
-    ``xhat' = A xhat + H (y - C xhat)``. Computed by :func:`control.lqe`.
+    ``xhat' = A xhat + H (y - C xhat)``. Computed by :func:`control.lqe` with the
+    process intensity ``G V1 G^T`` formed here and made exactly symmetric (the product
+    is symmetric only up to rounding, which python-control refuses).
 
     Parameters
     ----------
@@ -242,9 +250,12 @@ def kalman_gain(
     Gm = np.eye(Am.shape[0]) if G is None else np.asarray(G)
     V1m, V2m = _full(np.asarray(V1), Gm.shape[1]), _full(np.asarray(V2), Cm.shape[0])
     _require_stabilizable(Am.T, Cm.T, "(A, C)", "detectable", "are unobservable")
+    Qn = _symmetric(Gm @ V1m @ Gm.T)
     why = "receive no process noise"
-    _require_stabilizable(Am, Gm @ V1m @ Gm.T, "(A, G V1 G^T)", "stabilizable", why)
-    H, _, _ = control.lqe(Am, Gm, Cm, V1m, V2m)
+    _require_stabilizable(Am, Qn, "(A, G V1 G^T)", "stabilizable", why)
+    # python-control forms G V1 G^T itself and rejects its rounding asymmetry: pass the
+    # symmetric product as the intensity of a noise entering through the identity
+    H, _, _ = control.lqe(Am, np.eye(Am.shape[0]), Cm, Qn, V2m)
     return np.asarray(H, dtype=float)
 
 

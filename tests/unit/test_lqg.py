@@ -6,6 +6,8 @@ import control
 import numpy as np
 import pytest
 import scipy.linalg as sl
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 
 from course_lib import lqg
 
@@ -28,6 +30,49 @@ def test_kalman_gain_matches_the_dual_riccati_equation():
     S = sl.solve_continuous_are(A2.T, C2.T, V1, np.array([[0.01]]))
     np.testing.assert_allclose(H, S @ C2.T / 0.01, rtol=1e-10)
     assert np.all(np.linalg.eigvals(A2 - H @ C2).real < 0)
+
+
+@st.composite
+def noisy_plant(draw: st.DrawFn) -> tuple[np.ndarray, ...]:
+    """A random valid Kalman problem (A, G, C, V1, V2): any A (unstable modes too), a
+    noise input G of 1 to 4 columns, full intensities V1 >= 0 and V2 > 0 of any scale."""
+    n, k, p = draw(st.integers(1, 6)), draw(st.integers(1, 4)), draw(st.integers(1, 3))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    scale = 10.0 ** draw(st.floats(-3.0, 3.0))
+    A, G, C = rng.normal(size=(n, n)), rng.normal(size=(n, k)), rng.normal(size=(p, n))
+    X, Y = rng.normal(size=(k, k)), rng.normal(size=(p, p))
+    return A, G, C, scale * X @ X.T, Y @ Y.T + 0.1 * np.eye(p)
+
+
+@settings(max_examples=60, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.filter_too_much])  # fmt: skip
+@given(problem=noisy_plant())
+def test_kalman_gain_with_a_noise_input_matrix_solves_the_filter_riccati_equation(problem):
+    """H = S C^T V2^-1 with S from scipy's CARE of the dual problem, G V1 G^T as the
+    process intensity (python-control used to refuse G V1 G^T as not symmetric)."""
+    A, G, C, V1, V2 = problem
+    Qn = G @ V1 @ G.T
+    Qn = 0.5 * (Qn + Qn.T)
+    # the Riccati solution exists and stabilises when (A, C) is detectable and
+    # (A, G V1^1/2) stabilizable; keep the draws that are so with a margin
+    assume(lqg.uncontrollable_modes(A.T, C.T, unstable_only=True, tol=1e-6).size == 0)
+    assume(lqg.uncontrollable_modes(A, Qn, unstable_only=True, tol=1e-6).size == 0)
+    H = lqg.kalman_gain(A, C, V1, V2, G)
+    S = sl.solve_continuous_are(A.T, C.T, Qn, V2)
+    want = S @ C.T @ np.linalg.inv(V2)
+    np.testing.assert_allclose(H, want, rtol=1e-6, atol=1e-8 * np.abs(want).max())
+    assert np.max(np.linalg.eigvals(A - H @ C).real) < 0.0
+
+
+def test_kalman_gain_takes_a_noise_input_matrix_whose_product_rounds_asymmetrically():
+    rng = np.random.default_rng(3)
+    A, G, C = rng.normal(size=(4, 4)), rng.normal(size=(4, 3)), rng.normal(size=(2, 4))
+    X = rng.normal(size=(3, 3))
+    V1, V2 = X @ X.T, np.eye(2)
+    assert not np.array_equal(G @ V1 @ G.T, (G @ V1 @ G.T).T)  # the case that failed
+    H = lqg.kalman_gain(A, C, V1, V2, G)
+    S = sl.solve_continuous_are(A.T, C.T, 0.5 * (G @ V1 @ G.T + (G @ V1 @ G.T).T), V2)
+    np.testing.assert_allclose(H, S @ C.T, rtol=1e-8)
 
 
 def test_compensator_sign_convention():
