@@ -216,10 +216,23 @@ def axial_eigenvalues(mass_ratio: float, n_modes: int = 1) -> np.ndarray:
     """Roots ``beta_n = k_n L`` of the axial frequency equation ``beta tan(beta) = 1/mass_ratio``.
 
     The cable is fixed at the top and carries an end mass ``M`` at the bottom;
-    ``mass_ratio = M / (m L)``. With ``M = 0`` (free end) the roots are
-    ``beta_n = (2n - 1) pi / 2``. Otherwise the equation is solved in the form
-    ``mass_ratio * beta * sin(beta) - cos(beta) = 0`` by Brent's method on the bracket
-    ``[(n-1) pi, (n-1) pi + pi/2]``, which holds exactly one root.
+    ``mass_ratio = M / (m L)``. The n-th root lies in ``((n-1) pi, (n-1) pi + pi/2)``.
+    It is found by Brent's method, to a relative tolerance of a few ulps, as the offset
+    from the end of that interval it tends to, so that no ratio loses digits; at the
+    extremes (``mass_ratio (n - 1/2) pi < 1e-8``, ``mass_ratio > 1e16``) the asymptotic
+    forms below, whose next terms are then below the rounding error, give it:
+
+    * ``mass_ratio <= 1``: ``beta = (n - 1/2) pi - eps`` with
+      ``sin(eps) = mass_ratio beta cos(eps)``; as ``mass_ratio -> 0`` this is the
+      fixed-free string, ``beta_n = (2n - 1) pi / 2``, with the first correction
+      ``eps ~ mass_ratio (n - 1/2) pi``;
+    * ``mass_ratio > 1``: ``beta = (n - 1) pi + delta`` with
+      ``mass_ratio beta sin(delta) = cos(delta)``; as ``mass_ratio -> inf`` the first
+      mode is the lumped spring and mass, ``beta_1 ~ 1 / sqrt(mass_ratio)``
+      (``omega_1 = sqrt(EA / (M L))``), and the others ``delta ~ 1 / (mass_ratio
+      (n - 1) pi)``: the cable between a fixed top and a nearly fixed mass.
+
+    Either equation changes sign exactly at the ends of its bracket ``[0, pi/2]``.
 
     Parameters
     ----------
@@ -232,22 +245,39 @@ def axial_eigenvalues(mass_ratio: float, n_modes: int = 1) -> np.ndarray:
     -------
     numpy.ndarray
         ``beta_1 < beta_2 < ...`` (dimensionless), shape ``(n_modes,)``.
+
+    Examples
+    --------
+    >>> axial_eigenvalues(0.0, 2) / np.pi                # the free end: (2n - 1) / 2
+    array([0.5, 1.5])
+    >>> float(axial_eigenvalues(1e-20)[0] / (np.pi / 2))  # the string, 1 - 1e-20
+    1.0
+    >>> float(axial_eigenvalues(1e20)[0] * 1e10)         # the spring and mass, 1/sqrt(1e20)
+    1.0
     """
-    mu = mass_ratio
-    n = n_modes
-    idx = np.arange(1, n + 1)
-    if mu == 0.0:
-        return (2 * idx - 1) * math.pi / 2.0
+    return np.array([_axial_root(mass_ratio, i) for i in range(1, n_modes + 1)])
 
-    def f(beta: float) -> float:
-        return mu * beta * math.sin(beta) - math.cos(beta)
 
-    out = np.empty(n)
-    for i in idx:
-        lo = (i - 1) * math.pi
-        hi = lo + math.pi / 2.0
-        out[i - 1] = brentq(f, lo, hi, xtol=1e-14, rtol=4 * np.finfo(float).eps, maxiter=200)
-    return out
+def _axial_root(mu: float, n: int) -> float:
+    """The n-th root of ``mu beta sin(beta) = cos(beta)`` (see :func:`axial_eigenvalues`)."""
+    rtol = 4 * np.finfo(float).eps
+    if mu <= 1.0:
+        top = (n - 0.5) * math.pi
+        if mu * top < 1e-8:  # the string and its first correction, exact to rounding
+            return top - mu * top / (1.0 + mu)
+
+        def string(eps: float) -> float:
+            return math.sin(eps) - mu * (top - eps) * math.cos(eps)
+
+        return top - brentq(string, 0.0, math.pi / 2, xtol=1e-300, rtol=rtol, maxiter=400)
+    base = (n - 1) * math.pi
+    if mu > 1e16:  # the spring and mass (n = 1), the nearly fixed mass (n > 1)
+        return 1.0 / math.sqrt(mu) if n == 1 else base + 1.0 / (mu * base)
+
+    def mass(delta: float) -> float:
+        return (base + delta) * math.sin(delta) - math.cos(delta) / mu
+
+    return base + brentq(mass, 0.0, math.pi / 2, xtol=1e-300, rtol=rtol, maxiter=400)
 
 
 @v.checked(length=v.Positive(), cable=CABLE, end_mass=v.NonNegative(), n_modes=MODES)
@@ -286,7 +316,11 @@ def axial_threshold_length(
     """Deployed length at which the first axial natural frequency equals ``2 pi / wave_period``.
 
     The first natural frequency falls monotonically with length; shorter cables have their
-    first axial mode above (faster than) the fastest waves, longer ones below.
+    first axial mode above (faster than) the fastest waves, longer ones below. With
+    ``k = omega / c`` the frequency equation ``beta tan(beta) = m L / M`` at ``beta = k L``
+    reads ``tan(k L) = m / (M k)``, so the length is explicit:
+    ``L = arctan(m / (M k)) / k`` -- the free end's quarter wave ``pi / (2 k)`` when
+    ``M = 0``, the spring and mass ``EA / (M omega^2)`` when ``M >> m / k``.
 
     Parameters
     ----------
@@ -301,18 +335,19 @@ def axial_threshold_length(
     -------
     float
         Threshold length (m).
+
+    Examples
+    --------
+    >>> cable = cable_properties(diameter=0.02, modulus=1e11, density=5000.0)
+    >>> L = axial_threshold_length(8.0, cable, end_mass=500.0)
+    >>> round(L, 1)
+    8626.3
+    >>> w1 = axial_natural_frequencies(L, cable, 500.0)[0]   # the first mode at L
+    >>> bool(abs(w1 * 8.0 / (2 * np.pi) - 1.0) < 1e-12)
+    True
     """
-    c = cable
-    M = end_mass
-    omega = 2.0 * math.pi / wave_period
-    L0 = math.pi * c.axial_wave_speed / (2.0 * omega)  # the free-end answer, an upper bound
-    if M == 0.0:
-        return L0
-
-    def g(L: float) -> float:
-        return float(axial_natural_frequencies(L, c, M, 1)[0]) - omega
-
-    return float(brentq(g, L0 * 1e-9, L0, xtol=1e-9 * L0, rtol=1e-14))
+    k = 2.0 * math.pi / (wave_period * cable.axial_wave_speed)
+    return math.atan2(cable.mass_per_length, end_mass * k) / k
 
 
 def _along(s: np.ndarray, length: float) -> None:

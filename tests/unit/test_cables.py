@@ -6,8 +6,11 @@ import inspect
 import math
 import warnings
 
+import mpmath
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.special import jv
 
 from course_lib import cables as cb
@@ -62,6 +65,59 @@ def test_end_mass_roots_solve_the_frequency_equation(mu):
     assert np.all((beta > n * math.pi) & (beta < n * math.pi + math.pi / 2))
 
 
+def _axial_root_mpmath(mass_ratio: float, n: int, digits: int = 80) -> float:
+    """The n-th root of mass_ratio beta sin(beta) = cos(beta) by bisection in mpmath at
+    ``digits`` digits, on the equation as written (the library solves other forms)."""
+    with mpmath.workdps(digits):
+        mu = mpmath.mpf(mass_ratio)
+        lo, hi = (n - 1) * mpmath.pi, (n - 1) * mpmath.pi + mpmath.pi / 2
+        sign_lo = mu * lo * mpmath.sin(lo) - mpmath.cos(lo) > 0
+        for _ in range(300):  # width (pi/2) 2^-300 ~ 1e-90
+            mid = (lo + hi) / 2
+            if (mu * mid * mpmath.sin(mid) - mpmath.cos(mid) > 0) == sign_lo:
+                lo = mid
+            else:
+                hi = mid
+        return float((lo + hi) / 2)
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(log_ratio=st.floats(-20.0, 20.0), n_modes=st.integers(1, 4))
+def test_axial_eigenvalues_match_mpmath_over_forty_decades_of_mass_ratio(log_ratio, n_modes):
+    mu = 10.0**log_ratio
+    beta = cb.axial_eigenvalues(mu, n_modes)
+    want = [_axial_root_mpmath(mu, n) for n in range(1, n_modes + 1)]
+    np.testing.assert_allclose(beta, want, rtol=4e-15, atol=0)
+
+
+@pytest.mark.parametrize("mu", [1e-300, 1e-20, 1e-17, 1e-12, 1e12, 1e16, 1e17, 1e20, 1e300])
+def test_axial_eigenvalues_at_extreme_ratios_are_the_asymptotic_limits(mu):
+    """Below 1e-16 the old bracket had no sign change; above 1e8 its absolute
+    tolerances lost digits. The limits: the fixed-free string with its first correction,
+    beta_n = b (1 - mu) with b = (n - 1/2) pi, and the spring and mass, beta_1 =
+    1 / sqrt(mu), beta_n = (n - 1) pi + 1 / (mu (n - 1) pi)."""
+    beta = cb.axial_eigenvalues(mu, 3)
+    n = np.arange(1, 4)
+    if mu < 1:
+        b = (n - 0.5) * math.pi
+        np.testing.assert_allclose(beta, b - mu * b, rtol=1e-15 + 10 * (mu * b.max()) ** 2)
+    else:
+        want = np.r_[1 / math.sqrt(mu), (n[1:] - 1) * math.pi + 1 / (mu * (n[1:] - 1) * math.pi)]
+        np.testing.assert_allclose(beta, want, rtol=1e-15 + 1 / mu)
+    if abs(math.log10(mu)) <= 40:
+        np.testing.assert_allclose(beta, [_axial_root_mpmath(mu, k) for k in n], rtol=4e-15)
+
+
+def test_threshold_length_of_a_heavy_vehicle_is_the_spring_and_mass(cable):
+    """M >> m c / omega: L = EA / (M omega^2); the old root search, with an absolute
+    tolerance of 1e-9 of the free-end length, was 3 % off at 1e12 kg."""
+    omega = 2 * math.pi / 8.0
+    for M in (1e9, 1e12, 1e20):
+        L = cb.axial_threshold_length(8.0, cable, M)
+        assert L == pytest.approx(cable.EA / (M * omega**2), rel=1e-9)
+        assert cb.axial_natural_frequencies(L, cable, M)[0] == pytest.approx(omega, rel=1e-13)
+
+
 def test_heavy_end_mass_is_a_spring_mass_system(cable):
     L, M = 10.0, 1e5  # M >> m L: omega -> sqrt((EA / L) / M)
     omega = cb.axial_natural_frequencies(L, cable, M, 1)[0]
@@ -92,8 +148,9 @@ def test_threshold_length(cable):
     assert cb.axial_threshold_length(4.0, cable) == pytest.approx(
         math.pi * cable.axial_wave_speed / (2 * omega)
     )
-    L = cb.axial_threshold_length(4.0, cable, 100.0)
-    assert cb.axial_natural_frequencies(L, cable, 100.0)[0] == pytest.approx(omega, rel=1e-10)
+    for M in (1e-3, 100.0, 1e5):
+        L = cb.axial_threshold_length(4.0, cable, M)
+        assert cb.axial_natural_frequencies(L, cable, M)[0] == pytest.approx(omega, rel=1e-13)
 
 
 # --- dynamic tension --------------------------------------------------------------------
