@@ -16,9 +16,11 @@ Modules are named for the course's ideas:
 * :mod:`course_lib.submarine`    - pitch/heave (DSRV) and roll models
 * :mod:`course_lib.cables`       - towing-cable statics, axial and lateral modes, strumming
 * :mod:`course_lib.cables_lumped` - lumped-mass cable models, the numerical check of cables
+* :mod:`course_lib.cables_properties` - the cable and its load case (both of the above use it)
 * :mod:`course_lib.steering`     - ship sway/yaw models, heading autopilots, spiral curves
 * :mod:`course_lib.pid`          - the one PID controller type (``.tf()``, ``.ss()``)
 * :mod:`course_lib.pendulum`     - the inverted pendulum on a cart
+* :mod:`course_lib.poles`        - pole regions: the slow poles and the design sector
 * :mod:`course_lib.lqg`          - LQR/Kalman checks, LQG compensator, loop transfer recovery
 * :mod:`course_lib.kelly`        - the Kelly vehicle of the Caltech testbed (formation thesis)
 * :mod:`course_lib.formation`    - vehicle formations (every name of the three below):

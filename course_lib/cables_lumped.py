@@ -1,5 +1,6 @@
 """Lumped-mass models of a towing cable: the independent numerical check of the analytic
-results of :mod:`course_lib.cables` (where every name here is importable too).
+results of :mod:`course_lib.cables` (where every name here is importable too). It builds
+on :mod:`course_lib.cables_properties` only, never on the results it checks.
 
 Examples
 --------
@@ -18,7 +19,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from . import _validate as v
-from .cables import (
+from .cables_properties import (
     CABLE,
     HEAVING,
     MODES,

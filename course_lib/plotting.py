@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validate import LTI, Array, Instance, Integer, Positive, Record, checked
-from .steering import SECTOR, Sector, SectorLike
+from .poles import SECTOR, Sector, SectorLike
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -40,7 +40,7 @@ def draw_sector(ax, sector: SectorLike, **kw) -> None:
     ----------
     ax : matplotlib Axes
     sector : Sector or (wn_min, wn_max, zeta_min)
-        The design sector (:class:`course_lib.steering.Sector`).
+        The design sector (:class:`course_lib.poles.Sector`).
     **kw
         Passed to ``ax.fill``.
     """

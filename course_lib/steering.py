@@ -3,7 +3,10 @@
 Nondimensional quantities carry a prime in the course notes (``m'``, ``Y'_v``); here
 they are plain arguments. Time is nondimensionalised by ``L/U`` (``t' = t U / L``), so
 ``s' = s L / U``. Every plant ``P`` may be a python-control TransferFunction or
-StateSpace (SISO).
+StateSpace (SISO). The pole regions the autopilots are designed against
+(:func:`~course_lib.poles.slow_poles`, :class:`~course_lib.poles.Sector`,
+:func:`~course_lib.poles.sector_check`) are control concepts and live in
+:mod:`course_lib.poles`; they are importable from here too (the same objects).
 
 Examples
 --------
@@ -25,7 +28,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,6 +39,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from . import _validate as v
+from .poles import SECTOR, Sector, SectorLike, _margins, sector_check, slow_poles  # noqa: F401  (steering.Sector: notebook 05, tests)
 
 __all__ = [
     "sway_yaw_matrices",
@@ -43,9 +47,6 @@ __all__ = [
     "rate_transfer_factors",
     "heading_transfer_function",
     "pid_controller",
-    "slow_poles",
-    "Sector",
-    "sector_check",
     "sector_excess",
     "GainInterval",
     "SectorSearchWarning",
@@ -270,97 +271,6 @@ def pid_controller(
 
     shape = PID(abs(kp) if kp != 0 else 1.0, tau_i, tau_d, tau_f).tf()
     return shape if kp > 0 else (-shape if kp < 0 else 0.0 * shape)
-
-
-@v.checked(poles=v.Array(ndim=1, complex=True), n=v.Integer(minimum=1))
-def slow_poles(poles: ArrayLike, n: int = 3) -> np.ndarray:
-    """The ``n`` poles of smallest magnitude, sorted by magnitude then imaginary part.
-
-    Parameters
-    ----------
-    poles : 1-D array of complex
-    n : int
-        How many (1 <= n <= len(poles)).
-
-    Returns
-    -------
-    ndarray of complex
-    """
-    p = np.asarray(poles, dtype=complex)
-    if n > p.size:
-        raise ValueError(f"n must be <= the number of poles ({p.size}), got {n}")
-    order = np.lexsort((np.round(p.imag, 12), np.round(np.abs(p), 12)))
-    return p[order[:n]]
-
-
-@v.checked(
-    wn_min=v.Positive(), wn_max=v.Positive(), zeta_min=v.Real(low=-1.0, high=1.0),
-    relations=[v.Compare("wn_max", ">", "wn_min")],
-)  # fmt: skip
-@dataclass(frozen=True)
-class Sector:
-    """A pole-placement design sector: ``wn_min <= |p| <= wn_max`` and damping
-    ``zeta = -Re(p)/|p| >= zeta_min``. Unpacks like the tuple ``(wn_min, wn_max,
-    zeta_min)``; wherever a ``sector`` is asked for, that tuple is accepted too.
-
-    Attributes
-    ----------
-    wn_min, wn_max : float
-        Natural-frequency band, 0 < wn_min < wn_max.
-    zeta_min : float
-        Smallest damping ratio, in [-1, 1].
-    """
-
-    wn_min: float
-    wn_max: float
-    zeta_min: float
-
-    def __iter__(self) -> Iterator[float]:
-        return iter((self.wn_min, self.wn_max, self.zeta_min))
-
-    def margins(self, poles: ArrayLike) -> np.ndarray:
-        """``wn - wn_min``, ``wn_max - wn`` and ``zeta - zeta_min`` of every pole (a
-        (3, n) array: all >= 0 inside the sector)."""
-        return _margins(poles, self)
-
-
-SectorLike = Sector | tuple[float, float, float]
-"""A :class:`Sector` or its three numbers ``(wn_min, wn_max, zeta_min)``."""
-
-
-def _margins(poles: ArrayLike, sector: SectorLike) -> np.ndarray:
-    wn_min, wn_max, zeta_min = sector
-    p = np.asarray(poles, dtype=complex).reshape(-1)
-    wn = np.abs(p)
-    zeta = -p.real / np.where(wn > 0, wn, 1.0)
-    return np.array([wn - wn_min, wn_max - wn, zeta - zeta_min])
-
-
-"""A :class:`Sector` or its three numbers ``(wn_min, wn_max, zeta_min)``."""
-SECTOR = v.Record(of=Sector)
-"""The rule of every ``sector`` parameter: a :class:`Sector` or its three numbers."""
-
-
-@v.checked(poles=v.Array(ndim=1, complex=True), sector=SECTOR)
-def sector_check(poles: ArrayLike, sector: SectorLike) -> tuple[bool, np.ndarray, np.ndarray]:
-    """Are all ``poles`` in the sector?
-
-    Parameters
-    ----------
-    poles : 1-D array of complex
-    sector : Sector or (wn_min, wn_max, zeta_min)
-        The design sector.
-
-    Returns
-    -------
-    ok : bool
-    wn, zeta : ndarray
-        ``wn = |p|`` and ``zeta = -Re(p)/|p|``.
-    """
-    p = np.asarray(poles, dtype=complex)
-    wn = np.abs(p)
-    zeta = -p.real / np.where(wn > 0, wn, 1.0)
-    return bool(np.all(_margins(p, sector) >= 0)), wn, zeta
 
 
 def _pid_loop_polynomials(

@@ -56,6 +56,7 @@ from course_lib import (  # noqa: E402
     nyquist,
     pendulum,
     plotting,
+    poles,
     steering,
     submarine,
 )
@@ -944,19 +945,19 @@ TABLE: dict[str, tuple[Callable[..., Any], dict[str, Any], Spec]] = {
                     ("none", None)],
              tau_f=NONNEG),
     ),
-    "steering.slow_poles": (
-        steering.slow_poles,
+    "poles.slow_poles": (
+        poles.slow_poles,
         dict(poles=[-1.0, -2.0, -3.0 + 1j, -3.0 - 1j], n=3),
         dict(poles=ARR(np.ones((2, 2))), n=INT(1)),
     ),
-    "steering.Sector": (
-        steering.Sector,
+    "poles.Sector": (
+        poles.Sector,
         dict(wn_min=0.3, wn_max=0.5, zeta_min=0.7),
         dict(wn_min=POS, wn_max=POS,
              zeta_min=[("above_one", 2.0), ("nan", NAN), ("str", "abc"), ("none", None)]),
     ),
-    "steering.sector_check": (
-        steering.sector_check,
+    "poles.sector_check": (
+        poles.sector_check,
         dict(poles=[-0.3 + 0.2j, -0.3 - 0.2j], sector=(0.3, 0.5, 0.7)),
         dict(poles=ARR(np.ones((2, 2))), sector=BAD_SECTOR),
     ),
@@ -1364,7 +1365,7 @@ ROWS = _rows()
 EXPECTED_PUBLIC = {
     mod.__name__.split(".")[-1]: mod
     for mod in (cables, dynamics, formation, hydro, kelly, lqg, navigation, nyquist, pendulum,
-                steering, submarine, plotting, answers, data, _validate)
+                poles, steering, submarine, plotting, answers, data, _validate)
 }  # fmt: skip
 
 

@@ -6,12 +6,21 @@ import control as ct
 import numpy as np
 import pytest
 
-from course_lib import steering
+from course_lib import plotting, poles, steering
 from course_lib.data import load_data, values
 
 SECTOR = steering.Sector(0.3, 0.5, 0.7)  # an illustrative sector (P26's numbers)
 A = np.array([[-0.90, -0.42], [-4.8, -2.3]])
 B = np.array([-0.13, 1.4])
+
+
+def test_pole_regions_live_with_the_control_tools_and_stay_importable_from_steering():
+    """Sector, slow_poles and sector_check moved to course_lib.poles (a pole region is a
+    control concept); steering (notebook 05) and plotting use the very same objects."""
+    for name in ("Sector", "slow_poles", "sector_check"):
+        assert getattr(steering, name) is getattr(poles, name)
+    assert plotting.Sector is poles.Sector and steering.SECTOR is poles.SECTOR
+    assert "Sector" not in steering.__all__ and "Sector" in poles.__all__
 
 
 def test_sway_yaw_matrices_reduces_to_identity_mass_case():
