@@ -7,6 +7,10 @@ Examples
 2.0
 >>> finite_array("A", [[1, 2]], shape=(1, None)).shape
 (1, 2)
+>>> finite_array("t", [])
+Traceback (most recent call last):
+...
+ValueError: t must not be empty, got shape (0,)
 """
 
 from __future__ import annotations
@@ -98,11 +102,13 @@ def finite_array(
     shape: Sequence[int | str | None] | None = None,
     ndim: int | None = None,
     allow_complex: bool = False,
+    allow_empty: bool = False,
 ) -> np.ndarray:
     """Return ``value`` as a float (or complex) array of the given shape.
 
     ``shape`` may hold ``None`` (or a name such as ``"n"``, which :func:`checked` binds
-    across parameters) for a free dimension, e.g. ``(None, 2)``.
+    across parameters) for a free dimension, e.g. ``(None, 2)``. An array without
+    entries is refused, naming ``name``, unless ``allow_empty``.
     """
     if value is None or isinstance(value, str | bytes):
         raise ArgumentTypeError(
@@ -131,6 +137,8 @@ def finite_array(
             want = "(" + ", ".join("n" if s is None else str(s) for s in shape)
             want += ",)" if len(shape) == 1 else ")"
             raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
+    if arr.size == 0 and not allow_empty:
+        raise ValueError(f"{name} must not be empty, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must contain only finite numbers (no NaN or inf)")
     return arr

@@ -237,7 +237,8 @@ class Array(Rule):
     ``shape`` may hold ``None`` for a free dimension or a name (``"n"``) for a dimension
     shared with the other parameters of the call that use the same name, e.g.
     ``A=Square(shape=("n", "n")), B=Array(shape=("n", "m")), K=Array(shape=("m", "n"))``.
-    ``min_size`` is the least number of entries, ``positive`` asks every entry > 0,
+    ``min_size`` is the least number of entries (1 by default: an empty array is
+    refused, naming the parameter; 0 lets it through), ``positive`` asks every entry > 0,
     ``nonnegative`` every entry >= 0,
     ``increasing`` a strictly increasing array and ``equal_steps`` equal spacing;
     ``vector="column"`` (or ``"row"``) reads a 1-D array as a column (row) matrix;
@@ -247,7 +248,7 @@ class Array(Rule):
     shape: tuple[int | str | None, ...] | None = None
     ndim: int | None = None
     complex: bool = False
-    min_size: int = 0
+    min_size: int = 1
     positive: bool = False
     nonnegative: bool = False
     increasing: bool = False
@@ -261,9 +262,10 @@ class Array(Rule):
         return arr
 
     def check(self, name: str, value: Any) -> np.ndarray:
+        empty = self.min_size == 0
         if self.vector is not None:
-            value = self._promote(finite_array(name, value, allow_complex=self.complex))
-        arr = finite_array(name, value, self.shape, self.ndim, self.complex)
+            value = self._promote(finite_array(name, value, None, None, self.complex, empty))
+        arr = finite_array(name, value, self.shape, self.ndim, self.complex, empty)
         if arr.size < self.min_size:
             raise ValueError(f"{name} must hold at least {self.min_size} value(s), got {arr.size}")
         if self.positive and np.any(arr.real <= 0):
@@ -285,6 +287,11 @@ class Array(Rule):
 
     def dims(self) -> tuple[int | str | None, ...]:
         return self.shape or ()
+
+    def _empty(self, good: np.ndarray) -> np.ndarray:
+        """An array of the right number of dimensions without entries."""
+        nd = len(self.shape) if self.shape is not None else self.ndim or max(1, good.ndim)
+        return np.zeros((0,) * nd)
 
     def _wrong_shape(self, good: np.ndarray) -> np.ndarray | None:
         if self.shape is not None:
@@ -314,8 +321,8 @@ class Array(Rule):
             if bad.size:
                 bad.reshape(-1)[0] = x
                 out.append((label, bad, ValueError))
-        if self.min_size >= 1 and arr.ndim == 1:
-            out.append(("empty", np.zeros(0), ValueError))
+        if self.min_size >= 1:
+            out.append(("empty", self._empty(arr), ValueError))
         if (self.positive or self.nonnegative) and arr.size:
             bad = arr.copy()
             bad.reshape(-1)[-1] = -1.0
@@ -338,7 +345,7 @@ class Square(Array):
         return (self.n, self.n) if isinstance(self.n, str) else ()
 
     def check(self, name: str, value: Any) -> np.ndarray:
-        arr = finite_array(name, value, ndim=2, allow_complex=self.complex)
+        arr = finite_array(name, value, None, 2, self.complex, self.min_size == 0)
         n = self.n if isinstance(self.n, int) else None
         if arr.shape[0] != arr.shape[1] or (n is not None and arr.shape[0] != n):
             want = f"{n} x {n}" if n is not None else "square"
@@ -348,6 +355,9 @@ class Square(Array):
     def _wrong_shape(self, good: np.ndarray) -> np.ndarray | None:
         k = good.shape[0] if good.ndim == 2 else 2
         return np.ones((k, k + 1))
+
+    def _empty(self, good: np.ndarray) -> np.ndarray:
+        return np.zeros((0, 0))
 
 
 @dataclass(frozen=True)
@@ -393,6 +403,7 @@ class Weight(Rule):
         k = np.shape(good)[0] if np.ndim(good) == 2 else 2
         out: list[Bad] = [
             ("shape", np.ones((k, k + 1)), ValueError),
+            ("empty", np.zeros((0, 0)), ValueError),
             ("asymmetric", np.triu(np.ones((k, k))), ValueError),
             ("negative", -np.eye(k), ValueError),
             ("nan", math.nan, ValueError),
@@ -531,8 +542,8 @@ class LTI(Rule):
             raise ValueError(f"{name} must be square (as many outputs as inputs), got {p} x {m}")
 
     def _matrices(self, name: str, value: tuple[Any, ...]) -> tuple[np.ndarray, ...]:
-        a, b, c, d = (
-            finite_array(f"{name}.{k}", x, ndim=2, allow_complex=True)
+        a, b, c, d = (  # a static gain has no states: A, B, C may be empty, D not
+            finite_array(f"{name}.{k}", x, None, 2, True, allow_empty=k != "D")
             for k, x in zip("ABCD", value, strict=True)
         )
         n = a.shape[0]
@@ -567,6 +578,8 @@ class LTI(Rule):
             one = np.ones((1, 1))
             out.append(("tuple_nan", (np.full((1, 1), np.nan), one, one, one), ValueError))
             out.append(("tuple_shapes", (np.eye(2), np.ones((3, 1)), one, one), ValueError))
+            none = np.zeros((1, 0))  # no inputs: B and D without columns
+            out.append(("tuple_empty", (one, none, one, none), ValueError))
             if self.siso or self.square:
                 out.append(("tuple_2x1", (one, one, np.ones((2, 1)), np.ones((2, 1))), ValueError))
         return out + super().bad_values(good)
@@ -642,7 +655,7 @@ class States(Array):
     n: int = 1
 
     def check(self, name: str, value: Any) -> np.ndarray:
-        arr = finite_array(name, value, allow_complex=self.complex)
+        arr = finite_array(name, value, None, None, self.complex, self.min_size == 0)
         if arr.ndim not in (1, 2) or arr.shape[0] != self.n:
             raise ValueError(
                 f"{name} must have shape ({self.n},) or ({self.n}, k), got {arr.shape}"
@@ -651,6 +664,9 @@ class States(Array):
 
     def _wrong_shape(self, good: np.ndarray) -> np.ndarray | None:
         return np.ones(self.n + 1)
+
+    def _empty(self, good: np.ndarray) -> np.ndarray:
+        return np.zeros((self.n, 0))  # no state at all
 
     def bad_values(self, good: Any) -> list[Bad]:
         good = np.ones(self.n) if good is None else good

@@ -84,8 +84,9 @@ def _nonnegative_radius(radius: Callable[[float], float], x_tail: float, x_nose:
 _RADIUS = v.Instance(
     types=(cast(type, Callable),), hint="a function r(x) giving one radius per station"
 )
+# a smooth body has no breakpoints: an empty array is valid here (min_size=0)
 _PROFILE = dict(radius=_RADIUS, x_tail=v.Real(), x_nose=v.Real(), name=v.Instance(types=(str,)),
-                breakpoints=v.Array(ndim=1))  # fmt: skip
+                breakpoints=v.Array(ndim=1, min_size=0))  # fmt: skip
 """The rules of the fields of a profile (base_radius apart: optional in a constructor)."""
 _ON_PROFILE = [v.Relation(_positive_length, ("x_nose", -1e300)),
                v.Relation(_inside, ("breakpoints", [1e300])),

@@ -259,3 +259,49 @@ def test_lti_checks_the_matrices_of_a_tuple_and_of_a_state_space() -> None:
         rule.check("G", ct.ss([[np.inf]], [[1.0]], [[1.0]], [[0.0]]))
     assert isinstance(rule.check("G", ct.tf([1.0], [1.0, 1.0])), ct.StateSpace)
     _rejects_every_bad_value(rule, None, name="G")
+
+
+# --- empty arrays: every array rule names the parameter ------------------------------
+
+_ARRAY_RULES = [
+    v.Array(),
+    v.Array(ndim=1, complex=True),
+    v.Array(shape=("n", "m"), vector="column"),
+    v.Array(shape=(2, 2)),
+    v.Array(positive=True),
+    v.Square(),
+    v.Square(n="n", complex=True),
+    v.Weight(),
+    v.Weight(definite=True, n="p"),
+    v.States(n=3),
+]
+_EMPTIES = [np.zeros(0), [], np.zeros((0, 0)), np.zeros((2, 0)), np.zeros((0, 3)), [[]]]
+
+
+@pytest.mark.parametrize("rule", _ARRAY_RULES, ids=repr)
+@pytest.mark.parametrize("empty", _EMPTIES, ids=lambda e: str(np.shape(e)))
+def test_every_array_rule_refuses_an_empty_array_naming_the_parameter(rule, empty) -> None:
+    """numpy's own "zero-size array" message (or a range such as "[1, 0]") named nothing;
+    an empty array is refused by the rule, its message naming the parameter."""
+    with pytest.raises(ValueError, match=r"\bx_in\b"):
+        rule("x_in", empty)
+
+
+@pytest.mark.parametrize("rule", _ARRAY_RULES, ids=repr)
+def test_every_array_rule_lists_the_empty_array_among_its_bad_values(rule) -> None:
+    assert "empty" in [label for label, _, _ in rule.bad_values(None)]
+    _rejects_every_bad_value(rule, None)
+
+
+def test_an_empty_array_passes_only_where_declared_and_a_static_gain_has_no_states() -> None:
+    assert v.Array(min_size=0)("x", []).shape == (0,)
+    assert v.Square(min_size=0)("A", np.zeros((0, 0))).shape == (0, 0)
+    none = np.zeros((0, 0))
+    a, b, c, d = v.LTI(to="ss", tuple4=True)(
+        "sys", (none, np.zeros((0, 1)), np.zeros((1, 0)), [[2.0]])
+    )
+    assert a.shape == (0, 0) and d.shape == (1, 1)
+    with pytest.raises(ValueError, match=r"\bsys\.D\b"):
+        v.LTI(to="ss", tuple4=True)(
+            "sys", (none, np.zeros((0, 0)), np.zeros((1, 0)), np.zeros((1, 0)))
+        )
