@@ -1279,21 +1279,22 @@ TABLE.update(
             dict(tau=0.1),
             dict(tau=[("improper", 0.0), ("negative", -1.0), ("nan", NAN), ("str", "abc")]),
         ),
+        # R = 1e-12 is solved (scipy 1.17: the gain is right to 5e-9, test_lqg checks it)
         "kelly.lqr_gain[tiny R]": (
             kelly.lqr_gain,
             dict(A=_A_LQR, B=_B_LQR, Q=np.diag([1.0, 0.0]), R=1e-6),
-            dict(R=[("tiny", 1e-12), ("tinier", 1e-16)]),
+            dict(R=[("tinier", 1e-16)]),
         ),
         "lqg.lqr_gain[tiny R]": (
             lqg.lqr_gain,
             dict(A=_A_LQR, B=_B_LQR, Q=np.diag([1.0, 0.0]), R=1e-6),
-            dict(R=[("tiny", 1e-12), ("tinier", 1e-16)]),
+            dict(R=[("tinier", 1e-16)]),
         ),
         "lqg.ltr_sweep[tiny rho]": (
             lqg.ltr_sweep,
             dict(A=_A_LQR, B=_B_LQR, C=np.array([[1.0, 0.0]]), H=np.array([[1.0], [1.0]]),
                  rho=[1.0], omega=[0.1, 1.0]),
-            dict(rho=[("tiny", [1.0, 1e-14])]),
+            dict(rho=[("tinier", [1.0, 1e-16])]),
         ),
         "kelly.precompensator[singular]": (
             kelly.precompensator,

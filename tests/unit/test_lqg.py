@@ -75,6 +75,17 @@ def test_kalman_gain_takes_a_noise_input_matrix_whose_product_rounds_asymmetrica
     np.testing.assert_allclose(H, S @ C.T, rtol=1e-8)
 
 
+@pytest.mark.parametrize("R", [1e-4, 1e-8, 1e-12])
+def test_cheap_control_gain_matches_the_closed_form(R):
+    """x1' = x2, x2' = -2 x1 - 3 x2 + u, Q = diag(1, 0): the return difference gives
+    (2 + k1)^2 = 4 + 1/R and (3 + k2)^2 = 5 + 2 (2 + k1). At R = 1e-12 the solver is
+    right to about 5e-9 (rows of test_bad_input expected it to refuse; it need not)."""
+    A, B = np.array([[0.0, 1.0], [-2.0, -3.0]]), np.array([[0.0], [1.0]])
+    K = lqg.lqr_gain(A, B, np.diag([1.0, 0.0]), R)
+    k1 = np.sqrt(4.0 + 1.0 / R) - 2.0
+    np.testing.assert_allclose(K, [[k1, np.sqrt(5.0 + 2.0 * (2.0 + k1)) - 3.0]], rtol=1e-7)
+
+
 def test_compensator_sign_convention():
     K = np.array([[2.0, 3.0]])
     H = np.array([[5.0], [7.0]])
