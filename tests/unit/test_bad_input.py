@@ -9,7 +9,8 @@ with the kind of bad values to try. ``_expand`` turns a kind into explicit bad v
 * ``NONNEG`` a quantity >= 0: negative, NaN, inf, a string, None
 * ``REAL``   any finite real: NaN, inf, a string, None
 * ``INT(k)`` an integer >= k: a float, k - 1, a string, None
-* ``ARR(bad_shape)`` an array: the given wrong shape, NaN and inf entries, a string, None
+* ``ARR(bad_shape)`` an array: the given wrong shape, NaN and inf entries, an empty array,
+  a string, None
 * ``OBJ``    an object of a given class: a string, None
 
 A function that declares its parameters' rules with ``_validate.checked`` gets further
@@ -132,6 +133,7 @@ def _expand(kind: Kind, good: Any) -> list[tuple[str, Any]]:
             + [
                 ("nan", _with_first(good, NAN)),
                 ("inf", _with_first(good, INF)),
+                ("empty", np.zeros((0,) * max(1, np.ndim(good)))),
             ]
             + _types()
         )
@@ -1349,8 +1351,10 @@ def _rows() -> list[Any]:
                 )  # fmt: skip
         # rows generated from the parameter rules the function declares (@checked)
         for param, label, value, exc in _validate.bad_input_rows(_func, good or {}):
-            if param in spec:
-                continue
+            kind = spec.get(param)
+            by_hand = isinstance(kind, Kind) and kind.name in ("arr", "arr_opt")  # has "empty"
+            if param in spec and (label != "empty" or by_hand):
+                continue  # listed by hand; a declared array's empty value is added all the same
             marks = []
             gap = KNOWN_GAPS.get((fname, param, label))
             if gap is not None:
