@@ -15,7 +15,10 @@ Coordinates and conventions used throughout
 
 Analytic results sit next to an independent lumped-mass discretisation of the same cable
 (:func:`axial_lumped_model`, :func:`lateral_lumped_model`), whose eigenfrequencies converge to
-the analytic ones as the mesh is refined.
+the analytic ones as the mesh is refined. The cable and its load case
+(:class:`CableProperties`, :class:`HeavingCable`) live in :mod:`course_lib.cables_properties`
+and the lumped models in :mod:`course_lib.cables_lumped`, which builds on the properties
+only; this module imports both and re-exports every name.
 
 Examples
 --------
@@ -29,8 +32,6 @@ Examples
 from __future__ import annotations
 
 import math
-import warnings
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -39,6 +40,24 @@ from scipy.optimize import brentq
 from scipy.special import jn_zeros, jv
 
 from . import _validate as v
+from .cables_lumped import (
+    axial_lumped_forced_tension,
+    axial_lumped_model,
+    lateral_lumped_model,
+    lumped_frequencies,
+)
+from .cables_properties import (
+    CABLE,
+    HEAVING,
+    MODES,
+    RESONANCE_TOL,
+    CableProperties,
+    HeavingCable,
+    ResonanceWarning,
+    _heavy,
+    _warn_resonance,
+    cable_properties,
+)
 from .constants import GRAVITY, SEAWATER_DENSITY
 
 __all__ = [
@@ -65,150 +84,9 @@ __all__ = [
 ]
 
 
-class ResonanceWarning(RuntimeWarning):
-    """The forcing frequency sits on an undamped natural frequency of the cable."""
-
-
-def _warn_resonance(omega: float, where: str) -> None:
-    """Warn (at the caller of the public function) that ``omega`` sits on ``where``."""
-    warnings.warn(
-        f"omega = {omega:.6g} rad/s is at {where}: the undamped dynamic tension is unbounded",
-        ResonanceWarning,
-        stacklevel=4,
-    )
-
-
-_FIELDS = dict(
-    diameter=v.Positive(), modulus=v.Positive(), density=v.Positive(), rho_water=v.Positive(),
-    g=v.Positive(), added_mass_coefficient=v.NonNegative(),
-)  # fmt: skip
-
-
-@v.checked(**_FIELDS)
-@dataclass(frozen=True)
-class CableProperties:
-    """Per-unit-length properties of a uniform circular cable.
-
-    Every field is checked on construction (``diameter``, ``modulus``, ``density``,
-    ``rho_water`` and ``g`` finite and > 0, ``added_mass_coefficient`` finite and >= 0)
-    and stored as a float; :func:`cable_properties` is the documented way to build one.
-
-    Attributes
-    ----------
-    diameter : float
-        Outer diameter ``d`` (m).
-    modulus : float
-        Effective Young's modulus ``E`` (Pa).
-    density : float
-        Mean material density ``rho_c`` (kg/m^3).
-    rho_water : float
-        Density of the surrounding water (kg/m^3).
-    g : float
-        Gravitational acceleration (m/s^2).
-    added_mass_coefficient : float
-        Lateral added-mass coefficient ``C_a``: ``m_a = C_a rho_water A`` (1 for a circle).
-    """
-
-    diameter: float
-    modulus: float
-    density: float
-    rho_water: float = SEAWATER_DENSITY
-    g: float = GRAVITY
-    added_mass_coefficient: float = 1.0
-
-    @property
-    def area(self) -> float:
-        """Cross-sectional area ``A = pi d^2 / 4`` (m^2)."""
-        return math.pi * self.diameter**2 / 4.0
-
-    @property
-    def EA(self) -> float:  # noqa: N802 - the field's name for the axial stiffness
-        """Axial stiffness ``EA`` (N)."""
-        return self.modulus * self.area
-
-    @property
-    def mass_per_length(self) -> float:
-        """Material mass per unit length ``m = rho_c A`` (kg/m)."""
-        return self.density * self.area
-
-    @property
-    def added_mass_per_length(self) -> float:
-        """Lateral added mass per unit length ``m_a = C_a rho_water A`` (kg/m)."""
-        return self.added_mass_coefficient * self.rho_water * self.area
-
-    @property
-    def wet_weight_per_length(self) -> float:
-        """In-water weight per unit length ``w = (rho_c - rho_water) g A`` (N/m)."""
-        return (self.density - self.rho_water) * self.g * self.area
-
-    @property
-    def axial_wave_speed(self) -> float:
-        """Speed of axial (longitudinal) waves ``c = sqrt(EA/m) = sqrt(E/rho_c)`` (m/s)."""
-        return math.sqrt(self.EA / self.mass_per_length)
-
-
-@v.checked(**_FIELDS)
-def cable_properties(
-    diameter: float,
-    modulus: float,
-    density: float,
-    rho_water: float = SEAWATER_DENSITY,
-    g: float = GRAVITY,
-    added_mass_coefficient: float = 1.0,
-) -> CableProperties:
-    """Build the per-unit-length properties of a uniform circular cable.
-
-    Parameters
-    ----------
-    diameter : float
-        Outer diameter (m), > 0.
-    modulus : float
-        Effective Young's modulus (Pa), > 0.
-    density : float
-        Mean material density (kg/m^3), > 0.
-    rho_water : float, optional
-        Water density (kg/m^3), > 0; seawater 1025 by default.
-    g : float, optional
-        Gravitational acceleration (m/s^2), > 0.
-    added_mass_coefficient : float, optional
-        Lateral added-mass coefficient, >= 0 (1 for a circular section).
-
-    Returns
-    -------
-    CableProperties
-        With ``area``, ``EA``, ``mass_per_length``, ``added_mass_per_length``,
-        ``wet_weight_per_length`` and ``axial_wave_speed``.
-
-    Examples
-    --------
-    >>> c = cable_properties(0.03, 100e9, 5000.0)
-    >>> round(c.EA / 1e6, 3)
-    70.686
-    """
-    return CableProperties(diameter, modulus, density, rho_water, g, added_mass_coefficient)
-
-
-CABLE: v.Rule = v.Instance(types=(CableProperties,), hint="from cable_properties")
-"""The rule of every ``cable`` parameter."""
-
-
-def _heavy(cable: CableProperties) -> float:
-    w = cable.wet_weight_per_length
-    if w <= 0.0:
-        raise ValueError(
-            "cable must be heavier than water (density > rho_water) for this result, "
-            f"got in-water weight {w:.4g} N/m"
-        )
-    return w
-
-
 # ---------------------------------------------------------------------------------------
 # Axial (heave) dynamics: m u_tt = EA u_ss, u(L) = 0 (ship), M u_tt(0) = EA u_s(0) (vehicle)
 # ---------------------------------------------------------------------------------------
-
-
-MODES: v.Rule = v.Integer(minimum=1)
-"""The rule of every number of modes or elements."""
 
 
 @v.checked(mass_ratio=v.NonNegative(), n_modes=MODES)
@@ -216,10 +94,23 @@ def axial_eigenvalues(mass_ratio: float, n_modes: int = 1) -> np.ndarray:
     """Roots ``beta_n = k_n L`` of the axial frequency equation ``beta tan(beta) = 1/mass_ratio``.
 
     The cable is fixed at the top and carries an end mass ``M`` at the bottom;
-    ``mass_ratio = M / (m L)``. With ``M = 0`` (free end) the roots are
-    ``beta_n = (2n - 1) pi / 2``. Otherwise the equation is solved in the form
-    ``mass_ratio * beta * sin(beta) - cos(beta) = 0`` by Brent's method on the bracket
-    ``[(n-1) pi, (n-1) pi + pi/2]``, which holds exactly one root.
+    ``mass_ratio = M / (m L)``. The n-th root lies in ``((n-1) pi, (n-1) pi + pi/2)``.
+    It is found by Brent's method, to a relative tolerance of a few ulps, as the offset
+    from the end of that interval it tends to, so that no ratio loses digits; at the
+    extremes (``mass_ratio (n - 1/2) pi < 1e-8``, ``mass_ratio > 1e16``) the asymptotic
+    forms below, whose next terms are then below the rounding error, give it:
+
+    * ``mass_ratio <= 1``: ``beta = (n - 1/2) pi - eps`` with
+      ``sin(eps) = mass_ratio beta cos(eps)``; as ``mass_ratio -> 0`` this is the
+      fixed-free string, ``beta_n = (2n - 1) pi / 2``, with the first correction
+      ``eps ~ mass_ratio (n - 1/2) pi``;
+    * ``mass_ratio > 1``: ``beta = (n - 1) pi + delta`` with
+      ``mass_ratio beta sin(delta) = cos(delta)``; as ``mass_ratio -> inf`` the first
+      mode is the lumped spring and mass, ``beta_1 ~ 1 / sqrt(mass_ratio)``
+      (``omega_1 = sqrt(EA / (M L))``), and the others ``delta ~ 1 / (mass_ratio
+      (n - 1) pi)``: the cable between a fixed top and a nearly fixed mass.
+
+    Either equation changes sign exactly at the ends of its bracket ``[0, pi/2]``.
 
     Parameters
     ----------
@@ -232,22 +123,39 @@ def axial_eigenvalues(mass_ratio: float, n_modes: int = 1) -> np.ndarray:
     -------
     numpy.ndarray
         ``beta_1 < beta_2 < ...`` (dimensionless), shape ``(n_modes,)``.
+
+    Examples
+    --------
+    >>> axial_eigenvalues(0.0, 2) / np.pi                # the free end: (2n - 1) / 2
+    array([0.5, 1.5])
+    >>> float(axial_eigenvalues(1e-20)[0] / (np.pi / 2))  # the string, 1 - 1e-20
+    1.0
+    >>> float(axial_eigenvalues(1e20)[0] * 1e10)         # the spring and mass, 1/sqrt(1e20)
+    1.0
     """
-    mu = mass_ratio
-    n = n_modes
-    idx = np.arange(1, n + 1)
-    if mu == 0.0:
-        return (2 * idx - 1) * math.pi / 2.0
+    return np.array([_axial_root(mass_ratio, i) for i in range(1, n_modes + 1)])
 
-    def f(beta: float) -> float:
-        return mu * beta * math.sin(beta) - math.cos(beta)
 
-    out = np.empty(n)
-    for i in idx:
-        lo = (i - 1) * math.pi
-        hi = lo + math.pi / 2.0
-        out[i - 1] = brentq(f, lo, hi, xtol=1e-14, rtol=4 * np.finfo(float).eps, maxiter=200)
-    return out
+def _axial_root(mu: float, n: int) -> float:
+    """The n-th root of ``mu beta sin(beta) = cos(beta)`` (see :func:`axial_eigenvalues`)."""
+    rtol = 4 * np.finfo(float).eps
+    if mu <= 1.0:
+        top = (n - 0.5) * math.pi
+        if mu * top < 1e-8:  # the string and its first correction, exact to rounding
+            return top - mu * top / (1.0 + mu)
+
+        def string(eps: float) -> float:
+            return math.sin(eps) - mu * (top - eps) * math.cos(eps)
+
+        return top - brentq(string, 0.0, math.pi / 2, xtol=1e-300, rtol=rtol, maxiter=400)
+    base = (n - 1) * math.pi
+    if mu > 1e16:  # the spring and mass (n = 1), the nearly fixed mass (n > 1)
+        return 1.0 / math.sqrt(mu) if n == 1 else base + 1.0 / (mu * base)
+
+    def mass(delta: float) -> float:
+        return (base + delta) * math.sin(delta) - math.cos(delta) / mu
+
+    return base + brentq(mass, 0.0, math.pi / 2, xtol=1e-300, rtol=rtol, maxiter=400)
 
 
 @v.checked(length=v.Positive(), cable=CABLE, end_mass=v.NonNegative(), n_modes=MODES)
@@ -286,7 +194,11 @@ def axial_threshold_length(
     """Deployed length at which the first axial natural frequency equals ``2 pi / wave_period``.
 
     The first natural frequency falls monotonically with length; shorter cables have their
-    first axial mode above (faster than) the fastest waves, longer ones below.
+    first axial mode above (faster than) the fastest waves, longer ones below. With
+    ``k = omega / c`` the frequency equation ``beta tan(beta) = m L / M`` at ``beta = k L``
+    reads ``tan(k L) = m / (M k)``, so the length is explicit:
+    ``L = arctan(m / (M k)) / k`` -- the free end's quarter wave ``pi / (2 k)`` when
+    ``M = 0``, the spring and mass ``EA / (M omega^2)`` when ``M >> m / k``.
 
     Parameters
     ----------
@@ -301,18 +213,19 @@ def axial_threshold_length(
     -------
     float
         Threshold length (m).
+
+    Examples
+    --------
+    >>> cable = cable_properties(diameter=0.02, modulus=1e11, density=5000.0)
+    >>> L = axial_threshold_length(8.0, cable, end_mass=500.0)
+    >>> round(L, 1)
+    8626.3
+    >>> w1 = axial_natural_frequencies(L, cable, 500.0)[0]   # the first mode at L
+    >>> bool(abs(w1 * 8.0 / (2 * np.pi) - 1.0) < 1e-12)
+    True
     """
-    c = cable
-    M = end_mass
-    omega = 2.0 * math.pi / wave_period
-    L0 = math.pi * c.axial_wave_speed / (2.0 * omega)  # the free-end answer, an upper bound
-    if M == 0.0:
-        return L0
-
-    def g(L: float) -> float:
-        return float(axial_natural_frequencies(L, c, M, 1)[0]) - omega
-
-    return float(brentq(g, L0 * 1e-9, L0, xtol=1e-9 * L0, rtol=1e-14))
+    k = 2.0 * math.pi / (wave_period * cable.axial_wave_speed)
+    return math.atan2(cable.mass_per_length, end_mass * k) / k
 
 
 def _along(s: np.ndarray, length: float) -> None:
@@ -326,60 +239,8 @@ ALONG: dict[str, Any] = dict(
 """Positions ``s`` on a cable of a given length, 0 <= s <= length."""
 
 
-@v.checked(
-    cable=CABLE, length=v.Positive(), omega=v.Positive(), amplitude=v.Positive(),
-    end_mass=v.NonNegative(),
-)  # fmt: skip
-@dataclass(frozen=True)
-class HeavingCable:
-    """A cable hanging from a ship whose heave moves the cable's top as ``P cos(omega t)``.
-
-    The forced axial problem that :func:`dynamic_tension` solves analytically and
-    :func:`axial_lumped_forced_tension` with a lumped-mass model: the cable is fixed to
-    the ship at its top (``s = length``) and carries the vehicle at its lower end
-    (``s = 0``). Every field is checked on construction (``length``, ``omega`` and
-    ``amplitude`` finite and > 0, ``end_mass`` finite and >= 0).
-
-    Attributes
-    ----------
-    cable : CableProperties
-        The cable.
-    length : float
-        Deployed length ``L`` (m).
-    omega : float
-        Heave frequency (rad/s).
-    amplitude : float
-        Heave amplitude ``P`` of the top (m).
-    end_mass : float
-        Vehicle mass (material plus added) at the lower end (kg), 0 for a free end.
-
-    Examples
-    --------
-    >>> cable = cable_properties(diameter=0.03, modulus=100e9, density=5000.0)
-    >>> heaving = HeavingCable(cable, length=4000.0, omega=1.4, amplitude=2.0, end_mass=100.0)
-    >>> s_mid, T_lumped = axial_lumped_forced_tension(heaving, n_elements=400)
-    >>> T = dynamic_tension(s_mid, heaving)        # the analytic tension at the same points
-    >>> round(float(T[-1]) / 1e3, 2)               # kN, in the top element
-    138.21
-    >>> bool(np.allclose(T_lumped, T, atol=1e-5 * np.max(np.abs(T))))
-    True
-    """
-
-    cable: CableProperties
-    length: float
-    omega: float
-    amplitude: float
-    end_mass: float = 0.0
-
-
 def _on_cable(s: np.ndarray, heaving: HeavingCable) -> None:
     _along(s, heaving.length)
-
-
-HEAVING: v.Rule = v.Instance(types=(HeavingCable,), hint="from HeavingCable(cable, length, ...)")
-"""The rule of every ``heaving`` parameter (the heaving cable)."""
-RESONANCE_TOL: v.Rule = v.Real(low=0.0, high=1.0, low_open=True, high_open=True)
-"""The rule of every ``resonance_tol``: how near a natural frequency is at resonance."""
 
 
 @v.checked(
@@ -623,12 +484,3 @@ def strumming_speeds(
     omega_unit = 0.5 * jn_zeros(0, n) * math.sqrt(w / mt)  # times 1/sqrt(L)
     f = np.multiply.outer(omega_unit, 1.0 / np.sqrt(Ls)) / (2.0 * math.pi)
     return f * c.diameter / St
-
-
-# the lumped-mass models live in their own module; every name stays importable from here
-from .cables_lumped import (  # noqa: E402
-    axial_lumped_forced_tension,
-    axial_lumped_model,
-    lateral_lumped_model,
-    lumped_frequencies,
-)

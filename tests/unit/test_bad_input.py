@@ -9,7 +9,8 @@ with the kind of bad values to try. ``_expand`` turns a kind into explicit bad v
 * ``NONNEG`` a quantity >= 0: negative, NaN, inf, a string, None
 * ``REAL``   any finite real: NaN, inf, a string, None
 * ``INT(k)`` an integer >= k: a float, k - 1, a string, None
-* ``ARR(bad_shape)`` an array: the given wrong shape, NaN and inf entries, a string, None
+* ``ARR(bad_shape)`` an array: the given wrong shape, NaN and inf entries, an empty array,
+  a string, None
 * ``OBJ``    an object of a given class: a string, None
 
 A function that declares its parameters' rules with ``_validate.checked`` gets further
@@ -56,6 +57,7 @@ from course_lib import (  # noqa: E402
     nyquist,
     pendulum,
     plotting,
+    poles,
     steering,
     submarine,
 )
@@ -131,6 +133,7 @@ def _expand(kind: Kind, good: Any) -> list[tuple[str, Any]]:
             + [
                 ("nan", _with_first(good, NAN)),
                 ("inf", _with_first(good, INF)),
+                ("empty", np.zeros((0,) * max(1, np.ndim(good)))),
             ]
             + _types()
         )
@@ -944,19 +947,19 @@ TABLE: dict[str, tuple[Callable[..., Any], dict[str, Any], Spec]] = {
                     ("none", None)],
              tau_f=NONNEG),
     ),
-    "steering.slow_poles": (
-        steering.slow_poles,
+    "poles.slow_poles": (
+        poles.slow_poles,
         dict(poles=[-1.0, -2.0, -3.0 + 1j, -3.0 - 1j], n=3),
         dict(poles=ARR(np.ones((2, 2))), n=INT(1)),
     ),
-    "steering.Sector": (
-        steering.Sector,
+    "poles.Sector": (
+        poles.Sector,
         dict(wn_min=0.3, wn_max=0.5, zeta_min=0.7),
         dict(wn_min=POS, wn_max=POS,
              zeta_min=[("above_one", 2.0), ("nan", NAN), ("str", "abc"), ("none", None)]),
     ),
-    "steering.sector_check": (
-        steering.sector_check,
+    "poles.sector_check": (
+        poles.sector_check,
         dict(poles=[-0.3 + 0.2j, -0.3 - 0.2j], sector=(0.3, 0.5, 0.7)),
         dict(poles=ARR(np.ones((2, 2))), sector=BAD_SECTOR),
     ),
@@ -1278,21 +1281,22 @@ TABLE.update(
             dict(tau=0.1),
             dict(tau=[("improper", 0.0), ("negative", -1.0), ("nan", NAN), ("str", "abc")]),
         ),
+        # R = 1e-12 is solved (scipy 1.17: the gain is right to 5e-9, test_lqg checks it)
         "kelly.lqr_gain[tiny R]": (
             kelly.lqr_gain,
             dict(A=_A_LQR, B=_B_LQR, Q=np.diag([1.0, 0.0]), R=1e-6),
-            dict(R=[("tiny", 1e-12), ("tinier", 1e-16)]),
+            dict(R=[("tinier", 1e-16)]),
         ),
         "lqg.lqr_gain[tiny R]": (
             lqg.lqr_gain,
             dict(A=_A_LQR, B=_B_LQR, Q=np.diag([1.0, 0.0]), R=1e-6),
-            dict(R=[("tiny", 1e-12), ("tinier", 1e-16)]),
+            dict(R=[("tinier", 1e-16)]),
         ),
         "lqg.ltr_sweep[tiny rho]": (
             lqg.ltr_sweep,
             dict(A=_A_LQR, B=_B_LQR, C=np.array([[1.0, 0.0]]), H=np.array([[1.0], [1.0]]),
                  rho=[1.0], omega=[0.1, 1.0]),
-            dict(rho=[("tiny", [1.0, 1e-14])]),
+            dict(rho=[("tinier", [1.0, 1e-16])]),
         ),
         "kelly.precompensator[singular]": (
             kelly.precompensator,
@@ -1347,8 +1351,10 @@ def _rows() -> list[Any]:
                 )  # fmt: skip
         # rows generated from the parameter rules the function declares (@checked)
         for param, label, value, exc in _validate.bad_input_rows(_func, good or {}):
-            if param in spec:
-                continue
+            kind = spec.get(param)
+            by_hand = isinstance(kind, Kind) and kind.name in ("arr", "arr_opt")  # has "empty"
+            if param in spec and (label != "empty" or by_hand):
+                continue  # listed by hand; a declared array's empty value is added all the same
             marks = []
             gap = KNOWN_GAPS.get((fname, param, label))
             if gap is not None:
@@ -1364,7 +1370,7 @@ ROWS = _rows()
 EXPECTED_PUBLIC = {
     mod.__name__.split(".")[-1]: mod
     for mod in (cables, dynamics, formation, hydro, kelly, lqg, navigation, nyquist, pendulum,
-                steering, submarine, plotting, answers, data, _validate)
+                poles, steering, submarine, plotting, answers, data, _validate)
 }  # fmt: skip
 
 
