@@ -10,11 +10,20 @@ Two keys:
   built from the plain key by ``python -m tools.course key``. It holds no value, only
   salted hashes of each value quantised on a grid (see :func:`quantised_hashes`).
   :func:`check` is for students: it says whether a value matches, never raises, and
-  never says how far off a value is (the key does not know). :func:`require` is the
-  same comparison for the autograder: it raises on a wrong answer.
+  never says how far off a value is (the key does not know).
 
 Key entries are numbers, (nested) arrays of numbers, booleans or strings. A complex
-quantity is stored as an inline table ``{ re = [...], im = [...] }``.
+quantity is stored as an inline table ``{ re = [...], im = [...] }``. Each entry has
+one **acceptance rule** (:func:`accepts`): its grid cell within the entry's ``rtol``
+(default :data:`DEFAULT_RTOL`, 0.1 %); an entry overrides it as an inline table,
+``x = { value = 2.5, rtol = 1e-2 }`` (``atol`` too: the zero floor). The same rule
+is used by :func:`check` (against the student key) and by the grader
+(:mod:`course_lib.grader.trusted`, against the plain key), so the self-check and the
+grade cannot disagree.
+
+At grading time the kernel that ran a student's code only **hands in** values
+(:func:`hand_in`): plain data in a display output of type :data:`HAND_IN_MIME`, read
+and scored by the grader's own process.
 
 The environment variables ``COURSE_LIB_ANSWERS`` and ``COURSE_LIB_KEY`` point at
 other plain and student keys (the tests use them).
@@ -50,16 +59,25 @@ __all__ = [
     "expected",
     "verify",
     "check",
-    "require",
+    "verify_method",
+    "accepts",
+    "entry_rule",
+    "hand_in",
+    "hand_in_results",
+    "to_plain",
     "student_key_path",
     "load_student_key",
     "quantised_hashes",
     "GRID_STEP",
+    "DEFAULT_RTOL",
+    "HAND_IN_MIME",
 ]
 
 _ROOT = Path(__file__).resolve().parent.parent
 #: relative width of one cell of the student key's grid (magnitude and angle)
-GRID_STEP = 1e-3
+GRID_STEP = 1e-4
+#: the acceptance rule of an entry that names none: 0.1 %
+DEFAULT_RTOL = 1e-3
 #: values with a magnitude at most this (or the entry's ``atol``) fall in the zero cell
 ZERO_FLOOR = 1e-12
 _N_ANGLE = math.ceil(2 * math.pi / GRID_STEP)
@@ -136,6 +154,9 @@ def _entry(problem: str, name: str) -> tuple[bool, Any]:
 
 
 def _decode(raw: Any) -> Any:
+    """The value of a plain-key entry: rule tables unwrapped, complex tables decoded."""
+    if isinstance(raw, dict) and "value" in raw:
+        raw = raw["value"]
     if isinstance(raw, dict) and set(raw) == {"re", "im"}:
         return np.asarray(raw["re"], dtype=float) + 1j * np.asarray(raw["im"], dtype=float)
     return raw
@@ -256,6 +277,29 @@ def verify(problem: str, name: str, value: Any, rtol: float = 1e-3, atol: float 
     print(f"verified [{problem}] {name} = {_fmt(value)}  (matches the key, {tol})")
 
 
+def entry_rule(raw: Any) -> tuple[float, float]:
+    """The acceptance rule ``(rtol, atol)`` of a plain-key entry as written in the key.
+
+    ``x = 2.5`` has the default rule (:data:`DEFAULT_RTOL`, no zero floor);
+    ``x = { value = 2.5, rtol = 1e-2, atol = 1e-9 }`` overrides either.
+
+    Examples
+    --------
+    >>> entry_rule(2.5), entry_rule({"value": 2.5, "rtol": 0.01})
+    ((0.001, 0.0), (0.01, 0.0))
+    """
+    if isinstance(raw, dict) and "value" in raw:
+        extra = set(raw) - {"value", "rtol", "atol"}
+        if extra:
+            raise ValueError(f"a key entry's table may hold value, rtol and atol, not {extra}")
+        rtol, atol = raw.get("rtol", DEFAULT_RTOL), raw.get("atol", 0.0)
+        for label, x in (("rtol", rtol), ("atol", atol)):
+            if isinstance(x, bool) or not isinstance(x, int | float) or not 0 <= x < 1:
+                raise ValueError(f"a key entry's {label} must be a number in [0, 1), got {x!r}")
+        return float(rtol), float(atol)
+    return DEFAULT_RTOL, 0.0
+
+
 def _digest(*parts: str | int | bool) -> str:
     text = "|".join(str(x) for x in parts)
     return hashlib.sha256(text.encode()).hexdigest()[:_HASH_CHARS]
@@ -271,8 +315,24 @@ def _cells(z: complex, floor: float) -> tuple[int, int] | None:
     return m, a % _N_ANGLE
 
 
-@checked(**_ENTRY, atol=NonNegative())
-def quantised_hashes(problem: str, name: str, value: Any, atol: float = 0.0) -> dict[str, Any]:
+def grid_steps(rtol: float) -> int:
+    """Cells either way that the rule accepts: enough that every value within ``rtol``
+    of the key (in magnitude, and ``asin(rtol)`` in angle) is accepted.
+
+    Examples
+    --------
+    >>> grid_steps(1e-3), grid_steps(1e-2)
+    (11, 101)
+    """
+    mag = -math.log1p(-min(rtol, 0.5)) / math.log1p(GRID_STEP)
+    ang = math.asin(min(rtol, 1.0)) / (2 * math.pi / _N_ANGLE)
+    return min(max(1, math.ceil(max(mag, ang))), 50_000)
+
+
+@checked(**_ENTRY, atol=NonNegative(), rtol=NonNegative())
+def quantised_hashes(
+    problem: str, name: str, value: Any, atol: float = 0.0, rtol: float = DEFAULT_RTOL
+) -> dict[str, Any]:
     """The student-key entry of one plain-key value: no value, only salted hashes.
 
     A number ``z`` (real or complex) is put on a polar grid: the index of
@@ -280,17 +340,19 @@ def quantised_hashes(problem: str, name: str, value: Any, atol: float = 0.0) -> 
     steps of about ``GRID_STEP`` radians. Each index is hashed (SHA-256) with a salt
     naming the entry and the element, so equal values in different entries give
     different hashes. ``|z| <= max(atol, ZERO_FLOOR)`` is the zero cell. Booleans and
-    strings are hashed whole. The shape of an array is kept (the stub says it anyway).
+    strings are hashed whole. The shape of an array and the entry's ``rtol`` are kept
+    (the stub says the shape anyway; the rule is no secret).
 
     Examples
     --------
     >>> e = quantised_hashes("P1", "x", 2.0)
-    >>> e["kind"], e["shape"], len(e["mag"][0])
-    ('number', [], 16)
+    >>> e["kind"], e["shape"], len(e["mag"][0]), e["rtol"]
+    ('number', [], 16, 0.001)
     >>> "2.0" in str(e)
     False
     """
     salt = f"course_lib/{problem}/{name}"
+    value = _decode(value)
     if isinstance(value, bool | np.bool_):
         return {"kind": "bool", "hash": _digest(salt, "bool", bool(value))}
     if isinstance(value, str):
@@ -313,15 +375,54 @@ def quantised_hashes(problem: str, name: str, value: Any, atol: float = 0.0) -> 
         else:
             mag.append(_digest(salt, i, "m", cell[0]))
             ang.append(_digest(salt, i, "a", cell[1]))
-    return {"kind": "number", "shape": list(arr.shape), "floor": floor, "mag": mag, "ang": ang}
+    return {
+        "kind": "number",
+        "shape": list(arr.shape),
+        "floor": floor,
+        "rtol": float(rtol),
+        "mag": mag,
+        "ang": ang,
+    }
 
 
-def _hashed_compare(
-    problem: str, name: str, value: Any, entry: dict[str, Any], rtol: float, atol: float
-) -> tuple[bool, str]:
-    """(matches, reason when not) of ``value`` against a student-key entry."""
+def _holds_missing(value: Any, depth: int = 0) -> bool:
+    """``...`` or None anywhere in a (nested) list or tuple: an answer not computed yet."""
+    if value is None or value is Ellipsis:
+        return True
+    if isinstance(value, list | tuple) and depth < 32:
+        return any(_holds_missing(v, depth + 1) for v in value)
+    return False
+
+
+def _not_a_number(value: Any) -> str:
+    """Why ``value`` is no number or array of numbers, in the student's words."""
+    kind = type(value).__name__
+    if isinstance(value, list | tuple):
+        odd = next((v for v in np.ravel(np.asarray(value, dtype=object)) if not _scalar(v)), None)
+        what = f"a {type(odd).__name__}" if odd is not None else "rows of different lengths"
+        return f"expected a number or an array of numbers, got a {kind} holding {what}"
+    return f"expected a number or an array of numbers, got {kind}"
+
+
+def _scalar(v: Any) -> bool:
+    return isinstance(v, int | float | complex | np.number) and not isinstance(v, bool)
+
+
+def accepts(problem: str, name: str, value: Any, entry: dict[str, Any]) -> tuple[bool, str]:
+    """The acceptance rule: does ``value`` match the student-key ``entry``? (ok, reason).
+
+    The one comparison of the course: :func:`check` calls it with the student key's
+    entry; the grader builds the same entry from the plain key
+    (:func:`quantised_hashes`) and calls it on the handed-in value. A number matches
+    when, element by element, its grid cell lies within :func:`grid_steps` of the
+    entry's ``rtol`` cells of the key's, in log-magnitude and in angle, or both are in
+    the zero cell (``|value| <= floor * (1 + rtol)``). The reason never holds a key
+    value.
+    """
     salt = f"course_lib/{problem}/{name}"
     kind = entry.get("kind")
+    if _holds_missing(value):
+        return False, "no value yet: compute it above (the stub's ... is still there)"
     if kind in ("bool", "str"):
         if kind == "bool" and isinstance(value, bool | np.bool_):
             return _digest(salt, "bool", bool(value)) == entry["hash"], ""
@@ -329,44 +430,34 @@ def _hashed_compare(
             return _digest(salt, "str", value) == entry["hash"], ""
         want = "True or False" if kind == "bool" else "a string"
         return False, f"expected {want}, got {type(value).__name__}"
-    if value is None or value is Ellipsis or isinstance(value, str | bytes | bool | np.bool_):
-        return False, f"expected a number or array, got {type(value).__name__} {value!r}"
+    if isinstance(value, str | bytes | bool | np.bool_):
+        return False, f"expected a number or an array of numbers, got {type(value).__name__}"
     try:
         got = np.asarray(value, dtype=complex)
     except (TypeError, ValueError):
-        return False, f"expected a number or array, got {type(value).__name__}"
+        return False, _not_a_number(value)
     shape = tuple(entry["shape"])
     if got.shape != shape:
         return False, f"shape {got.shape} differs from the key's {shape}"
     if not np.all(np.isfinite(got)):
         return False, "the value is not finite"
-    # cells within rtol of the value's cell: k steps either way (at least one)
-    k = min(max(1, math.ceil(rtol / GRID_STEP)), 5000)
-    floor = max(float(entry["floor"]), atol)
+    rtol = float(entry.get("rtol", DEFAULT_RTOL))
+    k = grid_steps(rtol)
+    floor = float(entry["floor"])
     for i, z in enumerate(got.ravel()):
         cell = _cells(complex(z), floor)
         if cell is None or abs(z) <= floor * (1 + rtol):
-            zero = _digest(salt, i, "zero")
-            if entry["mag"][i] == zero:
+            if entry["mag"][i] == _digest(salt, i, "zero"):
                 continue
             if cell is None:
                 return False, ""
         m, a = cell
-        mags = {_digest(salt, i, "m", m + d) for d in range(-k, k + 1)}
-        if entry["mag"][i] not in mags:
+        if entry["mag"][i] not in {_digest(salt, i, "m", m + d) for d in range(-k, k + 1)}:
             return False, ""
-        # the angle tolerance scales like rtol radians (|dz| ~ |z| d(arg z))
         angs = {_digest(salt, i, "a", (a + d) % _N_ANGLE) for d in range(-k, k + 1)}
         if entry["ang"][i] not in angs:
             return False, ""
     return True, ""
-
-
-@checked(**_ENTRY, **_TOL)
-def _checked_entry(problem: str, name: str, rtol: float, atol: float) -> dict[str, Any] | None:
-    """The student-key entry ``[problem] name`` (None if absent), after the checks of the
-    arguments :func:`require` and :func:`check` share."""
-    return _student_entry(problem, name)
 
 
 def _student_entry(problem: str, name: str) -> dict[str, Any] | None:
@@ -376,34 +467,20 @@ def _student_entry(problem: str, name: str) -> dict[str, Any] | None:
     return table.get(name)
 
 
-def require(problem: str, name: str, value: Any, rtol: float = 1e-2, atol: float = 0.0) -> None:
-    """The autograder's check: raise :class:`AnswerMismatch` unless ``value`` matches.
-
-    Compares against the student key (hashes), like :func:`check`, with the same
-    tolerance; the message never contains a key value.
-
-    Raises
-    ------
-    AnswerMismatch
-        If the student key has no such entry, or the value does not match.
-    """
-    entry = _checked_entry(problem, name, rtol, atol)
-    if entry is None:
-        raise AnswerMismatch(f"the student key has no entry [{problem}] {name}")
-    ok, why = _hashed_compare(problem, name, value, entry, rtol, atol)
-    if not ok:
-        raise AnswerMismatch(
-            f"[{problem}] {name} does not match the key" + (f": {why}" if why else "")
-        )
+@checked(**_ENTRY)
+def _checked_entry(problem: str, name: str) -> dict[str, Any] | None:
+    """The student-key entry ``[problem] name`` (None if absent), labels checked."""
+    return _student_entry(problem, name)
 
 
-def check(problem: str, name: str, value: Any, rtol: float = 1e-2, atol: float = 0.0) -> bool:
+def check(problem: str, name: str, value: Any) -> bool:
     """A student's self-check: print whether ``value`` matches the key. Never raises.
 
-    The comparison is against the student key (salted hashes on a grid, see
-    :func:`quantised_hashes`): a value within about ``rtol`` (plus one grid step,
-    0.1 %) of the key's matches; ``|value| <= atol`` matches a zero. It cannot say
-    how far off a value is.
+    The comparison is the entry's acceptance rule (:func:`accepts`) against the student
+    key (salted hashes on a grid, see :func:`quantised_hashes`): the same rule the
+    grader applies, so "Correct" here earns the point. The tolerance is the entry's
+    (0.1 % unless the key says otherwise), never the caller's. It cannot say how far
+    off a value is.
 
     Parameters
     ----------
@@ -411,8 +488,6 @@ def check(problem: str, name: str, value: Any, rtol: float = 1e-2, atol: float =
         Table and entry in the key.
     value : number, array_like, bool or str
         The student's value (``...`` or None: not computed yet).
-    rtol, atol : float, optional
-        Relative and absolute tolerances, >= 0 (a bad tolerance says False).
 
     Returns
     -------
@@ -426,25 +501,101 @@ def check(problem: str, name: str, value: Any, rtol: float = 1e-2, atol: float =
     False
     """
     try:
-        entry = _checked_entry(problem, name, rtol, atol)
+        entry = _checked_entry(problem, name)
     except Exception as exc:  # a broken key file must not break a student's notebook
         print(f"Could not read the answer key: {exc}")
         return False
     if entry is None:
         print(f"No answer key entry for [{problem}] {name}: nothing to compare with yet.")
         return False
-    if value is None or value is Ellipsis:
+    if _holds_missing(value):
         print(f"[{problem}] {name}: no value yet - compute it above, then run this cell again.")
         return False
     try:
-        ok, why = _hashed_compare(problem, name, value, entry, rtol, atol)
+        ok, why = accepts(problem, name, value, entry)
     except Exception as exc:
         print(f"[{problem}] {name}: could not compare ({exc}).")
         return False
     if ok:
-        print(f"Correct: [{problem}] {name} matches the key (within {rtol:.1%}).")
+        rtol = float(entry.get("rtol", DEFAULT_RTOL))
+        within = f" (within {rtol:.2g} relative)" if entry.get("kind") == "number" else ""
+        print(f"Correct: [{problem}] {name} matches the key{within}.")
     else:
         print(
             f"Not yet: [{problem}] {name} does not match the key" + (f" ({why})." if why else ".")
         )
     return ok
+
+
+def _reference(spec: str) -> Any:
+    import importlib
+
+    module, _, attr = spec.partition(":")
+    obj: Any = importlib.import_module(module)
+    for part in attr.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def verify_method(
+    problem: str,
+    name: str,
+    function: Any,
+    cases: list,
+    reference: str,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = 0.0,
+) -> None:
+    """A method test, for the instructor notebook's hidden block: ``function`` (the
+    worked solution's) must agree with ``reference`` on every case, by the rule the
+    grader applies to the student's function on the same cases.
+
+    Parameters
+    ----------
+    problem, name : str
+        Labels of the graded item (its test cell is ``test-<problem>-<name>``; points
+        from ``data/points.toml``).
+    function : callable
+        The function the student writes (a stub declares it).
+    cases : list
+        Literal inputs the student never sees: each a tuple of positional arguments
+        or a dict of keyword arguments.
+    reference : str
+        ``"module:function"`` in course_lib, numpy, scipy, control or math: the second
+        way, called by the grader's own process.
+    rtol, atol : float
+        The rule (grid cells within ``rtol``; ``atol`` the zero floor).
+
+    Raises
+    ------
+    AnswerMismatch
+        If ``function`` disagrees with ``reference`` on a case.
+    """
+    from .handin import to_plain
+
+    ref = _reference(reference)
+    for i, case in enumerate(cases):
+        want, got = (_call(f, case) for f in (ref, function))
+        label = f"{name}#{i}"
+        floor = max(atol, ZERO_FLOOR)
+        entry = quantised_hashes(problem, label, _plain_value(to_plain(want)), floor, rtol)
+        ok, why = accepts(problem, label, _plain_value(to_plain(got)), entry)
+        if not ok:
+            raise AnswerMismatch(
+                f"[{problem}] {name}: case {i + 1} of {len(cases)} disagrees with {reference}"
+                + (f" ({why})" if why else "")
+            )
+    print(f"verified [{problem}] {name} on {len(cases)} hidden cases against {reference}")
+
+
+def _call(function: Any, case: Any) -> Any:
+    return function(**case) if isinstance(case, dict) else function(*case)
+
+
+def _plain_value(obj: Any) -> Any:
+    from .handin import value_of
+
+    return value_of(obj)
+
+
+from .handin import HAND_IN_MIME, hand_in, hand_in_results, to_plain  # noqa: E402

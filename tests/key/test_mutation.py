@@ -44,6 +44,8 @@ def verified_entries() -> dict[tuple[str, str], tuple[float, float, str]]:
 
 
 def numeric_leaves(value):
+    if isinstance(value, dict) and "value" in value:  # an entry with its own rule
+        value = value["value"]
     if isinstance(value, dict) and set(value) == {"re", "im"}:
         return np.concatenate([np.ravel(value["re"]), np.ravel(value["im"])]).astype(float)
     if isinstance(value, bool | str):

@@ -52,7 +52,8 @@ def key_value_strings() -> set[str]:
     key = tomllib.loads((ROOT / "data" / "answers.toml").read_text())
     out = set()
     for table in key.values():
-        for v in table.values():
+        for raw in table.values():
+            v = raw["value"] if isinstance(raw, dict) and "value" in raw else raw  # a rule table
             if isinstance(v, bool | str):
                 continue
             leaves = (

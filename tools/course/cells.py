@@ -6,7 +6,10 @@ A code cell of an instructor notebook (see CONTRIBUTING.md, "Exercise convention
 * ``name = ...  # shape, unit`` lines before a region: stub declarations;
 * top-level ``course_lib.verify(...)`` statements after the last region of the cell:
   graded answers, each followed by an optional ``### BEGIN HIDDEN TESTS`` ...
-  ``### END HIDDEN TESTS`` block (the second way, hidden from students).
+  ``### END HIDDEN TESTS`` block (the second way, hidden from students);
+* ``course_lib.answers.verify_method(...)`` statements inside such a hidden block:
+  graded *method tests*, the student's function called at grading time on inputs the
+  student never sees (CONTRIBUTING.md, "Exercise conventions").
 
 :func:`exercise` splits such a cell into the answer part (everything before the first
 graded verify) and its graded verifies; :func:`strip_markers` makes the student text.
@@ -27,6 +30,8 @@ END_HIDDEN = "### END HIDDEN TESTS"
 STUB = "# YOUR CODE HERE\nraise NotImplementedError()"
 SOLUTION_TAG = "solution"
 VERIFY = re.compile(r"\bverify\(")
+TOLERANCES = ("rtol", "atol")
+_HIDDEN_AFTER = "a hidden block must follow a graded verify"
 
 
 class ConventionError(ValueError):
@@ -35,12 +40,16 @@ class ConventionError(ValueError):
 
 @dataclass
 class Graded:
-    """One graded answer: a top-level ``verify`` statement and its hidden block."""
+    """One graded answer: a top-level ``verify`` statement and its hidden block, or a
+    method test (``verify_method`` in a hidden block)."""
 
     statement: str  # the verify statement's text (one or more lines)
     problem: str
     name: str
     hidden: str = ""  # the hidden block's code, markers removed ("" if none)
+    kind: str = "value"  # "value" (verify) or "method" (verify_method)
+    value: str = ""  # the source of the graded value (verify's third argument)
+    method: dict = field(default_factory=dict)  # function, cases, reference, rtol, atol
 
 
 @dataclass
@@ -123,12 +132,50 @@ def has_region(source: str) -> bool:
     return any(_marker(line) == BEGIN_SOLUTION for line in source.splitlines())
 
 
+def is_method_call(node: ast.stmt) -> bool:
+    """``course_lib.answers.verify_method(...)`` (or ``verify_method(...)``) as a statement."""
+    if not isinstance(node, ast.Expr) or not isinstance(node.value, ast.Call):
+        return False
+    f = node.value.func
+    if isinstance(f, ast.Name):
+        return f.id == "verify_method"
+    return isinstance(f, ast.Attribute) and f.attr == "verify_method"
+
+
+def method_test(node: ast.stmt, where: str) -> dict:
+    """The literal parts of a ``verify_method(problem, name, function, cases=...,
+    reference="module:function", rtol=..., atol=...)`` statement."""
+    call = node.value  # type: ignore[attr-defined]
+    names = ("problem", "name", "function", "cases", "reference")
+    args = dict(zip(names, call.args, strict=False))
+    args.update({k.arg: k.value for k in call.keywords if k.arg})
+    missing = [n for n in names if n not in args]
+    if missing:
+        raise ConventionError(f"{where}: verify_method needs {', '.join(missing)}")
+    if not isinstance(args["function"], ast.Name):
+        raise ConventionError(f"{where}: verify_method's function must be a name")
+    out = {"function": args["function"].id}
+    for label in ("problem", "name", "cases", "reference", "rtol", "atol"):
+        if label not in args:
+            continue
+        try:
+            out[label] = ast.literal_eval(args[label])
+        except (ValueError, TypeError, SyntaxError) as exc:
+            raise ConventionError(f"{where}: verify_method's {label} must be a literal") from exc
+    if not isinstance(out["cases"], list | tuple) or not out["cases"]:
+        raise ConventionError(f"{where}: verify_method's cases must be a non-empty list")
+    if not isinstance(out["reference"], str) or ":" not in out["reference"]:
+        raise ConventionError(f"{where}: verify_method's reference must be 'module:function'")
+    return out
+
+
 def exercise(source: str, where: str = "cell") -> Exercise | None:
-    """Split a code cell with regions into its answer part and graded verifies.
+    """Split a code cell with regions into its answer part and graded statements.
 
     Returns None for a cell without a region. Raises ConventionError where the
-    conventions are broken (a hidden block not right after a graded verify, other
-    code after the first graded verify, verify labels that are not literals).
+    conventions are broken (a hidden block not right after a graded verify unless it
+    holds method tests, other code after the first graded statement, labels or method
+    arguments that are not literals).
     """
     check_markers(source, where)
     if not has_region(source):
@@ -141,41 +188,135 @@ def exercise(source: str, where: str = "cell") -> Exercise | None:
         tree = ast.parse(python_text(source))
     except SyntaxError as exc:
         raise ConventionError(f"{where}: not valid Python ({exc.msg}, line {exc.lineno})") from exc
-    hidden_ranges = _hidden_ranges(lines)
+    hidden_ranges = [r for r in _hidden_ranges(lines) if r[0] > last_end]
+    early = [lo for lo, _ in _hidden_ranges(lines) if lo < last_end]
+    if early:
+        raise ConventionError(
+            f"{where} line {early[0] + 1}: a hidden block must follow a graded verify"
+        )
     top = [s for s in tree.body if s.lineno - 1 > last_end]
     stubs = _stub_names(tree, lines)
-    first = next((s for s in top if is_verify_call(s) and not _in(s, hidden_ranges)), None)
-    if first is None:
-        if hidden_ranges:
+    methods = [s for s in top if is_method_call(s) and _in(s, hidden_ranges)]
+    starts = [s.lineno - 1 for s in top if is_verify_call(s) and not _in(s, hidden_ranges)]
+    starts += [_in(s, hidden_ranges)[0] for s in methods]  # type: ignore[index]
+    if not starts:
+        if _hidden_ranges(lines):
             raise ConventionError(f"{where}: a hidden block without a graded verify before it")
         return Exercise(answer=source.rstrip(), stubs=stubs)
-    answer = "\n".join(lines[: first.lineno - 1]).rstrip()
+    first = min(starts)
+    answer = "\n".join(lines[:first]).rstrip()
     graded: list[Graded] = []
-    ends: list[int] = []  # last line index of each graded verify
+    ends: list[tuple[int, Graded]] = []  # last line index of each graded verify
     for stmt in top:
-        if stmt.lineno < first.lineno or _in(stmt, hidden_ranges) is not None:
+        if stmt.lineno - 1 < first:
+            continue
+        span = _in(stmt, hidden_ranges)
+        at = f"{where} line {stmt.lineno}"
+        if span is not None:
+            if is_method_call(stmt):
+                m = method_test(stmt, at)
+                text = "\n".join(lines[stmt.lineno - 1 : stmt.end_lineno or stmt.lineno])
+                graded.append(Graded(text, m["problem"], m["name"], kind="method", method=m))
             continue
         if not is_verify_call(stmt):
             raise ConventionError(
-                f"{where} line {stmt.lineno}: only graded verify statements (each with its "
+                f"{at}: only graded verify statements (each with its "
                 "hidden block) may follow the first graded verify of a cell"
             )
-        problem, name = verify_labels(stmt, f"{where} line {stmt.lineno}")
+        problem, name = verify_labels(stmt, at)
         end = stmt.end_lineno or stmt.lineno
-        graded.append(Graded("\n".join(lines[stmt.lineno - 1 : end]), problem, name))
-        ends.append(end - 1)
-    # each hidden block belongs to the graded verify just before it
+        value = _value_source(source, stmt)
+        g = Graded("\n".join(lines[stmt.lineno - 1 : end]), problem, name, value=value)
+        graded.append(g)
+        ends.append((end - 1, g))
+    # each hidden block belongs to the graded verify just before it (a block of method
+    # tests only may stand alone)
     for lo, hi in hidden_ranges:
-        owners = [k for k, e in enumerate(ends) if e < lo]
+        owners = [g for e, g in ends if e < lo]
+        body = [s for s in top if _in(s, [(lo, hi)])]
         if not owners:
+            if body and all(is_method_call(s) for s in body):
+                continue
             raise ConventionError(
                 f"{where} line {lo + 1}: a hidden block must follow a graded verify"
             )
-        g = graded[owners[-1]]
+        g = owners[-1]
         if g.hidden:
             raise ConventionError(f"{where} line {lo + 1}: two hidden blocks after one verify")
         g.hidden = "\n".join(lines[lo + 1 : hi])
+    graded.sort(key=lambda g: source.find(g.statement))
     return Exercise(answer=answer, graded=graded, stubs=stubs)
+
+
+def _value_source(source: str, stmt: ast.stmt) -> str:
+    """The source of a verify statement's value argument (its third)."""
+    call = stmt.value  # type: ignore[attr-defined]
+    node = (
+        call.args[2]
+        if len(call.args) > 2
+        else next((k.value for k in call.keywords if k.arg == "value"), None)
+    )
+    if node is None:
+        raise ConventionError(f"line {stmt.lineno}: verify needs the value to grade")
+    return ast.get_source_segment(python_text(source), node) or ""
+
+
+def to_check(source: str) -> str:
+    """Every ``verify(...)`` call as the student's ``check(...)``: the same problem, name
+    and value, without ``rtol``/``atol`` (the key's rule decides, never the caller)."""
+    text = python_text(source)
+    try:
+        tree = ast.parse(text)
+    except SyntaxError:
+        return VERIFY.sub("check(", source)
+    calls = [
+        n
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call)
+        and (
+            (isinstance(n.func, ast.Name) and n.func.id == "verify")
+            or (isinstance(n.func, ast.Attribute) and n.func.attr == "verify")
+        )
+    ]
+    if not calls:
+        return source
+    offsets = _line_offsets(source)
+    edits = []
+    for n in calls:
+        if not any(k.arg in TOLERANCES for k in n.keywords):
+            lo = _index(source, offsets, n.func.end_lineno, n.func.end_col_offset)  # type: ignore[arg-type]
+            edits.append((lo - len("verify"), lo, "check"))
+            continue
+        func = ast.get_source_segment(text, n.func) or "verify"
+        parts = [ast.get_source_segment(text, a) or "" for a in n.args]
+        parts += [
+            f"{k.arg}={ast.get_source_segment(text, k.value)}"
+            for k in n.keywords
+            if k.arg not in TOLERANCES
+        ]
+        lo = _index(source, offsets, n.lineno, n.col_offset)
+        hi = _index(source, offsets, n.end_lineno, n.end_col_offset)  # type: ignore[arg-type]
+        new = func[: -len("verify")] + "check(" + ", ".join(parts) + ")"
+        edits.append((lo, hi, new))
+    out = source
+    for lo, hi, new in sorted(edits, reverse=True):
+        out = out[:lo] + new + out[hi:]
+    return out
+
+
+def _line_offsets(source: str) -> list[int]:
+    offs, total = [0], 0
+    for line in source.splitlines(keepends=True):
+        total += len(line)
+        offs.append(total)
+    return offs
+
+
+def _index(source: str, offsets: list[int], lineno: int, col: int) -> int:
+    """Character index of an ast (line, UTF-8 byte column) position."""
+    start = offsets[lineno - 1]
+    line = source[start : offsets[lineno] if lineno < len(offsets) else len(source)]
+    return start + len(line.encode()[:col].decode(errors="ignore"))
 
 
 def _hidden_ranges(lines: list[str]) -> list[tuple[int, int]]:
@@ -246,7 +387,7 @@ def strip_markers(source: str, where: str = "cell", stub: str = STUB) -> tuple[s
             mode = None
         elif mode is None:
             out.append(line)
-    return VERIFY.sub("check(", "\n".join(out)), had
+    return to_check("\n".join(out)), had
 
 
 def regions(source: str) -> list[str]:

@@ -1,8 +1,10 @@
 """The student key ``data/answers_check.json``: salted hashes of the quantised plain key.
 
 ``python -m tools.course key`` rebuilds it from ``data/answers.toml`` (run it after
-changing the key; a test fails while it is stale). Each entry's zero floor is the
-largest literal ``atol=`` that a notebook's ``verify`` of that entry uses.
+changing the key; a test fails while it is stale). Each entry carries its acceptance
+rule: ``rtol`` as the plain key states it (``x = { value = ..., rtol = ... }``, default
+``course_lib.answers.DEFAULT_RTOL``) and a zero floor, the larger of the entry's
+``atol`` and the largest literal ``atol=`` that a notebook's ``verify`` of it uses.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import json
 import tomllib
 from pathlib import Path
 
-from course_lib.answers import quantised_hashes
+from course_lib.answers import entry_rule, quantised_hashes
 
 from ..nbtools import ROOT, notebooks, read
 from . import cells
@@ -52,16 +54,19 @@ def verify_atols(paths: list[Path] | None = None) -> dict[tuple[str, str], float
     return out
 
 
+def _hashed(problem: str, name: str, raw, atols: dict[tuple[str, str], float]) -> dict:
+    rtol, atol = entry_rule(raw)
+    atol = max(atol, atols.get((problem, name), 0.0))
+    return quantised_hashes(problem, name, raw, atol, rtol)
+
+
 def student_key(plain: dict, atols: dict[tuple[str, str], float]) -> dict:
     entries = {
-        problem: {
-            name: quantised_hashes(problem, name, value, atols.get((problem, name), 0.0))
-            for name, value in table.items()
-        }
+        problem: {name: _hashed(problem, name, raw, atols) for name, raw in table.items()}
         for problem, table in plain.items()
     }
     return {
-        "format": "course_lib student key 1: salted SHA-256 of grid cells, no values",
+        "format": "course_lib student key 2: salted SHA-256 of grid cells and each rule, no values",
         "entries": entries,
     }
 

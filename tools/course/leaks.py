@@ -66,7 +66,8 @@ def key_strings(plain: dict) -> set[str]:
     """Every 4-significant-figure text of every number in the plain key."""
     out: set[str] = set()
     for table in plain.values():
-        for v in table.values():
+        for raw in table.values():
+            v = raw["value"] if isinstance(raw, dict) and "value" in raw else raw  # a rule table
             if isinstance(v, bool | str):
                 continue
             if isinstance(v, dict):

@@ -73,6 +73,11 @@ from nbgrader.preprocessors import GetGrades  # noqa: E402
 from nbconvert.preprocessors import CSSHTMLHeaderPreprocessor  # noqa: E402
 
 c.GenerateFeedback.preprocessors = [GetGrades, RedactTests, CSSHTMLHeaderPreprocessor]
+# Scores are computed here, in nbgrader's process, from the values the kernel hands in
+# (course_lib.grader.trusted), never by code that ran in the student's kernel.
+from course_lib.grader import trusted  # noqa: E402
+
+trusted.configure(c, HERE)
 """
 
 
@@ -147,6 +152,9 @@ def release(
                 ln for ln in (r.stdout + r.stderr).splitlines() if "ERROR" in ln or "Error" in ln
             ]
             results[stem] = "not released: " + (" | ".join(tail[-3:]) or "nbgrader failed")
+    from course_lib.grader import trusted
+
+    trusted.install_key(course)  # the plain key and the method tests' references
     protect(course)
     return results
 

@@ -7,8 +7,13 @@ from our markers (never edited by hand).
 * each graded ``course_lib.verify(...)`` (with its hidden block) -> its own
   *autograded test* cell (``grade: true``, ``points`` from ``data/points.toml``, default
   1). Its visible text is the student's ``course_lib.check(...)``; its hidden part
-  (``### BEGIN HIDDEN TESTS``, restored by nbgrader at grading time) raises on a wrong
-  answer with :func:`course_lib.answers.require` and runs the second-way block;
+  (``### BEGIN HIDDEN TESTS``, restored by nbgrader at grading time) only hands the
+  value in (:func:`course_lib.answers.hand_in`): the score is computed by the grader's
+  own process (:mod:`course_lib.grader.trusted`). The second-way blocks stay in the
+  instructor edition (nbval runs them); they no longer decide a grade;
+* each ``course_lib.answers.verify_method(...)`` in a hidden block -> its own test
+  cell whose hidden part calls the student's function on the hidden cases and hands
+  the results in (:func:`course_lib.answers.hand_in_results`);
 * other code cells -> *read-only* cells (nbgrader restores their source at grading), with
   ``verify(`` -> ``check(``; markdown cells stay plain; cells tagged ``solution`` go.
 """
@@ -26,7 +31,8 @@ from . import cells
 
 POINTS = ROOT / "data" / "points.toml"
 SCHEMA = 3
-REQUIRE = "from course_lib.answers import require as _require"
+HAND_IN = "from course_lib.answers import hand_in as _hand_in"
+HAND_IN_RESULTS = "from course_lib.answers import hand_in_results as _hand_in_results"
 _ID = re.compile(r"[^A-Za-z0-9_-]+")
 
 
@@ -69,10 +75,22 @@ def _meta(grade_id: str, *, solution: bool, grade: bool, locked: bool, points: f
 
 
 def test_source(g: cells.Graded) -> str:
-    """The test cell: visible check, hidden require and second way."""
-    visible = cells.VERIFY.sub("check(", g.statement)
-    hidden = re.sub(r"\b(?:course_lib\.)?verify\(", "_require(", g.statement)
-    body = [REQUIRE, hidden] + ([g.hidden] if g.hidden.strip() else [])
+    """The test cell: the visible check (a method test: a comment), the hidden hand-in."""
+    if g.kind == "method":
+        m = g.method
+        visible = (
+            f"# [{g.problem}] {g.name}: at grading time your function {m['function']} is "
+            "called on inputs you do not see, and its results are compared with the key's."
+        )
+        kw = "".join(f", {k}={m[k]!r}" for k in ("rtol", "atol") if k in m)
+        call = (
+            f"_hand_in_results({g.problem!r}, {g.name!r}, {m['function']}, "
+            f"{list(m['cases'])!r}, reference={m['reference']!r}{kw})"
+        )
+        body = [HAND_IN_RESULTS, call]
+    else:
+        visible = cells.to_check(g.statement)
+        body = [HAND_IN, f"_hand_in({g.problem!r}, {g.name!r}, {g.value})"]
     return "\n".join([visible, cells.BEGIN_HIDDEN, *body, cells.END_HIDDEN])
 
 
@@ -122,13 +140,13 @@ def source_notebook(
         ex = cells.exercise(cell.source, where)
         if ex is None:
             gid = unique(f"given-{i:03d}")
-            src = cells.VERIFY.sub("check(", cell.source)
+            src = cells.to_check(cell.source)
             add("code", src, _meta(gid, solution=False, grade=False, locked=True), gid)
             continue
         first = ex.graded[0] if ex.graded else None
         base = f"answer-{first.problem}-{first.name}" if first else f"answer-{i:03d}"
         gid = unique(base)
-        answer = cells.VERIFY.sub("check(", ex.answer)
+        answer = cells.to_check(ex.answer)
         add("code", answer, _meta(gid, solution=True, grade=False, locked=False), gid)
         for g in ex.graded:
             gid = unique(f"test-{g.problem}-{g.name}")

@@ -1,0 +1,381 @@
+"""Scores computed in the grader's own process, from handed-in data only.
+
+The kernel that runs a student's code is not trusted: at grading time the hidden part
+of each test cell only hands values in (:mod:`course_lib.handin`, one display output
+of type ``HAND_IN_MIME`` holding one line of JSON). :class:`TrustedGrades` replaces
+nbgrader's ``SaveAutoGrades`` in ``Autograde.autograde_preprocessors``: for every test
+cell it reads only those outputs (bounded size and depth, strict JSON, only the
+``(problem, name)`` pairs that this cell grades according to the course's own key,
+each handed in exactly once), compares them with the instructor's plain key by the
+entry's acceptance rule (:func:`course_lib.answers.accepts`, the very function of the
+students' ``check``), writes the score into the gradebook and replaces the cell's
+outputs by the outcome (so the feedback shows it, not what the kernel printed). It
+never unpickles, imports or calls anything of the student's.
+
+The course's key, ``COURSE_DIR/grading/trusted_key.json`` (mode 0600, outside the
+sandbox), is written by :func:`install_key` at release, from the plain key, the
+student key (whose rules it must reproduce exactly, else the student key is stale) and
+the source notebooks' test cells; the references of method tests (a student's
+function on hidden inputs, :func:`course_lib.handin.hand_in_results`) are computed
+there, by the trusted library. :func:`configure` sets nbgrader's preprocessors.
+"""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import json
+import os
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import nbformat
+from nbgrader import utils
+from nbgrader.preprocessors import SaveAutoGrades
+from traitlets import Unicode
+
+from .. import answers
+from ..handin import HAND_IN_MIME, MAX_HAND_IN_CHARS, Refused, Unreadable, to_plain, value_of
+
+KEY_FOLDER = "grading"
+KEY_NAME = "trusted_key.json"
+FORMAT = "course_lib trusted key 1"
+MAX_DEPTH = 12
+MAX_ELEMENTS = 200_000
+#: modules whose functions a method test may name as its reference
+REFERENCE_MODULES = ("course_lib", "numpy", "scipy", "control", "math")
+HAND_IN_CALLS = {"_hand_in": "value", "_hand_in_results": "method"}
+
+
+class StaleKey(RuntimeError):
+    """The student key does not encode the plain key's rules: run ``make key``."""
+
+
+def key_path(course_root: str | os.PathLike) -> Path:
+    return Path(course_root) / KEY_FOLDER / KEY_NAME
+
+
+# ---------------------------------------------------------------- the course's key
+
+
+def _reference(spec: str):
+    """The function ``module:name`` of a method test's reference (trusted modules only)."""
+    module, _, attr = spec.partition(":")
+    if not attr or module.split(".")[0] not in REFERENCE_MODULES:
+        raise ValueError(f"a method test's reference must be module:function in {spec!r}")
+    obj: Any = importlib.import_module(module)
+    for part in attr.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def _call(function, case):
+    return function(**case) if isinstance(case, dict) else function(*case)
+
+
+def _literal(node: ast.AST, where: str) -> Any:
+    try:
+        return ast.literal_eval(node)
+    except (ValueError, SyntaxError, TypeError) as exc:
+        raise ValueError(f"{where}: the hand-in needs literal arguments") from exc
+
+
+def hand_ins(source: str, where: str = "test cell") -> list[dict[str, Any]]:
+    """The hand-in calls of a generated test cell: ``{"kind", "problem", "name"}`` and,
+    for a method test, its ``cases``, ``reference`` and ``rtol``/``atol``."""
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)):
+            continue
+        kind = HAND_IN_CALLS.get(node.func.id)
+        if kind is None:
+            continue
+        item = {
+            "kind": kind,
+            "problem": _literal(node.args[0], where),
+            "name": _literal(node.args[1], where),
+        }
+        if kind == "method":
+            item["cases"] = _literal(node.args[3], where)
+            kw = {k.arg: _literal(k.value, where) for k in node.keywords}
+            item["reference"] = kw["reference"]
+            item["rtol"] = float(kw.get("rtol", answers.DEFAULT_RTOL))
+            item["atol"] = float(kw.get("atol", 0.0))
+        out.append(item)
+    return out
+
+
+def _entry_rules(plain: dict, student: dict) -> dict[str, dict[str, Any]]:
+    """{problem: {name: {value, floor, rtol}}}; raises StaleKey unless the student key
+    encodes exactly these values with these rules."""
+    out: dict[str, dict[str, Any]] = {}
+    for problem, table in plain.items():
+        for name, raw in table.items():
+            value = answers._decode(raw)
+            hashed = student.get(problem, {}).get(name)
+            if hashed is None:
+                raise StaleKey(f"the student key has no entry [{problem}] {name}: run make key")
+            floor = float(hashed.get("floor", 0.0))
+            rtol = float(hashed.get("rtol", answers.DEFAULT_RTOL))
+            if answers.quantised_hashes(problem, name, value, floor, rtol) != hashed:
+                raise StaleKey(f"the student key's [{problem}] {name} is stale: run make key")
+            out.setdefault(problem, {})[name] = {
+                "value": to_plain(value),
+                "floor": floor,
+                "rtol": rtol,
+            }
+    return out
+
+
+def _tests(course_root: Path) -> dict[str, dict[str, list[dict[str, Any]]]]:
+    """{assignment: {test cell id: [items]}} from the course's source notebooks."""
+    out: dict[str, dict[str, list[dict[str, Any]]]] = {}
+    for path in sorted((course_root / "source").glob("*/*.ipynb")):
+        nb = nbformat.read(path, as_version=4)
+        for cell in nb.cells:
+            meta = cell.get("metadata", {}).get("nbgrader", {})
+            if cell.cell_type != "code" or not meta.get("grade") or meta.get("solution"):
+                continue
+            items = hand_ins(cell.source, f"{path.name} {meta['grade_id']}")
+            for item in items:
+                if item["kind"] == "method":
+                    function = _reference(item["reference"])
+                    item["expected"] = [to_plain(_call(function, c)) for c in item["cases"]]
+            out.setdefault(path.parent.name, {})[meta["grade_id"]] = items
+    return out
+
+
+def install_key(
+    course_root: str | os.PathLike,
+    plain_path: str | os.PathLike | None = None,
+    student_path: str | os.PathLike | None = None,
+) -> Path:
+    """Write the course's trusted key (``COURSE_DIR/grading/trusted_key.json``).
+
+    Call it after the source notebooks are written (``make release``). ``plain_path``
+    and ``student_path`` default to :func:`course_lib.answers.answers_path` and
+    :func:`course_lib.answers.student_key_path`.
+
+    Raises
+    ------
+    StaleKey
+        If the student key does not encode the plain key (``make key`` was not run).
+    """
+    root = Path(course_root)
+    plain_file = Path(plain_path) if plain_path else answers.answers_path()
+    student_file = Path(student_path) if student_path else answers.student_key_path()
+    plain = tomllib.loads(plain_file.read_text(encoding="utf-8"))
+    student = json.loads(student_file.read_text(encoding="utf-8")).get("entries", {})
+    key = {"format": FORMAT, "entries": _entry_rules(plain, student), "tests": _tests(root)}
+    target = key_path(root)
+    target.parent.mkdir(mode=0o700, exist_ok=True)
+    target.parent.chmod(0o700)
+    tmp = target.with_suffix(".tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        json.dump(key, fh, sort_keys=True)
+    tmp.replace(target)
+    return target
+
+
+def configure(c, course_root: str | os.PathLike) -> None:
+    """nbgrader settings of a course graded here: :class:`TrustedGrades` in place of
+    ``SaveAutoGrades`` (the rest of nbgrader 0.9.6's autograde chain unchanged)."""
+    from nbconvert.preprocessors import ClearMetadataPreprocessor
+    from nbgrader.preprocessors import (
+        AssignLatePenalties,
+        CheckCellMetadata,
+        Execute,
+        IgnorePattern,
+        LimitOutput,
+    )
+
+    c.Autograde.autograde_preprocessors = [
+        Execute,
+        IgnorePattern,
+        ClearMetadataPreprocessor,
+        LimitOutput,
+        TrustedGrades,
+        AssignLatePenalties,
+        CheckCellMetadata,
+    ]
+    c.TrustedGrades.key_file = str(key_path(course_root))
+
+
+# ---------------------------------------------------------------- reading hand-ins
+
+
+def _no_constant(name: str):
+    raise Refused(f"{name} is not strict JSON")
+
+
+def _depth_and_size(obj: Any) -> None:
+    stack, count = [(obj, 0)], 0
+    while stack:
+        x, d = stack.pop()
+        count += 1
+        if d > MAX_DEPTH or count > MAX_ELEMENTS:
+            raise Refused("the handed-in value is nested too deeply or too large")
+        if isinstance(x, dict):
+            stack.extend((v, d + 1) for v in x.values())
+        elif isinstance(x, list):
+            stack.extend((v, d + 1) for v in x)
+
+
+def parse_hand_in(text: Any) -> dict[str, Any]:
+    """One hand-in output's text as ``{"problem", "name", "value"}``; raises Refused."""
+    if isinstance(text, list) and all(isinstance(t, str) for t in text):
+        text = "".join(text)
+    if not isinstance(text, str):
+        raise Refused("a hand-in is one line of text")
+    if len(text) > MAX_HAND_IN_CHARS:
+        raise Refused(f"the handed-in value is larger than {MAX_HAND_IN_CHARS} characters")
+    try:
+        obj = json.loads(text, parse_constant=_no_constant)
+    except (ValueError, RecursionError) as exc:
+        raise Refused(f"the hand-in is not valid JSON ({type(exc).__name__})") from None
+    _depth_and_size(obj)
+    if not (
+        isinstance(obj, dict)
+        and isinstance(obj.get("problem"), str)
+        and isinstance(obj.get("name"), str)
+        and "value" in obj
+    ):
+        raise Refused("the hand-in does not name its answer")
+    return obj
+
+
+# ---------------------------------------------------------------- judging
+
+
+def _judge_value(problem, name, got, want, floor, rtol) -> tuple[bool, str]:
+    if isinstance(got, Unreadable):
+        return False, f"the value handed in was {got.why}"
+    try:
+        entry = answers.quantised_hashes(problem, name, value_of(want), floor, rtol)
+        return answers.accepts(problem, name, got, entry)
+    except Refused as exc:
+        return False, str(exc)
+
+
+def judge(item: dict[str, Any], key: dict[str, Any], handed: Any) -> tuple[bool, str]:
+    """(passed, reason) of one graded item against the course key, from plain data."""
+    problem, name = item["problem"], item["name"]
+    if item["kind"] == "value":
+        rule = key.get("entries", {}).get(problem, {}).get(name)
+        if rule is None:
+            return False, f"the course key has no entry [{problem}] {name}"
+        got = value_of(handed)
+        return _judge_value(problem, name, got, rule["value"], rule["floor"], rule["rtol"])
+    expected = item["expected"]
+    results = handed.get("results") if isinstance(handed, dict) else None
+    if not isinstance(results, list) or len(results) != len(expected):
+        return False, "no result for every hidden case"
+    passed = 0
+    first_fail = ""
+    for i, (got, want) in enumerate(zip(results, expected, strict=True)):
+        if isinstance(got, dict) and set(got) == {"raised"}:
+            ok, why = False, f"your function raised {str(got['raised'])[:60]}"
+        else:
+            label = f"{name}#{i}"
+            ok, why = _judge_value(
+                problem, label, value_of(got), want, max(item["atol"], 1e-12), item["rtol"]
+            )
+        passed += ok
+        if not ok and not first_fail:
+            first_fail = f"hidden case {i + 1}: {why}" if why else f"hidden case {i + 1}"
+    if passed == len(expected):
+        return True, f"{passed} of {len(expected)} hidden cases"
+    return False, f"{passed} of {len(expected)} hidden cases match ({first_fail})"
+
+
+def outcome(cell, items: list[dict[str, Any]], key: dict[str, Any]) -> tuple[bool, str]:
+    """(passed, reason) of a test cell from its hand-in outputs only."""
+    wanted = {(i["problem"], i["name"]): i for i in items}
+    if not wanted:
+        return False, "this test has no trusted check (an instructor must grade it)"
+    handed: dict[tuple[str, str], list[Any]] = {k: [] for k in wanted}
+    refused = ""
+    for out in cell.get("outputs", []):
+        data = (
+            out.get("data", {})
+            if out.get("output_type") in ("display_data", "execute_result")
+            else {}
+        )
+        if HAND_IN_MIME not in data:
+            continue
+        try:
+            obj = parse_hand_in(data[HAND_IN_MIME])
+        except Refused as exc:
+            refused = refused or str(exc)
+            continue
+        pair = (obj["problem"], obj["name"])
+        if pair in handed:
+            handed[pair].append(obj["value"])
+    reasons = []
+    for pair, item in wanted.items():
+        values = handed[pair]
+        label = f"[{pair[0]}] {pair[1]}"
+        if len(values) > 1:
+            reasons.append(f"{label} was handed in {len(values)} times (once is graded)")
+            continue
+        if not values:
+            reasons.append(f"{label}: " + (refused or _no_value(cell)))
+            continue
+        ok, why = judge(item, key, values[0])
+        if not ok:
+            reasons.append(f"{label} does not match the key" + (f": {why}" if why else ""))
+    return (not reasons), "; ".join(reasons)
+
+
+def _no_value(cell) -> str:
+    errors = [o for o in cell.get("outputs", []) if o.get("output_type") == "error"]
+    if errors:
+        e = errors[-1]
+        return f"no value handed in (the cell raised {str(e.get('ename', ''))[:60]})"
+    return "no value handed in"
+
+
+def _outputs(passed: bool, reason: str, items: list[dict[str, Any]]) -> list:
+    if passed:
+        names = ", ".join(f"[{i['problem']}] {i['name']}" for i in items)
+        text = f"{names}: matches the key (graded by the course's grader)\n"
+        return [nbformat.v4.new_output("stream", name="stdout", text=text)]
+    return [nbformat.v4.new_output("error", ename="AnswerMismatch", evalue=reason, traceback=[])]
+
+
+class TrustedGrades(SaveAutoGrades):
+    """``SaveAutoGrades`` whose test-cell scores come from hand-ins and the course key."""
+
+    key_file = Unicode("", help="the course's trusted key (install_key)").tag(config=True)
+
+    def preprocess(self, nb, resources):
+        if not self.key_file:
+            raise RuntimeError("TrustedGrades.key_file is not set (trusted.configure)")
+        with open(self.key_file, encoding="utf-8") as fh:
+            self._key = json.load(fh)
+        assignment = resources["nbgrader"]["assignment"]
+        self._tests = self._key.get("tests", {}).get(assignment, {})
+        return super().preprocess(nb, resources)
+
+    def preprocess_cell(self, cell, resources, cell_index):
+        if utils.is_grade(cell) and cell.cell_type == "code" and not utils.is_solution(cell):
+            items = self._tests.get(cell.metadata["nbgrader"]["grade_id"], [])
+            passed, reason = outcome(cell, items, self._key)
+            cell.outputs = _outputs(passed, reason, items)
+            self._passed = passed
+        return super().preprocess_cell(cell, resources, cell_index)
+
+    def _add_score(self, cell, resources) -> None:
+        if cell.cell_type != "code" or utils.is_solution(cell):
+            return super()._add_score(cell, resources)
+        grade = self.gradebook.find_grade(
+            cell.metadata["nbgrader"]["grade_id"],
+            self.notebook_id,
+            self.assignment_id,
+            self.student_id,
+        )
+        grade.auto_score = float(grade.max_score) if self._passed else 0.0
+        grade.needs_manual_grade = grade.manual_score is not None
+        self.gradebook.db.commit()
