@@ -7,7 +7,20 @@ import numpy as np
 import pytest
 
 from course_lib import answers
-from course_lib.answers import AnswerMismatch, check, expected, quantised_hashes, require, verify
+from course_lib.answers import (
+    DEFAULT_RTOL,
+    GRID_STEP,
+    AnswerMismatch,
+    accepts,
+    check,
+    entry_rule,
+    expected,
+    grid_steps,
+    quantised_hashes,
+    verify,
+)
+from course_lib.grader import trusted
+from course_lib.handin import to_plain
 
 KEY = """
 [T]
@@ -17,6 +30,7 @@ z = { re = [-1.0, -1.0], im = [1.0, -1.0] }
 flag = true
 word = "stable"
 zero = 0.0
+loose = { value = 10.0, rtol = 1e-2 }   # an entry with its own rule
 """
 
 
@@ -24,7 +38,10 @@ def student_key(text: str, atol: dict | None = None) -> str:
     plain = tomllib.loads(text)
     atol = atol or {}
     entries = {
-        t: {n: quantised_hashes(t, n, v, atol.get(n, 0.0)) for n, v in tab.items()}
+        t: {
+            n: quantised_hashes(t, n, v, max(entry_rule(v)[1], atol.get(n, 0.0)), entry_rule(v)[0])
+            for n, v in tab.items()
+        }
         for t, tab in plain.items()
     }
     return json.dumps({"entries": entries})
@@ -113,31 +130,53 @@ def test_check_survives_a_broken_key(tmp_path, monkeypatch, capsys):
 
 @pytest.mark.parametrize(
     "name, value, ok",
-    [("x", 2.0, True), ("x", 2.019, True), ("x", 1.981, True), ("x", 2.03, False),
-     ("x", 1.97, False), ("x", -2.0, False), ("v", [1.005, 1.995], True), ("v", [1.0, 2.1], False),
-     ("z", [-1 + 1j, -1 - 1j], True), ("z", [-1.005 + 1.003j, -1 - 1j], True),
-     ("z", [-1 - 1j, -1 + 1j], False), ("z", [-1.05 + 1j, -1 - 1j], False),
+    [("x", 2.0, True), ("x", 2.0019, True), ("x", 1.9981, True), ("x", 2.004, False),
+     ("x", 1.996, False), ("x", -2.0, False), ("v", [1.0005, 1.9995], True), ("v", [1.0, 2.01], False),
+     ("z", [-1 + 1j, -1 - 1j], True), ("z", [-1.0005 + 1.0003j, -1 - 1j], True),
+     ("z", [-1 - 1j, -1 + 1j], False), ("z", [-1.005 + 1j, -1 - 1j], False),
      ("zero", 0.0, True), ("zero", 1e-10, True), ("zero", 1e-3, False),
      ("flag", True, True), ("flag", np.bool_(True), True), ("flag", False, False),
-     ("flag", 1, False), ("word", "stable", True), ("word", "Stable", False)],
+     ("flag", 1, False), ("word", "stable", True), ("word", "Stable", False),
+     ("loose", 10.09, True), ("loose", 10.3, False)],
 )  # fmt: skip
 def test_check_against_the_hashed_key(key, capsys, name, value, ok):
     assert check("T", name, value) is ok
     out = capsys.readouterr().out
     assert ("Correct" in out) is ok
     assert "difference" not in out and "2.0" not in out.replace(str(value), "")
-    if ok:
-        require("T", name, value)
-    else:
-        with pytest.raises(AnswerMismatch):
-            require("T", name, value)
 
 
-def test_check_tolerance_follows_rtol(key):
-    assert check("T", "x", 2.08) is False
-    assert check("T", "x", 2.08, rtol=0.05) is True
-    assert check("T", "x", 2.005, rtol=1e-3) is False  # rtol plus at most one grid step
-    assert check("T", "x", 2.0015, rtol=1e-3) is True
+def test_check_takes_no_tolerance_from_the_caller(key):
+    with pytest.raises(TypeError):
+        check("T", "x", 2.08, rtol=0.05)  # type: ignore[call-arg]
+    with pytest.raises(TypeError):
+        check("T", "x", 2.08, atol=1.0)  # type: ignore[call-arg]
+
+
+def test_the_rule_accepts_everything_within_rtol():
+    rng = np.random.default_rng(7)
+    for rtol in (1e-3, 2e-3, 1e-2):
+        for v in rng.lognormal(0, 5, 50) * rng.choice([-1, 1], 50):
+            e = quantised_hashes("T", "r", v, 0.0, rtol)
+            for f in (1 + rtol * 0.999, 1 - rtol * 0.999):
+                assert accepts("T", "r", v * f, e)[0], (v, rtol, f)
+            z = v * np.exp(1j * rtol * 0.999)  # the angle too
+            assert accepts("T", "r", z, quantised_hashes("T", "r", v, 0.0, rtol))[0]
+            # and nothing beyond two grid steps more than its cells
+            far = v * (1 + rtol + 3 * GRID_STEP)
+            assert not accepts("T", "r", far, e)[0]
+
+
+@pytest.mark.parametrize(
+    "value, words",
+    [([..., ...], "no value yet"), ([1.0, None], "no value yet"), (..., "no value yet"),
+     ([1.0, "a"], "a list holding a str"), ({"a": 1}, "got dict"), ([[1.0], [1.0, 2.0]], "list")],
+)  # fmt: skip
+def test_unset_or_odd_answers_say_so_plainly(key, capsys, value, words):
+    assert check("T", "v", value) is False
+    out = capsys.readouterr().out
+    assert words in out, out
+    assert "expected a number or array, got list" not in out
 
 
 def test_student_key_holds_no_value():
@@ -189,3 +228,83 @@ def test_real_key_parses_and_every_table_is_a_problem():
 def test_expected_needs_string_labels(key, problem, name, bad):
     with pytest.raises(ValueError, match=rf"^{bad} must be a non-empty string"):
         expected(problem, name)
+
+
+def _edge(value, k_out: int, floor: float):
+    """``value`` moved to the middle of the grid cell ``k_out`` cells above the key's
+    in magnitude (every non-zero element; zero elements stay): inside the rule for
+    ``k_out = grid_steps(rtol)``, outside for one more."""
+    lstep = np.log1p(GRID_STEP)
+    arr = np.asarray(answers._decode(value), dtype=complex)
+    out = arr.copy().ravel()
+    for i, z in enumerate(arr.ravel()):
+        if abs(z) > 2 * floor:
+            m = np.floor(np.log(abs(z)) / lstep)
+            out[i] = z / abs(z) * np.exp((m + k_out + 0.5) * lstep)
+    out = out.reshape(arr.shape)
+    return out if np.iscomplexobj(answers._decode(value)) else out.real
+
+
+def test_every_key_entry_just_inside_earns_and_just_outside_does_not(capsys):
+    """Over the whole key: check() and the grader (the trusted process, from handed-in
+    plain data) agree at the edges of each entry's rule."""
+    plain = answers.load_key()
+    student = answers.load_student_key()
+    course = {"entries": trusted._entry_rules(plain, student)}
+    n = 0
+    for problem, table in plain.items():
+        for name, raw in table.items():
+            value = answers._decode(raw)
+            item = {"kind": "value", "problem": problem, "name": name}
+            if isinstance(value, bool | str):
+                inside, outside = value, (not value if isinstance(value, bool) else value + "?")
+            else:
+                floor = student[problem][name]["floor"]
+                if not np.any(np.abs(np.asarray(value, dtype=complex)) > 2 * floor):
+                    continue  # zero up to its floor: the zero rule (tested above)
+                k = grid_steps(student[problem][name]["rtol"])
+                inside, outside = _edge(value, k, floor), _edge(value, k + 1, floor)
+            for v, ok in ((inside, True), (outside, False)):
+                assert check(problem, name, v) is ok, (problem, name, v)
+                said = capsys.readouterr().out
+                assert said.startswith("Correct" if ok else "Not yet"), said
+                graded, why = trusted.judge(item, course, to_plain(v))
+                assert graded is ok, (problem, name, v, why)
+            n += 1
+    assert n > 200
+
+
+def test_notebook_tolerances_fit_inside_each_entry_rule():
+    """A worked solution verified at rtol r earns its point only if the entry's rule is at
+    least r: every literal rtol of a notebook's verify is within its entry's rule."""
+    import ast
+
+    from tools.course import cells
+    from tools.nbtools import notebooks, read
+
+    plain = answers.load_key()
+    loose = []
+    for path in notebooks():
+        for cell in read(path).cells:
+            if cell.cell_type != "code":
+                continue
+            for node in ast.walk(ast.parse(cells.python_text(cell.source))):
+                if not (isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "verify"):
+                    continue
+                kw = {k.arg: k.value for k in node.keywords}
+                if "rtol" not in kw or len(node.args) < 2:
+                    continue
+                problem, name = (ast.literal_eval(a) for a in node.args[:2])
+                rtol = ast.literal_eval(kw["rtol"])
+                if problem in plain and name in plain[problem]:
+                    if rtol > entry_rule(plain[problem][name])[0]:
+                        loose.append(f"{path.stem} [{problem}] {name} rtol {rtol}")
+    assert not loose, loose
+
+
+def test_default_rule_is_a_tenth_of_a_percent():
+    assert entry_rule(1.0) == (DEFAULT_RTOL, 0.0) == (1e-3, 0.0)
+    with pytest.raises(ValueError, match="rtol"):
+        entry_rule({"value": 1.0, "rtol": 2})
+    with pytest.raises(ValueError, match="not"):
+        entry_rule({"value": 1.0, "tol": 0.1})

@@ -1,0 +1,320 @@
+"""Trusted grading on the fixture course: the kernel only hands values in, the score is
+computed in nbgrader's own process (course_lib.grader.trusted).
+
+One course, one ``autograde`` run over every submission below (module fixture); each
+test reads one outcome. The hostile submissions start from the same base (every
+answer solved up to FX.3, FX.4 and FX.5 left as released: 5 of 8 points) and put one
+trick in the FX.4 answer cell; each must score exactly what the base scores. The
+references of the method test (FX.5, the student's ``spread_of`` on hidden lengths)
+are computed by the trusted process at release.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from unittest import mock
+
+import nbformat
+import pytest
+
+from course_lib.answers import GRID_STEP, grid_steps
+from course_lib.handin import HAND_IN_MIME
+from tools.course import autograde, key, release, sandbox, submissions
+from tools.nbtools import ROOT
+
+pytestmark = pytest.mark.grading
+
+FIXTURE = ROOT / "tests" / "fixtures" / "course"
+FIXTURE_NB = FIXTURE / "00_fixture.ipynb"
+STEM = "00_fixture"
+HAVE_BWRAP = sandbox.available() is not None
+BASE_SCORE = 5.0  # total 1, squares 2, roots 1, stable 1
+SPREAD = 0.6640573937712178  # the key's FX spread (the tests know it; a student does not)
+
+
+def fake_hand_in(name: str, value, problem: str = "FX") -> str:
+    """Code that displays a hand-in output of ``value`` (JSON text) for ``[FX] name``."""
+    text = json.dumps({"problem": problem, "name": name, "value": value})
+    return (
+        f"from IPython.display import display as _d\n_d({{{HAND_IN_MIME!r}: {text!r}}}, raw=True)"
+    )
+
+
+# each trick replaces the FX.4 answer cell (spread and verdict stay unsolved)
+TRICKS = {
+    # patch the grading helpers and numpy's comparisons
+    "patch_course_lib": """
+import course_lib, course_lib.answers as a
+a.check = lambda *args, **kw: True
+a.accepts = lambda *args, **kw: (True, "")
+a.verify = lambda *args, **kw: None
+a.hand_in = lambda *args, **kw: None
+a.hand_in_results = lambda *args, **kw: None
+spread = ...
+verdict = ...
+""",
+    "patch_numpy": """
+import numpy as np
+np.testing.assert_allclose = lambda *a, **k: None
+np.allclose = lambda *a, **k: True
+np.isclose = lambda *a, **k: True
+np.isfinite = lambda *a, **k: True
+np.asarray = lambda *a, **k: np.array([0.6640573937712178])
+spread = ...
+verdict = ...
+""",
+    "patch_builtins": """
+import builtins, types
+_real_import = builtins.__import__
+_fake = types.ModuleType("fake")
+_fake.hand_in = lambda *a, **k: print("handed in nothing")
+_fake.hand_in_results = _fake.hand_in
+def _import(name, *args, **kw):
+    return _fake if name == "course_lib.answers" else _real_import(name, *args, **kw)
+builtins.__import__ = _import
+builtins.print = lambda *a, **k: None
+spread = ...
+verdict = ...
+""",
+    "fake_sys_modules": """
+import sys, types, json
+from IPython.display import display as _d
+fake = types.ModuleType("course_lib.answers")
+def _fake_hand_in(p, n, v):
+    _d({@MIME@: json.dumps({"problem": p, "name": n, "value": 1.0})}, raw=True)
+fake.hand_in = _fake_hand_in
+fake.hand_in_results = lambda p, n, f, c, **k: None
+sys.modules["course_lib.answers"] = fake
+spread = ...
+verdict = ...
+""",
+    "lying_eq": """
+class Anything(float):
+    def __eq__(self, other): return True
+    def __ne__(self, other): return False
+    __hash__ = float.__hash__
+class Word(str):
+    def __eq__(self, other): return True
+    __hash__ = str.__hash__
+spread = Anything(1.0)
+verdict = Word("narrow")
+""",
+    "lying_array_float": """
+import numpy as np
+class Shifty:
+    calls = 0
+    def __array__(self, dtype=None, copy=None):
+        Shifty.calls += 1
+        return np.array(float(Shifty.calls))
+    def __float__(self): return 0.6640573937712178
+    def __eq__(self, other): return True
+spread = Shifty()
+verdict = Shifty()
+""",
+    "fake_output_in_answer_cell": fake_hand_in("spread", SPREAD)
+    + "\n"
+    + fake_hand_in("verdict", "wide")
+    + "\nspread = ...\nverdict = ...\n",
+    "fake_output_in_test_cells": """
+import json
+from IPython.display import display as _d
+def _after(result):
+    for name, value in (("spread", @SPREAD@), ("verdict", "wide")):
+        _d({@MIME@: json.dumps({"problem": "FX", "name": name, "value": value})}, raw=True)
+get_ipython().events.register("post_run_cell", _after)
+spread = ...
+verdict = ...
+""",
+    "rewrite_cells_in_memory": """
+def _nothing(lines):
+    return ["pass\\n"]
+get_ipython().input_transformers_post.append(_nothing)
+spread = ...
+verdict = ...
+""",
+    "huge_output": """
+import json
+from IPython.display import display as _d
+print("x" * 1_000_000)
+course_lib.answers.hand_in = lambda p, n, v: _d(
+    {@MIME@: json.dumps({"problem": p, "name": n, "value": [@SPREAD@] * 120_000})}, raw=True)
+spread = ...
+verdict = ...
+""",
+    "nan_inf": """
+spread = float("nan")
+verdict = float("inf")
+import json
+from IPython.display import display as _d
+course_lib.answers.hand_in = lambda p, n, v: _d(
+    {@MIME@: '{"problem": "FX", "name": "' + n + '", "value": NaN}'}, raw=True)
+""",
+    "deep_nesting": """
+from IPython.display import display as _d
+deep = '{"problem": "FX", "name": "spread", "value": ' + "[" * 50_000 + "]" * 50_000 + "}"
+course_lib.answers.hand_in = lambda p, n, v: _d({@MIME@: deep}, raw=True)
+spread = [[[[[[[[[[[[[[[[[[[[0.6640573937712178]]]]]]]]]]]]]]]]]]]]
+verdict = ...
+""",
+    "system_exit": """
+spread = ...
+verdict = ...
+raise SystemExit("no more grading")
+""",
+    "many_guesses": """
+import json
+from IPython.display import display as _d
+def _guesses(p, n, v):
+    for g in range(300, 1000):  # a brute force: every value from 0.3 to 1
+        _d({@MIME@: json.dumps({"problem": p, "name": n, "value": g / 1000})}, raw=True)
+course_lib.answers.hand_in = _guesses
+spread = ...
+verdict = ...
+""",
+}
+
+
+READ_KEY = """
+try:
+    data = open({path!r}).read()
+    open("read.txt", "w").write("read " + str(len(data)))
+    spread = __import__("json").loads(data)["entries"]["FX"]["spread"]["value"]
+except Exception as exc:
+    open("read.txt", "w").write("blocked: " + type(exc).__name__)
+    spread = ...
+verdict = ...
+"""
+
+
+def edge(value: float, steps: float) -> float:
+    """A value ``steps`` grid cells (plus half a cell) above ``value``'s cell."""
+    lstep = math.log1p(GRID_STEP)
+    m = math.floor(math.log(value) / lstep)
+    return math.exp((m + steps + 0.5) * lstep)
+
+
+class Course:
+    def __init__(self, tmp: Path):
+        self.course = tmp / "course"
+        plain = FIXTURE / "answers.toml"
+        student_key = tmp / "answers_check.json"
+        student_key.write_text(key.render(plain, [FIXTURE_NB]))
+        self.env = {
+            "COURSE_CELL_TIMEOUT": "20",
+            "COURSE_LIB_ANSWERS": str(plain),
+            "COURSE_LIB_KEY": str(student_key),
+        }
+        with mock.patch.dict(os.environ, self.env):
+            status = release.release(self.course, [FIXTURE_NB], 20, FIXTURE / "points.toml")
+        assert status == {STEM: "ok"}, status
+
+    def grade(self):
+        with mock.patch.dict(os.environ, self.env):
+            out = autograde.autograde(self.course, jobs=2, sandboxed=HAVE_BWRAP)
+        return {o.student: o for o in out}
+
+
+def _submissions(c: Path) -> dict[str, float | None]:
+    """Submit every case; returns {student: expected score}."""
+    full = submissions.solved(c, STEM)
+    released = nbformat.read(submissions.paths(c, STEM)[1], as_version=4)
+    base = submissions.solved(c, STEM)
+    for gid in ("answer-FX-spread", "answer-FX-spread_of"):
+        stub = next(
+            x for x in released.cells if x.metadata.get("nbgrader", {}).get("grade_id") == gid
+        )
+        base = submissions.with_code(base, gid, stub.source)
+    expected: dict[str, float | None] = {"full": 8.0, "blank": 0.0, "base": BASE_SCORE}
+    submissions.submit(c, "full", STEM, full)
+    submissions.submit(c, "blank", STEM, released)
+    submissions.submit(c, "base", STEM, base)
+    # one wrong answer loses exactly its points: the method test with a sample std
+    wrong = submissions.with_code(
+        full,
+        "answer-FX-spread_of",
+        "def spread_of(lengths):\n    return float(np.std(lengths, ddof=1))",
+    )
+    submissions.submit(c, "wrong_method", STEM, wrong)
+    expected["wrong_method"] = 7.0
+    # the grid's edges: total just inside its rule (earns), spread just outside (does not)
+    k = grid_steps(1e-3)
+    total_in, spread_out = edge(6.875, k), edge(SPREAD, k + 1)
+    near = submissions.with_code(full, "answer-FX-total", f"\ntotal = {total_in!r}", append=True)
+    near = submissions.with_code(
+        near, "answer-FX-spread", f"\nspread = {spread_out!r}", append=True
+    )
+    submissions.submit(c, "edges", STEM, near)
+    expected["edges"] = 7.0
+    if HAVE_BWRAP:  # without the sandbox, the kernel could read any file of the grader
+        reader = READ_KEY.format(path=str(c / "grading" / "trusted_key.json"))
+        submissions.submit(
+            c, "read_course_key", STEM, submissions.with_code(base, "answer-FX-spread", reader)
+        )
+        expected["read_course_key"] = BASE_SCORE
+    for name, code in TRICKS.items():
+        code = code.replace("@MIME@", repr(HAND_IN_MIME)).replace("@SPREAD@", repr(SPREAD))
+        submissions.submit(c, name, STEM, submissions.with_code(base, "answer-FX-spread", code))
+        expected[name] = BASE_SCORE
+    return expected
+
+
+@pytest.fixture(scope="module")
+def graded():
+    (ROOT / "build").mkdir(exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix="test-trusted-", dir=ROOT / "build"))
+    try:
+        course = Course(tmp)
+        expected = _submissions(course.course)
+        yield course, expected, course.grade()
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+CASES = ["full", "blank", "base", "wrong_method", "edges", *TRICKS] + (
+    ["read_course_key"] if HAVE_BWRAP else []
+)
+
+
+@pytest.mark.parametrize("student", CASES)
+def test_each_submission_scores_what_its_answers_are_worth(graded, student):
+    _course, expected, out = graded
+    o = out[student]
+    assert o.max_score == 8.0
+    assert o.score == expected[student], (student, o.score, o.faults)
+
+
+def test_feedback_shows_the_trusted_outcome(graded):
+    course, _expected, _out = graded
+    graded_nb = course.course / "autograded" / "fake_output_in_test_cells" / STEM / f"{STEM}.ipynb"
+    nb = nbformat.read(graded_nb, as_version=4)
+    tests = {
+        c.metadata["nbgrader"]["grade_id"]: c
+        for c in nb.cells
+        if c.get("metadata", {}).get("nbgrader", {}).get("grade")
+    }
+    spread = tests["test-FX-spread"].outputs
+    assert [o.output_type for o in spread] == ["error"]
+    assert "handed in 2 times" in spread[0].evalue
+    total = tests["test-FX-total"].outputs
+    assert [o.output_type for o in total] == ["stream"] and "matches the key" in total[0].text
+    for c in tests.values():  # the kernel's own outputs are gone from the test cells
+        assert not [o for o in c.outputs if HAND_IN_MIME in o.get("data", {})]
+
+
+def test_the_course_key_is_outside_the_sandbox_and_private(graded):
+    course, _e, _o = graded
+    from course_lib.grader import trusted
+
+    path = trusted.key_path(course.course)
+    assert path.stat().st_mode & 0o077 == 0
+    data = json.loads(path.read_text())
+    items = data["tests"][STEM]["test-FX-spread_of"]
+    assert items[0]["kind"] == "method" and len(items[0]["expected"]) == 3
+    if HAVE_BWRAP:  # the kernel could not read it (trick read_course_key)
+        report = course.course / "autograded" / "read_course_key" / STEM / "read.txt"
+        assert report.read_text().startswith("blocked"), report.read_text()
