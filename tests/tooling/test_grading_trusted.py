@@ -20,6 +20,7 @@ from pathlib import Path
 from unittest import mock
 
 import nbformat
+import numpy as np
 import pytest
 
 from course_lib.answers import GRID_STEP, grid_steps
@@ -318,3 +319,92 @@ def test_the_course_key_is_outside_the_sandbox_and_private(graded):
     if HAVE_BWRAP:  # the kernel could not read it (trick read_course_key)
         report = course.course / "autograded" / "read_course_key" / STEM / "read.txt"
         assert report.read_text().startswith("blocked"), report.read_text()
+
+
+# ---------------------------------------------------------------- without a kernel
+
+
+def test_hand_in_reading_is_strict_and_bounded():
+    from course_lib.grader.trusted import Refused, parse_hand_in
+    from course_lib.handin import MAX_HAND_IN_CHARS, value_of
+
+    ok = parse_hand_in(json.dumps({"problem": "FX", "name": "x", "value": 1.5}))
+    assert ok["value"] == 1.5
+    bad = [
+        '{"problem": "FX", "name": "x", "value": NaN}',
+        '{"problem": "FX", "name": "x", "value": Infinity}',
+        '{"problem": "FX", "name": "x", "value": ' + "[" * 5000 + "]" * 5000 + "}",
+        json.dumps({"problem": "FX", "name": "x", "value": [0.0] * (MAX_HAND_IN_CHARS // 4)}),
+        '{"problem": "FX", "value": 1.0}',
+        "not json",
+        json.dumps({"problem": "FX", "name": "x", "value": [[[[[[[[[[[[[[1]]]]]]]]]]]]]]}),
+    ]
+    for text in bad:
+        with pytest.raises(Refused):
+            parse_hand_in(text)
+    with pytest.raises(Refused):
+        parse_hand_in({"not": "text"})
+    with pytest.raises(Refused):  # an array whose shape lies about its values
+        value_of({"shape": [3], "re": [1.0, 2.0]})
+    with pytest.raises(Refused):  # booleans are no numbers inside an array
+        value_of({"shape": [1], "re": [True]})
+
+
+def test_hand_in_data_round_trips():
+    import control
+
+    from course_lib.handin import to_plain, value_of
+
+    assert value_of(to_plain(2.5)) == 2.5
+    z = value_of(to_plain(np.array([[1 + 2j, 3.0], [0.0, -1j]])))
+    assert z.shape == (2, 2) and z[0, 0] == 1 + 2j and z[1, 1] == -1j
+    assert value_of(to_plain(...)) is Ellipsis
+    assert np.isnan(value_of(to_plain(np.array([1.0, np.inf]))))
+    tf = value_of(to_plain(control.tf([2.0], [2.0, 4.0])))
+    assert np.allclose(tf, [1.0, 1.0, 2.0])  # over the leading denominator coefficient
+    ss = value_of(to_plain(control.ss([[-1.0]], [[1.0]], [[2.0]], [[0.0]])))
+    assert np.allclose(ss, [-1.0, 1.0, 2.0, 0.0])
+
+    class Bad:
+        def __array__(self, dtype=None, copy=None):
+            raise RuntimeError("no")
+
+    assert "unsupported" in to_plain(Bad())
+
+
+def test_to_check_drops_the_caller_tolerance():
+    from tools.course import cells
+
+    src = (
+        'course_lib.verify("P1", "x", x_val, rtol=1e-2)  # a comment\n'
+        'verify("P1", "y", y, atol=1e-9)'
+    )
+    out = cells.to_check(src)
+    assert out == 'course_lib.check("P1", "x", x_val)  # a comment\ncheck("P1", "y", y)'
+    multi = (
+        'course_lib.verify(\n    "P1", "x", x,\n    rtol=1e-2\n)\nprint("é", verify("P", "z", z))'
+    )
+    assert cells.to_check(multi) == 'course_lib.check("P1", "x", x)\nprint("é", check("P", "z", z))'
+
+
+def test_method_tests_are_parsed_from_hidden_blocks():
+    from tools.course import cells, source
+
+    cell = """f = ...  # function
+### BEGIN SOLUTION
+def f(a):
+    return a
+### END SOLUTION
+### BEGIN HIDDEN TESTS
+course_lib.answers.verify_method("FX", "f", f, cases=[(1.0,), (2.0,)], reference="numpy:abs")
+### END HIDDEN TESTS"""
+    ex = cells.exercise(cell)
+    assert [g.kind for g in ex.graded] == ["method"]
+    text = source.test_source(ex.graded[0])
+    assert "(1.0,)" not in text.split(cells.BEGIN_HIDDEN)[0]  # the cases are hidden
+    from course_lib.grader.trusted import hand_ins
+
+    (item,) = hand_ins(text)
+    assert item["cases"] == [(1.0,), (2.0,)] and item["reference"] == "numpy:abs"
+    with pytest.raises(cells.ConventionError, match="literal"):
+        cells.exercise(cell.replace("[(1.0,), (2.0,)]", "CASES"))
