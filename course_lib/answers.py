@@ -582,7 +582,7 @@ def verify_method(
         ok, why = accepts(problem, label, _plain_value(to_plain(got)), entry)
         if not ok:
             raise AnswerMismatch(
-                f"[{problem}] {name}: case {i + 1} of {len(cases)} disagrees with {reference}"
+                f"[{problem}] {name}: case {i + 1} of {len(cases)} disagrees with the reference"
                 + (f" ({why})" if why else "")
             )
     print(f"verified [{problem}] {name} on {len(cases)} hidden cases against {reference}")

@@ -100,7 +100,8 @@ def to_plain(value: Any, depth: int = 0) -> Any:
         if isinstance(value, str):
             return value
         if isinstance(value, int | float | complex | np.number):
-            return _number(complex(value) if np.iscomplexobj(value) else float(value))
+            z = complex(value) if np.iscomplexobj(value) else float(value)  # type: ignore[arg-type]
+            return _number(z)
         system = _system(value)
         if system is not None:
             return system
@@ -126,15 +127,33 @@ def _emit(payload: dict[str, Any]) -> None:
 
 def hand_in(problem: str, name: str, value: Any) -> None:
     """Hand the value of the answer ``[problem] name`` in for grading (a display output;
-    the grader's process compares it with the key)."""
+    the grader's process compares it with the key).
+
+    Then, as a fail-safe for a course whose nbgrader is not set up with the trusted
+    grader (which discards this cell's other outputs), raise
+    :class:`course_lib.answers.AnswerMismatch` unless the student key accepts the
+    value: nbgrader's own scoring then still gives no point for a wrong answer.
+    """
     _emit({"problem": str(problem), "name": str(name), "value": to_plain(value)})
+    from . import answers
+
+    entry = answers._student_entry(str(problem), str(name))
+    ok, why = (
+        (False, "no key entry") if entry is None else answers.accepts(problem, name, value, entry)
+    )
+    if not ok:
+        raise answers.AnswerMismatch(
+            f"[{problem}] {name} does not match the key" + (f": {why}" if why else "")
+        )
 
 
 def hand_in_results(problem: str, name: str, function: Any, cases: list, **grading: Any) -> None:
     """Call the student's ``function`` on each case (a tuple of positional arguments, or
     a dict of keyword arguments) and hand in the results: one value per case, or
     ``{"raised": "ErrorName"}`` where the call raised. ``grading`` (the reference and
-    the rule) is for the grader, which reads it from the source, not from here."""
+    the rule) is read by the trusted grader from the source, not from here; in the
+    kernel it only serves the fail-safe of :func:`hand_in` (the same check by
+    :func:`course_lib.answers.verify_method`, raising on a mismatch)."""
     results = []
     for case in cases:
         try:
@@ -143,6 +162,10 @@ def hand_in_results(problem: str, name: str, function: Any, cases: list, **gradi
         except Exception as exc:
             results.append({"raised": type(exc).__name__})
     _emit({"problem": str(problem), "name": str(name), "value": {"results": results}})
+    # the fail-safe of hand_in: without the trusted grader, nbgrader scores the error
+    from . import answers
+
+    answers.verify_method(problem, name, function, cases, **grading)
 
 
 # ---------------------------------------------------------------- reading (the grader)
@@ -207,7 +230,8 @@ def value_of(obj: Any) -> Any:
     if keys == {"list"} and isinstance(obj["list"], list):
         return [value_of(v) for v in obj["list"]]
     if keys == {"tf"} and isinstance(obj["tf"], dict):
-        num, den = obj["tf"].get("num"), obj["tf"].get("den")
+        num: Any = obj["tf"].get("num")
+        den: Any = obj["tf"].get("den")
         try:
             n, d = _flat(num[0][0]).ravel(), _flat(den[0][0]).ravel()
         except (TypeError, KeyError, IndexError, AttributeError):

@@ -271,7 +271,9 @@ def graded():
     try:
         course = Course(tmp)
         expected = _submissions(course.course)
-        yield course, expected, course.grade()
+        out = course.grade()
+        print("seconds:", {s: round(o.seconds, 1) for s, o in out.items()})
+        yield course, expected, out
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

@@ -131,7 +131,8 @@ def test_check_survives_a_broken_key(tmp_path, monkeypatch, capsys):
 @pytest.mark.parametrize(
     "name, value, ok",
     [("x", 2.0, True), ("x", 2.0019, True), ("x", 1.9981, True), ("x", 2.004, False),
-     ("x", 1.996, False), ("x", -2.0, False), ("v", [1.0005, 1.9995], True), ("v", [1.0, 2.01], False),
+     ("x", 1.996, False), ("x", -2.0, False), ("v", [1.0005, 1.9995], True),
+     ("v", [1.0, 2.01], False),
      ("z", [-1 + 1j, -1 - 1j], True), ("z", [-1.0005 + 1.0003j, -1 - 1j], True),
      ("z", [-1 - 1j, -1 + 1j], False), ("z", [-1.005 + 1j, -1 - 1j], False),
      ("zero", 0.0, True), ("zero", 1e-10, True), ("zero", 1e-3, False),
@@ -308,3 +309,17 @@ def test_default_rule_is_a_tenth_of_a_percent():
         entry_rule({"value": 1.0, "rtol": 2})
     with pytest.raises(ValueError, match="not"):
         entry_rule({"value": 1.0, "tol": 0.1})
+
+
+def test_hand_in_fails_safe_without_the_trusted_grader(key, capsys):
+    """In the kernel, hand_in also raises on a value the student key rejects: a course
+    whose nbgrader lacks the trusted grader still scores a wrong answer 0."""
+    from course_lib.answers import hand_in
+
+    hand_in("T", "x", 2.0)
+    assert "handed in" in capsys.readouterr().out
+    for bad in (3.0, ..., [1.0, 2.0]):
+        with pytest.raises(AnswerMismatch):
+            hand_in("T", "x", bad)
+    with pytest.raises(AnswerMismatch):
+        hand_in("T", "nope", 1.0)

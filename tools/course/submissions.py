@@ -82,9 +82,11 @@ def wrong_target(course: Path, assignment: str) -> tuple[str, str, str]:
             answer = m["grade_id"]
         elif m.get("grade") and answer:
             visible = c.source.split("### BEGIN HIDDEN TESTS")[0]  # the check, maybe multi-line
-            call = ast.parse(visible).body[0].value  # type: ignore[attr-defined]
-            if len(call.args) >= 3 and isinstance(call.args[2], ast.Name):
-                var = call.args[2].id
+            body = ast.parse(visible).body  # a method test's visible part is a comment
+            call = body[0].value if body else None  # type: ignore[attr-defined]
+            args = call.args if isinstance(call, ast.Call) else []
+            if len(args) >= 3 and isinstance(args[2], ast.Name):
+                var = args[2].id
                 later = "\n".join(x.source for x in cells[i + 1 :] if x.cell_type == "code")
                 if not _reads(later, var):
                     candidates.append((answer, m["grade_id"], var))
