@@ -276,14 +276,17 @@ def test_every_key_entry_just_inside_earns_and_just_outside_does_not(capsys):
 
 
 def test_notebook_tolerances_fit_inside_each_entry_rule():
-    """A worked solution verified at rtol r earns its point only if the entry's rule is at
-    least r: every literal rtol of a notebook's verify is within its entry's rule."""
+    """A worked solution verified at (rtol, atol) earns its point only if the entry's rule
+    accepts all that verify accepts: at the edges of every notebook verify's band (every
+    element moved by 0.999 of its tolerance, either way: ``atol`` for an element inside
+    the entry's zero floor, ``rtol`` for the others) the student key says Correct."""
     import ast
 
     from tools.course import cells
     from tools.nbtools import notebooks, read
 
     plain = answers.load_key()
+    student = answers.load_student_key()
     loose = []
     for path in notebooks():
         for cell in read(path).cells:
@@ -293,14 +296,25 @@ def test_notebook_tolerances_fit_inside_each_entry_rule():
                 if not (isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "verify"):
                     continue
                 kw = {k.arg: k.value for k in node.keywords}
-                if "rtol" not in kw or len(node.args) < 2:
+                try:
+                    problem, name = (ast.literal_eval(a) for a in node.args[:2])
+                    rtol = ast.literal_eval(kw["rtol"]) if "rtol" in kw else 1e-3
+                    atol = ast.literal_eval(kw["atol"]) if "atol" in kw else 0.0
+                except ValueError:
                     continue
-                problem, name = (ast.literal_eval(a) for a in node.args[:2])
-                rtol = ast.literal_eval(kw["rtol"])
-                if problem in plain and name in plain[problem]:
-                    if rtol > entry_rule(plain[problem][name])[0]:
-                        loose.append(f"{path.stem} [{problem}] {name} rtol {rtol}")
-    assert not loose, loose
+                value = answers._decode(plain.get(problem, {}).get(name))
+                if value is None or isinstance(value, bool | str):
+                    continue
+                k = np.asarray(value, dtype=complex)
+                unit = np.where(np.abs(k) > 0, k / np.where(k == 0, 1, np.abs(k)), 1)
+                floor = student[problem][name]["floor"]
+                band = np.where(np.abs(k) <= floor, atol, rtol * np.abs(k))
+                for sign in (1, -1):
+                    v = k + sign * 0.999 * band * unit
+                    v = v if np.iscomplexobj(value) else v.real
+                    if not accepts(problem, name, v, student[problem][name])[0]:
+                        loose.append(f"{path.stem} [{problem}] {name} rtol {rtol} atol {atol}")
+    assert not loose, sorted(set(loose))
 
 
 def test_default_rule_is_a_tenth_of_a_percent():
