@@ -364,7 +364,7 @@ class TrustedGrades(SaveAutoGrades):
             items = self._tests.get(cell.metadata["nbgrader"]["grade_id"], [])
             passed, reason = outcome(cell, items, self._key)
             cell.outputs = _outputs(passed, reason, items)
-            self._passed = passed
+            self._passed, self._unchecked = passed, not items
         return super().preprocess_cell(cell, resources, cell_index)
 
     def _add_score(self, cell, resources) -> None:
@@ -377,5 +377,6 @@ class TrustedGrades(SaveAutoGrades):
             self.student_id,
         )
         grade.auto_score = float(grade.max_score) if self._passed else 0.0
-        grade.needs_manual_grade = grade.manual_score is not None
+        # a test cell the course key has no check for is left to the instructor
+        grade.needs_manual_grade = grade.manual_score is not None or self._unchecked
         self.gradebook.db.commit()
