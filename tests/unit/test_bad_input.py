@@ -1145,14 +1145,31 @@ TABLE: dict[str, tuple[Callable[..., Any], dict[str, Any], Spec]] = {
         dict(problem="P1", name="F_bearing", value=219324.542246),
         dict(),  # check never raises (documented): see test_check_never_raises
     ),
-    "answers.require": (
-        answers.require,
+    # the rule and the hand-in: no declared checks (accepts and to_plain never raise on a
+    # student's value; hand_in raises AnswerMismatch by design, see test_answers.py)
+    "answers.accepts": (
+        answers.accepts,
+        dict(problem="T", name="x", value=2.0,
+             entry=answers.quantised_hashes("T", "x", 2.0)),
+        dict(),
+    ),
+    "answers.entry_rule": (answers.entry_rule, dict(raw=2.0), dict()),
+    "answers.grid_steps": (answers.grid_steps, dict(rtol=1e-3), dict()),
+    "answers.to_plain": (answers.to_plain, dict(value=[1.0, 2.0]), dict()),
+    "answers.hand_in": (
+        answers.hand_in,
         dict(problem="P1", name="F_bearing", value=219324.542246),
-        dict(problem=[("none", None), ("number", 1.0)], name=[("none", None), ("number", 1.0)],
-             value=[("nan", NAN, "not finite", answers.AnswerMismatch),
-                    ("str", "abc", "abc", answers.AnswerMismatch),
-                    ("none", None, "None", answers.AnswerMismatch)],
-             rtol=NONNEG, atol=NONNEG),
+        dict(),
+    ),
+    "answers.hand_in_results": (
+        answers.hand_in_results,
+        dict(problem="P1", name="f", function=abs, cases=[(-1.0,)], reference="math:fabs"),
+        dict(),
+    ),
+    "answers.verify_method": (
+        answers.verify_method,
+        dict(problem="P1", name="f", function=abs, cases=[(-1.0,)], reference="math:fabs"),
+        dict(),
     ),
     "answers.quantised_hashes": (
         answers.quantised_hashes,
@@ -1394,9 +1411,9 @@ def test_bad_input_names_the_parameter(
 
 CHECK_BAD = [
     ("problem", None), ("problem", 1.0), ("name", None), ("name", 1.0), ("value", NAN),
-    ("value", "abc"), ("value", None), ("rtol", -1.0), ("rtol", NAN), ("rtol", "abc"),
-    ("atol", -1.0), ("atol", INF), ("atol", None),
+    ("value", "abc"), ("value", None), ("value", [..., ...]), ("value", [1.0, "a"]),
 ]  # fmt: skip
+# (check takes no tolerance at all: test_answers.py)
 
 
 @pytest.mark.parametrize("param, value", CHECK_BAD)
@@ -1421,7 +1438,7 @@ NOT_CALLED = {
     "steering": {"GainInterval", "RateFactors", "SectorSearchWarning", "PIDGains"},
     "plotting": {"LoopCurves"},
     "submarine": {"PITCH_HEAVE_KEYS", "STATE_NAMES"},
-    "answers": {"AnswerMismatch", "GRID_STEP"},
+    "answers": {"AnswerMismatch", "GRID_STEP", "DEFAULT_RTOL", "HAND_IN_MIME"},
     # the declaration mechanism itself (tested in test_validate.py)
     "_validate": {"ArgumentTypeError", "Rule", "Real", "Positive", "NonNegative", "Integer",
                   "Boolean", "Gain", "Array", "Square", "Weight", "Instance", "OneOf",
