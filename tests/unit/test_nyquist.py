@@ -281,3 +281,67 @@ def test_result_plot_draws_the_curve() -> None:
     res = ny.det_nyquist(ct.tf([1.0], [1.0, 1.0, 0.0]), 1.0)
     ax = res.plot(Figure().add_subplot())
     assert ax.has_data() and "N = 0" in ax.get_title()
+
+
+# ---------------------------------------------------------------------------
+# issue 23: high-order transfer functions (companion realisations of norm 1e7 - 1e24)
+# ---------------------------------------------------------------------------
+
+
+def _lag10() -> ct.TransferFunction:
+    """The stable tenth-order lag 1 / ((s + 1)(s + 2) ... (s + 10))."""
+    return ct.tf([1.0], np.real(np.poly(-np.arange(1.0, 11.0))))
+
+
+def _pade_lag(delay: float, order: int = 8) -> ct.TransferFunction:
+    """A first-order lag behind an ``order``-th order Pade delay."""
+    return ct.tf([1.0], [1.0, 1.0]) * ct.tf(*ct.pade(delay, order))
+
+
+def _roots_rhp(sys: ct.TransferFunction, lam: complex) -> int:
+    return _rhp(np.linalg.eigvals(ny.scaled_closed_loop(sys, lam)))
+
+
+@pytest.mark.parametrize("lam", [1.0, 1e3, 1e6, 0.5 + 0.5j])
+def test_tenth_order_lag_has_no_pole_on_the_axis(lam: complex) -> None:
+    g = _lag10()
+    assert np.linalg.norm(ct.ss(g).A, 2) > 1e7  # the companion realisation
+    res = ny.det_nyquist(g, lam)
+    assert res.indent_poles.size == 0 and not res.on_axis
+    assert res.closed_loop_rhp == _roots_rhp(g, lam) == 0
+    assert res.stable and res.agrees
+
+
+@pytest.mark.parametrize("delay", [1.0, 0.1, 0.01])
+def test_axis_poles_of_a_pade_companion_is_empty(delay: float) -> None:
+    assert ny.axis_poles(ct.ss(_pade_lag(delay)).A).size == 0
+    assert ny.axis_poles(ct.ss(_lag10()).A).size == 0
+
+
+@pytest.mark.parametrize(
+    "delay, lam", [(1.0, 0.5), (1.0, 2.0), (1.0, 5.0), (0.1, 2.0), (0.1, 20.0), (0.01, 5.0)]
+)
+def test_pade_delayed_lag_against_roots_and_python_control(delay: float, lam: float) -> None:
+    g = _pade_lag(delay)
+    res = ny.det_nyquist(g, lam)
+    z = _roots_rhp(g, lam)
+    assert res.count == ct.nyquist_response(lam * g).count == z  # P = 0
+    assert res.closed_loop_rhp == z and res.stable == (z == 0) and res.agrees
+    assert not res.on_axis and res.indent_poles.size == 0
+
+
+@pytest.mark.parametrize("lam", [1.0 + 1.0j, -0.5j, 3.0 * np.exp(2.5j), 6.0 * np.exp(-0.3j)])
+def test_pade_delayed_lag_complex_gain_against_roots(lam: complex) -> None:
+    g = _pade_lag(1.0)
+    res = ny.det_nyquist(g, lam)
+    z = _roots_rhp(g, lam)
+    assert res.closed_loop_rhp == z and res.stable == (z == 0) and res.agrees
+
+
+def test_pade_delayed_integrator_indents_only_at_the_origin() -> None:
+    g = ct.tf([1.0], [1.0, 1.0, 0.0]) * ct.tf(*ct.pade(0.1, 10))
+    np.testing.assert_allclose(ny.axis_poles(ct.ss(g).A), [0.0], atol=1e-9)
+    for lam in (0.5, 8.0, 30.0):
+        res = ny.det_nyquist(g, lam)
+        assert res.indent_poles.size == 1
+        assert res.closed_loop_rhp == _roots_rhp(g, lam) and res.agrees
