@@ -210,28 +210,18 @@ def verdicts(loop: StateSpaceLike, lams: ArrayLike, **nyquist_kwargs: Any) -> li
     list of Verdict, one per lambda.
     """
     lams_arr = _gains(np.asarray(lams))
-    results = det_nyquist_many(loop, lams_arr, **nyquist_kwargs)
-    closed = np.atleast_3d(scaled_closed_loop(loop, lams_arr))
-    out = []
-    for lam, res, acl in zip(
-        lams_arr, results, closed.reshape(-1, *closed.shape[-2:]), strict=True
-    ):
-        poles = np.linalg.eigvals(acl)
-        scale = 1e-9 * (1 + np.abs(poles))
-        rhp = int(np.sum(poles.real > scale))
-        on_axis = bool(np.any(np.abs(poles.real) <= scale))
-        out.append(
-            Verdict(
-                lam=complex(lam),
-                count=res.count,
-                open_loop_rhp=res.open_loop_rhp,
-                nyquist_rhp=res.closed_loop_rhp,
-                pole_rhp=rhp,
-                max_real=float(np.max(poles.real)),
-                stable=bool(res.stable and rhp == 0 and not on_axis),
-            )
+    return [
+        Verdict(
+            lam=res.lam,
+            count=res.count,
+            open_loop_rhp=res.open_loop_rhp,
+            nyquist_rhp=res.closed_loop_rhp,
+            pole_rhp=res.eig_rhp,
+            max_real=float(np.max(res.closed_loop_poles.real, initial=-np.inf)),
+            stable=res.stable,
         )
-    return out
+        for res in det_nyquist_many(loop, lams_arr, **nyquist_kwargs)
+    ]
 
 
 @checked(loop=LOOP)

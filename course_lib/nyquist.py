@@ -15,14 +15,20 @@ The winding number is the total change of the argument along the contour divided
 ``max_step`` rad, so the small semicircles (where det behaves like J / s^k) are mapped
 in full instead of being drawn by hand.
 
-Poles on the axis are found robustly: rounding splits a repeated pole into twins about
-sqrt(eps) apart, so the eigenvalues of A are first grouped into clusters (single linkage
-within ``1e-4 x ||A||``); a cluster whose centroid (accurate even when its members are
-not) lies on the axis is one indented point, with a radius between the cluster's spread
-and the distance to every other open- or closed-loop pole. Every verdict is then checked
-against the eigenvalues of the closed loop :func:`scaled_closed_loop`; a closed-loop pole
-on the axis or inside an indentation is reported as not stable, and a disagreement
-between the two counts is reported in the result (``agrees``) with a warning.
+Nothing depends on the realisation (:mod:`course_lib.nyquist_poles`). The matrices are
+balanced first (an exact diagonal similarity), every open- and closed-loop pole carries
+a bound on its own rounding error, "on the axis" means ``|Re p| <= axis_tol |p|`` plus
+that bound, and poles merge into one cluster only when they are indistinguishable within
+their bounds (a repeated pole split by rounding), never because they are close relative
+to a norm. A closed-loop pole that ``eig(A_cl)`` cannot place (a modal realisation of a
+high-gain loop) is taken from the loop's pencil instead. An axis cluster is one indented
+point, with a radius between its uncertainty and the distance to every other open- or
+closed-loop pole. Points are added to the axis around every pole close to it (a lightly
+damped resonance), so that no turn of the argument falls between two points. Every
+verdict is then checked against the closed-loop poles; a closed-loop pole on the axis or
+inside an indentation is reported as not stable with a warning (the count is ill-posed
+there), and a disagreement between the two counts is reported in the result
+(``agrees``) with a warning.
 
 Examples
 --------
@@ -41,16 +47,24 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, TypeAlias, TypedDict, Unpack
+from typing import TypeAlias, TypedDict, Unpack
 
 import control as ct
 import numpy as np
 from matplotlib.axes import Axes
 from numpy.typing import ArrayLike
-from scipy.sparse.csgraph import connected_components
 
 from . import _validate as v
 from ._validate import LTI, Array, Gain, Integer, Positive, Real, Relation, checked
+from .nyquist_poles import (
+    _axis_clusters,
+    _balanced,
+    _closed_loop_on_axis,
+    _closed_loop_poles,
+    _default_radius,
+    _eig_uncertain,
+    _indent_radii,
+)
 
 __all__ = [
     "DetNyquistResult",
@@ -64,10 +78,6 @@ __all__ = [
     "det_nyquist_many",
 ]
 
-CLUSTER_TOL = 1e-4
-"""Eigenvalues of A closer than ``CLUSTER_TOL x ||A||`` form one cluster (a repeated pole
-split by rounding)."""
-
 StateSpaceLike: TypeAlias = (
     "ct.StateSpace | ct.TransferFunction | tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike]"
 )
@@ -76,8 +86,9 @@ _SYS = LTI(to="ss", square=True, tuple4=True)  # a square loop G, (A, B, C, D) t
 
 
 class NyquistAccuracyWarning(RuntimeWarning):
-    """The contour was not refined to ``max_step`` within ``max_iter`` passes, or the
-    winding count disagrees with the closed-loop eigenvalues."""
+    """The contour was not refined to ``max_step`` within ``max_iter`` passes, the winding
+    count disagrees with the closed-loop eigenvalues, or a closed-loop pole lies on the
+    imaginary axis to within rounding (the verdict is then ill-posed: not stable)."""
 
 
 @dataclass
@@ -110,11 +121,14 @@ class DetNyquistResult:
     indent_radii : ndarray of float
         Radius of the semicircle around each of ``indent_poles``.
     closed_loop_poles : ndarray of complex
-        Eigenvalues of A - lambda B (I + lambda D)^-1 C (the independent check).
+        Eigenvalues of A - lambda B (I + lambda D)^-1 C (the independent check), from the
+        loop's pencil where those eigenvalues are too uncertain.
     eig_rhp : int
         Closed-loop eigenvalues with positive real part (beyond the axis tolerance).
     on_axis : bool
-        A closed-loop eigenvalue on the imaginary axis or inside an indentation.
+        A closed-loop pole on the imaginary axis (within ``axis_tol`` of its magnitude
+        plus its rounding error) or inside an indentation: the count is ill-posed, the
+        loop reported not stable (with a :class:`NyquistAccuracyWarning`).
     agrees : bool
         ``closed_loop_rhp`` equals the closed-loop eigenvalues inside the contour.
     """
@@ -220,66 +234,41 @@ def scaled_closed_loop(sys: StateSpaceLike, lam: ArrayLike) -> np.ndarray:
     return out[0] if np.ndim(lam) == 0 else out
 
 
-def _scale(a: np.ndarray) -> float:
-    """The system's frequency scale ||A||_2 (1 if A = 0)."""
-    nrm = float(np.linalg.norm(a, 2)) if a.size else 0.0
-    return nrm if nrm > 0 else 1.0
-
-
-def _cluster(eig: np.ndarray, tol: float, axis_eps: float) -> list[np.ndarray]:
-    """Index groups of eigenvalues within ``tol`` of each other (single linkage); a group
-    whose centroid is off the axis but holds a member on it is split with a finer tol."""
-    if eig.size == 0:
-        return []
-    close = np.abs(eig[:, None] - eig[None, :]) <= tol
-    k, labels = connected_components(close, directed=False)
-    groups = []
-    for g in range(k):
-        idx = np.flatnonzero(labels == g)
-        centre = eig[idx].mean()
-        near_axis = np.abs(eig[idx].real) <= axis_eps
-        if idx.size > 1 and abs(centre.real) > axis_eps and near_axis.any() and tol > 1e-14:
-            groups += [idx[sub] for sub in _cluster(eig[idx], tol / 100.0, axis_eps)]
-        else:
-            groups.append(idx)
-    return groups
-
-
-def _axis_clusters(
-    eig: np.ndarray, scale: float, axis_tol: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Centres (on the axis, sorted by Im), spreads and member mask of the axis clusters."""
-    axis_eps = axis_tol * scale
-    centres, spreads = [], []
-    member = np.zeros(eig.size, bool)
-    for idx in _cluster(eig, CLUSTER_TOL * scale, axis_eps):
-        c = eig[idx].mean()
-        if abs(c.real) <= axis_eps:
-            centres.append(1j * c.imag)
-            spreads.append(float(np.max(np.abs(eig[idx] - 1j * c.imag))))
-            member[idx] = True
-    order = np.argsort(np.imag(centres)) if centres else np.zeros(0, int)
-    return np.asarray(centres, complex)[order], np.asarray(spreads, float)[order], member
-
-
 @checked(A=v.Square(complex=True), tol=Positive())
 def axis_poles(A: ArrayLike, tol: float = 1e-7) -> np.ndarray:
     """The imaginary-axis poles of A: centres of eigenvalue clusters on the axis.
+
+    A is balanced first (an exact diagonal similarity), each eigenvalue's rounding error
+    is bounded (:func:`_eig_uncertain`), eigenvalues indistinguishable within those bounds
+    form one cluster (a repeated pole split by rounding), and a cluster is on the axis
+    when ``|Re c| <= tol |c|`` plus its uncertainty. So the answer does not depend on the
+    realisation (a companion matrix of norm 1e20 gives the poles of its modal form).
 
     Parameters
     ----------
     A : (n, n) array_like
         Finite square matrix (complex allowed).
     tol : float
-        Tolerance for "on the axis", relative to ||A||_2; > 0.
+        Tolerance for "on the axis", relative to each pole's own magnitude; > 0.
 
     Returns
     -------
     ndarray of complex
         ``1j * w`` for each distinct axis frequency ``w``, increasing.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> w = axis_poles(ct.ss(ct.tf([1.0], [1.0, 0.0, 4.0, 0.0])).A).imag  # s (s^2 + 4)
+    >>> [round(float(x), 9) + 0.0 for x in w]
+    [-2.0, 0.0, 2.0]
     """
     arr = np.asarray(A)
-    return _axis_clusters(np.linalg.eigvals(arr), _scale(arr), tol)[0]
+    if arr.size:
+        arr = _balanced((arr, np.zeros((arr.shape[0], 0)), np.zeros((0, arr.shape[0])),
+                        np.zeros((0, 0))))[0]  # fmt: skip
+    eig, unc = _eig_uncertain(arr[None])
+    return _axis_clusters(eig[0], unc[0], tol)[0]
 
 
 def _axis_segment(w0: float, w1: float, scale: float, n: int) -> np.ndarray:
@@ -422,55 +411,31 @@ def _det_values(coeffs: np.ndarray, lams: np.ndarray) -> np.ndarray:
     return out
 
 
-def _default_radius(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray,
-                    lams: np.ndarray, acl: np.ndarray, eig: np.ndarray) -> float:  # fmt: skip
-    """10 (1 + a bound on every closed-loop |pole| + max |eig A|): |s| <= ||A_cl|| holds for
-    every eigenvalue s of A_cl."""
-    if not np.any(d):  # ||A - lam B C|| <= ||A|| + |lam| ||B C||: one norm for all gains
-        bound = float(np.linalg.norm(a, 2)) + float(np.max(np.abs(lams))) * float(
-            np.linalg.norm(b @ c, 2)
-        )
-    else:
-        bound = max(float(np.linalg.norm(m, 2)) for m in acl)
-    return 10.0 * (1.0 + bound + float(np.max(np.abs(eig), initial=0.0)))
+SEED_OFFSETS = np.array([-4.0, -2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0])
+"""Where extra axis points go around a pole close to the axis: ``Im p + |Re p| x`` these."""
 
 
-def _indent_radii(
-    centres: np.ndarray,
-    spreads: np.ndarray,
-    others: np.ndarray,
-    near: float,
-    indent: float | None,
-) -> np.ndarray:
-    """One semicircle radius per axis cluster: larger than the cluster (``near`` and 10x
-    its spread), smaller than half the distance to every other pole in ``others`` (the
-    open-loop poles outside the cluster and the closed-loop poles not at it); default
-    ``min(1e-3, 0.05 x that distance)`` clipped into the allowed range."""
-    radii = np.empty(centres.size)
-    for k, (cen, spread) in enumerate(zip(centres, spreads, strict=True)):
-        inner = max(10.0 * spread, near)
-        dist = np.abs(others - cen)
-        dist = dist[dist > inner]
-        rest = np.delete(centres, k)
-        d_out = float(min(np.min(dist, initial=np.inf), np.min(np.abs(rest - cen), initial=np.inf)))
-        if indent is not None:
-            if not inner < indent < d_out:
-                raise ValueError(
-                    f"indent must lie between the spread of the axis pole {cen:.6g} and the "
-                    f"distance to the nearest other pole: ({inner:.3g}, {d_out:.3g}), "
-                    f"got {indent!r}"
-                )
-            radii[k] = indent
-        elif 2 * inner < 0.5 * d_out:
-            radii[k] = min(max(min(1e-3, 0.05 * d_out), 2 * inner), 0.5 * d_out)
-        elif inner < d_out:
-            radii[k] = float(np.sqrt(inner * d_out))
-        else:
-            raise ValueError(
-                f"the imaginary-axis pole cluster at {cen:.6g} cannot be separated from the "
-                "other poles; pass a smaller axis_tol"
-            )
-    return radii
+def _seeded(pieces: list[np.ndarray], kinds: list[int], roots: np.ndarray) -> list[np.ndarray]:
+    """The axis pieces with points added around every pole or zero of det[I + lam G] in
+    ``roots`` whose distance to the axis is below the local spacing of the points: there
+    the argument turns by pi within one step, and a pole-zero pair on both sides of the
+    axis by 2 pi, which no step-size test could see."""
+    axis = np.concatenate([p.imag for p, k in zip(pieces, kinds, strict=True) if k == 0])
+    sigma, omega = np.abs(roots.real), roots.imag
+    k = np.clip(np.searchsorted(axis, omega), 1, axis.size - 1)
+    gap = axis[k] - axis[k - 1]
+    near = (sigma < gap) & (sigma > 0) & (np.abs(omega) < axis[-1])
+    if not near.any():
+        return pieces
+    seeds = (omega[near, None] + sigma[near, None] * SEED_OFFSETS[None, :]).ravel()
+    out = []
+    for piece, kind in zip(pieces, kinds, strict=True):
+        if kind == 0:
+            lo, hi = piece[0].imag, piece[-1].imag
+            extra = seeds[(seeds > lo) & (seeds < hi)]
+            piece = 1j * np.unique(np.concatenate([piece.imag, extra])) if extra.size else piece
+        out.append(piece)
+    return out
 
 
 @dataclass
@@ -481,29 +446,38 @@ class _Contour:
     converged: np.ndarray  # per gain
 
 
-def _refined(mats: Matrices, lams: np.ndarray, centres: np.ndarray, radii: np.ndarray,
-             radius: float, n: int, max_step: float, max_iter: int) -> _Contour:  # fmt: skip
+def _phase_steps(vals: np.ndarray) -> np.ndarray:
+    """|arg v[k+1] - arg v[k]| (wrapped) between neighbouring points, per row; 0 at a zero."""
+    unit = vals / np.where(vals == 0, 1.0, np.abs(vals))
+    return np.abs(np.angle(unit[:, 1:] * unit[:, :-1].conj()))
+
+
+def _refined(mats: Matrices, lams: np.ndarray, pieces: list[np.ndarray], kinds: list[int],
+             centres: np.ndarray, radii: np.ndarray, radius: float, max_step: float,
+             max_iter: int) -> _Contour:  # fmt: skip
     """Contour points, kinds and det values (rows = lams), refined until every step of the
-    argument is below ``max_step``."""
-    a, b, c, d = mats
-    pieces, kinds = d_contour(centres, radius, radii, n)
+    argument is below ``max_step`` (only the new steps are recomputed in each pass)."""
     s = np.concatenate(pieces)
     kind_arr = np.concatenate([np.full(p.size, k) for p, k in zip(pieces, kinds, strict=True)])
-    vals = _det_values(_charpoly_coeffs(_evaluate(a, b, c, d, s)), lams)
+    vals = _det_values(_charpoly_coeffs(_evaluate(*mats, s)), lams)
+    step = _phase_steps(vals)
+    joint = np.abs(s[1:] - s[:-1]) == 0  # never subdivide the joint between two pieces
     for _ in range(max_iter):
-        step = np.abs(np.angle(vals[:, 1:] / vals[:, :-1]))
-        bad = np.any(step > max_step, axis=0)
-        bad &= np.abs(s[1:] - s[:-1]) > 0  # never subdivide the joint between two pieces
+        bad = np.any(step > max_step, axis=0) & ~joint
         if not np.any(bad):
             return _Contour(s, kind_arr, vals, np.ones(lams.size, bool))
         idx = np.nonzero(bad)[0]
         mids = _midpoints(s, kind_arr, idx, centres, radii, radius)
-        new_vals = _det_values(_charpoly_coeffs(_evaluate(a, b, c, d, mids)), lams)
+        new = _det_values(_charpoly_coeffs(_evaluate(*mats, mids)), lams)
+        both = np.stack([vals[:, idx], new, vals[:, idx + 1]], axis=2)  # (lams, bad, 3)
+        halves = _phase_steps(both.reshape(-1, 3)).reshape(lams.size, idx.size, 2)
+        step[:, idx] = halves[:, :, 0]
+        step = np.insert(step, idx + 1, halves[:, :, 1], axis=1)
+        joint = np.insert(joint, idx + 1, False)
         s = np.insert(s, idx + 1, mids)
         kind_arr = np.insert(kind_arr, idx + 1, kind_arr[idx])
-        vals = np.insert(vals, idx + 1, new_vals, axis=1)
-    step = np.abs(np.angle(vals[:, 1:] / vals[:, :-1]))
-    ok = ~np.any((step > max_step) & (np.abs(s[1:] - s[:-1]) > 0)[None, :], axis=1)
+        vals = np.insert(vals, idx + 1, new, axis=1)
+    ok = ~np.any((step > max_step) & ~joint[None, :], axis=1)
     return _Contour(s, kind_arr, vals, ok)
 
 
@@ -517,35 +491,66 @@ def _midpoints(s: np.ndarray, kinds: np.ndarray, idx: np.ndarray, centres: np.nd
     out[axis] = 0.5 * (s0[axis] + s1[axis])
     big = k == 2
     out[big] = radius * np.exp(1j * 0.5 * (np.angle(s0[big]) + np.angle(s1[big])))
-    for i in np.nonzero(k == 1)[0]:
-        j = int(np.argmin(np.abs(centres - 0.5 * (s0[i] + s1[i]))))
-        ph = 0.5 * (np.angle(s0[i] - centres[j]) + np.angle(s1[i] - centres[j]))
-        out[i] = centres[j] + radii[j] * np.exp(1j * ph)
+    small = np.nonzero(k == 1)[0]
+    if small.size:
+        j = np.argmin(np.abs(centres[None, :] - 0.5 * (s0[small] + s1[small])[:, None]), axis=1)
+        ph = 0.5 * (np.angle(s0[small] - centres[j]) + np.angle(s1[small] - centres[j]))
+        out[small] = centres[j] + radii[j] * np.exp(1j * ph)
     return out
 
 
-def _verdict(lam: complex, vals: np.ndarray, cl: np.ndarray, cl_eps: float, p_rhp: int,
-             centres: np.ndarray, radii: np.ndarray, tol: float) -> dict[str, Any]:  # fmt: skip
-    """Winding count and its check against the closed-loop eigenvalues ``cl``."""
-    turn = float(np.sum(np.angle(vals[1:] / vals[:-1])))
-    count = -int(np.round(turn / (2 * np.pi)))
+def _verdicts(con: _Contour, cl: np.ndarray, cl_on: np.ndarray, p_rhp: int,
+              tol: float) -> dict[str, np.ndarray]:  # fmt: skip
+    """Winding counts of every gain (rows of ``con.vals``) and their check against the
+    closed-loop eigenvalues ``cl`` (rows), vectorised."""
+    unit = con.vals / np.where(con.vals == 0, 1.0, np.abs(con.vals))
+    turn = np.sum(np.angle(unit[:, 1:] * unit[:, :-1].conj()), axis=1)
+    count = -np.rint(turn / (2 * np.pi)).astype(int)
     z = count + p_rhp
-    in_disc = np.any(np.abs(cl[:, None] - centres[None, :]) < radii[None, :], axis=1)
-    rhp = cl.real > cl_eps
-    z_eig = int(np.sum(rhp & ~in_disc))
-    on_axis = bool(np.any((np.abs(cl.real) <= cl_eps) | in_disc))
-    mn = float(np.min(np.abs(vals)))
-    if z != z_eig and not on_axis:
-        warnings.warn(
-            f"det_nyquist: lam = {lam:.6g}: the winding count gives Z = {z} but the closed "
-            f"loop has {z_eig} eigenvalues inside the contour (see the result's 'agrees')",
-            NyquistAccuracyWarning,
-            stacklevel=4,
+    rhp = (cl.real > 0) & ~cl_on
+    z_eig = rhp.sum(axis=1)
+    on_axis = cl_on.any(axis=1)
+    mn = np.min(np.abs(con.vals), axis=1)
+    stable = (z == 0) & (z_eig == 0) & ~on_axis & (mn > tol)
+    return dict(count=count, closed_loop_rhp=z, stable=stable, min_abs=mn, eig_rhp=z_eig,
+                on_axis=on_axis, agrees=z == z_eig)  # fmt: skip
+
+
+def _warn(lams: np.ndarray, ver: dict[str, np.ndarray], cl: np.ndarray, cl_on: np.ndarray,
+          converged: np.ndarray, max_iter: int, max_step: float) -> None:  # fmt: skip
+    """One warning per kind of doubt, naming the gains concerned."""
+
+    def names(mask: np.ndarray) -> str:
+        return ", ".join(f"{lam:.6g}" for lam in lams[mask][:5]) + (
+            " ..." if mask.sum() > 5 else ""
         )
-    stable = z == 0 and not rhp.any() and not on_axis and mn > tol
-    return dict(count=count, closed_loop_rhp=z, stable=bool(stable), min_abs=mn,
-                closed_loop_poles=cl, eig_rhp=int(rhp.sum()), on_axis=on_axis,
-                agrees=z == z_eig)  # fmt: skip
+
+    clear = ~ver["on_axis"]
+    if np.any(ver["on_axis"]):
+        where = ", ".join(f"{p:.3g}" for p in cl[cl_on][:4])
+        warnings.warn(
+            f"det_nyquist: lam = {names(ver['on_axis'])}: a closed-loop pole lies on the "
+            f"imaginary axis to within rounding, or inside an indentation (s = {where}): the "
+            "loop is at best marginally stable and its winding count is ill-posed; reported "
+            "as not stable (on_axis=True)",
+            NyquistAccuracyWarning, stacklevel=4,
+        )  # fmt: skip
+    if np.any(~converged & clear):
+        warnings.warn(
+            f"det_nyquist: lam = {names(~converged & clear)}: max_iter = {max_iter} refinement "
+            f"passes did not bring every step of the argument below max_step = {max_step}; "
+            "raise max_iter or n",
+            NyquistAccuracyWarning, stacklevel=4,
+        )  # fmt: skip
+    if np.any(~ver["agrees"] & clear):
+        bad = ~ver["agrees"] & clear
+        warnings.warn(
+            f"det_nyquist: lam = {names(bad)}: the winding count gives Z = "
+            f"{ver['closed_loop_rhp'][bad].tolist()[:5]} but the closed loop has "
+            f"{ver['eig_rhp'][bad].tolist()[:5]} eigenvalues inside the contour (see the "
+            "result's 'agrees')",
+            NyquistAccuracyWarning, stacklevel=4,
+        )  # fmt: skip
 
 
 _NYQ_RULES: dict[str, v.Rule] = dict(
@@ -611,20 +616,19 @@ def det_nyquist_many(
     tol : float
         |det| below this on the contour counts as a closed-loop pole on the contour; > 0.
     axis_tol : float
-        Tolerance for "on the imaginary axis", relative to ||A||_2; > 0.
+        Tolerance for "on the imaginary axis", relative to each pole's own magnitude (and
+        added to the pole's rounding error bound); > 0.
 
     Returns
     -------
     list of DetNyquistResult
         One per gain, in the order of ``lams``.
     """
-    mats = state_space_matrices(sys)
-    a = mats[0]
+    mats = _balanced(state_space_matrices(sys))
     lams = np.asarray(lams, dtype=complex)
-    eig = np.linalg.eigvals(a)
-    scale = _scale(a)
+    eig, unc = (x[0] for x in _eig_uncertain(mats[0][None]))
     acl = _closed_loop(*mats, lams)
-    cl = np.linalg.eigvals(acl) if a.size else np.zeros((lams.size, 0), complex)
+    cl, cl_unc = _closed_loop_poles(mats, lams, acl, axis_tol)
     biggest = float(max(np.max(np.abs(eig), initial=0.0), np.max(np.abs(cl), initial=0.0)))
     if radius is None:
         radius = _default_radius(*mats, lams, acl, eig)
@@ -633,28 +637,26 @@ def det_nyquist_many(
             f"radius must exceed every open- and closed-loop pole magnitude ({biggest:.6g}) so "
             f"that the contour encloses the right half plane's poles, got {radius!r}"
         )
-    centres, spreads, member = _axis_clusters(eig, scale, axis_tol)
-    others = np.concatenate([eig[~member], cl.ravel()])
-    radii = _indent_radii(centres, spreads, others, 10 * axis_tol * scale, indent)
-    con = _refined(mats, lams, centres, radii, radius, n, max_step, max_iter)
-    p_rhp = int(np.sum((eig.real > axis_tol * scale) & ~member))
-    out = []
-    for i, lam in enumerate(lams):
-        cl_eps = axis_tol * max(scale, float(np.linalg.norm(acl[i], 2)) if a.size else 0.0)
-        ver = _verdict(lam, con.vals[i], cl[i], cl_eps, p_rhp, centres, radii, tol)
-        if not con.converged[i] and not ver["on_axis"]:
-            warnings.warn(
-                f"det_nyquist: lam = {lam:.6g}: max_iter = {max_iter} refinement passes did "
-                f"not bring every step of the argument below max_step = {max_step}; raise "
-                "max_iter or n",
-                NyquistAccuracyWarning,
-                stacklevel=3,
-            )
-        out.append(DetNyquistResult(
-            open_loop_rhp=p_rhp, lam=complex(lam), contour=con.s, values=con.vals[i],
-            segment=con.kinds, indent_poles=centres, indent_radii=radii, **ver,
-        ))  # fmt: skip
-    return out
+    centres, inner, member = _axis_clusters(eig, unc, axis_tol)
+    radii = _indent_radii(centres, inner, np.concatenate([eig[~member], cl.ravel()]), indent)
+    cl_on = _closed_loop_on_axis(cl, cl_unc, axis_tol, centres, radii)
+    pieces, kinds = d_contour(centres, radius, radii, n)
+    pieces = _seeded(pieces, kinds, np.concatenate([eig[~member], cl[~cl_on]]))
+    con = _refined(mats, lams, pieces, kinds, centres, radii, radius, max_step, max_iter)
+    p_rhp = int(np.sum((eig.real > 0) & ~member))
+    ver = _verdicts(con, cl, cl_on, p_rhp, tol)
+    _warn(lams, ver, cl, cl_on, con.converged, max_iter, max_step)
+    return [
+        DetNyquistResult(
+            count=int(ver["count"][i]), open_loop_rhp=p_rhp,
+            closed_loop_rhp=int(ver["closed_loop_rhp"][i]), stable=bool(ver["stable"][i]),
+            lam=complex(lam), contour=con.s, values=con.vals[i], segment=con.kinds,
+            indent_poles=centres, min_abs=float(ver["min_abs"][i]), indent_radii=radii,
+            closed_loop_poles=cl[i], eig_rhp=int(ver["eig_rhp"][i]),
+            on_axis=bool(ver["on_axis"][i]), agrees=bool(ver["agrees"][i]),
+        )
+        for i, lam in enumerate(lams)
+    ]  # fmt: skip
 
 
 # Only lam is declared here: sys and the options are declared (and checked) once, by
