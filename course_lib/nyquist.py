@@ -444,12 +444,14 @@ class _Contour:
     kinds: np.ndarray
     vals: np.ndarray
     converged: np.ndarray  # per gain
+    turn: np.ndarray  # per gain: the total (signed) change of the argument
 
 
 def _phase_steps(vals: np.ndarray) -> np.ndarray:
-    """|arg v[k+1] - arg v[k]| (wrapped) between neighbouring points, per row; 0 at a zero."""
+    """arg v[k+1] - arg v[k] (wrapped to [-pi, pi]) between neighbouring points, per row;
+    0 at a zero."""
     unit = vals / np.where(vals == 0, 1.0, np.abs(vals))
-    return np.abs(np.angle(unit[:, 1:] * unit[:, :-1].conj()))
+    return np.angle(unit[:, 1:] * unit[:, :-1].conj())
 
 
 def _refined(mats: Matrices, lams: np.ndarray, pieces: list[np.ndarray], kinds: list[int],
@@ -463,9 +465,9 @@ def _refined(mats: Matrices, lams: np.ndarray, pieces: list[np.ndarray], kinds: 
     step = _phase_steps(vals)
     joint = np.abs(s[1:] - s[:-1]) == 0  # never subdivide the joint between two pieces
     for _ in range(max_iter):
-        bad = np.any(step > max_step, axis=0) & ~joint
+        bad = np.any(np.abs(step) > max_step, axis=0) & ~joint
         if not np.any(bad):
-            return _Contour(s, kind_arr, vals, np.ones(lams.size, bool))
+            return _Contour(s, kind_arr, vals, np.ones(lams.size, bool), step.sum(axis=1))
         idx = np.nonzero(bad)[0]
         mids = _midpoints(s, kind_arr, idx, centres, radii, radius)
         new = _det_values(_charpoly_coeffs(_evaluate(*mats, mids)), lams)
@@ -477,8 +479,8 @@ def _refined(mats: Matrices, lams: np.ndarray, pieces: list[np.ndarray], kinds: 
         s = np.insert(s, idx + 1, mids)
         kind_arr = np.insert(kind_arr, idx + 1, kind_arr[idx])
         vals = np.insert(vals, idx + 1, new, axis=1)
-    ok = ~np.any((step > max_step) & ~joint[None, :], axis=1)
-    return _Contour(s, kind_arr, vals, ok)
+    ok = ~np.any((np.abs(step) > max_step) & ~joint[None, :], axis=1)
+    return _Contour(s, kind_arr, vals, ok, step.sum(axis=1))
 
 
 def _midpoints(s: np.ndarray, kinds: np.ndarray, idx: np.ndarray, centres: np.ndarray,
@@ -503,9 +505,7 @@ def _verdicts(con: _Contour, cl: np.ndarray, cl_on: np.ndarray, p_rhp: int,
               tol: float) -> dict[str, np.ndarray]:  # fmt: skip
     """Winding counts of every gain (rows of ``con.vals``) and their check against the
     closed-loop eigenvalues ``cl`` (rows), vectorised."""
-    unit = con.vals / np.where(con.vals == 0, 1.0, np.abs(con.vals))
-    turn = np.sum(np.angle(unit[:, 1:] * unit[:, :-1].conj()), axis=1)
-    count = -np.rint(turn / (2 * np.pi)).astype(int)
+    count = -np.rint(con.turn / (2 * np.pi)).astype(int)
     z = count + p_rhp
     rhp = (cl.real > 0) & ~cl_on
     z_eig = rhp.sum(axis=1)
