@@ -26,6 +26,7 @@ Modules are named for the course's ideas:
 * :mod:`course_lib.formation_stability` - the per-eigenvalue stability test, margins
 * :mod:`course_lib.formation_sim` - simulation of N vehicles in formation
 * :mod:`course_lib.nyquist`      - MIMO determinant Nyquist (winding numbers, indented contours)
+* :mod:`course_lib.nyquist_poles` - its poles, error bounds and axis tests (any realisation)
 * :mod:`course_lib.plotting`     - plotting helpers and the fast loop explorer
 * :mod:`course_lib._validate`    - the declared argument checks (``checked`` and its rules)
 * :mod:`course_lib._checks`      - their building blocks (scalar and array checks)
