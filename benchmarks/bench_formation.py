@@ -8,6 +8,15 @@ Targets (issue 3):
 * nonlinear simulation of 6 vehicles over 60 s < 5 s, of 60 vehicles < 60 s;
 * one slider redraw of the explore cell (loop, eigenvalues, determinant Nyquist per
   eigenvalue, drawing) < 200 ms.
+
+Issue 26 (the determinant-Nyquist path after the round-3 numerics of issue 23), measured
+2026-12-20 with ``ring_checks`` on the shared 2-core machine under a load average of 13-20
+(eight helpers at work), runs interleaved: main (e922580) 74x and 64x (547.6 ms and
+237.6 ms for the 101 loops against 40.28 s and 15.15 s of brute force); the nyquist
+branch 244x and 174x (203.3 ms and 79.0 ms against 49.62 s and 13.74 s); 40/40 identical
+verdicts in all four runs. The gain came from vectorising the per-gain work (one
+verdict pass for all gains, batched norms, no second eigenvalue pass in ``verdicts``,
+only the new steps recomputed in each refinement pass).
 """
 
 from __future__ import annotations
