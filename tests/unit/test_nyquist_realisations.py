@@ -5,11 +5,15 @@ One plant, given by its zeros, poles and gain, is handed to :func:`det_nyquist` 
 realisation (Gramian square-root balancing of its stable and antistable parts), the modal
 one in random well-conditioned coordinates, and the modal one time-scaled (s -> a s, the
 gain lambda unchanged). Every well-posed case must give one verdict in all of them, equal
-to the closed-loop roots (eigenvalues of each realisation's own lambda-scaled closed loop,
-:func:`scaled_closed_loop`) and, for a real lambda, to python-control's
-``nyquist_response(...).count``. A case whose closed-loop roots sit on the imaginary axis
-to within rounding is ill-posed: there the function may say "not stable" (with its
-warning), never "stable" while a root is in the right half plane.
+to the closed-loop roots computed from the zeros, poles and gain (independent of every
+realisation: np.roots polished by Newton steps in 40 digits) and, for a real lambda, to
+python-control's ``nyquist_response(...).count`` where that count is on its own ground
+(no axis pole, no sharp resonance). How often ``eig(scaled_closed_loop(...))`` of a
+realisation itself misses those roots is recorded as a hypothesis event (the modal form
+of a high-gain loop does; det_nyquist then takes its poles from the pencil). A case whose
+closed-loop roots sit on the imaginary axis to within rounding is ill-posed: there the
+function may say "not stable" (with its warning), never "stable" while a root is in the
+right half plane.
 
 Plants: up to order 20, Pade delays of order 1-10, resonances with damping down to 1e-4,
 up to two integrators, gains over twelve decades; lambda on the unit circle (complex) or
@@ -38,7 +42,7 @@ SETTINGS = dict(
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
 )
 CLEAR = 1e-5
-"""A closed-loop root is clear of the axis when |Re z| > CLEAR (|z| + rho), rho the
+"""A closed-loop root is clear of the axis when |Re z| > CLEAR |z| + 1e-10 rho, rho the
 largest open-loop pole magnitude: far beyond rounding in every realisation."""
 
 
