@@ -1,9 +1,12 @@
 """Autograding speed. Run: ``python -m benchmarks grading`` (not a test).
 
-1. One submission: autograding it (nbgrader, sandboxed kernel) against the notebook's
-   own run time (nbclient, same kernel code): target <= 1.5x.
-2. 100 submissions of 05 in parallel on 2 cores (``autograde --jobs 2``, one nbgrader
-   process per core, each grading one submission after another): target < 5 min.
+1. One submission: its whole pipeline (staging, nbgrader autograde in the sandboxed
+   kernel, feedback, marker) against the notebook's own run time t_run (nbclient, same
+   kernel code, measured in the same benchmark run).
+2. N submissions of 05 on all cores (``autograde``, one grader process per core):
+   target (issue 20) at most 1.25 x the floor N x t_run / cores.
+3. Nothing new: the run again (target < 5 s); then one new submission among the N
+   graded ones: it should cost about one submission's pipeline (item 1).
 
 ``BENCH_GRADING_NOTEBOOK`` (default ``05_ship_steering``) and ``BENCH_GRADING_N``
 (default 100) change the notebook and the count. While the notebook does not follow
@@ -72,13 +75,24 @@ def main() -> None:
         print(f"  ratio {one.seconds / own:.2f} x the notebook's own run (target <= 1.5)")
         for i in range(1, n):
             submissions.submit(course, f"s{i:03d}", stem, full)
+        cores = os.cpu_count() or 1
         with mock.patch.dict(os.environ, env):
             t0 = time.perf_counter()
-            out = autograde.autograde(course, jobs=2, force=True, sandboxed=sandboxed)
+            out = autograde.autograde(course, force=True, sandboxed=sandboxed)
             total = time.perf_counter() - t0
         assert all(o.score == o.max_score for o in out), "a benchmark submission lost points"
-        report(f"{stem}: {n} submissions, --jobs 2 (feedback and export included)", total,
-               target=300.0)  # fmt: skip
+        floor = n * own / cores
+        report(f"{stem}: {n} submissions on {cores} cores (feedback, export included)", total,
+               target=1.25 * floor)  # fmt: skip
+        print(f"  {total / floor:.2f} x the floor N t_run / cores = {floor:.1f} s (target 1.25)")
+        with mock.patch.dict(os.environ, env):
+            t0 = time.perf_counter()
+            autograde.autograde(course, sandboxed=sandboxed)
+            report(f"{stem}: nothing new among {n}", time.perf_counter() - t0, target=5.0)
+            submissions.submit(course, "s_new", stem, full)
+            t0 = time.perf_counter()
+            autograde.autograde(course, sandboxed=sandboxed)
+            report(f"{stem}: one new among {n}", time.perf_counter() - t0)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

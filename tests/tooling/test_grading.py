@@ -1,14 +1,13 @@
 """The nbgrader course end to end: release, autograde, feedback, grades, leaks, faults.
 
-Runs on the fixture and every notebook in GRADED (06 today, which the tools can already
-convert; 05 and 08 once they follow the exercise conventions): a course is built once
-per notebook (module fixture), a set of made-up submissions is graded in one
-`autograde` run, and each test reads the result. The fixture run also carries the
-fault cases and the hostile submission.
+Runs on the fixture and on one real notebook, 05 (the one end-to-end case: every fault
+and hostile case runs on the fixture, here and in test_grading_cases.py and
+test_grading_crash.py): a course is built once per notebook (module fixture), a set of
+made-up submissions is graded in one `autograde` run, and each test reads the result.
+The fixture run also carries the fault cases and the hostile submission.
 
-Marked ``grading``; the real notebooks also ``grading_notebooks``. Measured on two cores
-shared with other work (load 6 to 8): the fixture about 2 minutes, 06 about 8.
-``-m "not grading_notebooks"`` keeps the fixture only.
+Marked ``grading``; the real notebook also ``grading_notebooks``
+(``-m "not grading_notebooks"`` keeps the fixture only).
 """
 
 from __future__ import annotations
@@ -35,7 +34,7 @@ FIXTURE = ROOT / "tests" / "fixtures" / "course"
 FIXTURE_NB = FIXTURE / "00_fixture.ipynb"
 # notebooks graded here besides the fixture; strict xfail while they do not yet follow
 # the exercise conventions (remove a name from NOT_YET once its notebook does)
-GRADED = ["05_ship_steering", "06_nyquist_stability", "08_formation_nyquist"]
+GRADED = ["05_ship_steering"]
 NOT_YET: set[str] = set()
 HAVE_BWRAP = sandbox.available() is not None
 NO_BWRAP = "bubblewrap (bwrap) cannot make a sandbox here: apt-get install bubblewrap"

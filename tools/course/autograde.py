@@ -1,27 +1,40 @@
 """``make autograde``: grade every submission, write feedback, export the grades.
 
-For each ``COURSE_DIR/submitted/<student>/<assignment>/``:
+For each ``COURSE_DIR/submitted/<student>/<assignment>/`` that is not done yet (its
+completion marker, :mod:`course_lib.grader.state`, is missing or names another hash of
+the folder), one grader process:
 
-1. the file ``<assignment>.ipynb`` must exist and be a notebook (``nbformat``):
-   otherwise the submission scores 0 with that reason and nbgrader is not run on it;
-2. ``nbgrader autograde <assignment> --student <student>`` (students are created in the
-   gradebook as needed) runs it in the sandboxed kernel, with a time limit per cell;
-   several submissions run in parallel (``--jobs``, default: the number of cores);
-3. the outcome goes into ``COURSE_DIR/autograde_report.csv``: score, maximum and the
-   faults found (cells that raised, cells that timed out, test cells edited or
-   deleted by the student, which nbgrader restores from the source before grading);
+1. stages the submission (:func:`course_lib.grader.staging.stage`: regular files only,
+   bounded) and checks that ``<assignment>.ipynb`` is a notebook: otherwise it scores 0
+   with that reason, nbgrader is not run on it, and ``make autograde`` exits non-zero
+   naming it;
+2. runs nbgrader's autograde of that submission (students are created as needed) in
+   the sandboxed kernel, with a time limit per cell; nbgrader itself stages again,
+   repairs careless cells and writes atomically (:mod:`course_lib.grader.hooks`, put in
+   by the course's ``nbgrader_config.py``, so the Formgrader does the same);
+3. reads the score from the gradebook, writes this submission's feedback (tests
+   redacted, :mod:`course_lib.grader.feedback`), and only then writes the completion
+   marker (the hash graded, the score, the faults): a run killed at any moment leaves
+   the submission not done, and the next run grades it again.
 
-then ``nbgrader generate_feedback`` (tests redacted, see :mod:`tools.course.feedback`)
-and ``nbgrader export --to COURSE_DIR/grades.csv``. A submission already graded is
-graded again only when its notebook changed (or with ``--force``), so re-running
-changes nothing; nothing here deletes a grade.
+Several submissions are graded in parallel (``--jobs``, default: the number of cores).
+Then ``COURSE_DIR/autograde_report.csv`` (score, maximum, faults and notes: cells that
+raised or timed out, test cells edited or deleted, files dropped, cells repaired) and,
+when anything changed, ``nbgrader export --to COURSE_DIR/grades.csv``. A run first
+removes what a killed run left (staging folders, half-written files, kernel socket
+folders) and says so; two runs on one course at once are refused (a lock). Nothing
+here deletes a grade; ``--force`` grades everything again.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
+import fcntl
+import hashlib
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -32,7 +45,9 @@ from pathlib import Path
 
 import nbformat
 
-from . import sandbox
+from course_lib.grader import sandbox, state
+from course_lib.grader.staging import StagingError, _bad_name, stage
+
 from .release import course_dir, env_for, nbgrader
 
 
@@ -44,6 +59,14 @@ class Outcome:
     max_score: float | None = None
     faults: list[str] = field(default_factory=list)
     seconds: float = 0.0
+    not_graded: str = ""  # why it could not be graded at all (make autograde fails)
+
+    def update(self, rec: dict) -> None:
+        """Take the score, faults and time of a grading record (a completion marker)."""
+        self.score, self.max_score = rec.get("score"), rec.get("max_score")
+        self.faults = list(rec.get("faults", []))
+        self.seconds = float(rec.get("seconds", 0.0))
+        self.not_graded = rec.get("not_graded", "")
 
     def row(self) -> list[str]:
         fmt = lambda x: "" if x is None else f"{x:g}"
@@ -80,25 +103,24 @@ def readable(path: Path) -> str:
     return ""
 
 
-def _faults(graded_nb: Path, submitted_nb: Path, source_cells: dict[str, str]) -> list[str]:
-    """What went wrong in a graded notebook, in words."""
+def _faults(graded_nb: Path, sub, source_cells: dict[str, str]) -> list[str]:
+    """What went wrong in a graded notebook, in words (``sub``: the submitted one)."""
     out: list[str] = []
     try:
-        sub = nbformat.read(submitted_nb, as_version=4)
         gra = nbformat.read(graded_nb, as_version=4)
     except Exception:
         return out
     from nbgrader.utils import compute_checksum
 
-    seen = {}
-    for c in sub.cells:
+    seen: dict = {}
+    for c in sub.cells if sub is not None else []:
         gid = c.get("metadata", {}).get("nbgrader", {}).get("grade_id")
         if gid:
-            seen[gid] = c
+            seen.setdefault(gid, c)  # the first copy counts (course_lib.grader.repair)
     for gid, checksum in source_cells.items():
         if gid not in seen:
-            out.append(f"test cell {gid} was deleted (restored and graded)")
-        elif compute_checksum(seen[gid]) != checksum:
+            continue  # restored by course_lib.grader.repair, which says so in the notes
+        if compute_checksum(seen[gid]) != checksum:
             out.append(f"test cell {gid} was edited (restored and graded)")
     for c in gra.cells:
         for o in c.get("outputs", []):
@@ -125,14 +147,6 @@ def _test_checksums(course: Path, assignment: str) -> dict[str, str]:
     }
 
 
-def _score(course: Path, student: str, assignment: str) -> tuple[float, float]:
-    from nbgrader.api import Gradebook
-
-    with Gradebook(_gradebook_url(course)) as gb:
-        sub = gb.find_submission(assignment, student)
-        return float(sub.score), float(sub.max_score)
-
-
 _API = None
 
 
@@ -147,13 +161,20 @@ def _quiet() -> None:
     warnings.filterwarnings("ignore", category=SAWarning)
 
 
+def _kernel_run_prefix(course: Path) -> str:
+    tag = hashlib.sha256(str(course).encode()).hexdigest()[:8]
+    return f"course-kernel-{tag}-"
+
+
 def _init_worker(course: str, env: dict[str, str]) -> None:
     """One grading process: nbgrader imported once, its API configured from the course."""
     global _API
     _quiet()
     os.environ.update(env)
-    # this worker's kernel sockets (one kernel at a time), private to it
-    os.environ["COURSE_KERNEL_RUN"] = tempfile.mkdtemp(prefix="course-kernel-")
+    # this worker's kernel sockets (one kernel at a time), private to it; short (a Unix
+    # socket path has 107 bytes at most), named by the course and this process
+    prefix = f"{_kernel_run_prefix(Path(course))}{os.getpid()}-"
+    os.environ["COURSE_KERNEL_RUN"] = tempfile.mkdtemp(prefix=prefix)
     os.chdir(course)
     from nbgrader.apps import NbGraderAPI
     from nbgrader.coursedir import CourseDirectory
@@ -180,12 +201,10 @@ def stalled_cells(graded_nb: Path) -> list[str]:
     return out
 
 
-def _autograde(student: str, assignment: str) -> tuple[bool, str, float]:
-    """``nbgrader autograde`` of one submission, in a worker (retried if the db is busy;
-    graded once more if a cell stalled, see :func:`stalled_cells`, or the kernel died).
-    Returns (success, log, seconds spent grading it)."""
+def _autograde(student: str, assignment: str) -> tuple[bool, str]:
+    """nbgrader's autograde of one submission (retried if the db is busy; graded once
+    more if a cell stalled, see :func:`stalled_cells`, or the kernel died)."""
     assert _API is not None
-    t0 = time.perf_counter()
     graded_nb = Path("autograded", student, assignment, f"{assignment}.ipynb")
     log = ""
     regraded = False
@@ -207,7 +226,73 @@ def _autograde(student: str, assignment: str) -> tuple[bool, str, float]:
             )
             continue
         break
-    return bool(r.get("success")), log, time.perf_counter() - t0
+    return bool(r.get("success")), log
+
+
+def _errors(log: str) -> str:
+    lines = [ln.strip() for ln in log.splitlines() if "ERROR" in ln or "rror:" in ln]
+    return " | ".join(lines[-3:])
+
+
+def _precheck(course: Path, student: str, assignment: str) -> tuple[str, list[str], object]:
+    """Stage the submission once to look at it as data: (why it cannot be graded or
+    '', what staging dropped, the submitted notebook or None)."""
+    staged = state.staging_folder(course)
+    try:
+        report = stage(course / "submitted" / student / assignment, staged)
+        nb_path = staged / f"{assignment}.ipynb"
+        reason = readable(nb_path)
+        nb = None if reason else nbformat.read(nb_path, as_version=4)
+        return reason, report.lines(), nb
+    except StagingError as exc:
+        return str(exc), [], None
+    finally:
+        shutil.rmtree(staged, ignore_errors=True)
+
+
+def _grade_one(student: str, assignment: str, digest: str, checksums: dict[str, str]) -> dict:
+    """The whole pipeline of one submission, in a worker; returns its record (also
+    written as the completion marker when the grade is done)."""
+    course = Path.cwd()
+    t0 = time.perf_counter()
+    state.remove_marker(course, student, assignment)
+    reason, dropped, submitted = _precheck(course, student, assignment)
+    rec: dict = {"hash": digest, "score": None, "max_score": None, "faults": [], "done": False}
+    if reason:
+        rec["faults"] = [*dropped, reason + ": not graded, scores 0"]
+        rec["not_graded"] = reason
+        rec["seconds"] = time.perf_counter() - t0
+        return rec
+    ok, log = _autograde(student, assignment)
+    notes = state.notes(course, student, assignment)
+    if not ok:
+        rec["faults"] = [*notes, "nbgrader autograde failed: " + _errors(log)]
+        rec["not_graded"] = "nbgrader autograde failed: " + (_errors(log) or "see its log")
+        rec["seconds"] = time.perf_counter() - t0
+        return rec
+    rec["score"], rec["max_score"] = _score(course, student, assignment)
+    graded_nb = course / "autograded" / student / assignment / f"{assignment}.ipynb"
+    rec["faults"] = [*notes, *_faults(graded_nb, submitted, checksums)]
+    assert _API is not None
+    r = _API.generate_feedback(assignment, student, force=True)
+    page = course / "feedback" / student / assignment / f"{assignment}.html"
+    if not r.get("success") or not page.is_file():
+        log = (r.get("log") or "") + (r.get("error") or "")
+        rec["faults"].append("feedback failed: " + _errors(log))
+        rec["seconds"] = time.perf_counter() - t0
+        return rec  # graded, but not done: the next run tries again
+    rec["done"] = True
+    rec["seconds"] = time.perf_counter() - t0
+    state.write_marker(course, student, assignment, rec)  # last: the grade is done
+    return rec
+
+
+def _score(course: Path, student: str, assignment: str) -> tuple[float, float]:
+    from nbgrader.api import Gradebook
+
+    with Gradebook(_gradebook_url(course)) as gb:
+        sub = gb.find_submission(assignment, student)
+        return float(sub.score), float(sub.max_score)
 
 
 def _gradebook_url(course: Path) -> str:
@@ -248,6 +333,54 @@ def write_report(path: Path, outcomes: list[Outcome]) -> None:
             w.writerow(rows[k])
 
 
+def _fresh(course: Path, student: str, assignment: str, digest: str) -> dict | None:
+    """The completion record of a submission graded as it is now, or None."""
+    rec = state.marker(course, student, assignment)
+    if not rec or rec.get("hash") != digest or not rec.get("done"):
+        return None
+    graded = course / "autograded" / student / assignment / f"{assignment}.ipynb"
+    page = course / "feedback" / student / assignment / f"{assignment}.html"
+    return rec if graded.is_file() and page.is_file() else None
+
+
+@contextlib.contextmanager
+def _locked(course: Path):
+    """One grading run per course at a time (a second one would race the first)."""
+    folder = course / state.STATE
+    folder.mkdir(parents=True, exist_ok=True, mode=0o700)
+    with open(folder / "lock", "a+") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise SystemExit(f"another grading run holds {folder / 'lock'}: wait for it") from None
+        yield
+
+
+def clean_leftovers(course: Path) -> list[str]:
+    """What a killed run left (we hold the lock: no run of this course is alive):
+    staging folders, half-written files, the kernel socket folders of dead graders.
+    The sandbox leaves no mount behind: bubblewrap's mounts live in the kernel's own
+    namespace, which ends with it (and the kernel dies with its grader)."""
+    out = state.clean_leftovers(course, all_runs=True)
+    prefix = _kernel_run_prefix(course)
+    for d in Path(tempfile.gettempdir()).glob(prefix + "*"):
+        pid = d.name[len(prefix) :].split("-", 1)[0]
+        if pid.isdigit() and not _alive(int(pid)):
+            shutil.rmtree(d, ignore_errors=True)
+            out.append(f"removed the kernel socket folder {d}")
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def autograde(
     course: Path,
     jobs: int | None = None,
@@ -255,44 +388,49 @@ def autograde(
     sandboxed: bool = True,
     students: set[str] | None = None,
 ) -> list[Outcome]:
-    """Grade every submission of the course (see the module docstring); ``students``
-    limits the run to some students."""
+    """Grade every submission of the course that is not done (see the module
+    docstring); ``students`` limits the run to some students."""
     _quiet()
     env = env_for(course)
     env["COURSE_SANDBOX"] = "bwrap" if sandboxed else "none"
-    outcomes: dict[tuple[str, str], Outcome] = {}
-    todo: list[tuple[str, str]] = []
-    for student, assignment in submissions(course):
-        if students is not None and student not in students:
-            continue
-        o = outcomes[(student, assignment)] = Outcome(student, assignment)
-        sub_nb = course / "submitted" / student / assignment / f"{assignment}.ipynb"
-        graded_nb = course / "autograded" / student / assignment / f"{assignment}.ipynb"
-        reason = readable(sub_nb)
-        if reason:
-            o.faults.append(reason + ": not graded, scores 0")
-            o.score = 0.0
-            continue
-        fresh = graded_nb.exists() and graded_nb.stat().st_mtime >= sub_nb.stat().st_mtime
-        if force or not fresh:
-            todo.append((student, assignment))
-    if todo:
-        _grade_all(course, todo, jobs, env, outcomes)
-    return _collect(course, outcomes, env)
+    with _locked(course):
+        for line in clean_leftovers(course):
+            print(f"an interrupted grading run was cleaned up: {line}", file=sys.stderr)
+        outcomes: dict[tuple[str, str], Outcome] = {}
+        todo: list[tuple[str, str, str]] = []
+        for student, assignment in submissions(course):
+            if students is not None and student not in students:
+                continue
+            o = outcomes[(student, assignment)] = Outcome(student, assignment)
+            why = _bad_name(student) or _bad_name(assignment)
+            if why:
+                o.score, o.faults = 0.0, [f"{why}: not graded, scores 0"]
+                o.not_graded = why
+                continue
+            digest = state.folder_hash(course / "submitted" / student / assignment)
+            rec = None if force else _fresh(course, student, assignment, digest)
+            if rec is None:
+                todo.append((student, assignment, digest))
+            else:
+                o.update(rec)
+        if todo:
+            _grade_all(course, todo, jobs, env, outcomes)
+        return _finish(course, outcomes, env, changed=bool(todo))
 
 
 def _grade_all(
     course: Path,
-    todo: list[tuple[str, str]],
+    todo: list[tuple[str, str, str]],
     jobs: int | None,
     env: dict[str, str],
     outcomes: dict[tuple[str, str], Outcome],
 ) -> None:
-    """``nbgrader autograde`` of the submissions ``todo`` in a pool of graders."""
+    """The pipeline of the submissions ``todo`` in a pool of graders."""
     import multiprocessing
 
     workers = max(1, min(jobs or os.cpu_count() or 2, len(todo)))
     ctx = multiprocessing.get_context("spawn")
+    checksums = {a: _test_checksums(course, a) for a in sorted({a for _, a, _ in todo})}
     # a watchdog above nbgrader's per-cell limit: a submission whose grading hangs
     # (a kernel that never answers) is reported, and the others are still graded
     limit = float(os.environ.get("COURSE_SUBMISSION_TIMEOUT", "1800"))
@@ -301,20 +439,21 @@ def _grade_all(
     )
     hung = False
     try:
-        futures = {sa: (time.perf_counter(), pool.submit(_autograde, *sa)) for sa in todo}
+        futures = {
+            (s, a): (time.perf_counter(), pool.submit(_grade_one, s, a, h, checksums[a]))
+            for s, a, h in todo
+        }
         for sa, (t0, fut) in futures.items():
             try:
-                ok, log, seconds = fut.result(timeout=limit)  # after the one before it
+                rec = fut.result(timeout=limit)  # after the one before it
             except FutureTimeout:
                 hung = True
-                ok, log, seconds = False, f"ERROR grading did not finish in {limit:g} s", limit
+                why = f"grading did not finish in {limit:g} s"
+                rec = {"faults": [why], "not_graded": why, "seconds": limit}
             except Exception as exc:  # a crashed worker: this submission only
-                ok, log = False, f"ERROR worker: {type(exc).__name__}: {exc}"
-                seconds = time.perf_counter() - t0
-            outcomes[sa].seconds = seconds
-            if not ok:
-                lines = [ln.strip() for ln in log.splitlines() if "ERROR" in ln or "rror:" in ln]
-                outcomes[sa].faults.append("nbgrader autograde failed: " + " | ".join(lines[-3:]))
+                why = f"grading error: {type(exc).__name__}: {exc}"
+                rec = {"faults": [why], "not_graded": why, "seconds": time.perf_counter() - t0}
+            outcomes[sa].update(rec)
     finally:
         if hung:  # do not wait for a stuck worker: end it (it is ours)
             for proc in list(getattr(pool, "_processes", {}).values()):
@@ -322,35 +461,27 @@ def _grade_all(
         pool.shutdown(wait=not hung, cancel_futures=True)
 
 
-def _collect(
-    course: Path, outcomes: dict[tuple[str, str], Outcome], env: dict[str, str]
+def _finish(
+    course: Path, outcomes: dict[tuple[str, str], Outcome], env: dict[str, str], changed: bool
 ) -> list[Outcome]:
-    """Scores and faults from the gradebook and the graded notebooks; the report, the
-    feedback and grades.csv."""
-    checksums: dict[str, dict[str, str]] = {}
+    """The submissions that could not be graded in the gradebook (score 0), the report,
+    and grades.csv when anything changed."""
     for (student, assignment), o in outcomes.items():
-        try:
-            if o.score is not None:  # not a notebook: in the gradebook with no submission
+        if o.not_graded:
+            try:
                 _add_student(course, student)
                 o.max_score = _max_score(course, assignment)
-                continue
-            if assignment not in checksums:
-                checksums[assignment] = _test_checksums(course, assignment)
-            o.score, o.max_score = _score(course, student, assignment)
-            sub_nb = course / "submitted" / student / assignment / f"{assignment}.ipynb"
-            graded_nb = course / "autograded" / student / assignment / f"{assignment}.ipynb"
-            o.faults += _faults(graded_nb, sub_nb, checksums[assignment])
-        except Exception as exc:  # one submission never stops the run
-            o.faults.append(f"grading error: {type(exc).__name__}: {exc}")
+                o.score = 0.0
+            except Exception as exc:  # one submission never stops the run
+                o.faults.append(f"grading error: {type(exc).__name__}: {exc}")
     ordered = [outcomes[k] for k in sorted(outcomes)]
     write_report(course / "autograde_report.csv", ordered)
-    for assignment in sorted({a for _, a in outcomes}):
-        r = nbgrader(course, "generate_feedback", assignment, "--force", env=env)
+    csv_path, db = course / "grades.csv", course / "gradebook.db"
+    stale = not csv_path.exists() or (db.exists() and db.stat().st_mtime > csv_path.stat().st_mtime)
+    if changed or stale or any(o.not_graded for o in ordered):
+        r = nbgrader(course, "export", "--to", str(csv_path), env=env)
         if r.returncode != 0:
-            print(f"generate_feedback {assignment} failed:\n{r.stderr[-2000:]}", file=sys.stderr)
-    r = nbgrader(course, "export", "--to", str(course / "grades.csv"), env=env)
-    if r.returncode != 0:
-        print(f"export failed:\n{r.stderr[-2000:]}", file=sys.stderr)
+            print(f"export failed:\n{r.stderr[-2000:]}", file=sys.stderr)
     return ordered
 
 
@@ -380,4 +511,9 @@ def main(argv: list[str]) -> int:
         f"{len(outcomes)} submissions; report {course / 'autograde_report.csv'}, "
         f"grades {course / 'grades.csv'}, feedback {course / 'feedback'}"
     )
-    return 0
+    failed = [o for o in outcomes if o.not_graded]
+    for o in failed:
+        print(f"NOT GRADED {o.student}/{o.assignment}: {o.not_graded}", file=sys.stderr)
+    if failed:
+        print(f"{len(failed)} submissions could not be graded (above)", file=sys.stderr)
+    return 1 if failed else 0

@@ -1,0 +1,116 @@
+"""nbgrader's configuration of a course folder, from the installed package.
+
+The ``nbgrader_config.py`` that ``make release`` writes is three lines::
+
+    from course_lib.grader.config import configure
+    c = get_config()
+    configure(c, os.path.dirname(os.path.abspath(__file__)))
+
+so the folder names no checkout and moves as it is (to an instructor's account on the
+hub, say): whichever environment runs nbgrader on it grades with its own installed
+course_lib. Environment variables, read when nbgrader loads the config:
+``COURSE_ID`` (default ``marine-control``, the hub's), ``NBGRADER_DB_URL`` (a server
+gradebook instead of ``gradebook.db``), ``NBGRADER_EXCHANGE``, ``COURSE_CELL_TIMEOUT``
+(s), ``COURSE_SANDBOX=none`` (trusted notebooks only: no bubblewrap),
+``COURSE_KERNEL_RUN`` (the folder of the kernels' Unix sockets).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+__all__ = ["COURSE_ID", "configure"]
+
+COURSE_ID = "marine-control"
+
+
+def _sandbox_kernel(c, root: Path) -> None:
+    from .sandbox import KERNEL_NAME, MPL_CACHE_ENV
+
+    c.Execute.kernel_name = KERNEL_NAME
+    jupyter = str(root / ".jupyter")
+    paths = os.environ.get("JUPYTER_PATH", "").split(os.pathsep)
+    if jupyter not in paths:  # the course's kernelspec, found without a shell setting
+        os.environ["JUPYTER_PATH"] = os.pathsep.join([jupyter, *filter(None, paths)])
+    os.environ.setdefault(MPL_CACHE_ENV, str(root / ".jupyter" / "mplcache"))
+    # Unix sockets in a folder of their own (the sandbox has no network, not even
+    # loopback); an absolute path, so nbgrader and the kernel agree on it.
+    run = os.environ.get("COURSE_KERNEL_RUN") or str(root / ".run")
+    os.makedirs(run, mode=0o700, exist_ok=True)
+    c.KernelManager.transport = "ipc"
+    c.KernelManager.ip = os.path.join(run, "kernel")
+
+
+def configure(c, root: str | os.PathLike[str], cell_timeout: int = 120) -> None:
+    """Fill the nbgrader config ``c`` of the course folder ``root``.
+
+    Parameters
+    ----------
+    c : traitlets.config.Config
+        The config being loaded (``get_config()`` in ``nbgrader_config.py``).
+    root : path
+        The course folder.
+    cell_timeout : int
+        Time limit of one cell at grading (s), unless ``COURSE_CELL_TIMEOUT`` is set.
+    """
+    from nbconvert.preprocessors import CSSHTMLHeaderPreprocessor
+    from nbgrader.preprocessors import (
+        CheckCellMetadata,
+        ClearOutput,
+        GetGrades,
+        OverwriteCells,
+        OverwriteKernelspec,
+    )
+
+    from . import hooks
+    from .feedback import RedactTests, SubmissionNotes
+    from .repair import RepairCells
+
+    root = Path(root).resolve()
+    c.CourseDirectory.root = str(root)
+    c.CourseDirectory.course_id = os.environ.get("COURSE_ID", COURSE_ID)
+    # The gradebook: SQLite beside the config unless NBGRADER_DB_URL names a server
+    # database, e.g. postgresql://grader:PASSWORD@db.example.org/course (and its driver).
+    c.CourseDirectory.db_url = os.environ.get(
+        "NBGRADER_DB_URL", "sqlite:///" + str(root / "gradebook.db")
+    )
+    c.CourseDirectory.assignment_id = ""
+    # The exchange (release_assignment / collect on a shared JupyterHub): a folder beside
+    # the course unless NBGRADER_EXCHANGE names the hub's shared one.
+    c.Exchange.root = os.environ.get("NBGRADER_EXCHANGE", str(root / "exchange"))
+    os.makedirs(c.Exchange.root, exist_ok=True)
+    c.GenerateAssignment.create_assignment = True
+    c.ClearSolutions.code_stub = {"python": "# YOUR CODE HERE\nraise NotImplementedError()"}
+    # Autograding: every cell has a time limit; a deleted test cell is put back (graded).
+    c.Execute.timeout = int(os.environ.get("COURSE_CELL_TIMEOUT", str(cell_timeout)))
+    c.Execute.interrupt_on_timeout = True
+    c.Execute.raise_on_iopub_timeout = False  # a timed-out cell is an error output
+    c.Execute.allow_errors = True
+    c.OverwriteCells.add_missing_cells = True
+    c.Autograde.create_student = True
+    # nbgrader's DeduplicateIds (last copy wins, and crashes OverwriteCells) replaced by
+    # the repairs of course_lib.grader.repair (first copy wins)
+    c.Autograde.sanitize_preprocessors = [
+        ClearOutput,
+        RepairCells,
+        OverwriteKernelspec,
+        OverwriteCells,
+        CheckCellMetadata,
+    ]
+    c.RepairCells.root = str(root)
+    c.SubmissionNotes.root = str(root)
+    c.GenerateFeedback.preprocessors = [
+        GetGrades,
+        RedactTests,
+        SubmissionNotes,
+        CSSHTMLHeaderPreprocessor,
+    ]
+    if os.environ.get("COURSE_SANDBOX", "bwrap") != "none":
+        _sandbox_kernel(c, root)
+    hooks.install()  # staging, atomic writes, feedback pages only: course_lib.grader.hooks
+    try:  # the trusted scorer (issue 20 item 2), where this version has it
+        from . import trusted  # type: ignore[attr-defined]
+    except ImportError:
+        return
+    trusted.configure(c, root)

@@ -1,0 +1,139 @@
+"""Careless submissions are graded: the cell repairs made before nbgrader's own checks.
+
+An everyday accident in JupyterLab or Colab leaves a notebook that nbgrader's
+``OverwriteCells`` cannot read (``KeyError: 'grade_id'``): a duplicated answer or test
+cell, a renamed grade id, a cell whose metadata was stripped, a graded cell deleted
+next to another one. :class:`RepairCells` replaces nbgrader's ``DeduplicateIds`` in
+the sanitizing step and applies one rule, against the cells of the source notebook as
+recorded in the gradebook:
+
+* of several cells with the same grade id, **the first occurrence counts**; the later
+  copies keep their code (it still runs) but lose their nbgrader metadata;
+* a cell whose grade id the gradebook does not know (renamed, or made up) loses its
+  nbgrader metadata the same way, and so does a cell with nbgrader metadata but no
+  grade id;
+* a graded (test) cell missing from the notebook is put back from the source, after
+  the nearest earlier source cell that is present (nbgrader grades it as usual).
+
+Each repair is one line in the submission's notes (:mod:`.state`), shown in the
+report and the student's feedback. Missing cell ids (nbformat 4.0-4.4) and Colab's or
+JupyterLab's own metadata are left to nbformat and nbgrader, which accept them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import nbformat
+from nbgrader.preprocessors import NbGraderPreprocessor, OverwriteCells
+from traitlets import Unicode
+
+from . import state
+
+__all__ = ["RepairCells"]
+
+
+def _nbg(cell) -> dict:
+    meta = cell.get("metadata", {}).get("nbgrader")
+    return meta if isinstance(meta, dict) else {}
+
+
+def _marked(cell) -> bool:
+    return "nbgrader" in cell.get("metadata", {})
+
+
+class RepairCells(NbGraderPreprocessor):
+    """Duplicates, unknown ids and missing graded cells repaired (see the module)."""
+
+    root = Unicode("", help="The course folder, where the notes are kept.").tag(config=True)
+
+    def preprocess(self, nb, resources):
+        from nbgrader.api import Gradebook
+
+        nbg = resources["nbgrader"]
+        with Gradebook(nbg["db_url"]) as gb:
+            source = gb.find_notebook(nbg["notebook"], nbg["assignment"])
+            order = [c.name for c in source.source_cells]
+            graded = {c.name: c for c in source.grade_cells}
+            solution = {c.name for c in source.solution_cells}
+            notes = self._dedupe(nb, set(order))
+            notes += self._restore(nb, order, graded, solution, gb, source)
+        if notes and self.root:
+            state.add_notes(Path(self.root), nbg["student"], nbg["assignment"], notes)
+        for line in notes:
+            self.log.warning("%s: %s", nbg["student"], line)
+        return nb, resources
+
+    @staticmethod
+    def _dedupe(nb, known: set[str]) -> list[str]:
+        notes: list[str] = []
+        seen: set[str] = set()
+        for i, cell in enumerate(nb.cells):
+            if not _marked(cell):
+                continue
+            gid = _nbg(cell).get("grade_id")
+            if gid is None:
+                if any(_nbg(cell).get(k) for k in ("grade", "solution", "locked", "task")):
+                    notes.append(f"cell {i + 1} had grading metadata without a grade id: ignored")
+                why = None
+            elif gid in seen:
+                why = f"cell {gid} appears more than once: the first copy is graded"
+            elif gid not in known:
+                why = f"cell id {gid!r} is not in the assignment (renamed?): graded as plain code"
+            else:
+                seen.add(gid)
+                continue
+            del cell.metadata["nbgrader"]
+            if why:
+                notes.append(why)
+        return notes
+
+    @staticmethod
+    def _restore(nb, order, graded, solution, gb, source) -> list[str]:
+        notes = []
+        present = {_nbg(c).get("grade_id") for c in nb.cells}
+        cells = {c.name: c for c in source.source_cells}
+        make = OverwriteCells()
+        for pos, gid in enumerate(order):
+            if gid not in graded or gid in present:
+                continue
+            cell = nbformat.from_dict(  # nested NotebookNodes, as nbgrader reads them
+                make.missing_cell_transform(
+                    cells[gid], graded[gid].max_score, is_solution=gid in solution
+                )
+            )
+            at = 0
+            for prev in [gid, *reversed(order[:pos])]:
+                idx = _anchor(nb, prev, cells[prev].source)
+                if idx is not None:
+                    at = idx + 1
+                    break
+            nb.cells.insert(at, cell)
+            present.add(gid)
+            notes.append(
+                f"test cell {gid} was missing (deleted, or its metadata stripped): "
+                "restored from the assignment after its place and graded"
+            )
+        return notes
+
+
+def _visible(text: str) -> str:
+    """The part of a test cell that students see (before the hidden tests), normalised."""
+    return "\n".join(
+        ln.rstrip() for ln in text.split("### BEGIN HIDDEN TESTS")[0].splitlines()
+    ).strip()
+
+
+def _anchor(nb, gid: str, source_text: str) -> int | None:
+    """Where the source cell ``gid`` is in the notebook: the cell with that grade id,
+    else a cell without metadata that holds its visible text (a stripped copy)."""
+    for i, c in enumerate(nb.cells):
+        if _nbg(c).get("grade_id") == gid:
+            return i
+    want = _visible(source_text)
+    if not want:
+        return None
+    for i, c in enumerate(nb.cells):
+        if not _marked(c) and _visible(c.get("source", "")) == want:
+            return i
+    return None

@@ -1,0 +1,190 @@
+"""The grading kernel in a bubblewrap sandbox.
+
+nbgrader starts the kernel of the kernelspec ``course-sandbox`` (written by
+``make release`` into ``COURSE_DIR/.jupyter/kernels``), whose argv is this module::
+
+    python -m course_lib.grader.sandbox -f {connection_file}
+
+(``python``: jupyter_client runs it with the interpreter that runs nbgrader, so the
+kernelspec names no path of any machine.)
+
+It execs ``bwrap`` with, inside the sandbox:
+
+* read-only: the system (``/usr``), the Python installation and the virtual
+  environment, the ``course_lib`` package and its given data files (not the plain key
+  ``data/answers.toml``), the kernel's connection file;
+* read-write: only the kernel's working folder (the submission being graded, under
+  ``autograded/<student>/<assignment>/``) and a private ``/tmp``;
+* no network (``--unshare-net``: the kernel talks to nbgrader over Unix sockets,
+  ``KernelManager.transport = "ipc"``), no other process, no capability
+  (``--cap-drop ALL``), a clean environment, and it dies with its parent.
+
+Nothing else of the file system exists in there: not the instructor's source
+notebooks, not the gradebook, not the repository.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+from pathlib import Path
+
+KERNEL_NAME = "course-sandbox"
+MPL_CACHE_ENV = "COURSE_MPL_CACHE"
+# The kernel's private, writable scratch (its HOME and TMPDIR): a tmpfs at a path that
+# is no real folder on any machine, so no bound folder can lie below it.
+SCRATCH = "/sandbox-scratch"
+# The system the kernel sees: /usr read-only, with the usual top-level links into it
+# (the availability probe and every kernel use the same).
+SYSTEM = ["--ro-bind", "/usr", "/usr"] + [
+    arg for d in ("bin", "sbin", "lib", "lib64") for arg in ("--symlink", f"usr/{d}", f"/{d}")
+]
+
+
+def build_mpl_cache(folder: Path) -> None:
+    """matplotlib's font cache for the sandbox (else every kernel rebuilds it, seconds);
+    kept when the folder already has one (a release run again)."""
+    import subprocess
+
+    from matplotlib.font_manager import FontManager
+
+    if (folder / f"fontlist-v{FontManager.__version__}.json").exists():
+        return
+    folder.mkdir(parents=True, exist_ok=True)
+    code = "import matplotlib.font_manager as f; f._load_fontmanager(try_read_cache=False)"
+    env = {**os.environ, "MPLCONFIGDIR": str(folder)}
+    subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
+
+
+def available() -> str | None:
+    """The bwrap executable if it can make a sandbox here, else None."""
+    exe = shutil.which("bwrap")
+    if exe is None:
+        return None
+    import subprocess
+
+    probe = [exe, "--unshare-all", *SYSTEM, "/bin/true"]
+    try:
+        ok = subprocess.run(probe, capture_output=True, timeout=20).returncode == 0
+    except (OSError, subprocess.TimeoutExpired):
+        ok = False
+    return exe if ok else None
+
+
+def _ro(path: Path) -> list[str]:
+    p = str(path)
+    return ["--ro-bind", p, p] if path.exists() else []
+
+
+def bwrap_argv(connection_file: str, cwd: str, bwrap: str = "bwrap") -> list[str]:
+    """The full bwrap command line of one kernel."""
+    import course_lib
+    from course_lib.data import data_dir
+
+    conn = Path(connection_file).resolve()
+    info = json.loads(conn.read_text())
+    argv = [
+        bwrap,
+        "--unshare-all",
+        "--die-with-parent",
+        "--new-session",
+        "--cap-drop",
+        "ALL",
+        "--clearenv",
+        *SYSTEM,
+        "--proc",
+        "/proc",
+        "--dev",
+        "/dev",
+        "--tmpfs",
+        "/tmp",
+        "--tmpfs",
+        SCRATCH,
+    ]
+    cache = os.environ.get(MPL_CACHE_ENV)
+    if cache:  # matplotlib's font list, read-only in the writable scratch
+        from matplotlib.font_manager import FontManager
+
+        name = f"fontlist-v{FontManager.__version__}.json"
+        if (Path(cache) / name).is_file():
+            argv += ["--ro-bind", str(Path(cache, name).resolve()), f"{SCRATCH}/{name}"]
+    argv += _ro(Path("/etc/fonts")) + _ro(Path("/etc/localtime"))
+    for prefix in {Path(sys.base_prefix).resolve(), Path(sys.prefix)}:
+        argv += _ro(prefix)
+    argv += _ro(Path(course_lib.__file__).resolve().parent)
+    data = data_dir().resolve()
+    for f in sorted(data.iterdir()):
+        if f.is_file() and f.name not in ("answers.toml", "points.toml"):
+            argv += _ro(f)
+    extra_env = {}
+    for var in ("COURSE_LIB_KEY",):  # another student key (the tests)
+        if os.environ.get(var):
+            target = Path(os.environ[var]).resolve()
+            argv += _ro(target)
+            extra_env[var] = str(target)
+    argv += ["--ro-bind", str(conn), str(conn)]
+    if info.get("transport") == "ipc":
+        sock_dir = Path(info["ip"]).resolve().parent
+        argv += ["--bind", str(sock_dir), str(sock_dir)]
+    argv += ["--bind", cwd, cwd, "--chdir", cwd]
+    argv += ["--remount-ro", "/"]  # nothing else writable, not even the mount points
+    # /tmp too: a course (or a clone of the workbook) under /tmp must not leave the
+    # folders above the submission writable; the kernel's scratch is SCRATCH.
+    argv += ["--remount-ro", "/tmp"]
+    env = {
+        "HOME": SCRATCH,
+        "MPLCONFIGDIR": SCRATCH,
+        "TMPDIR": SCRATCH,
+        "PATH": f"{sys.prefix}/bin:/usr/bin:/bin",
+        "LANG": "C.UTF-8",
+        "OPENBLAS_NUM_THREADS": "1",
+        "OMP_NUM_THREADS": "1",
+        "MKL_NUM_THREADS": "1",
+        "PYTHONHASHSEED": "0",
+        "MPLBACKEND": "Agg",
+    }
+    env.update(extra_env)
+    for k, v in env.items():
+        argv += ["--setenv", k, v]
+    python = str(Path(sys.prefix) / "bin" / "python")
+    argv += [
+        python,
+        "-m",
+        "ipykernel_launcher",
+        "-f",
+        str(conn),
+        "--HistoryManager.hist_file=:memory:",
+    ]
+    return argv
+
+
+def kernelspec(repo: Path | None = None, mpl_cache: Path | None = None) -> dict:
+    """The sandbox's kernelspec: no path in it (see the module docstring). The
+    arguments are unused (the font cache comes from ``COURSE_MPL_CACHE``, which
+    :func:`course_lib.grader.config.configure` sets); kept for older callers."""
+    return {
+        "argv": ["python", "-m", "course_lib.grader.sandbox", "-f", "{connection_file}"],
+        "display_name": "Python 3 (grading sandbox)",
+        "language": "python",
+        # a signal would not reach the kernel through bwrap's new session: ask ipykernel
+        "interrupt_mode": "message",
+    }
+
+
+def main(argv: list[str]) -> int:
+    if len(argv) != 2 or argv[0] != "-f":
+        print("usage: python -m course_lib.grader.sandbox -f CONNECTION_FILE", file=sys.stderr)
+        return 2
+    exe = shutil.which("bwrap")
+    if exe is None:
+        print("bwrap (Debian package bubblewrap) is not installed: no sandbox", file=sys.stderr)
+        return 3
+    cmd = bwrap_argv(argv[1], os.getcwd(), exe)
+    os.execv(exe, cmd)
+    return 0  # not reached
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
