@@ -1,0 +1,181 @@
+"""The grader's building blocks without nbgrader runs (fast): atomic writes, pruning,
+hashes, leftovers, cell repairs, feedback notes."""
+
+from __future__ import annotations
+
+import json
+import os
+from types import SimpleNamespace
+
+import nbformat
+import pytest
+
+from course_lib.grader import hooks, state
+from course_lib.grader.feedback import SubmissionNotes
+from course_lib.grader.repair import RepairCells
+
+
+def test_write_atomic_replaces_a_link_without_following_it(tmp_path):
+    victim = tmp_path / "victim.txt"
+    victim.write_text("instructor")
+    os.symlink(victim, tmp_path / "out.ipynb")
+    state.write_atomic(tmp_path / "out.ipynb", "graded")
+    assert victim.read_text() == "instructor"
+    assert not (tmp_path / "out.ipynb").is_symlink()
+    assert (tmp_path / "out.ipynb").read_text() == "graded"
+    (tmp_path / "dir.html").mkdir()  # a folder made at that name by student code
+    state.write_atomic(tmp_path / "dir.html", "page")
+    assert (tmp_path / "dir.html").read_text() == "page"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dir.html", "out.ipynb", "victim.txt"]
+
+
+def test_prune_removes_links_fifos_and_hard_links(tmp_path):
+    outside = tmp_path / "outside.txt"
+    outside.write_text("x")
+    folder = tmp_path / "sub"
+    (folder / "deep").mkdir(parents=True)
+    (folder / "keep.txt").write_text("mine")
+    os.symlink(outside, folder / "link.txt")
+    os.symlink(tmp_path, folder / "deep" / "dirlink")
+    os.mkfifo(folder / "fifo")
+    os.link(folder / "keep.txt", folder / "hard.txt")
+    gone = dict(hooks.prune(folder))
+    assert set(gone) == {"link.txt", "deep/dirlink", "fifo", "hard.txt"} or set(gone) == {
+        "link.txt",
+        "deep/dirlink",
+        "fifo",
+        "keep.txt",
+    }
+    assert outside.read_text() == "x"
+    left = [
+        p for p in folder.rglob("*") if p.is_symlink() or (p.is_file() and p.stat().st_nlink > 1)
+    ]
+    assert not left
+
+
+def test_folder_hash_sees_content_names_and_links(tmp_path):
+    (tmp_path / "a.ipynb").write_text("1")
+    h1 = state.folder_hash(tmp_path)
+    assert state.folder_hash(tmp_path) == h1
+    (tmp_path / "a.ipynb").write_text("2")
+    h2 = state.folder_hash(tmp_path)
+    assert h2 != h1
+    os.symlink("/etc/passwd", tmp_path / "l")
+    assert state.folder_hash(tmp_path) not in (h1, h2)
+
+
+def test_markers_and_leftovers(tmp_path):
+    state.write_marker(tmp_path, "ann", "hw", {"hash": "abc", "done": True})
+    assert state.marker(tmp_path, "ann", "hw") == {"hash": "abc", "done": True}
+    state.remove_marker(tmp_path, "ann", "hw")
+    assert state.marker(tmp_path, "ann", "hw") is None
+    half = tmp_path / "feedback" / "ann" / "hw" / ".tmp-hw.html-1234"
+    half.parent.mkdir(parents=True)
+    half.write_text("<html>")
+    dead = tmp_path / state.STATE / "staging" / "999999999-dead"
+    dead.mkdir(parents=True)
+    lines = state.clean_leftovers(tmp_path)
+    assert not half.exists() and not dead.exists()
+    assert len(lines) == 2 and all("removed" in ln for ln in lines)
+
+
+def _cell(kind, src, gid=None, **meta):
+    c = nbformat.v4.new_code_cell(src) if kind == "code" else nbformat.v4.new_markdown_cell(src)
+    if gid:
+        c.metadata["nbgrader"] = {"grade_id": gid, **meta}
+    return c
+
+
+SOURCE = [
+    ("answer-a", "a = 1", False),
+    ("test-a", "check(a)\n### BEGIN HIDDEN TESTS\nassert a == 1\n### END HIDDEN TESTS", True),
+    ("answer-b", "b = 2", False),
+    ("test-b", "check(b)\n### BEGIN HIDDEN TESTS\nassert b == 2\n### END HIDDEN TESTS", True),
+]
+
+
+def _gradebook_source():
+    cells = [
+        SimpleNamespace(name=n, source=s, cell_type="code", locked=t, checksum="x")
+        for n, s, t in SOURCE
+    ]
+    graded = [SimpleNamespace(name=n, max_score=1.0) for n, _, t in SOURCE if t]
+    return cells, {g.name: g for g in graded}
+
+
+def _repair(nb):
+    cells, graded = _gradebook_source()
+    order = [c.name for c in cells]
+    notes = RepairCells._dedupe(nb, set(order))
+    notes += RepairCells._restore(
+        nb, order, graded, set(), None, SimpleNamespace(source_cells=cells)
+    )
+    return notes
+
+
+def _ids(nb):
+    return [c.metadata.get("nbgrader", {}).get("grade_id") for c in nb.cells]
+
+
+def test_duplicates_keep_the_first_copy_and_renamed_ids_are_dropped():
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [
+        _cell("code", "a = 1", "answer-a", solution=True),
+        _cell("code", "a = 5", "answer-a", solution=True),
+        _cell("code", "check(a)", "test-a", grade=True),
+        _cell("code", "b = 2", "answer-b-renamed", solution=True),
+        _cell("code", "check(b)", "test-b", grade=True),
+    ]
+    notes = _repair(nb)
+    assert _ids(nb) == ["answer-a", None, "test-a", None, "test-b"]
+    assert nb.cells[1].source == "a = 5"  # the copy still runs, as plain code
+    assert any("more than once" in n for n in notes)
+    assert any("answer-b-renamed" in n for n in notes)
+
+
+def test_stripped_test_cells_are_restored_after_their_stripped_copy():
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [_cell("code", "a = 1"), _cell("code", "check(a)"), _cell("code", "b = 2"),
+                _cell("code", "check(b)  ")]  # fmt: skip
+    notes = _repair(nb)
+    assert _ids(nb) == [None, None, "test-a", None, None, "test-b"]
+    assert len(notes) == 2 and all("restored" in n for n in notes)
+
+
+def test_a_deleted_test_cell_goes_back_after_the_previous_cell():
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [
+        _cell("code", "a = 1", "answer-a", solution=True),
+        _cell("code", "b = 2", "answer-b", solution=True),
+        _cell("code", "check(b)", "test-b", grade=True),
+    ]
+    _repair(nb)
+    assert _ids(nb) == ["answer-a", "test-a", "answer-b", "test-b"]
+
+
+def test_feedback_notes_are_escaped_text(tmp_path):
+    state.add_notes(tmp_path, "ann", "hw", ["<b>.txt: not graded, a FIFO", "x_y*z"])
+    nb = nbformat.v4.new_notebook()
+    pp = SubmissionNotes(root=str(tmp_path))
+    nb, _ = pp.preprocess(nb, {"nbgrader": {"student": "ann", "assignment": "hw"}})
+    text = nb.cells[0].source
+    assert "\\<b\\>.txt" in text and "x\\_y\\*z" in text
+    nb2, _ = SubmissionNotes(root=str(tmp_path)).preprocess(
+        nbformat.v4.new_notebook(), {"nbgrader": {"student": "bob", "assignment": "hw"}}
+    )
+    assert nb2.cells == []
+
+
+@pytest.mark.parametrize("point", ["", "other:x"])
+def test_kill_points_do_nothing_unless_asked(monkeypatch, point):
+    monkeypatch.setenv(hooks.KILL_ENV, point)
+    hooks.kill_point("write", "x")  # still alive
+
+
+def test_generated_config_names_no_path(tmp_path):
+    from tools.course import release
+
+    text = release.CONFIG.format(timeout=10)
+    assert "sys.path" not in text and "/work" not in text and "configure(c, HERE" in text
+    spec = json.dumps(__import__("course_lib.grader.sandbox").grader.sandbox.kernelspec())
+    assert "/" not in spec.replace("{connection_file}", "")
