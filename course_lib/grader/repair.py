@@ -12,6 +12,9 @@ recorded in the gradebook:
 * a cell whose grade id the gradebook does not know (renamed, or made up) loses its
   nbgrader metadata the same way, and so does a cell with nbgrader metadata but no
   grade id;
+* a cell with a known grade id gets the metadata the gradebook records for it (grade,
+  solution, locked, points, schema version: an editor that dropped or changed them
+  changes nothing);
 * a graded (test) cell missing from the notebook is put back from the source, after
   the nearest earlier source cell that is present (nbgrader grades it as usual).
 
@@ -56,7 +59,11 @@ class RepairCells(NbGraderPreprocessor):
             order = [c.name for c in source.source_cells]
             graded = {c.name: c for c in source.grade_cells}
             solution = {c.name for c in source.solution_cells}
-            notes = self._dedupe(nb, set(order))
+            canon = {
+                c.name: _canonical(c.name, c.locked, graded.get(c.name), c.name in solution)
+                for c in source.source_cells
+            }
+            notes = self._dedupe(nb, canon)
             notes += self._restore(nb, order, graded, solution, gb, source)
         if notes and self.root:
             state.add_notes(Path(self.root), nbg["student"], nbg["assignment"], notes)
@@ -65,7 +72,7 @@ class RepairCells(NbGraderPreprocessor):
         return nb, resources
 
     @staticmethod
-    def _dedupe(nb, known: set[str]) -> list[str]:
+    def _dedupe(nb, known: dict[str, dict]) -> list[str]:
         notes: list[str] = []
         seen: set[str] = set()
         for i, cell in enumerate(nb.cells):
@@ -82,6 +89,13 @@ class RepairCells(NbGraderPreprocessor):
                 why = f"cell id {gid!r} is not in the assignment (renamed?): graded as plain code"
             else:
                 seen.add(gid)
+                meta = cell.metadata["nbgrader"]
+                changed = [
+                    k for k, v in known[gid].items() if k != "schema_version" and meta.get(k) != v
+                ]
+                if changed:
+                    notes.append(f"cell {gid}: grading metadata {', '.join(changed)} put back")
+                meta.update(known[gid])  # the gradebook says what the cell is
                 continue
             del cell.metadata["nbgrader"]
             if why:
@@ -115,6 +129,21 @@ class RepairCells(NbGraderPreprocessor):
                 "restored from the assignment after its place and graded"
             )
         return notes
+
+
+def _canonical(gid: str, locked: bool, graded, solution: bool) -> dict:
+    """The nbgrader metadata of a source cell, as the gradebook records it."""
+    meta = {
+        "grade_id": gid,
+        "grade": graded is not None,
+        "solution": solution,
+        "locked": bool(locked),
+        "task": False,
+        "schema_version": 3,
+    }
+    if graded is not None:
+        meta["points"] = float(graded.max_score)
+    return meta
 
 
 def _visible(text: str) -> str:

@@ -106,7 +106,11 @@ def _gradebook_source():
 def _repair(nb):
     cells, graded = _gradebook_source()
     order = [c.name for c in cells]
-    notes = RepairCells._dedupe(nb, set(order))
+    from course_lib.grader.repair import _canonical
+
+    sol = {n for n, _, t in SOURCE if not t}
+    canon = {c.name: _canonical(c.name, c.locked, graded.get(c.name), c.name in sol) for c in cells}
+    notes = RepairCells._dedupe(nb, canon)
     notes += RepairCells._restore(
         nb, order, graded, set(), None, SimpleNamespace(source_cells=cells)
     )
