@@ -60,6 +60,7 @@ class Outcome:
     faults: list[str] = field(default_factory=list)
     seconds: float = 0.0
     not_graded: str = ""  # why it could not be graded at all (make autograde fails)
+    hash: str = ""  # of the submitted folder graded
 
     def update(self, rec: dict) -> None:
         """Take the score, faults and time of a grading record (a completion marker)."""
@@ -67,6 +68,7 @@ class Outcome:
         self.faults = list(rec.get("faults", []))
         self.seconds = float(rec.get("seconds", 0.0))
         self.not_graded = rec.get("not_graded", "")
+        self.hash = rec.get("hash", "")
 
     def row(self) -> list[str]:
         fmt = lambda x: "" if x is None else f"{x:g}"
@@ -338,6 +340,8 @@ def _fresh(course: Path, student: str, assignment: str, digest: str) -> dict | N
     rec = state.marker(course, student, assignment)
     if not rec or rec.get("hash") != digest or not rec.get("done"):
         return None
+    if rec.get("not_graded"):
+        return rec
     graded = course / "autograded" / student / assignment / f"{assignment}.ipynb"
     page = course / "feedback" / student / assignment / f"{assignment}.html"
     return rec if graded.is_file() and page.is_file() else None
@@ -398,6 +402,7 @@ def autograde(
             print(f"an interrupted grading run was cleaned up: {line}", file=sys.stderr)
         outcomes: dict[tuple[str, str], Outcome] = {}
         todo: list[tuple[str, str, str]] = []
+        failed: list[Outcome] = []  # newly found not gradeable
         for student, assignment in submissions(course):
             if students is not None and student not in students:
                 continue
@@ -409,13 +414,19 @@ def autograde(
                 continue
             digest = state.folder_hash(course / "submitted" / student / assignment)
             rec = None if force else _fresh(course, student, assignment, digest)
-            if rec is None:
-                todo.append((student, assignment, digest))
-            else:
+            if rec is not None:
                 o.update(rec)
+                continue
+            reason, dropped, _ = _precheck(course, student, assignment)
+            if reason:  # no grader process for it; recorded, so not looked at again
+                o.update({"hash": digest, "faults": [*dropped, reason + ": not graded, scores 0"],
+                          "not_graded": reason, "done": True})  # fmt: skip
+                failed.append(o)
+            else:
+                todo.append((student, assignment, digest))
         if todo:
             _grade_all(course, todo, jobs, env, outcomes)
-        return _finish(course, outcomes, env, changed=bool(todo))
+        return _finish(course, outcomes, env, todo, failed)
 
 
 def _grade_all(
@@ -462,23 +473,31 @@ def _grade_all(
 
 
 def _finish(
-    course: Path, outcomes: dict[tuple[str, str], Outcome], env: dict[str, str], changed: bool
+    course: Path,
+    outcomes: dict[tuple[str, str], Outcome],
+    env: dict[str, str],
+    todo: list[tuple[str, str, str]],
+    failed: list[Outcome],
 ) -> list[Outcome]:
-    """The submissions that could not be graded in the gradebook (score 0), the report,
-    and grades.csv when anything changed."""
-    for (student, assignment), o in outcomes.items():
-        if o.not_graded:
-            try:
-                _add_student(course, student)
-                o.max_score = _max_score(course, assignment)
-                o.score = 0.0
-            except Exception as exc:  # one submission never stops the run
-                o.faults.append(f"grading error: {type(exc).__name__}: {exc}")
+    """The submissions newly found not gradeable: in the gradebook (score 0), then
+    their marker; the report; grades.csv when anything changed."""
+    for o in failed + [outcomes[(s, a)] for s, a, _ in todo if outcomes[(s, a)].not_graded]:
+        try:
+            _add_student(course, o.student)
+            o.max_score = _max_score(course, o.assignment)
+            o.score = 0.0
+        except Exception as exc:  # one submission never stops the run
+            o.faults.append(f"grading error: {type(exc).__name__}: {exc}")
+            continue
+        if o in failed:
+            rec = {"hash": o.hash, "score": 0.0, "max_score": o.max_score, "faults": o.faults,
+                   "not_graded": o.not_graded, "done": True, "seconds": o.seconds}  # fmt: skip
+            state.write_marker(course, o.student, o.assignment, rec)
     ordered = [outcomes[k] for k in sorted(outcomes)]
     write_report(course / "autograde_report.csv", ordered)
     csv_path, db = course / "grades.csv", course / "gradebook.db"
     stale = not csv_path.exists() or (db.exists() and db.stat().st_mtime > csv_path.stat().st_mtime)
-    if changed or stale or any(o.not_graded for o in ordered):
+    if todo or failed or stale:
         r = nbgrader(course, "export", "--to", str(csv_path), env=env)
         if r.returncode != 0:
             print(f"export failed:\n{r.stderr[-2000:]}", file=sys.stderr)
