@@ -91,7 +91,9 @@ class RepairCells(NbGraderPreprocessor):
                 seen.add(gid)
                 meta = cell.metadata["nbgrader"]
                 changed = [
-                    k for k, v in known[gid].items() if k != "schema_version" and meta.get(k) != v
+                    k
+                    for k, v in known[gid].items()
+                    if k != "schema_version" and _same(meta.get(k)) != _same(v)
                 ]
                 if changed:
                     notes.append(f"cell {gid}: grading metadata {', '.join(changed)} put back")
@@ -129,6 +131,13 @@ class RepairCells(NbGraderPreprocessor):
                 "restored from the assignment after its place and graded"
             )
         return notes
+
+
+def _same(value):
+    """A metadata value as compared: absent is False, numbers as floats."""
+    if value is None or isinstance(value, bool):
+        return bool(value)
+    return float(value) if isinstance(value, int | float) else value
 
 
 def _canonical(gid: str, locked: bool, graded, solution: bool) -> dict:

@@ -109,7 +109,7 @@ def _scores(c: Path) -> dict[str, float]:
         return {s: float(gb.find_submission(A, s).score) for s in ("full", "wrong")}
 
 
-POINTS = ["kernel:full", "execute:full", "gradebook:full", f"write:{A}.html", "marker:full"]
+POINTS = ["execute:full", "gradebook:full", f"write:{A}.html", "marker:full", "kernel:full"]
 
 
 @pytest.mark.parametrize("point", POINTS)

@@ -466,10 +466,15 @@ def _grade_all(
                 rec = {"faults": [why], "not_graded": why, "seconds": time.perf_counter() - t0}
             outcomes[sa].update(rec)
     finally:
+        pids = list(getattr(pool, "_processes", {}) or {})
         if hung:  # do not wait for a stuck worker: end it (it is ours)
             for proc in list(getattr(pool, "_processes", {}).values()):
                 proc.kill()
         pool.shutdown(wait=not hung, cancel_futures=True)
+        prefix = _kernel_run_prefix(course)
+        for pid in pids:  # the graders' kernel socket folders: ours, and done with
+            for d in Path(tempfile.gettempdir()).glob(f"{prefix}{pid}-*"):
+                shutil.rmtree(d, ignore_errors=True)
 
 
 def _finish(
