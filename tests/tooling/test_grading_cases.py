@@ -11,8 +11,8 @@ each test reads the outcome:
   feedback folder holds anything the student did not write.
 * careless (item 5): duplicated answer and test cells, a renamed grade id, moved
   cells, metadata stripped (as some editors do), nbformat 4.0 and 4.4 without cell
-  ids, notebooks as JupyterLab 3, JupyterLab 4 and Colab save them: each at full
-  marks, with the repair in the report and the feedback. A file that is still not a
+  ids (4.4: the first two cases), notebooks as JupyterLab 3, JupyterLab 4 and Colab
+  save them: each at full marks, with the repair in the report and the feedback. A file that is still not a
   notebook makes ``make autograde`` exit non-zero and name it.
 """
 
@@ -107,7 +107,6 @@ def _careless(c: Path, full):
     out["dup_renamed_moved"] = nbformat.writes(nbformat.from_dict(_as_minor(nb, 4)))
     out["stripped"] = json.dumps(_as_minor(_strip(full), 5) | {"nbformat_minor": 4})
     out["nbformat40"] = json.dumps(_as_minor(full, 0))
-    out["nbformat44"] = json.dumps(_as_minor(full, 4))
     lab3 = json.loads(json.dumps(full))
     lab3["metadata"]["language_info"] |= {
         "codemirror_mode": {"name": "ipython", "version": 3},
@@ -163,6 +162,8 @@ class Case:
         folder = c / "submitted" / "selflink" / A
         folder.mkdir(parents=True)
         os.symlink(self.canary, folder / f"{A}.ipynb")
+        # the student's folder a link to the instructor's source folder
+        os.symlink(c / "source", c / "submitted" / "dirlink")
         # everything hostile beside a perfect notebook
         junk = submissions.submit(c, "junk", A, full).parent
         os.symlink(src, junk / "leak_source.txt")
@@ -219,6 +220,13 @@ def test_the_notebook_as_a_link_is_not_graded(case):
     assert not (case.course / "autograded" / "selflink" / A / f"{A}.ipynb").exists()
 
 
+def test_a_linked_student_folder_is_not_followed(case):
+    o = case.out["dirlink"]
+    assert o.score == 0 and "is a link" in o.not_graded, o.faults
+    assert not (case.course / "autograded" / "dirlink").exists()
+    assert not (case.course / "feedback" / "dirlink").exists()
+
+
 def test_hostile_files_are_dropped_and_the_notebook_graded(case):
     o = case.out["junk"]
     assert o.score == o.max_score > 0, o.faults
@@ -261,7 +269,6 @@ def test_links_made_at_run_time_are_not_followed(case):
         ("dup_renamed_moved", ["appears more than once", "renamed", "restored"]),
         ("stripped", ["restored"]),
         ("nbformat40", []),
-        ("nbformat44", []),
         ("jupyterlab3", []),
         ("jupyterlab4", []),
         ("colab", ["restored"]),
@@ -282,7 +289,7 @@ def test_a_submission_that_cannot_be_graded_fails_the_run(case, capsys):
     err = capsys.readouterr().err
     assert rc == 1
     assert "NOT GRADED notjson/00_fixture" in err and "not a notebook" in err
-    assert "NOT GRADED selflink/00_fixture" in err
+    assert "NOT GRADED selflink/00_fixture" in err and "NOT GRADED dirlink/00_fixture" in err
 
 
 def _results(course: Path) -> dict[str, int]:

@@ -408,6 +408,9 @@ def autograde(
                 continue
             o = outcomes[(student, assignment)] = Outcome(student, assignment)
             why = _bad_name(student) or _bad_name(assignment)
+            folder = course / "submitted" / student / assignment
+            if not why and (folder.is_symlink() or folder.parent.is_symlink()):
+                why = "the submission's folder is a link (not followed)"
             if why:
                 o.score, o.faults = 0.0, [f"{why}: not graded, scores 0"]
                 o.not_graded = why
