@@ -12,8 +12,9 @@ each test reads the outcome:
 * careless (item 5): duplicated answer and test cells, a renamed grade id, moved
   cells, metadata stripped (as some editors do), nbformat 4.0 and 4.4 without cell
   ids (4.4: the first two cases), notebooks as JupyterLab 3, JupyterLab 4 and Colab
-  save them: each at full marks, with the repair in the report and the feedback. A file that is still not a
-  notebook makes ``make autograde`` exit non-zero and name it.
+  save them: each at full marks, with the repair in the report and the feedback. A
+  file that is still not a notebook, or a student folder that is a link, makes
+  ``make autograde`` exit non-zero and name it.
 """
 
 from __future__ import annotations
