@@ -10,4 +10,16 @@ Modules
 staging
     A submission is data, never a path: :func:`staging.stage` copies only regular
     files, bounded in size and number, into a fresh folder before any grading step.
+config
+    :func:`config.configure`, all that the course folder's ``nbgrader_config.py`` calls.
+hooks
+    What ``configure`` puts into nbgrader: staging, atomic writes, pages-only feedback.
+repair
+    Careless cells (duplicated, renamed, stripped, deleted) repaired before grading.
+feedback
+    Feedback without the hidden tests, with the notes of what grading dropped.
+state
+    Notes, completion markers, temporary names and the leftovers of a killed run.
+sandbox
+    The grading kernel in bubblewrap (the kernelspec ``course-sandbox``).
 """
