@@ -100,8 +100,11 @@ def test_kelly_lqr_gain_is_the_lqg_design_with_thesis_weights() -> None:
 
 
 def test_tiny_r_and_singular_dc_gain_are_named() -> None:
-    with pytest.raises(ValueError, match=r"(?<![A-Za-z])R is too small"):
-        kelly.lqr_gain([[0.0, 1.0], [-2.0, -3.0]], _B, np.diag([1.0, 0.0]), 1e-12)
+    # R = 1e-12 is solved or refused depending on the LAPACK build (scipy 1.17 solves it
+    # here, to 5e-9 of the closed form); 1e-16 is refused everywhere it was tried.
+    for tiny in (1e-16, 1e-20):
+        with pytest.raises(ValueError, match=r"(?<![A-Za-z])R is too small"):
+            kelly.lqr_gain([[0.0, 1.0], [-2.0, -3.0]], _B, np.diag([1.0, 0.0]), tiny)
     a, b = np.diag([-1.0, -2.0]), np.array([[1.0, 0.0], [0.0, 0.0]])
     with pytest.raises(ValueError, match=r"(?<![A-Za-z])C: .*singular"):
         kelly.precompensator(a, b, np.eye(2), np.zeros((2, 2)))
