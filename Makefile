@@ -1,7 +1,11 @@
 # The workbook's commands. Everything runs in the project's own virtual
 # environment (.venv), created on first use from the pinned lock files
 # (requirements-dev.txt, which includes requirements-runtime.txt).
-PYTHON ?= python3.11
+# The interpreter of the venv: PYTHON if given, else the first of python3, python3.11,
+# python3.12, python3.13 that is a supported version (3.11 to 3.13, pyproject.toml).
+SUPPORTED := import sys; sys.exit(not (3, 11) <= sys.version_info[:2] <= (3, 13))
+PYTHON ?= $(shell for p in python3 python3.11 python3.12 python3.13; do \
+	command -v $$p >/dev/null 2>&1 && $$p -c '$(SUPPORTED)' 2>/dev/null && { echo $$p; break; }; done)
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
@@ -13,10 +17,12 @@ export OMP_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 SHELL := /bin/bash
 # Each notebook runs in its own process; two workers on a two-core machine. A cell has
-# 120 s (the slowest, 08 cell 23, takes 18-37 s): a kernel that loses a reply fails fast,
-# not in 2000 s.
-NBVAL_FLAGS := --nbval --nbval-current-env --nbval-sanitize-with tests/nbval_sanitize.cfg \
-	--nbval-cell-timeout=120 -p no:cacheprovider
+# 120 s (tools/nbtools.py; the slowest, 08 cell 23, takes 18-37 s): a kernel that loses
+# a reply fails fast, not in 2000 s.
+# Strict nbval on each notebook's one execution (tools/nbval_executed.py): the execution
+# is shared with the stored-outputs check, the handout tests and the grading tests, and
+# kept in build/executed/ while nothing it depends on changes (tools/executed.py).
+NBVAL_FLAGS := --nbval-executed --nbval-sanitize-with tests/nbval_sanitize.cfg -p no:cacheprovider
 # make test's share-out: tests grouped by file, or by their xdist_group (a grading course,
 # a pasted student edition), the longest groups first (tests/conftest.py).
 TEST_DIST := -n 2 --dist loadgroup --no-loadscope-reorder
@@ -41,7 +47,9 @@ help:
 	@echo "make lab-instructor - JupyterLab in COURSE_DIR with nbgrader's formgrader"
 
 $(STAMP): requirements-runtime.txt requirements-dev.txt pyproject.toml
-	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV) || python3 -m venv $(VENV)
+	@test -x $(BIN)/python || { test -n "$(PYTHON)" || { echo "make: no Python 3.11 to 3.13 found (python3, python3.11, python3.12, python3.13); install one or pass PYTHON=..."; exit 1; }; \
+	  echo "make: creating $(VENV) with $(PYTHON) ($$($(PYTHON) -c 'import sys; print(sys.version.split()[0])'))"; \
+	  $(PYTHON) -m venv $(VENV); }
 	$(BIN)/python -m pip install --quiet "pip==26.3"
 	$(BIN)/python -m pip install --quiet -r requirements-dev.txt
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
@@ -52,7 +60,7 @@ venv: $(STAMP)
 # Static checks and the tests both run; either failing fails the target.
 test: $(STAMP)
 	@$(BIN)/python -m tools.lint; lint=$$?; \
-	$(BIN)/python -m pytest -q $(TEST_DIST) --doctest-modules course_lib tests $(NBVAL_FLAGS) $(NOTEBOOKS); tests=$$?; \
+	$(BIN)/python -m pytest -q $(TEST_DIST) --durations=10 --doctest-modules course_lib tests $(NBVAL_FLAGS) $(NOTEBOOKS); tests=$$?; \
 	if [ $$lint -ne 0 ]; then echo "make test: static checks FAILED"; fi; \
 	exit $$(( lint || tests ))
 
@@ -60,7 +68,8 @@ unit: $(STAMP)
 	$(BIN)/python -m pytest -q tests
 
 nbval: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2 --dist loadscope $(NBVAL_FLAGS) $(NOTEBOOKS)
+	$(BIN)/python -m pytest -q -n 2 --dist loadscope $(NBVAL_FLAGS) $(NOTEBOOKS) \
+	  tests/tooling/test_stored_outputs.py
 
 lint: $(STAMP)
 	$(BIN)/python -m tools.lint

@@ -1,0 +1,176 @@
+"""Execute once, check many times: one execution of a notebook, shared by every check.
+
+Strict nbval (:mod:`tools.nbval_executed`), the stored-outputs check (``make regen``
+leaves no diff), the handout build and the grading tests all look at the same
+execution of a notebook: :func:`executed` runs it once in a fresh kernel (with its
+slider frames rendered at the end, in the same kernel, for the handouts) and keeps the
+result in ``build/executed/`` under a key made of everything the execution depends on:
+
+* the notebook's program: the source and tags of its code cells (not its outputs, so
+  ``make regen`` does not change the key, and not its markdown);
+* ``course_lib``'s sources, the data (``data/``), the locks (``requirements-*.txt``),
+  the tools that execute (this module and :mod:`tools.nbtools`) and the interpreter's
+  version; ``COURSE_LIB_KEY``'s file when it is set.
+
+A second request with the same key, in the same test run or a later one, reads the file;
+``NOTEBOOK_CACHE=0`` turns the reuse off (every request executes again), and a notebook
+outside the repository (a test's temporary folder) is always executed afresh. Test workers
+share the folder: a file lock per notebook makes the second worker wait for the first
+one's execution rather than run its own.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import nbformat
+
+from .nbtools import BUILD, ROOT, execute, normalise, read
+
+CACHE = BUILD / "executed"
+FRAMES_MIME = "application/x-handout-slider-frames+json"
+FRAMES_CELL = f"""\
+import json as _json, time as _time
+from IPython.display import display as _display
+from course_lib.notebook import slider_frames as _slider_frames
+_t0 = _time.perf_counter()
+_frames = _slider_frames()
+_frames = {{"sliders": _frames, "seconds": _time.perf_counter() - _t0}}
+_display({{"{FRAMES_MIME}": _json.dumps(_frames)}}, raw=True)
+"""
+# What an execution depends on besides the notebook (relative to the repository).
+DEPENDENCIES = ("course_lib", "data", "requirements-runtime.txt", "requirements-dev.txt")
+TOOLS = ("tools/executed.py", "tools/nbtools.py")
+
+
+@dataclass
+class Execution:
+    """One execution: the normalised notebook (what ``make regen`` stores), the frames of
+    its ``handout_slider`` calls (in call order), its wall time in seconds (of the run
+    that made it) and whether this request read it from ``build/executed/``."""
+
+    notebook: nbformat.NotebookNode
+    frames: list[dict]
+    seconds: float
+    cached: bool = False
+
+    def errors(self) -> list[str]:
+        """``"cell N: Name: message"`` for every error output of a cell not tagged
+        ``raises-exception``."""
+        out = []
+        for i, cell in enumerate(self.notebook.cells):
+            if "raises-exception" in cell.get("metadata", {}).get("tags", []):
+                continue
+            for o in cell.get("outputs", []):
+                if o.get("output_type") == "error":
+                    out.append(f"cell {i}: {o['ename']}: {o['evalue']}")
+        return out
+
+
+def _files(paths: tuple[str, ...]) -> list[Path]:
+    found = []
+    for p in paths:
+        path = ROOT / p
+        if path.is_dir():
+            found += [f for f in path.rglob("*") if f.is_file() and "__pycache__" not in f.parts]
+        elif path.exists():
+            found.append(path)
+    return sorted(found)
+
+
+def environment_digest() -> str:
+    """The hash of everything an execution depends on besides the notebook itself."""
+    h = hashlib.sha256(sys.version.encode())
+    for f in _files(DEPENDENCIES + TOOLS):
+        h.update(str(f.relative_to(ROOT)).encode() + b"\0" + f.read_bytes() + b"\0")
+    key = os.environ.get("COURSE_LIB_KEY")
+    if key:
+        h.update(b"COURSE_LIB_KEY\0" + (Path(key).read_bytes() if Path(key).exists() else b""))
+    return h.hexdigest()
+
+
+def program_digest(nb: nbformat.NotebookNode) -> str:
+    """The hash of what a kernel runs: each code cell's source and tags, in order."""
+    cells = [
+        [c.source, sorted(c.get("metadata", {}).get("tags", []))]
+        for c in nb.cells
+        if c.cell_type == "code"
+    ]
+    return hashlib.sha256(json.dumps(cells).encode()).hexdigest()
+
+
+def key(nb: nbformat.NotebookNode, variant: str, frames: bool) -> str:
+    parts = [program_digest(nb), environment_digest(), variant, str(frames)]
+    return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:20]
+
+
+def reuse() -> bool:
+    return os.environ.get("NOTEBOOK_CACHE", "1") not in ("0", "off", "no")
+
+
+def run(
+    source: nbformat.NotebookNode,
+    cwd: Path,
+    *,
+    name: str,
+    frames: bool = True,
+    timeout: int | None = None,
+) -> Execution:
+    """Execute ``source`` in a fresh kernel in ``cwd`` (no cache): every cell, errors kept
+    as outputs (as nbval does, each cell reports its own), then, with ``frames``, the
+    slider frames in the same kernel. A stalled cell or a dead kernel runs the notebook
+    once more (:func:`tools.nbtools.execute`)."""
+    t0 = time.perf_counter()
+    nb = nbformat.from_dict(json.loads(json.dumps(source)))
+    if frames:
+        nb.cells.append(nbformat.v4.new_code_cell(FRAMES_CELL))
+    done = execute(nb, cwd, name=name, timeout=timeout, allow_errors=True)
+    sliders: list[dict] = []
+    if frames:
+        last = done.cells.pop()
+        for out in last.outputs:
+            if FRAMES_MIME in out.get("data", {}):
+                sliders = json.loads(out["data"][FRAMES_MIME])["sliders"]
+    return Execution(normalise(done), sliders, time.perf_counter() - t0)
+
+
+def executed(
+    path: Path,
+    source: nbformat.NotebookNode | None = None,
+    *,
+    variant: str = "instructor",
+    frames: bool = True,
+    timeout: int | None = None,
+) -> Execution:
+    """The execution of notebook ``path`` (or of ``source``, a variant of it such as the
+    student edition with the solutions pasted back, run in ``path``'s folder), from
+    ``build/executed/`` when its key matches, else run now and stored there."""
+    path = Path(path).resolve()
+    source = read(path) if source is None else source
+    name = path.name if variant == "instructor" else f"{path.stem} ({variant})"
+    if not reuse() or not path.is_relative_to(ROOT):
+        return run(source, path.parent, name=name, frames=frames, timeout=timeout)
+    CACHE.mkdir(parents=True, exist_ok=True)
+    stem = f"{path.parent.name}-{path.stem}-{variant}"
+    target = CACHE / f"{stem}-{key(source, variant, frames)}.json"
+    with open(CACHE / f"{stem}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # another worker may be running this notebook
+        if target.exists():
+            got = json.loads(target.read_text(encoding="utf-8"))
+            nb = nbformat.from_dict(got["notebook"])
+            return Execution(nb, got["frames"], got["seconds"], cached=True)
+        result = run(source, path.parent, name=name, frames=frames, timeout=timeout)
+        for old in CACHE.glob(f"{stem}-*.json"):
+            old.unlink()
+        blob = {"notebook": result.notebook, "frames": result.frames, "seconds": result.seconds}
+        partial = target.with_suffix(".part")
+        partial.write_text(json.dumps(blob), encoding="utf-8")
+        partial.replace(target)
+        return result

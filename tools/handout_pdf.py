@@ -1,0 +1,141 @@
+"""The handouts' PDFs and screenshots (:mod:`tools.handouts`, step 3): Debian's chromium
+driven by Playwright (no browser download), offline."""
+
+from __future__ import annotations
+
+import html
+import queue
+import shutil
+import subprocess
+import threading
+from pathlib import Path
+
+CHROMIUM = "/usr/bin/chromium"
+# The printed page: the intersection of A4 (210 x 297 mm) and Letter (215.9 x 279.4 mm),
+# less a hair for chromium's rounding to whole CSS pixels, so a PDF prints at 100 % on
+# either paper with nothing cut off.
+PAPER = {"width": "209.5mm", "height": "279mm"}
+PDF_MARGIN = {"top": "14mm", "bottom": "16mm", "left": "14mm", "right": "14mm"}
+CHROMIUM_FLAGS = [
+    "--no-sandbox",
+    "--headless=new",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+
+
+def footer_template(title: str, edition: str) -> str:
+    t = html.escape(f"{title} — {edition} edition")
+    return (
+        '<div style="font: 8px sans-serif; color: #555; width: 100%; padding: 0 14mm; '
+        'display: flex; justify-content: space-between;">'
+        f'<span>{t}</span><span>page <span class="pageNumber"></span> of '
+        '<span class="totalPages"></span></span></div>'
+    )
+
+
+class PdfPrinter:
+    """Prints pages to PDF in its own thread: one chromium (Playwright's sync API, which
+    refuses to start inside a running asyncio loop, has none there) for the whole build."""
+
+    def __init__(self) -> None:
+        self.jobs: queue.Queue = queue.Queue()
+        self.written: list[Path] = []
+        self.error: BaseException | None = None
+        self.thread = threading.Thread(target=self._run, name="pdf-printer", daemon=True)
+        self.thread.start()
+
+    def submit(self, src: Path, title: str, edition: str) -> None:
+        self.jobs.put((src, title, edition))
+
+    def close(self) -> list[Path]:
+        self.jobs.put(None)
+        self.thread.join()
+        if self.error is not None:
+            raise RuntimeError(f"printing the PDFs failed: {self.error}") from self.error
+        return self.written
+
+    def _run(self) -> None:
+        try:
+            from playwright.sync_api import sync_playwright
+
+            with sync_playwright() as p:
+                browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_FLAGS)
+                try:
+                    ctx = browser.new_context()
+                    ctx.route("**/*", _offline_route)
+                    page = ctx.new_page()
+                    while (job := self.jobs.get()) is not None:
+                        self.written.append(print_pdf(page, *job))
+                finally:
+                    browser.close()
+        except BaseException as exc:  # reported by close()
+            self.error = exc
+            while self.jobs.get() is not None:  # let close() finish
+                pass
+
+
+def _offline_route(route) -> None:
+    if route.request.url.startswith(("file:", "data:", "blob:")):
+        route.continue_()
+    else:
+        route.abort()
+
+
+def print_pdf(page, src: Path, title: str, edition: str) -> Path:
+    """Print one HTML page to the PDF beside it."""
+    page.goto(src.as_uri(), wait_until="load")
+    pdf = src.with_suffix(".pdf")
+    page.pdf(
+        path=str(pdf),
+        **PAPER,
+        margin=PDF_MARGIN,
+        print_background=True,
+        display_header_footer=True,
+        header_template="<span></span>",
+        footer_template=footer_template(title, edition),
+    )
+    return pdf
+
+
+def screenshots(site: Path, shots: Path) -> list[Path]:
+    """PNGs of every page of ``site``: the top of each HTML page, the whole page, and every
+    PDF page (pdftoppm), for a person to look at."""
+    shots.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    htmls = sorted(site.glob("*.html"))
+    if Path(CHROMIUM).exists():
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            written += pool.submit(_html_shots, htmls, shots).result()
+    pdftoppm = shutil.which("pdftoppm")
+    for pdf in sorted(site.glob("*.pdf")) if pdftoppm else []:
+        (shots / "pdf").mkdir(exist_ok=True)
+        prefix = shots / "pdf" / pdf.stem
+        subprocess.run([pdftoppm, "-r", "45", "-png", str(pdf), str(prefix)], check=True)
+        written += sorted((shots / "pdf").glob(f"{pdf.stem}-*.png"))
+    return written
+
+
+def _html_shots(htmls: list[Path], shots: Path) -> list[Path]:
+    from playwright.sync_api import sync_playwright
+
+    written = []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_FLAGS)
+        try:
+            page = browser.new_page(viewport={"width": 1100, "height": 900})
+            for src in htmls:
+                page.goto(src.as_uri(), wait_until="load")
+                top, full = shots / f"{src.stem}.png", shots / f"{src.stem}.full.png"
+                page.screenshot(path=str(top))
+                page.screenshot(path=str(full), full_page=True)
+                written += [top, full]
+        finally:
+            browser.close()
+    return written

@@ -1,0 +1,275 @@
+"""The handout pages (:mod:`tools.handouts`, step 2): markdown and LaTeX outputs to HTML
+with MathJax slots, problem anchors and the offline slider players; MathJax 3 under node
+(``tools/mathjax``) typesets the slots to SVG."""
+
+from __future__ import annotations
+
+import html
+import json
+import re
+import shutil
+import subprocess
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import nbformat
+from jinja2 import pass_context
+from nbconvert import HTMLExporter
+from nbconvert.filters.markdown_mistune import IPythonRenderer, MarkdownWithMath
+
+from .nbtools import ROOT
+
+TEMPLATES = ROOT / "tools" / "templates"
+MATHJAX = ROOT / "tools" / "mathjax"
+FA_LINK = re.compile(r"<link[^>]+font-awesome[^>]*>", re.I)
+PROBLEM = re.compile(r"\bP(\d+)(?:\.(\d+))?\b")
+SLIDER_META = "handout_slider"
+SLOT = re.compile(r'<mjx-slot data-i="(\d+)"></mjx-slot>')
+
+
+# --- 2. math: MathJax under node -------------------------------------------------------
+class MathJaxMissing(RuntimeError):
+    pass
+
+
+def ensure_mathjax() -> Path:
+    """The MathJax install of ``tools/mathjax`` (``npm ci`` from the lock file if needed,
+    the same stamp as the Makefile's; a file lock keeps parallel test workers apart)."""
+    import fcntl
+
+    if shutil.which("node") is None:
+        raise MathJaxMissing(
+            "node not found: the handouts typeset their math with MathJax under node "
+            "(install Debian's nodejs and npm)"
+        )
+    stamp = MATHJAX / "node_modules" / ".installed"
+    sources = [MATHJAX / "package.json", MATHJAX / "package-lock.json"]
+
+    def fresh() -> bool:
+        return stamp.exists() and all(stamp.stat().st_mtime >= s.stat().st_mtime for s in sources)
+
+    if not fresh():
+        with open(MATHJAX / ".npm-ci.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if not fresh():
+                npm = shutil.which("npm")
+                if npm is None:
+                    raise MathJaxMissing("npm not found: cannot install MathJax (tools/mathjax)")
+                cmd = [npm, "ci", "--no-audit", "--no-fund", "--loglevel=error"]
+                subprocess.run(cmd, cwd=MATHJAX, check=True)
+                stamp.touch()
+    return MATHJAX / "tex2svg.js"
+
+
+def typeset(pages: list[list[tuple[str, bool]]]) -> dict:
+    """TeX to SVG for every page at once: ``{"css", "pages": [{"math", "defs", "errors"}]}``."""
+    script = ensure_mathjax()
+    request = json.dumps({"pages": [[[t, bool(d)] for t, d in p] for p in pages]})
+    r = subprocess.run(
+        ["node", str(script)],
+        input=request,
+        capture_output=True,
+        text=True,
+        encoding="utf-8",
+        check=False,
+    )
+    if r.returncode != 0:
+        raise RuntimeError(f"MathJax (tools/mathjax/tex2svg.js) failed:\n{r.stderr}")
+    return json.loads(r.stdout)
+
+
+# --- 2. rendering ------------------------------------------------------------------------
+@dataclass
+class PageState:
+    """What one page's markdown rendering collects: math, sections and problem anchors."""
+
+    math: list[tuple[str, bool, str]] = field(default_factory=list)  # (tex, display, where)
+    headings: list[tuple[int, str, str]] = field(default_factory=list)  # (level, id, html)
+    anchored: set[str] = field(default_factory=set)
+    ids: set[str] = field(default_factory=set)
+
+    def slot(self, tex: str, display: bool, where: str = "markdown") -> str:
+        self.math.append((tex.strip(), display, where))
+        return f'<mjx-slot data-i="{len(self.math) - 1}"></mjx-slot>'
+
+    def unique_id(self, base: str) -> str:
+        base = base or "section"
+        new, n = base, 1
+        while new in self.ids:
+            n += 1
+            new = f"{base}-{n}"
+        self.ids.add(new)
+        return new
+
+    def problem_anchors(self, text: str) -> str:
+        """Empty anchors for the problems that ``text`` names first on this page."""
+        out = []
+        for m in PROBLEM.finditer(text):
+            pid = f"P{m.group(1)}"
+            if pid not in self.anchored:
+                self.anchored.add(pid)
+                self.ids.add(pid)
+                out.append(f'<a class="problem-anchor" id="{pid}"></a>')
+        return "".join(out)
+
+
+def plain_text(fragment: str) -> str:
+    return html.unescape(re.sub(r"<[^>]+>", "", fragment)).strip()
+
+
+def slug(text: str) -> str:
+    text = re.sub(r"[^\w\s.\-]", "", plain_text(text)).strip()
+    return re.sub(r"\s+", "-", text)[:80]
+
+
+class HandoutRenderer(IPythonRenderer):
+    """nbconvert's markdown renderer with math to MathJax slots, ids and problem anchors."""
+
+    def __init__(self, state: PageState, **kw):
+        super().__init__(**kw)
+        self.state = state
+
+    def block_math(self, body: str) -> str:
+        return self.state.slot(body, True)
+
+    def inline_math(self, body: str) -> str:
+        return self.state.slot(body, False)
+
+    def latex_environment(self, name: str, body: str) -> str:
+        return self.state.slot(f"\\begin{{{name}}}{body}\\end{{{name}}}", True)
+
+    def heading(self, text: str, level: int, **attrs) -> str:
+        hid = self.state.unique_id(slug(SLOT.sub("", text)))
+        self.state.headings.append((level, hid, text))
+        anchors = self.state.problem_anchors(plain_text(SLOT.sub("", text)))
+        link = f'<a class="anchor-link" href="#{hid}">¶</a>'
+        return f'<h{level} id="{hid}">{anchors}{text}{link}</h{level}>\n'
+
+    def strong(self, text: str) -> str:
+        label = plain_text(text)
+        m = re.fullmatch(r"P\d+(?:\.\d+)*[.:]?", label)
+        if not m:
+            return super().strong(text)
+        lid = label.rstrip(".:")
+        anchors = self.state.problem_anchors(lid)
+        attr = f' id="{lid}"' if lid not in self.state.ids else ""
+        self.state.ids.add(lid)
+        return f"{anchors}<strong{attr}>{text}</strong>"
+
+
+class HandoutExporter(HTMLExporter):
+    """One page: the markdown of every cell goes through :class:`HandoutRenderer`."""
+
+    def __init__(self, state: PageState, **kw):
+        super().__init__(**kw)
+        self.state = state
+
+    @pass_context
+    def markdown2html(self, context, source):  # type: ignore[override]
+        cell = context.get("cell", {})
+        renderer = HandoutRenderer(
+            self.state,
+            escape=False,
+            attachments=cell.get("attachments", {}),
+            embed_images=True,
+            anchor_link_text=self.anchor_link_text,
+            exclude_anchor_links=self.exclude_anchor_links,
+        )
+        return MarkdownWithMath(renderer=renderer).render(source)
+
+
+def latex_outputs(nb: nbformat.NotebookNode, state: PageState) -> None:
+    """Rich LaTeX outputs (sympy) get a typeset text/html twin; CDN links are dropped."""
+    for cell in nb.cells:
+        for out in cell.get("outputs", []):
+            data = out.get("data", {})
+            if "text/latex" in data and "text/html" not in data:
+                tex = data["text/latex"].strip()
+                m = re.fullmatch(r"\$\$?(.*?)\$?\$", tex, flags=re.S)
+                slot = state.slot(m.group(1) if m else tex, True, "output")
+                data["text/html"] = f'<div class="latex-output">{slot}</div>'
+            if "text/html" in data:
+                data["text/html"] = FA_LINK.sub("", data["text/html"])
+
+
+def value_label(v: float) -> str:
+    return f"{v:.4g}"
+
+
+def player_html(slider: dict, index: int) -> str:
+    """The offline player: a range input over the precomputed frames and a value label."""
+    values = slider["values"]
+    start = min(range(len(values)), key=lambda i: abs(values[i] - slider["value"]))
+    data = {"labels": [value_label(v) for v in values], "frames": slider["frames"]}
+    name = html.escape(slider["label"])
+    blob = json.dumps(data).replace("</", "<\\/")
+    return (
+        f'<div class="handout-player" id="slider-{index + 1}" data-name="{name}">'
+        f'<div class="handout-player-controls"><label>{name} '
+        f'<input type="range" min="0" max="{len(values) - 1}" step="1" value="{start}" '
+        f'aria-label="{name}"></label> = <output>{value_label(values[start])}</output>'
+        f'<span class="handout-player-note">{len(values)} precomputed positions, '
+        f"{value_label(values[0])} to {value_label(values[-1])}</span></div>"
+        f'<img alt="{name} = {value_label(values[start])}" '
+        f'src="data:image/png;base64,{slider["frames"][start]}">'
+        f'<script type="application/json" class="handout-frames">{blob}</script></div>'
+    )
+
+
+def add_players(nb: nbformat.NotebookNode, sliders: list[dict]) -> int:
+    """After each ``handout_slider`` figure that the edition keeps, put its player."""
+    added = 0
+    for cell in nb.cells:
+        if cell.cell_type != "code":
+            continue
+        new = []
+        for out in cell.get("outputs", []):
+            new.append(out)
+            tag = out.get("metadata", {}).get(SLIDER_META)
+            if tag is None or "image/png" not in out.get("data", {}):
+                continue
+            i = tag.get("index")
+            if not isinstance(i, int) or not 0 <= i < len(sliders):
+                raise ValueError(f"handout_slider output names slider {i!r}: no such frames")
+            if sliders[i]["name"] != tag.get("name"):
+                raise ValueError(f"slider {i} is {sliders[i]['name']!r}, the figure says {tag}")
+            new.append(
+                nbformat.v4.new_output(
+                    "display_data", data={"text/html": player_html(sliders[i], i)}
+                )
+            )
+            added += 1
+        cell.outputs = new
+    return added
+
+
+@dataclass
+class Page:
+    stem: str
+    edition: str
+    title: str
+    html: str
+    state: PageState
+    players: int
+
+    @property
+    def name(self) -> str:
+        return f"{self.stem}.{self.edition}.html"
+
+
+def render(nb: nbformat.NotebookNode, stem: str, edition: str, sliders: list[dict]) -> Page:
+    """One edition of one notebook as HTML with its math still in slots."""
+    nb = nbformat.from_dict(json.loads(json.dumps(nb)))
+    nb.metadata.pop("widgets", None)
+    state = PageState()
+    latex_outputs(nb, state)
+    players = add_players(nb, sliders)
+    from .handout_nav import lead_of
+
+    title = lead_of(nb, stem)["title"]
+    ex = HandoutExporter(state, template_name="offline", extra_template_basedirs=[str(TEMPLATES)])
+    ex.embed_images = True
+    body, _ = ex.from_notebook_node(
+        nb, resources={"edition": edition.capitalize(), "metadata": {"name": title}}
+    )
+    return Page(stem, edition, title, body, state, players)
