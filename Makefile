@@ -28,7 +28,7 @@ NBVAL_FLAGS := --nbval-executed --nbval-sanitize-with tests/nbval_sanitize.cfg -
 TEST_DIST := -n 2 --dist loadgroup --no-loadscope-reorder
 
 .PHONY: help venv test unit nbval lint handouts handouts-screenshots student lab regen bench metrics \
-	browser lock clean key release autograde lab-instructor hub hub-stop hub-test
+	browser lock lock-check clean key release autograde lab-instructor hub hub-stop hub-test
 
 help:
 	@echo "make handouts  - build the handouts (instructor + student, HTML + PDF) into build/handouts/"
@@ -107,19 +107,31 @@ browser: $(STAMP)
 	$(BIN)/python -m pytest -q tests/browser
 
 # Two pinned locks: runtime (students: Binder, a JupyterHub image) and dev (tests, lint,
-# handouts, grading), resolved from requirements-runtime.in and requirements-dev.in.
+# handouts, grading), resolved from requirements-runtime.in and requirements-dev.in with
+# $(PYTHON); a pin that must differ on another supported Python takes a marker (a line
+# `pkg==V; python_full_version < "X"` in a .in file, tools/lockcheck.py), and lock-check
+# proves that every pin has a wheel for 3.11, 3.12 and 3.13.
 LOCK_VENV := /tmp/course-lock-venv
 lock:
 	rm -rf $(LOCK_VENV) && $(PYTHON) -m venv $(LOCK_VENV)
 	$(LOCK_VENV)/bin/pip install --quiet -r requirements-runtime.in
-	(echo "# Pinned lock of the student/runtime environment (Python 3.11): what Binder and a"; \
-	 echo "# JupyterHub image install; no test, lint or grading tools. Regenerate: make lock"; \
-	 $(LOCK_VENV)/bin/pip freeze --all | grep -v -E "^(pip|setuptools|wheel)==") > requirements-runtime.txt
+	$(LOCK_VENV)/bin/pip freeze --all | grep -v -E "^(pip|setuptools|wheel)==" > $(LOCK_VENV)/runtime.txt
+	(echo "# Pinned lock of the student/runtime environment (Python 3.11 to 3.13): what Binder"; \
+	 echo "# and a JupyterHub image install; no test, lint or grading tools. Regenerate: make lock"; \
+	 cat $(LOCK_VENV)/runtime.txt) > requirements-runtime.txt
+	$(LOCK_VENV)/bin/python -m tools.lockcheck markers requirements-runtime.txt requirements-runtime.in
 	$(LOCK_VENV)/bin/pip install --quiet -r requirements-dev.in && $(LOCK_VENV)/bin/pip install --quiet -U setuptools wheel
-	(echo "# Pinned lock of the development and instructor environment (Python 3.11): the"; \
-	 echo "# runtime lock plus tests, lint, handouts and grading (nbgrader). Regenerate: make lock"; \
+	(echo "# Pinned lock of the development and instructor environment (Python 3.11 to 3.13):"; \
+	 echo "# the runtime lock plus tests, lint, handouts and grading (nbgrader). Regenerate: make lock"; \
 	 echo "-r requirements-runtime.txt"; \
-	 $(LOCK_VENV)/bin/pip freeze --all | grep -v "^pip==" | grep -v -i -x -F -f <(sed 1,2d requirements-runtime.txt)) > requirements-dev.txt
+	 $(LOCK_VENV)/bin/pip freeze --all | grep -v "^pip==" | grep -v -i -x -F -f $(LOCK_VENV)/runtime.txt) > requirements-dev.txt
+	$(LOCK_VENV)/bin/python -m tools.lockcheck markers requirements-dev.txt requirements-dev.in
+	$(MAKE) lock-check
+
+# Every pin of both locks has a wheel for Python 3.11, 3.12 and 3.13 (pip's dry run for each
+# version; nothing installed): tools/lockcheck.py.
+lock-check:
+	$(or $(wildcard $(BIN)/python),$(PYTHON)) -m tools.lockcheck
 
 # The class's JupyterHub on this machine (tools/hub.py; state in build/hub/).
 hub: $(STAMP)

@@ -32,9 +32,12 @@ from pathlib import Path
 
 import nbformat
 
-from .nbtools import BUILD, ROOT, execute, normalise, read
+from .nbtools import BUILD, ROOT, cell_timeout, execute, normalise, read
 
-CACHE = BUILD / "executed"
+CACHE = BUILD / "executed"  # NOTEBOOK_CACHE_DIR overrides it (the benchmark's fresh runs)
+# The frames cell renders every slider position at once (05: 8 s idle, over 120 s on the
+# loaded machine): it has this many times the limit of a notebook cell.
+FRAMES_TIMEOUT_FACTOR = 5
 FRAMES_MIME = "application/x-handout-slider-frames+json"
 FRAMES_CELL = f"""\
 import json as _json, time as _time
@@ -131,7 +134,12 @@ def run(
     nb = nbformat.from_dict(json.loads(json.dumps(source)))
     if frames:
         nb.cells.append(nbformat.v4.new_code_cell(FRAMES_CELL))
-    done = execute(nb, cwd, name=name, timeout=timeout, allow_errors=True)
+    limit = cell_timeout() if timeout is None else timeout
+
+    def per_cell(cell) -> int:
+        return limit * FRAMES_TIMEOUT_FACTOR if cell.source == FRAMES_CELL else limit
+
+    done = execute(nb, cwd, name=name, timeout=limit, allow_errors=True, timeout_func=per_cell)
     sliders: list[dict] = []
     if frames:
         last = done.cells.pop()
@@ -157,17 +165,18 @@ def executed(
     name = path.name if variant == "instructor" else f"{path.stem} ({variant})"
     if not reuse() or not path.is_relative_to(ROOT):
         return run(source, path.parent, name=name, frames=frames, timeout=timeout)
-    CACHE.mkdir(parents=True, exist_ok=True)
+    cache = Path(os.environ.get("NOTEBOOK_CACHE_DIR", CACHE))
+    cache.mkdir(parents=True, exist_ok=True)
     stem = f"{path.parent.name}-{path.stem}-{variant}"
-    target = CACHE / f"{stem}-{key(source, variant, frames)}.json"
-    with open(CACHE / f"{stem}.lock", "w") as lock:
+    target = cache / f"{stem}-{key(source, variant, frames)}.json"
+    with open(cache / f"{stem}.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # another worker may be running this notebook
         if target.exists():
             got = json.loads(target.read_text(encoding="utf-8"))
             nb = nbformat.from_dict(got["notebook"])
             return Execution(nb, got["frames"], got["seconds"], cached=True)
         result = run(source, path.parent, name=name, frames=frames, timeout=timeout)
-        for old in CACHE.glob(f"{stem}-*.json"):
+        for old in cache.glob(f"{stem}-*.json"):
             old.unlink()
         blob = {"notebook": result.notebook, "frames": result.frames, "seconds": result.seconds}
         partial = target.with_suffix(".part")

@@ -118,6 +118,10 @@ def normalise(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:
     return nb
 
 
+def text(nb: nbformat.NotebookNode) -> str:
+    """The file text of ``nb`` as the tools write it (``make regen``, the editions)."""
+    return json.dumps(nb, indent=1, ensure_ascii=False, sort_keys=True) + "\n"
+
+
 def write(nb: nbformat.NotebookNode, path: Path) -> None:
-    text = json.dumps(nb, indent=1, ensure_ascii=False, sort_keys=True) + "\n"
-    path.write_text(text, encoding="utf-8")
+    path.write_text(text(nb), encoding="utf-8")

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from tools import student
-from tools.nbtools import execute, notebooks
+from tools.executed import executed
+from tools.nbtools import notebooks
 
 ROOT = Path(__file__).resolve().parents[2]
 NOTEBOOKS = notebooks()
@@ -197,8 +198,12 @@ def pasted(nb, name: str):
 
 @pytest.mark.parametrize("path", [_param(p, PASTED_FAILS_TODAY, "pasted") for p in ALL])
 def test_student_edition_with_the_solutions_pasted_back_runs(path, monkeypatch):
-    """Costs one run of each notebook (about as long as its nbval run); a kernel that
-    stalls is caught by the cell limit and the notebook runs once more (nbtools.execute)."""
+    """A kernel of its own, not the shared execution of the instructor notebook: the program
+    differs (no solution-tagged cells, no hidden tests, ``check`` against the hashed
+    student key instead of ``verify``), and that difference is what is tested. It costs one
+    run of each notebook, kept in build/executed/ (tools.executed, variant "pasted") while
+    the notebook, course_lib, the data and the locks stay the same; a kernel that stalls is
+    caught by the cell limit and the notebook runs once more (nbtools.execute)."""
     if path == FIXTURE_NB:
         from tools.course import key
 
@@ -207,7 +212,7 @@ def test_student_edition_with_the_solutions_pasted_back_runs(path, monkeypatch):
         target.write_text(key.render(fx, [path]))
         monkeypatch.setenv("COURSE_LIB_KEY", str(target))
     source = pasted(nbformat.read(path, as_version=4), path.name)
-    nb = execute(source, path.parent, name=f"{path.stem} (pasted)", allow_errors=True)
+    nb = executed(path, source, variant="pasted", frames=False).notebook
     errors, not_yet = [], []
     for i, cell in enumerate(nb.cells):
         for out in cell.get("outputs", []):
