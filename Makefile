@@ -28,7 +28,7 @@ NBVAL_FLAGS := --nbval-executed --nbval-sanitize-with tests/nbval_sanitize.cfg -
 TEST_DIST := -n 2 --dist loadgroup --no-loadscope-reorder
 
 .PHONY: help venv test unit nbval lint handouts handouts-screenshots student lab regen bench metrics \
-	browser lock lock-check clean key release autograde lab-instructor hub hub-stop hub-test
+	browser lock lock-check unit-pythons clean key release autograde lab-instructor hub hub-stop hub-test
 
 help:
 	@echo "make handouts  - build the handouts (instructor + student, HTML + PDF) into build/handouts/"
@@ -66,6 +66,20 @@ test: $(STAMP)
 
 unit: $(STAMP)
 	$(BIN)/python -m pytest -q tests
+
+# The unit tests and course_lib's doctests on each other supported Python this machine has
+# (python3.12, python3.13; skipped with a message when missing), each in a venv of its own
+# (build/venv-3.X) from the same dev lock. CI runs it after make test.
+OTHER_PYTHONS := python3.12 python3.13
+unit-pythons:
+	@for p in $(OTHER_PYTHONS); do \
+	  if ! command -v $$p >/dev/null 2>&1; then echo "make unit-pythons: $$p not found, skipped"; continue; fi; \
+	  v=build/venv-$${p#python}; echo "make unit-pythons: $$p ($$($$p -c 'import sys; print(sys.version.split()[0])')) in $$v"; \
+	  { test -x $$v/bin/python || $$p -m venv $$v; } && \
+	  $$v/bin/python -m pip install --quiet -r requirements-dev.txt && \
+	  $$v/bin/python -m pip install --quiet --no-deps --no-build-isolation -e . && \
+	  $$v/bin/python -m pytest -q -n 2 -p no:cacheprovider --doctest-modules course_lib tests/unit || exit 1; \
+	done
 
 nbval: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 --dist loadscope $(NBVAL_FLAGS) $(NOTEBOOKS) \

@@ -1,0 +1,87 @@
+"""``make test`` against ``make regen`` on a fresh clone (issue 28): wall and CPU seconds.
+
+``python -m benchmarks tests`` clones the repository's HEAD into a temporary folder (no
+``build/``, so no execution is reused), runs ``make regen`` there, reports what it
+changed (``git diff --stat``: empty when the stored outputs are what the tools make),
+then runs ``make test`` there, and prints both commands' wall and CPU time (user +
+system of every process they started) and the ratio, the target being
+``make test`` <= 4 x ``make regen`` and 5 minutes idle. CPU time is the figure a
+loaded machine blurs least. The clone uses this checkout's venv (and its MathJax
+install); nothing in this checkout is changed. The figures go to
+``build/bench/tests.json`` too. This runs the whole test suite: minutes of CPU.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+RATIO_TARGET = 4.0
+IDLE_TARGET = 300.0  # s, make test on an idle two-core machine
+
+
+def timed(cmd: list[str], cwd: Path) -> dict:
+    """Run ``cmd``; its exit code, wall seconds and CPU seconds (itself and every
+    descendant it waited for)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    rc = subprocess.run(cmd, cwd=cwd, check=False).returncode
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"cmd": " ".join(cmd), "rc": rc, "wall_s": round(wall, 1), "cpu_s": round(cpu, 1)}
+
+
+def fresh_clone(tmp: Path) -> Path:
+    clone = tmp / "clone"
+    subprocess.run(["git", "clone", "-q", "--local", str(ROOT), str(clone)], check=True)
+    modules = ROOT / "tools" / "mathjax" / "node_modules"
+    if modules.exists():
+        (clone / "tools" / "mathjax" / "node_modules").symlink_to(modules)
+    return clone
+
+
+def main(argv: list[str] | None = None) -> None:
+    venv_bin = ROOT / ".venv" / "bin"
+    make = ["make", "--no-print-directory", "STAMP=", f"BIN={venv_bin}"]
+    with tempfile.TemporaryDirectory(prefix="bench-tests-") as tmp:
+        clone = fresh_clone(Path(tmp))
+        print(f"fresh clone of HEAD in {clone}", flush=True)
+        regen = timed([*make, "regen"], clone)
+        diff = subprocess.run(
+            ["git", "diff", "--stat"], cwd=clone, capture_output=True, text=True, check=False
+        ).stdout.strip()
+        print(f"make regen: {regen}; git diff after it: {diff or 'empty'}", flush=True)
+        test = timed([*make, "test"], clone)
+    ratio_wall = test["wall_s"] / regen["wall_s"]
+    ratio_cpu = test["cpu_s"] / regen["cpu_s"] if regen["cpu_s"] else float("nan")
+    result = {
+        "when": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
+        "load_average_1min": os.getloadavg()[0],
+        "cpus": os.cpu_count(),
+        "python": sys.version.split()[0],
+        "regen": regen,
+        "regen_diff": diff,
+        "test": test,
+        "ratio_wall": round(ratio_wall, 2),
+        "ratio_cpu": round(ratio_cpu, 2),
+    }
+    out = ROOT / "build" / "bench" / "tests.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=1) + "\n")
+    print(json.dumps(result, indent=1))
+    verdict = "met" if ratio_cpu <= RATIO_TARGET else "NOT MET"
+    print(f"make test / make regen: {ratio_cpu:.2f} x in CPU, {ratio_wall:.2f} x in wall time "
+          f"(target <= {RATIO_TARGET:g} x: {verdict}); make test took {test['wall_s']:.0f} s "
+          f"wall and {test['cpu_s']:.0f} s CPU (idle target {IDLE_TARGET:g} s wall)")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
