@@ -2,4 +2,4 @@
 notebook's one shared execution and gives every test the ``executed_notebook`` fixture
 (tools/nbval_executed.py), whatever paths pytest is given."""
 
-pytest_plugins = ["tools.nbval_executed"]
+pytest_plugins = ["tools.nbval_executed", "pytester"]

@@ -6,6 +6,8 @@ folder, with a limit of a few seconds."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import nbformat
 import pytest
 from nbclient.exceptions import CellExecutionError, CellTimeoutError
@@ -150,3 +152,73 @@ def test_a_stall_that_comes_back_is_not_graded_a_third_time(tmp_path, monkeypatc
     monkeypatch.setattr(autograde, "_API", fake)
     ok, _, _ = autograde._autograde("ann", "a1")
     assert ok and fake.calls == 2  # the second stall stands: a fault in the report
+
+
+# --- execute once, check many times (tools.executed, tools.nbval_executed) -------------
+def test_one_execution_is_kept_by_its_code_not_its_outputs(tmp_path, monkeypatch):
+    """A fresh kernel twice on purpose: the second run, with the cache off, must run again."""
+    from tools import executed
+
+    monkeypatch.setattr(executed, "ROOT", tmp_path)  # a notebook "inside the repository"
+    monkeypatch.setenv("NOTEBOOK_CACHE_DIR", str(tmp_path / "cache"))
+    path = tmp_path / "nb.ipynb"
+    nb = notebook("import random\nprint(random.random())")
+    nbformat.write(nb, path)
+    first = executed.executed(path, frames=False)
+    assert not first.cached and first.errors() == []
+    nb.cells[0].outputs = [nbformat.v4.new_output("stream", name="stdout", text="0.5\n")]
+    nbformat.write(nb, path)  # new stored outputs (make regen): the same key
+    again = executed.executed(path, frames=False)
+    assert again.cached and printed(again.notebook) == printed(first.notebook)
+    monkeypatch.setenv("NOTEBOOK_CACHE", "0")
+    fresh = executed.executed(path, frames=False)
+    assert not fresh.cached and printed(fresh.notebook) != printed(first.notebook)
+    nb.cells[0].source += "\nprint('changed')"
+    assert executed.key(nb, "instructor", False) != executed.key(
+        again.notebook, "instructor", False
+    )
+    monkeypatch.setattr(executed, "ROOT", tmp_path / "elsewhere")  # outside: never kept
+    assert not executed.executed(path, frames=False).cached
+
+
+STRICT = """
+import nbformat
+from nbformat.v4 import new_code_cell, new_notebook, new_output
+
+def cell(src, out, n=1):
+    c = new_code_cell(src, execution_count=n)
+    c.outputs = [new_output("stream", name="stdout", text=out)] if out is not None else []
+    return c
+
+nb = new_notebook(cells=[
+    cell("print(6 * 7)", "42\\n"),                         # right: passes
+    cell("print(6 * 7)", "43\\n"),                         # wrong stored output: fails
+    cell("# NBVAL_IGNORE_OUTPUT\\nprint(6 * 7)", "43\\n"), # ignored: passes
+    cell("print(hex(id(object())))", "0x7f00aa11bb22\\n"), # sanitized address: passes
+    cell("1 / 0", None),                                    # raises: fails
+    cell("print(1)", "1\\n", n=None),                      # unrun with outputs: fails
+])
+nb.metadata = {"kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"}}
+nbformat.write(nb, "strict.ipynb")
+"""
+
+
+def test_strict_nbval_on_the_execution_fails_what_nbval_fails(pytester, monkeypatch):
+    """nbval's rules, one execution: the wrong output, the error and the unrun cell with
+    outputs fail; the right, the ignored and the sanitized ones pass."""
+    root = Path(__file__).resolve().parents[2]
+    monkeypatch.setenv("PYTHONPATH", str(root))  # tools.nbval_executed
+    pytester.makepyfile(make=STRICT)
+    pytester.runpython(pytester.path / "make.py")
+    cfg = root / "tests" / "nbval_sanitize.cfg"
+    result = pytester.runpytest_subprocess(
+        "-p", "tools.nbval_executed", "--nbval-executed", "--nbval-sanitize-with", str(cfg),
+        "-p", "no:cacheprovider", "strict.ipynb",
+    )  # fmt: skip
+    result.assert_outcomes(passed=3, failed=3)
+    out = result.stdout.str()
+    failed = sorted(
+        ln.split("::")[-1].split(" - ")[0] for ln in out.splitlines() if ln.startswith("FAILED")
+    )
+    assert failed == ["Cell 1", "Cell 4", "Cell 5"] and "Cell outputs differ" in out
+    assert "ZeroDivisionError" in out and "Unrun reference cell has outputs" in out
