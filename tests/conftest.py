@@ -12,7 +12,11 @@ collect_ignore_glob = ["fixtures/*"]
 # student edition: tests/tooling); every other test is grouped with its file, as under
 # --dist loadscope (a notebook's nbval cells share one kernel, a module's fixtures are
 # built once). The groups are handed out longest first, so that the two workers finish
-# together: the costliest, in seconds of one worker on a loaded two-core machine.
+# together: the costliest, in seconds of one worker on a loaded two-core machine. Each
+# notebook executes once per run (tools/executed.py): whichever of its nbval cells, the
+# stored-outputs check and the handout build comes first pays for the execution (the
+# others wait on its lock, then read it), so the handout build goes first and executes
+# two notebooks at a time while the other worker grades.
 LONGEST_FIRST = [
     "tests/browser/test_handouts.py",  # the handout build (8 notebooks, PDFs) and 33 pages: ~250
     "grading-08_formation_nyquist",  # ~200

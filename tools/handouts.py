@@ -6,16 +6,18 @@ each, and ``index.html`` listing the problem sets with the problems each covers.
 
 1. **Execute** each notebook (nbclient, two at a time on two cores), then, in the same
    kernel, call :func:`course_lib.notebook.slider_frames` to render every position of the
-   sliders that ``handout_slider`` recorded.
-2. **Render** each edition with nbconvert (template ``tools/templates/offline``): every
-   ``$…$``, ``$$…$$`` and LaTeX environment in markdown, and every LaTeX output, is
-   typeset to SVG at build time by MathJax 3 under node (``tools/mathjax``, installed with
-   ``npm ci`` from the committed lock file); a table of contents, previous/next links and
-   an anchor per problem (``#P26``) are added; after each ``handout_slider`` figure an
-   offline player (a range input over the precomputed frames) is embedded.
-3. **Print** each page to PDF with Debian's chromium driven by Playwright (no browser
-   download); without chromium the HTML is still written and the PDFs are reported as
-   skipped.
+   sliders that ``handout_slider`` recorded (:mod:`tools.executed`: the execution the
+   tests check, reused from ``build/executed/`` while nothing it depends on changed).
+2. **Render** each edition (:mod:`tools.handout_render`, :mod:`tools.handout_nav`) with
+   nbconvert (template ``tools/templates/offline``): every ``$…$``, ``$$…$$`` and LaTeX
+   environment in markdown, and every LaTeX output, is typeset to SVG at build time by
+   MathJax 3 under node (``tools/mathjax``, installed with ``npm ci`` from the committed
+   lock file); a table of contents, previous/next links and an anchor per problem
+   (``#P26``) are added; after each ``handout_slider`` figure an offline player (a range
+   input over the precomputed frames) is embedded.
+3. **Print** each page to PDF (:mod:`tools.handout_pdf`) with Debian's chromium driven
+   by Playwright (no browser download); without chromium the HTML is still written and
+   the PDFs are reported as skipped.
 
 The pages load nothing from the network: no CDN script, font or stylesheet.
 """
