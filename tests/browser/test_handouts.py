@@ -6,7 +6,8 @@ size budget, and each PDF has numbered pages naming its problems.
 Two sites are built once per session: the real notebooks (``tools.handouts.build``, the
 same code as ``make handouts``, reading each notebook's one execution of this test run,
 ``tools.executed``, which strict nbval and the stored-outputs check read too) and the
-fixture notebooks of ``tests/handout_fixtures`` (converted to the handout conventions, with a slider; and one written the old way).
+fixture notebooks of ``tests/handout_fixtures`` (converted to the handout conventions, with
+a slider; and one written the old way).
 Screenshots of every page, HTML and PDF, go to ``build/screenshots/``.
 """
 
