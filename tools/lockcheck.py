@@ -31,9 +31,17 @@ LOCKS = ("requirements-runtime.txt", "requirements-dev.txt")
 BELOW = re.compile(r'^([A-Za-z0-9_.\-]+)==\S+\s*;\s*python_full_version\s*<\s*"([\d.]+)"\s*$')
 
 
+def _markers():
+    try:
+        from packaging import markers
+    except ImportError:  # a bare interpreter: pip's own copy
+        from pip._vendor.packaging import markers
+    return markers
+
+
 def environment(version: str) -> dict[str, str]:
     """The marker environment of CPython ``version`` on this platform."""
-    from packaging.markers import default_environment
+    default_environment = _markers().default_environment
 
     full = version if version.count(".") == 2 else f"{version}.0"
     env = default_environment()
@@ -45,8 +53,7 @@ def environment(version: str) -> dict[str, str]:
 def pins_for(lock: Path, version: str) -> list[str]:
     """The pins of ``lock`` (and the locks it includes with ``-r``) that apply to
     ``version``, markers removed."""
-    from packaging.markers import Marker
-
+    Marker = _markers().Marker
     out: list[str] = []
     for raw in lock.read_text().splitlines():
         line = raw.split(" #")[0].strip()
