@@ -168,7 +168,10 @@ def build(
         n_players += sum(p.players for p in pages)
         written.extend(files)
         rows[path] = index_row(path, nb)
-        log(f"{path.stem}: executed in {seconds:.1f} s, {len(sliders)} sliders, pages written")
+        log(
+            f"{path.stem}: executed in {seconds:.1f} s (or reused: tools.executed), "
+            f"{len(sliders)} sliders, pages written"
+        )
         if printer is not None:
             for page, target in zip(pages, files, strict=True):
                 printer.submit(target, page.title, page.edition.capitalize())
