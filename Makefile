@@ -1,7 +1,11 @@
 # The workbook's commands. Everything runs in the project's own virtual
 # environment (.venv), created on first use from the pinned lock files
 # (requirements-dev.txt, which includes requirements-runtime.txt).
-PYTHON ?= python3.11
+# The interpreter of the venv: PYTHON if given, else the first of python3, python3.11,
+# python3.12, python3.13 that is a supported version (3.11 to 3.13, pyproject.toml).
+SUPPORTED := import sys; sys.exit(not (3, 11) <= sys.version_info[:2] <= (3, 13))
+PYTHON ?= $(shell for p in python3 python3.11 python3.12 python3.13; do \
+	command -v $$p >/dev/null 2>&1 && $$p -c '$(SUPPORTED)' 2>/dev/null && { echo $$p; break; }; done)
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
@@ -13,16 +17,18 @@ export OMP_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 SHELL := /bin/bash
 # Each notebook runs in its own process; two workers on a two-core machine. A cell has
-# 120 s (the slowest, 08 cell 23, takes 18-37 s): a kernel that loses a reply fails fast,
-# not in 2000 s.
-NBVAL_FLAGS := --nbval --nbval-current-env --nbval-sanitize-with tests/nbval_sanitize.cfg \
-	--nbval-cell-timeout=120 -p no:cacheprovider
+# 120 s (tools/nbtools.py; the slowest, 08 cell 23, takes 18-37 s): a kernel that loses
+# a reply fails fast, not in 2000 s.
+# Strict nbval on each notebook's one execution (tools/nbval_executed.py): the execution
+# is shared with the stored-outputs check, the handout tests and the grading tests, and
+# kept in build/executed/ while nothing it depends on changes (tools/executed.py).
+NBVAL_FLAGS := --nbval-executed --nbval-sanitize-with tests/nbval_sanitize.cfg -p no:cacheprovider
 # make test's share-out: tests grouped by file, or by their xdist_group (a grading course,
 # a pasted student edition), the longest groups first (tests/conftest.py).
 TEST_DIST := -n 2 --dist loadgroup --no-loadscope-reorder
 
 .PHONY: help venv test unit nbval lint handouts handouts-screenshots student lab regen bench metrics \
-	browser lock clean key release autograde lab-instructor hub hub-stop hub-test
+	browser lock lock-check unit-pythons clean key release autograde lab-instructor hub hub-stop hub-test
 
 help:
 	@echo "make handouts  - build the handouts (instructor + student, HTML + PDF) into build/handouts/"
@@ -41,7 +47,9 @@ help:
 	@echo "make lab-instructor - JupyterLab in COURSE_DIR with nbgrader's formgrader"
 
 $(STAMP): requirements-runtime.txt requirements-dev.txt pyproject.toml
-	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV) || python3 -m venv $(VENV)
+	@test -x $(BIN)/python || { test -n "$(PYTHON)" || { echo "make: no Python 3.11 to 3.13 found (python3, python3.11, python3.12, python3.13); install one or pass PYTHON=..."; exit 1; }; \
+	  echo "make: creating $(VENV) with $(PYTHON) ($$($(PYTHON) -c 'import sys; print(sys.version.split()[0])'))"; \
+	  $(PYTHON) -m venv $(VENV); }
 	$(BIN)/python -m pip install --quiet "pip==26.3"
 	$(BIN)/python -m pip install --quiet -r requirements-dev.txt
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
@@ -52,15 +60,30 @@ venv: $(STAMP)
 # Static checks and the tests both run; either failing fails the target.
 test: $(STAMP)
 	@$(BIN)/python -m tools.lint; lint=$$?; \
-	$(BIN)/python -m pytest -q $(TEST_DIST) --doctest-modules course_lib tests $(NBVAL_FLAGS) $(NOTEBOOKS); tests=$$?; \
+	$(BIN)/python -m pytest -q $(TEST_DIST) --durations=10 --doctest-modules course_lib tests $(NBVAL_FLAGS) $(NOTEBOOKS); tests=$$?; \
 	if [ $$lint -ne 0 ]; then echo "make test: static checks FAILED"; fi; \
 	exit $$(( lint || tests ))
 
 unit: $(STAMP)
 	$(BIN)/python -m pytest -q tests
 
+# The unit tests and course_lib's doctests on each other supported Python this machine has
+# (python3.12, python3.13; skipped with a message when missing), each in a venv of its own
+# (build/venv-3.X) from the same dev lock. CI runs it after make test.
+OTHER_PYTHONS := python3.12 python3.13
+unit-pythons:
+	@for p in $(OTHER_PYTHONS); do \
+	  if ! command -v $$p >/dev/null 2>&1; then echo "make unit-pythons: $$p not found, skipped"; continue; fi; \
+	  v=build/venv-$${p#python}; echo "make unit-pythons: $$p ($$($$p -c 'import sys; print(sys.version.split()[0])')) in $$v"; \
+	  { test -x $$v/bin/python || $$p -m venv $$v; } && \
+	  $$v/bin/python -m pip install --quiet -r requirements-dev.txt && \
+	  $$v/bin/python -m pip install --quiet --no-deps --no-build-isolation -e . && \
+	  $$v/bin/python -m pytest -q -n 2 -p no:cacheprovider --doctest-modules course_lib tests/unit || exit 1; \
+	done
+
 nbval: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2 --dist loadscope $(NBVAL_FLAGS) $(NOTEBOOKS)
+	$(BIN)/python -m pytest -q -n 2 --dist loadscope $(NBVAL_FLAGS) $(NOTEBOOKS) \
+	  tests/tooling/test_stored_outputs.py
 
 lint: $(STAMP)
 	$(BIN)/python -m tools.lint
@@ -98,19 +121,31 @@ browser: $(STAMP)
 	$(BIN)/python -m pytest -q tests/browser
 
 # Two pinned locks: runtime (students: Binder, a JupyterHub image) and dev (tests, lint,
-# handouts, grading), resolved from requirements-runtime.in and requirements-dev.in.
+# handouts, grading), resolved from requirements-runtime.in and requirements-dev.in with
+# $(PYTHON); a pin that must differ on another supported Python takes a marker (a line
+# `pkg==V; python_full_version < "X"` in a .in file, tools/lockcheck.py), and lock-check
+# proves that every pin has a wheel for 3.11, 3.12 and 3.13.
 LOCK_VENV := /tmp/course-lock-venv
 lock:
 	rm -rf $(LOCK_VENV) && $(PYTHON) -m venv $(LOCK_VENV)
 	$(LOCK_VENV)/bin/pip install --quiet -r requirements-runtime.in
-	(echo "# Pinned lock of the student/runtime environment (Python 3.11): what Binder and a"; \
-	 echo "# JupyterHub image install; no test, lint or grading tools. Regenerate: make lock"; \
-	 $(LOCK_VENV)/bin/pip freeze --all | grep -v -E "^(pip|setuptools|wheel)==") > requirements-runtime.txt
+	$(LOCK_VENV)/bin/pip freeze --all | grep -v -E "^(pip|setuptools|wheel)==" > $(LOCK_VENV)/runtime.txt
+	(echo "# Pinned lock of the student/runtime environment (Python 3.11 to 3.13): what Binder"; \
+	 echo "# and a JupyterHub image install; no test, lint or grading tools. Regenerate: make lock"; \
+	 cat $(LOCK_VENV)/runtime.txt) > requirements-runtime.txt
+	$(LOCK_VENV)/bin/python -m tools.lockcheck markers requirements-runtime.txt requirements-runtime.in
 	$(LOCK_VENV)/bin/pip install --quiet -r requirements-dev.in && $(LOCK_VENV)/bin/pip install --quiet -U setuptools wheel
-	(echo "# Pinned lock of the development and instructor environment (Python 3.11): the"; \
-	 echo "# runtime lock plus tests, lint, handouts and grading (nbgrader). Regenerate: make lock"; \
+	(echo "# Pinned lock of the development and instructor environment (Python 3.11 to 3.13):"; \
+	 echo "# the runtime lock plus tests, lint, handouts and grading (nbgrader). Regenerate: make lock"; \
 	 echo "-r requirements-runtime.txt"; \
-	 $(LOCK_VENV)/bin/pip freeze --all | grep -v "^pip==" | grep -v -i -x -F -f <(sed 1,2d requirements-runtime.txt)) > requirements-dev.txt
+	 $(LOCK_VENV)/bin/pip freeze --all | grep -v "^pip==" | grep -v -i -x -F -f $(LOCK_VENV)/runtime.txt) > requirements-dev.txt
+	$(LOCK_VENV)/bin/python -m tools.lockcheck markers requirements-dev.txt requirements-dev.in
+	$(MAKE) lock-check
+
+# Every pin of both locks has a wheel for Python 3.11, 3.12 and 3.13 (pip's dry run for each
+# version; nothing installed): tools/lockcheck.py.
+lock-check:
+	$(or $(wildcard $(BIN)/python),$(PYTHON)) -m tools.lockcheck
 
 # The class's JupyterHub on this machine (tools/hub.py; state in build/hub/).
 hub: $(STAMP)
