@@ -58,6 +58,8 @@ c.Spawner.environment = {
     "COURSE_ID": os.environ.get("COURSE_ID", "marine-control"),
     "NBGRADER_EXCHANGE": os.environ.get("NBGRADER_EXCHANGE", "/srv/nbgrader/exchange"),
     "PATH": f"{VENV / 'bin'}:/usr/local/bin:/usr/bin:/bin",
+    # the exchange service (below): the only way a submission reaches inbound/
+    "COURSE_EXCHANGE_URL": f"http://127.0.0.1:{PORT + 3}",
 }
 # Generous on a shared machine; the load benchmark raises it (20 servers at once, 2 cores).
 c.Spawner.start_timeout = int(os.environ.get("HUB_START_TIMEOUT", "120"))
@@ -83,6 +85,24 @@ def instructor_config(spawner):
 
 
 c.Spawner.pre_spawn_hook = instructor_config
+# The exchange service (hub/exchange_service.py), run by the hub as root: it alone writes
+# the exchange's inbound/, each submission attributed to the hub user whose token sent it
+# and timed by its own clock (course_lib.grader.exchange). It listens on 127.0.0.1 only.
+c.JupyterHub.services = [
+    {
+        "name": "course-exchange",
+        "url": f"http://127.0.0.1:{PORT + 3}",
+        "command": [str(VENV / "bin" / "python"), str(HERE / "exchange_service.py")],
+        "environment": {
+            "COURSE_ID": os.environ.get("COURSE_ID", "marine-control"),
+            "NBGRADER_EXCHANGE": os.environ.get("NBGRADER_EXCHANGE", "/srv/nbgrader/exchange"),
+            "COURSE_INSTRUCTORS": INSTRUCTORS,
+            "COURSE_EXCHANGE_PORT": str(PORT + 3),
+            "PATH": f"{VENV / 'bin'}:/usr/bin:/bin",
+        },
+        "display": False,
+    }
+]
 # A student's server is theirs alone: no sharing, no access for other users.
 c.JupyterHub.load_roles = [
     {"name": "user", "scopes": ["self"]},

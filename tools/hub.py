@@ -5,10 +5,17 @@ Subcommands (run as root: the hub starts each user's server as that system user)
     python -m tools.hub venv            # the single-user environment (runtime lock + wheel)
     python -m tools.hub start           # exchange, settings, hub in the background
     python -m tools.hub stop
-    python -m tools.hub user NAME --password PW [--instructor]   # a system user of the course
+    python -m tools.hub user NAME [--instructor] [--password-stdin] [--reset-password]
+    python -m tools.hub roster CLASS.csv [--reset-passwords]    # a class in one command
     python -m tools.hub remove NAME                              # delete that user and home
     python -m tools.hub course NAME [NOTEBOOK ...]  # nbgrader source notebooks for instructor NAME
-    python -m tools.hub link --repo URL [--branch main]          # an nbgitpuller link
+    python -m tools.hub grade ASSIGNMENT --instructor NAME [-j 2]   # "Autograde all"
+    python -m tools.hub student-repo OUT [--release DIR]        # release + wheel, no source
+    python -m tools.hub link --repo URL --host https://hub...   # an nbgitpuller link
+
+Passwords are never arguments: ``user`` reads one from stdin (``--password-stdin``) or
+generates one; generated passwords go to ``HUB_PASSWORDS`` (default
+``build/hub/secrets/passwords.csv``, mode 0600 in a 0700 folder).
 
 State (hub database, cookie secret, logs, the venv) lives in ``HUB_STATE`` (default
 ``build/hub/``). Nothing here deletes a user's home, the exchange or a course's grades.
@@ -31,6 +38,7 @@ import urllib.parse
 import urllib.request
 from pathlib import Path
 
+from tools import hubclass
 from tools.course import sandbox
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -41,8 +49,12 @@ EXCHANGE = Path(os.environ.get("NBGRADER_EXCHANGE", "/srv/nbgrader/exchange"))
 STUDENTS = os.environ.get("COURSE_STUDENTS", "course-students")
 INSTRUCTORS = os.environ.get("COURSE_INSTRUCTORS", "course-instructors")
 COURSE_ID = os.environ.get("COURSE_ID", "marine-control")
+#: Generated passwords (``user``, ``roster``): a file only root can read.
+PASSWORDS = Path(os.environ.get("HUB_PASSWORDS", STATE / "secrets" / "passwords.csv"))
 PORT = int(os.environ.get("HUB_PORT", "8000"))
 URL = f"http://127.0.0.1:{PORT}"
+#: The address students reach the hub at, for links (``link``); no default on purpose.
+PUBLIC_URL = os.environ.get("HUB_PUBLIC_URL", "")
 # The servers run as the course's users: the interpreter (the one that made the
 # project's venv, Python 3.11 as the lock needs) must be one they can execute.
 HUB_PYTHON = os.environ.get("HUB_PYTHON", str(Path(sys.base_prefix) / "bin" / "python3.11"))
@@ -95,6 +107,15 @@ c = get_config()  # noqa: F821
 c.CourseDirectory.course_id = os.environ.get("COURSE_ID", "marine-control")
 c.Exchange.root = os.environ.get("NBGRADER_EXCHANGE", "/srv/nbgrader/exchange")
 c.Exchange.path_includes_course = True
+# The hardened exchange (course_lib.grader.exchange): a submission goes to the hub's
+# exchange service, which names and times it; collect takes only the service's
+# submissions, through staging; feedback release goes on past a failing student.
+# groupshared: the exchange's folders belong to root and the instructors' group, not to
+# one instructor, so nbgrader must not insist on owning them.
+c.CourseDirectory.groupshared = True
+c.ExchangeFactory.submit = "course_lib.grader.nbexchange.ExchangeSubmit"
+c.ExchangeFactory.collect = "course_lib.grader.nbexchange.ExchangeCollect"
+c.ExchangeFactory.release_feedback = "course_lib.grader.nbexchange.ExchangeReleaseFeedback"
 c.ClearSolutions.code_stub = {"python": "# YOUR CODE HERE\\nraise NotImplementedError()"}
 # Autograding (run by the instructor's server): a time limit on every cell, errors are
 # graded rather than fatal, a deleted test cell is put back, unknown students are added.
@@ -337,20 +358,67 @@ def _group(name: str) -> None:
         run(["groupadd", name])
 
 
-def user(name: str, password: str, instructor: bool = False) -> None:
-    """Create (or update) a system user of the course; instructors get the Formgrader."""
+def user(
+    name: str, password: str | None, instructor: bool = False, reset: bool = False
+) -> str | None:
+    """Create (or update) a system user of the course; instructors get the Formgrader.
+
+    A new account gets ``password`` (read from stdin by the command line, never from its
+    arguments) or a generated one, written to the root-only passwords file. An existing
+    account keeps its password unless ``reset``. Returns the password set, if any.
+    """
+    hubclass.check_username(name)
     group = INSTRUCTORS if instructor else STUDENTS
     _group(group)
-    try:
-        pwd.getpwnam(name)
-        run(["usermod", "-a", "-G", group, name])
-    except KeyError:
-        run(["useradd", "--create-home", "--shell", "/bin/bash", "--groups", group, name])
-    subprocess.run(["chpasswd"], input=f"{name}:{password}\n", text=True, check=True)
-    home = Path(pwd.getpwnam(name).pw_dir)
-    os.chmod(home, 0o700)  # no student reads another's home
+    new = hubclass.ensure_account(name, group)
+    if new or reset:
+        password = password or hubclass.new_password()
+        hubclass.set_passwords([(name, password)])
+        where = hubclass.write_passwords(PASSWORDS, [(name, password)])
+        print(f"{name}: password set (in {where}, readable by root only)")
+    else:
+        password = None
+        print(f"{name}: exists, password unchanged (--reset-password to set a new one)")
     if instructor:
-        _instructor_settings(name, home)
+        _instructor_settings(name, Path(pwd.getpwnam(name).pw_dir))
+    return password
+
+
+def roster(path: Path, reset: bool = False) -> hubclass.RosterResult:
+    """Students and instructors of a CSV roster (tools.hubclass.load_roster), their
+    names also in every instructor's gradebook; new passwords into PASSWORDS."""
+    for g in (STUDENTS, INSTRUCTORS):
+        _group(g)
+    result = hubclass.load_roster(path, {"student": STUDENTS, "instructor": INSTRUCTORS}, reset)
+    if result.passwords:
+        hubclass.write_passwords(PASSWORDS, result.passwords)
+    instructors = [m.username for m in result.members if m.role == "instructor"]
+    instructors += [
+        u for u in grp.getgrnam(INSTRUCTORS).gr_mem if u not in instructors
+    ]  # every instructor's gradebook shows the class
+    for name in instructors:
+        _instructor_settings(name, Path(pwd.getpwnam(name).pw_dir))
+        hubclass.gradebook_names(name, result.members, _user_env(), VENV / "bin" / "python")
+    print(
+        f"roster {path}: {len(result.made)} accounts created, {len(result.updated)} updated, "
+        f"{len(result.passwords)} passwords set (in {PASSWORDS}, readable by root only)"
+    )
+    return result
+
+
+def _user_env(instructor: bool = True) -> dict[str, str]:
+    """The environment the hub gives a user's server (hub/jupyterhub_config.py)."""
+    env = {
+        "PATH": f"{VENV / 'bin'}:/usr/local/bin:/usr/bin:/bin",
+        "COURSE_ID": COURSE_ID,
+        "NBGRADER_EXCHANGE": str(EXCHANGE),
+        "JUPYTER_PREFER_ENV_PATH": "0",
+        "OPENBLAS_NUM_THREADS": "1",
+        "OMP_NUM_THREADS": "1",
+    }
+    if instructor:
+        env["JUPYTER_CONFIG_PATH"] = str(VENV / "etc" / "jupyter-instructor")
+    return env
 
 
 def _instructor_settings(name: str, home: Path) -> None:
@@ -398,11 +466,21 @@ def course(instructor: str, notebooks: list[Path]) -> list[Path]:
     return made
 
 
-def exchange() -> None:
-    """nbgrader's exchange: world-writable inbound/outbound with the sticky bit."""
+def exchange() -> list[str]:
+    """The exchange's folders for the course (course_lib.grader.exchange.prepare): only
+    root (the hub's exchange service) writes inbound/, instructors read it; instructors
+    write outbound/ and feedback/. Returns what was found wrong (an old world-writable
+    exchange's leftovers), which is printed for the instructor."""
+    from course_lib.grader.exchange import prepare
+
     EXCHANGE.mkdir(parents=True, exist_ok=True)
-    os.chmod(EXCHANGE, 0o1777)
+    os.chown(EXCHANGE, 0, 0)
+    os.chmod(EXCHANGE, 0o755)  # no longer world-writable: nobody makes folders here
     EXCHANGE.parent.chmod(0o755)
+    found = prepare(EXCHANGE / COURSE_ID, INSTRUCTORS)
+    for line in found:
+        print(f"exchange: {line}")
+    return found
 
 
 def _alive(pid_file: Path) -> int | None:
@@ -470,13 +548,15 @@ def stop() -> None:
     print("the hub is stopped")
 
 
-def link(repo: str, branch: str = "main", path: str = "notebooks", host: str = URL) -> str:
-    """An nbgitpuller link that clones or updates the workbook in the user's home."""
-    name = repo.rstrip("/").rsplit("/", 1)[-1].removesuffix(".git")
+def link(repo: str, host: str, branch: str = "main", folder: str = "marine-control") -> str:
+    """An nbgitpuller link that clones or updates the students' repository (made by
+    ``student-repo``, the release and the wheel, never this repository) into ``~/folder``."""
+    if not host:
+        raise SystemExit("link needs --host (or HUB_PUBLIC_URL): the address students open")
     query = urllib.parse.urlencode(
-        {"repo": repo, "branch": branch, "urlpath": f"lab/tree/{name}/{path}"}
+        {"repo": repo, "branch": branch, "targetpath": folder, "urlpath": f"lab/tree/{folder}"}
     )
-    return f"{host}/hub/user-redirect/git-pull?{query}"
+    return f"{host.rstrip('/')}/hub/user-redirect/git-pull?{query}"
 
 
 def main(argv: list[str]) -> int:
@@ -490,15 +570,35 @@ def main(argv: list[str]) -> int:
     co = sub.add_parser("course")
     co.add_argument("name")
     co.add_argument("notebooks", nargs="*", type=Path)
-    u = sub.add_parser("user")
+    u = sub.add_parser("user", help="one account; its password from stdin or generated")
     u.add_argument("name")
-    u.add_argument("--password", required=True)
+    u.add_argument("--password-stdin", action="store_true", help="read the password from stdin")
+    u.add_argument("--reset-password", action="store_true", help="also for an existing account")
     u.add_argument("--instructor", action="store_true")
+    ro = sub.add_parser("roster", help="the accounts of a CSV (see tools/hubclass.py)")
+    ro.add_argument("csv", type=Path)
+    ro.add_argument("--reset-passwords", action="store_true")
+    gr = sub.add_parser("grade", help="collect, autograde, feedback for everyone (Autograde all)")
+    gr.add_argument("assignment")
+    gr.add_argument("--instructor", required=True)
+    gr.add_argument("-j", "--jobs", type=int, default=2)
+    sr = sub.add_parser("student-repo", help="the students' git repository: release + wheel")
+    sr.add_argument("out", type=Path)
+    sr.add_argument("--release", type=Path, default=ROOT / "build" / "course" / "release")
+    sr.add_argument("--wheel", type=Path, default=None)
     lk = sub.add_parser("link")
     lk.add_argument("--repo", required=True)
     lk.add_argument("--branch", default="main")
-    lk.add_argument("--host", default=URL)
+    lk.add_argument("--host", default=PUBLIC_URL)
     a = ap.parse_args(argv)
+    try:
+        return _dispatch(a)
+    except hubclass.RosterError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _dispatch(a: argparse.Namespace) -> int:
     if a.cmd == "venv":
         venv()
     elif a.cmd == "start":
@@ -506,14 +606,27 @@ def main(argv: list[str]) -> int:
     elif a.cmd == "stop":
         stop()
     elif a.cmd == "user":
-        user(a.name, a.password, a.instructor)
+        password = sys.stdin.readline().rstrip("\n") if a.password_stdin else None
+        if a.password_stdin and not password:
+            raise hubclass.RosterError("--password-stdin: no password on stdin")
+        user(a.name, password, a.instructor, a.reset_password)
+    elif a.cmd == "roster":
+        roster(a.csv, a.reset_passwords)
+    elif a.cmd == "grade":
+        summary = hubclass.grade_all(a.instructor, a.assignment, _user_env(), a.jobs)
+        hubclass.print_summary(summary)
+        return 1 if summary["failed"] else 0
+    elif a.cmd == "student-repo":
+        wheel = a.wheel or next(iter(sorted((STATE / "wheels").glob("*.whl"))), None)
+        sols = sorted((ROOT / "notebooks").glob("*.ipynb"))
+        print(hubclass.student_repo(a.release, a.out, wheel, sols))
     elif a.cmd == "remove":
         remove(a.name)
     elif a.cmd == "course":
         for made in course(a.name, a.notebooks or sorted((ROOT / "notebooks").glob("*.ipynb"))):
             print(made)
     else:
-        print(link(a.repo, a.branch, host=a.host))
+        print(link(a.repo, a.host, a.branch))
     return 0
 
 

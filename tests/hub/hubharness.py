@@ -74,7 +74,8 @@ def skip_reason() -> str | None:
 
 
 def free_port() -> int:
-    """A free port P with P+1 and P+2 free too (the proxy's API and the hub's own)."""
+    """A free port P with P+1, P+2 and P+3 free too (the proxy's API, the hub's own and
+    the exchange service's)."""
     for _ in range(50):
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
@@ -82,7 +83,7 @@ def free_port() -> int:
         if port > 65000:
             continue
         try:
-            for extra in (1, 2):
+            for extra in (1, 2, 3):
                 with socket.socket() as s:
                     s.bind(("127.0.0.1", port + extra))
             return port
@@ -130,7 +131,12 @@ class Hub:
         )
 
     def as_user(
-        self, user: User, *cmd: str, cwd: Path | None = None, timeout: float = 300
+        self,
+        user: User,
+        *cmd: str,
+        cwd: Path | None = None,
+        timeout: float = 300,
+        extra_env: dict[str, str] | None = None,
     ) -> subprocess.CompletedProcess:
         """A command run as that system user, in the course environment (as their server would)."""
         env = [
@@ -143,6 +149,8 @@ class Hub:
             f"NBGRADER_EXCHANGE={EXCHANGE}",
             "JUPYTER_PREFER_ENV_PATH=0",
             "OPENBLAS_NUM_THREADS=1",
+            f"COURSE_EXCHANGE_URL={self.exchange_url}",
+            *(f"{k}={v}" for k, v in (extra_env or {}).items()),
         ]
         if user.instructor:  # as the hub starts an instructor's server (jupyterhub_config.py)
             env.append(f"JUPYTER_CONFIG_PATH={VENV / 'etc' / 'jupyter-instructor'}")
@@ -153,6 +161,11 @@ class Hub:
             text=True,
             timeout=timeout,
         )
+
+    @property
+    def exchange_url(self) -> str:
+        """The exchange service (hub/exchange_service.py), on the hub's port + 3."""
+        return f"http://127.0.0.1:{int(self.url.rsplit(':', 1)[1]) + 3}"
 
     @property
     def exchange_course(self) -> Path:
@@ -206,6 +219,7 @@ def running_hub(
         HUB_PORT=str(port),
         COURSE_ID=course_id,
         NBGRADER_EXCHANGE=str(EXCHANGE),
+        HUB_PASSWORDS=str(state / "secrets" / "passwords.csv"),
         COURSE_STUDENTS=f"{PREFIX}{run}-students",
         COURSE_INSTRUCTORS=f"{PREFIX}{run}-instructors",
         OPENBLAS_NUM_THREADS="1",
@@ -215,11 +229,11 @@ def running_hub(
     try:
         for i in range(n_students):
             u = User(f"{PREFIX}{run}-s{i + 1}", secrets.token_urlsafe(12))
-            hub.tool("user", u.name, f"--password={u.password}")
+            hub.tool("user", u.name, "--password-stdin", input=u.password + "\n")
             hub.students.append(u)
         if instructor:
             u = User(f"{PREFIX}{run}-prof", secrets.token_urlsafe(12), instructor=True)
-            hub.tool("user", u.name, f"--password={u.password}", "--instructor")
+            hub.tool("user", u.name, "--password-stdin", "--instructor", input=u.password + "\n")
             hub.instructor = u
             if notebooks:
                 hub.tool("course", u.name, *map(str, notebooks))

@@ -52,7 +52,7 @@ def test_the_link_pulls_the_workbook_into_the_home(hub: Hub, workbook_repo: Path
     token = api_token(hub, student)
     start_server(hub, token, student.name)
     repo = f"file://{workbook_repo}"
-    link = hubtool.link(repo, "main", host=hub.url)
+    link = hubtool.link(repo, hub.url, "main", folder="workbook")
     assert link.startswith(f"{hub.url}/hub/user-redirect/git-pull?")
     # the link, followed by the student's logged-in browser, lands on their own git-pull
     # page (through the spawn page when the hub starts their server first)

@@ -28,7 +28,8 @@ def course(hub: Hub):
         "release",
     )
     _ok(hub.as_user(s1, "nbgrader", "fetch_assignment", ASSIGNMENT), "fetch")
-    _ok(hub.as_user(s1, "nbgrader", "submit", ASSIGNMENT), "submit")
+    token = {"JUPYTERHUB_API_TOKEN": api_token(hub, s1)}  # as in the student's server
+    _ok(hub.as_user(s1, "nbgrader", "submit", ASSIGNMENT, extra_env=token), "submit")
     inbound = sorted((hub.exchange_course / "inbound").iterdir())  # as root
     assert inbound and all(p.name.startswith(s1.name + "+") for p in inbound)
     return {
@@ -57,24 +58,24 @@ def test_a_student_cannot_read_another_students_home(hub: Hub, course):
 
 
 def test_a_student_cannot_read_another_students_submission(hub: Hub, course):
-    """nbgrader's exchange on one machine: ``inbound/`` is write-only for students (they
-    cannot list it), and each submission's folder ends in 12 random characters (72 bits),
-    so it cannot be found or guessed. Its files themselves are world-readable (nbgrader
-    makes them so, for the instructor's collect): whoever learns the folder's full name
-    can read it. The collected copy is in the instructor's private home."""
+    """The hardened exchange (course_lib.grader.exchange): ``inbound/`` is root's, readable
+    by the instructors' group only; a submission's folder and files too (0750/0640). No
+    student lists it, reads a submission even knowing its full name, or writes there.
+    The collected copy is in the instructor's private home."""
     s1, s2 = hub.students
     sub = course["submission"]
-    assert (
-        sub.exists() and hub.as_user(s1, "ls", str(hub.exchange_course / "inbound")).returncode != 0
-    )
+    assert sub.exists()
+    inbound = hub.exchange_course / "inbound"
     for who in (s1, s2):  # nobody lists the inbound, not even the submitter
-        r = hub.as_user(who, "ls", str(hub.exchange_course / "inbound"))
+        r = hub.as_user(who, "ls", str(inbound))
         assert r.returncode != 0 and "Permission denied" in r.stderr, r.stdout
-    student, assignment, stamp, rand = sub.parent.name.split("+")
-    assert (student, assignment) == (s1.name, ASSIGNMENT) and len(rand) >= 12
-    guessed = hub.exchange_course / "inbound" / "+".join((student, assignment, stamp)) / sub.name
-    r = hub.as_user(s2, "cat", str(guessed))  # the name without its random part: nothing there
-    assert r.returncode != 0 and "No such file" in r.stderr
+        r = hub.as_user(who, "cat", str(sub))  # the full name known: still nothing
+        assert r.returncode != 0 and "Permission denied" in r.stderr, r.stdout
+        r = hub.as_user(who, "mkdir", str(inbound / f"{s2.name}+{ASSIGNMENT}+x+y"))
+        assert r.returncode != 0 and "Permission denied" in r.stderr, r.stdout
+    assert hub.as_user(hub.instructor, "head", "-c", "1", str(sub)).returncode == 0  # control
+    student, assignment, _stamp, rand = sub.parent.name.split("+")
+    assert (student, assignment) == (s1.name, ASSIGNMENT) and len(rand) >= 8
     # nbgrader shows a student only their own submissions
     r = hub.as_user(s2, "nbgrader", "list", "--inbound")
     assert s1.name not in r.stdout + r.stderr

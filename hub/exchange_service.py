@@ -1,0 +1,124 @@
+"""The class's exchange service: the only writer of ``inbound/`` (a JupyterHub service).
+
+Run by the hub as a managed service (hub/jupyterhub_config.py), as root. A student's
+server (the nbgrader plugin ``course_lib.grader.nbexchange.ExchangeSubmit``) sends the
+files of a submission to ``POST /submit`` with the student's hub token; the service
+asks the hub whose token it is (``GET /hub/api/user``) and stores the files with
+:func:`course_lib.grader.exchange.record`, attributed to that user and timed by this
+server's clock. A request that names a student or a time is refused and logged in the
+course's audit log for the instructors.
+
+Environment: ``JUPYTERHUB_API_URL`` (set by the hub), ``NBGRADER_EXCHANGE``,
+``COURSE_ID``, ``COURSE_INSTRUCTORS``, ``COURSE_EXCHANGE_PORT`` (default 8003).
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import json
+import os
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+from tornado import ioloop, web
+
+from course_lib.grader import exchange
+from course_lib.grader.staging import Limits
+
+EXCHANGE = Path(os.environ.get("NBGRADER_EXCHANGE", "/srv/nbgrader/exchange"))
+COURSE_ID = os.environ.get("COURSE_ID", "marine-control")
+INSTRUCTORS = os.environ.get("COURSE_INSTRUCTORS", "course-instructors")
+API_URL = os.environ.get("JUPYTERHUB_API_URL", "http://127.0.0.1:8002/hub/api")
+LIMITS = Limits()
+ALLOWED_FIELDS = {"course", "assignment", "files"}
+
+
+def hub_user(token: str) -> dict | None:
+    """The hub's model of the token's owner, or None for a token the hub refuses."""
+    req = urllib.request.Request(f"{API_URL}/user", headers={"Authorization": f"token {token}"})
+    try:
+        with urllib.request.urlopen(req, timeout=10) as r:
+            model = json.loads(r.read())
+    except (urllib.error.URLError, ValueError, OSError):
+        return None
+    return model if model.get("kind", "user") == "user" and model.get("name") else None
+
+
+class Submit(web.RequestHandler):
+    def _token(self) -> str:
+        auth = self.request.headers.get("Authorization", "")
+        scheme, _, token = auth.partition(" ")
+        return token.strip() if scheme.lower() in ("token", "bearer") else ""
+
+    def _refuse(self, status: int, why: str, **details) -> None:
+        exchange.audit(EXCHANGE / COURSE_ID, "refused", reason=why, **details)
+        self.set_status(status)
+        self.finish({"error": why})
+
+    def post(self) -> None:
+        token = self._token()
+        model = hub_user(token) if token else None
+        peer = self.request.remote_ip
+        if model is None:
+            return self._refuse(403, "no valid hub token", peer=peer)
+        user = model["name"]
+        try:
+            body = json.loads(self.request.body)
+        except ValueError:
+            return self._refuse(400, "the body is not JSON", user=user)
+        if not isinstance(body, dict):
+            return self._refuse(400, "the body is not a JSON object", user=user)
+        extra = sorted(set(body) - ALLOWED_FIELDS)
+        if extra:  # a student or a time named by the client: an attempt, reported
+            return self._refuse(400, f"fields not accepted: {', '.join(extra)}", user=user)
+        course, assignment = body.get("course"), body.get("assignment")
+        if course != COURSE_ID:
+            return self._refuse(404, f"unknown course {course!r}", user=user)
+        if not isinstance(assignment, str) or not exchange.valid_name(assignment, "assignment"):
+            return self._refuse(400, "assignment must be a plain name", user=user)
+        if not exchange.valid_name(user):
+            return self._refuse(403, f"user name {user!r} is not a plain name", user=user)
+        if not (EXCHANGE / COURSE_ID / "outbound" / assignment).is_dir():
+            return self._refuse(404, f"assignment {assignment!r} is not released", user=user)
+        raw = body.get("files")
+        if not isinstance(raw, dict):
+            return self._refuse(400, "files must be an object of name: base64", user=user)
+        try:
+            files = {str(k): base64.b64decode(v, validate=True) for k, v in raw.items()}
+        except (binascii.Error, TypeError, ValueError):
+            return self._refuse(400, "files must be base64", user=user)
+        receipt = exchange.record(
+            EXCHANGE / COURSE_ID, user, assignment, files, group=INSTRUCTORS, limits=LIMITS
+        )
+        exchange.audit(
+            EXCHANGE / COURSE_ID, "submitted", user=user, assignment=assignment,
+            folder=receipt.folder, files=len(receipt.files), skipped=receipt.skipped,
+        )  # fmt: skip
+        self.set_status(201)
+        self.finish(receipt.public())
+
+
+class Health(web.RequestHandler):
+    def get(self) -> None:
+        self.finish({"ok": True})
+
+
+def app() -> web.Application:
+    prefix = r"(?:/services/course-exchange)?"  # direct, or through the hub's proxy
+    return web.Application([(prefix + r"/submit", Submit), (prefix + r"/health", Health)])
+
+
+def main() -> None:
+    found = exchange.prepare(EXCHANGE / COURSE_ID, INSTRUCTORS)
+    for line in found:
+        exchange.audit(EXCHANGE / COURSE_ID, "found at start", detail=line)
+    port = int(os.environ.get("COURSE_EXCHANGE_PORT", "8003"))
+    # base64 makes a body a third larger than the files it carries
+    app().listen(port, "127.0.0.1", max_body_size=LIMITS.max_total_bytes * 4 // 3 + 65536)
+    ioloop.IOLoop.current().start()
+
+
+if __name__ == "__main__":
+    main()
