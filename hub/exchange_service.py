@@ -9,7 +9,8 @@ server's clock. A request that names a student or a time is refused and logged i
 course's audit log for the instructors.
 
 Environment: ``JUPYTERHUB_API_URL`` (set by the hub), ``NBGRADER_EXCHANGE``,
-``COURSE_ID``, ``COURSE_INSTRUCTORS``, ``COURSE_EXCHANGE_PORT`` (default 8003).
+``COURSE_ID``, ``COURSE_INSTRUCTORS`` (a group name or gid), ``COURSE_EXCHANGE_PORT``
+(default 8003), ``COURSE_EXCHANGE_IP`` (default 127.0.0.1).
 """
 
 from __future__ import annotations
@@ -116,7 +117,8 @@ def main() -> None:
         exchange.audit(EXCHANGE / COURSE_ID, "found at start", detail=line)
     port = int(os.environ.get("COURSE_EXCHANGE_PORT", "8003"))
     # base64 makes a body a third larger than the files it carries
-    app().listen(port, "127.0.0.1", max_body_size=LIMITS.max_total_bytes * 4 // 3 + 65536)
+    ip = os.environ.get("COURSE_EXCHANGE_IP", "127.0.0.1")  # 0.0.0.0 in the hub's pod
+    app().listen(port, ip, max_body_size=LIMITS.max_total_bytes * 4 // 3 + 65536)
     ioloop.IOLoop.current().start()
 
 

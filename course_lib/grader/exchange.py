@@ -98,7 +98,10 @@ class Receipt:
 
 
 def _gid(group: str | None) -> int:
-    return -1 if group is None else grp.getgrnam(group).gr_gid
+    """The gid of a group name (or of a number, as on Kubernetes); -1 for none."""
+    if group is None:
+        return -1
+    return int(group) if group.isdigit() else grp.getgrnam(group).gr_gid
 
 
 def prepare(course: Path, group: str | None) -> list[str]:

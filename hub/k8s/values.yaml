@@ -8,6 +8,18 @@
 #
 # secrets.yaml (never committed) holds hub.config.GenericOAuthenticator.client_secret.
 # Replace every example.org below with the department's names.
+#
+# The exchange is the same as on one machine (course_lib.grader.exchange): the hub runs
+# the exchange service (hub/exchange_service.py) as a managed service inside its pod;
+# it alone mounts the exchange volume read-write with inbound/. A student's pod mounts
+# only the release (outbound/) and the feedback (feedback/), read-only: there is no
+# inbound/ in it to forge, fill or read. Submissions go over HTTP with the student's hub
+# token to http://hub:8003, attributed and timed by the service. The service's code comes
+# from the release's checkout, at install time:
+#
+#   --set-file hub.extraFiles.exchange-service.stringData=hub/exchange_service.py \
+#   --set-file hub.extraFiles.exchange-core.stringData=course_lib/grader/exchange.py \
+#   --set-file hub.extraFiles.exchange-staging.stringData=course_lib/grader/staging.py
 
 hub:
   config:
@@ -45,11 +57,66 @@ hub:
           if "course-instructors" in groups:
               spawner.environment["JUPYTER_CONFIG_PATH"] = "/opt/course/venv/etc/jupyter-instructor"
               spawner.mem_limit = "4G"
+              spawner.supplemental_gids = [2000]   # course-instructors: reads inbound/
               spawner.volumes = spawner.volumes + [
                   {"name": "course", "persistentVolumeClaim": {"claimName": "marine-control-course"}}]
-              spawner.volume_mounts = spawner.volume_mounts + [
-                  {"name": "course", "mountPath": "/srv/student/course"}]
+              # the whole exchange (inbound/ readable through the group, outbound/ and
+              # feedback/ writable), instead of the students' two read-only folders
+              spawner.volume_mounts = [
+                  m for m in spawner.volume_mounts if m.get("name") != "exchange"
+              ] + [
+                  {"name": "course", "mountPath": "/srv/student/course"},
+                  {"name": "exchange", "mountPath": "/srv/nbgrader/exchange"}]
       c.KubeSpawner.pre_spawn_hook = course_hook
+    01-exchange: |
+      # The exchange service, in the hub's pod (its files from hub.extraFiles below).
+      c.JupyterHub.services.append({
+          "name": "course-exchange",
+          "url": "http://hub:8003",
+          "command": ["python3", "/srv/course-exchange/exchange_service.py"],
+          "environment": {
+              "PYTHONPATH": "/srv/course-exchange",
+              "COURSE_ID": "marine-control",
+              "NBGRADER_EXCHANGE": "/srv/nbgrader/exchange",
+              "COURSE_INSTRUCTORS": "2000",   # the instructors' supplemental gid
+              "COURSE_EXCHANGE_PORT": "8003",
+              "COURSE_EXCHANGE_IP": "0.0.0.0",
+          },
+      })
+  extraFiles:
+    # course_lib/grader/{exchange,staging}.py as the package the service imports
+    exchange-service:
+      mountPath: /srv/course-exchange/exchange_service.py
+    exchange-core:
+      mountPath: /srv/course-exchange/course_lib/grader/exchange.py
+    exchange-staging:
+      mountPath: /srv/course-exchange/course_lib/grader/staging.py
+    exchange-init-1:
+      mountPath: /srv/course-exchange/course_lib/__init__.py
+      stringData: ""
+    exchange-init-2:
+      mountPath: /srv/course-exchange/course_lib/grader/__init__.py
+      stringData: ""
+  extraVolumes:
+    - name: exchange
+      persistentVolumeClaim:
+        claimName: marine-control-exchange
+  extraVolumeMounts:
+    - name: exchange
+      mountPath: /srv/nbgrader/exchange
+  service:
+    extraPorts:
+      - name: exchange
+        port: 8003
+        targetPort: 8003
+  networkPolicy:
+    ingress:
+      # the students' and instructors' pods reach the exchange service
+      - ports: [{port: 8003}]
+        from:
+          - podSelector:
+              matchLabels:
+                hub.jupyter.org/network-access-hub: "true"
   db:
     type: sqlite-pvc
     pvc:
@@ -83,6 +150,7 @@ singleuser:
     OMP_NUM_THREADS: "1"
     COURSE_ID: marine-control
     NBGRADER_EXCHANGE: /srv/nbgrader/exchange
+    COURSE_EXCHANGE_URL: http://hub:8003
     JUPYTER_PREFER_ENV_PATH: "0"
   storage:
     type: dynamic
@@ -90,13 +158,21 @@ singleuser:
     homeMountPath: /srv/student
     extraVolumes:
       # nbgrader's exchange: one ReadWriteMany volume (NFS, CephFS, Azure Files...) for
-      # the whole class; created once with mode 1777 (see the README).
+      # the whole class, written by the hub's exchange service and the instructors.
+      # Students see two of its folders, read-only; instructors get all of it in the
+      # course hook (extraConfig 00-course).
       - name: exchange
         persistentVolumeClaim:
           claimName: marine-control-exchange
     extraVolumeMounts:
       - name: exchange
-        mountPath: /srv/nbgrader/exchange
+        mountPath: /srv/nbgrader/exchange/marine-control/outbound
+        subPath: marine-control/outbound
+        readOnly: true
+      - name: exchange
+        mountPath: /srv/nbgrader/exchange/marine-control/feedback
+        subPath: marine-control/feedback
+        readOnly: true
   networkPolicy:
     enabled: true
     egressAllowRules:
@@ -105,8 +181,11 @@ singleuser:
   lifecycleHooks:
     postStart:
       exec:
-        # the workbook in every home, kept up to date without overwriting a student's edits
-        command: [gitpuller, "https://github.com/example-org/marine-control-workbook", main, workbook]
+        # the students' repository in every home (`python -m tools.hub student-repo`: the
+        # release and the course_lib wheel, scanned for solutions; never the workbook's
+        # own repository, whose notebooks hold them), kept up to date without
+        # overwriting a student's edits
+        command: [gitpuller, "https://git.example.org/marine-control/students.git", main, marine-control]
 
 cull:
   enabled: true

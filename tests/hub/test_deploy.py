@@ -47,8 +47,20 @@ def test_values_yaml_parses_and_matches_the_course():
     su = v["singleuser"]
     assert su["cmd"] == "jupyterhub-singleuser" and su["defaultUrl"] == "/lab"
     assert su["image"]["name"] and str(su["image"]["tag"])
-    mounts = {m["name"]: m["mountPath"] for m in su["storage"]["extraVolumeMounts"]}
-    assert mounts["exchange"] == str(hubtool.EXCHANGE) == su["extraEnv"]["NBGRADER_EXCHANGE"]
+    assert str(hubtool.EXCHANGE) == su["extraEnv"]["NBGRADER_EXCHANGE"]
+    # a student's pod sees the release and the feedback, read-only, never inbound/
+    mounts = [m for m in su["storage"]["extraVolumeMounts"] if m["name"] == "exchange"]
+    course = hubtool.EXCHANGE / hubtool.COURSE_ID
+    assert {m["mountPath"] for m in mounts} == {str(course / "outbound"), str(course / "feedback")}
+    assert all(m["readOnly"] is True and "inbound" not in m["subPath"] for m in mounts)
+    # the hub's pod holds the whole exchange and runs the exchange service
+    hub_mounts = {m["name"]: m["mountPath"] for m in v["hub"]["extraVolumeMounts"]}
+    assert hub_mounts["exchange"] == str(hubtool.EXCHANGE)
+    assert "exchange_service.py" in v["hub"]["extraConfig"]["01-exchange"]
+    assert su["extraEnv"]["COURSE_EXCHANGE_URL"].endswith(":8003")
+    # the hook pulls the students' repository, never the workbook's own
+    hook = su["lifecycleHooks"]["postStart"]["exec"]["command"]
+    assert hook[0] == "gitpuller" and "students" in hook[1] and "workbook" not in hook[1]
     assert su["extraEnv"]["COURSE_ID"] == hubtool.COURSE_ID
     cfg = v["hub"]["config"]
     assert cfg["Authenticator"]["admin_users"] == []
