@@ -131,6 +131,31 @@ from nbconvert.preprocessors import CSSHTMLHeaderPreprocessor  # noqa: E402
 from nbgrader.preprocessors import GetGrades  # noqa: E402
 
 c.GenerateFeedback.preprocessors = [GetGrades, RedactTests, CSSHTMLHeaderPreprocessor]
+# Feedback typesets its math offline: MathJax 3 (tools/mathjax, the handouts' copy) is
+# inlined into every feedback page by share/jupyter/course-feedback/base/mathjax.html.j2,
+# which replaces nbconvert's macro that loads MathJax from a CDN (tools/hub.py).
+import sys  # noqa: E402
+
+import nbgrader  # noqa: E402
+
+_feedback = os.path.join(sys.prefix, "share", "jupyter", "course-feedback")
+if os.path.isdir(_feedback):
+    c.HTMLExporter.extra_template_basedirs = [
+        _feedback,
+        os.path.join(os.path.dirname(nbgrader.__file__), "server_extensions", "formgrader",
+                     "templates"),
+    ]
+"""
+
+#: nbconvert's ``mathjax`` macro, offline: MathJax 3 (SVG output, no fonts to fetch, no
+#: menu that would load more) in the page itself, for feedback opened anywhere.
+MATHJAX_MACRO = """{%- macro mathjax(url="") -%}
+<script>window.MathJax = {tex: {inlineMath: [["$", "$"], ["\\\\(", "\\\\)"]],
+  displayMath: [["$$", "$$"], ["\\\\[", "\\\\]"]], processEscapes: true,
+  processEnvironments: true}, options: {enableMenu: false}, svg: {fontCache: "global"}};
+</script>
+<script>{% raw %}@@MATHJAX@@{% endraw %}</script>
+{%- endmacro %}
 """
 
 
@@ -258,6 +283,7 @@ def write_settings(venv_dir: Path = VENV) -> None:
     (inst / "labconfig" / "page_config.json").write_text(
         json.dumps({"disabledExtensions": plugins}, indent=1) + "\n", encoding="utf-8"
     )
+    _feedback_mathjax(venv_dir)
     bwrap = sandbox_available()
     if write_kernelspec(venv_dir, bwrap) is None:
         _warn_no_sandbox()
@@ -269,6 +295,26 @@ def write_settings(venv_dir: Path = VENV) -> None:
         )
     text = INSTRUCTOR_NBGRADER.format(sandbox=grading)
     (inst / "nbgrader_config.py").write_text(text, encoding="utf-8")
+
+
+def _feedback_mathjax(venv_dir: Path) -> Path | None:
+    """The offline MathJax macro for feedback pages (see NBGRADER_SETTINGS), from the
+    handouts' MathJax install (npm ci in tools/mathjax); none, with a warning, without npm."""
+    from tools.handouts import MathJaxMissing, ensure_mathjax
+
+    folder = venv_dir / "share" / "jupyter" / "course-feedback" / "base"
+    try:
+        script = ensure_mathjax().parent / "node_modules" / "mathjax-full" / "es5" / "tex-svg.js"
+        js = script.read_text(encoding="utf-8")
+    except (MathJaxMissing, OSError, subprocess.CalledProcessError) as exc:
+        print(f"WARNING: feedback math needs the network (MathJax from a CDN): {exc}")
+        shutil.rmtree(folder.parent, ignore_errors=True)
+        return None
+    if "{% endraw" in js or "</script" in js.lower():
+        raise RuntimeError(f"{script} cannot be inlined in a page")
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "mathjax.html.j2").write_text(MATHJAX_MACRO.replace("@@MATHJAX@@", js), "utf-8")
+    return folder / "mathjax.html.j2"
 
 
 def _install_feedback(py: Path) -> None:
