@@ -166,7 +166,7 @@ def test_a_hostile_class_is_graded_and_the_honest_student_is_not_touched(hub: Hu
     # "Autograde all": one command for the class
     g = hub.tool("grade", ASSIGNMENT, "--instructor", prof.name, check=False)
     summary = json.loads((prof.home / "course" / f"grade-{ASSIGNMENT}.json").read_text())
-    assert s2.name in summary["graded"], (summary, g.stdout, g.stderr)
+    assert s2.name in summary["graded"], (summary["failed"], g.stderr[-2000:])
     # the forged folder is reported to the instructor, never collected
     assert any(forged.name in line for line in summary["collect_ignored"]), summary
     assert "IGNORED" in g.stdout and forged.name in g.stdout

@@ -1,0 +1,109 @@
+"""The hardened exchange's storage and collect (course_lib.grader.exchange), without a hub:
+cheap, so in ``make test`` too. The hub tests (test_exchange.py) attack the running
+service; these pin the rules it relies on."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from course_lib.grader import exchange
+from course_lib.grader.staging import Limits
+
+
+def _record(course: Path, student: str, files: dict[str, bytes], ts: str | None = None):
+    return exchange.record(course, student, "hw", files, group=None, timestamp=ts)
+
+
+def test_a_submission_is_named_and_timed_by_the_exchange(tmp_path):
+    r = _record(tmp_path, "ana", {"hw.ipynb": b"{}", "data/x.csv": b"1"})
+    folder = tmp_path / "inbound" / r.folder
+    assert r.folder.startswith("ana+hw+") and r.timestamp in r.folder
+    assert (folder / "timestamp.txt").read_text() == r.timestamp
+    assert json.loads((folder / "receipt.json").read_text())["student"] == "ana"
+    assert sorted(r.files) == ["data/x.csv", "hw.ipynb"] and len(r.secret) == 128
+    assert oct(folder.stat().st_mode & 0o777) == "0o750"
+    assert oct((folder / "hw.ipynb").stat().st_mode & 0o777) == "0o640"
+
+
+@pytest.mark.parametrize(
+    "name, why",
+    [
+        ("../escape", "a name that is a path"),
+        ("/etc/passwd", "a name that is a path"),
+        ("a/./b", "a name that is a path"),
+        ("timestamp.txt", "a name the exchange writes itself"),
+        ("receipt.json", "a name the exchange writes itself"),
+        ("bad\nname", "a name with control characters"),
+        ("a/b/c/d/e/f.txt", "deeper than the limit"),
+    ],
+)
+def test_names_that_are_not_plain_are_refused_one_by_one(tmp_path, name, why):
+    r = _record(tmp_path, "ana", {name: b"x", "ok.txt": b"y"})
+    assert r.files == ["ok.txt"] and r.skipped == [(name, why)]
+    written = {p.name for p in (tmp_path / "inbound" / r.folder).rglob("*")}
+    assert written == {"ok.txt", "timestamp.txt", "submission_secret.txt", "receipt.json"}
+
+
+def test_bounds_are_those_of_staging(tmp_path):
+    limits = Limits(max_file_bytes=10, max_files=2, max_total_bytes=15)
+    files = {"a": b"x" * 11, "b": b"x" * 8, "c": b"x" * 8, "d": b"x"}
+    r = exchange.record(tmp_path, "ana", "hw", files, group=None, limits=limits)
+    assert r.files == ["b", "d"]
+    assert dict(r.skipped) == {"a": "larger than 10 bytes", "c": "more than 15 bytes in all"}
+
+
+def test_bad_users_and_assignments_are_refused(tmp_path):
+    for student, assignment in (("Ana", "hw"), ("a+b", "hw"), ("ana", "../x"), ("ana", "a+b")):
+        with pytest.raises(ValueError, match="plain"):
+            exchange.record(tmp_path, student, assignment, {}, group=None)
+
+
+def test_a_failed_submit_leaves_nothing(tmp_path, monkeypatch):
+    def boom(*a, **k):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(exchange.os, "rename", boom)
+    with pytest.raises(OSError):
+        _record(tmp_path, "ana", {"hw.ipynb": b"{}"})
+    assert list((tmp_path / "inbound").iterdir()) == []
+
+
+def test_collect_takes_the_newest_of_the_exchanges_folders_only(tmp_path):
+    course, submitted = tmp_path / "x", tmp_path / "submitted"
+    _record(course, "ana", {"hw.ipynb": b"old"}, ts="2026-01-01 10:00:00.000000 UTC")
+    _record(course, "ana", {"hw.ipynb": b"new"}, ts="2026-01-02 10:00:00.000000 UTC")
+    _record(course, "bo", {"hw.ipynb": b"bo's", "more.txt": b"m"})
+    # a hand-made folder in ana's name with a later time and links: never taken
+    forged = course / "inbound" / "ana+hw+2099-01-01 00:00:00.000000 UTC+x"
+    forged.mkdir()
+    os.symlink("/etc/passwd", forged / "hw.ipynb")
+    (forged / "receipt.json").write_text(json.dumps({"student": "ana", "assignment": "hw",
+                                                     "timestamp": "2099", "folder": "other"}))  # fmt: skip
+    report = exchange.collect(course, submitted, "hw")
+    assert sorted(report.collected) == ["ana", "bo"]
+    assert (submitted / "ana" / "hw" / "hw.ipynb").read_bytes() == b"new"
+    assert (submitted / "bo" / "hw" / "more.txt").read_bytes() == b"m"
+    assert any(forged.name in line for line in report.ignored), report.ignored
+
+
+def test_collect_goes_on_past_a_failing_student(tmp_path, monkeypatch):
+    course, submitted = tmp_path / "x", tmp_path / "submitted"
+    for s in ("ana", "bo", "cy"):
+        _record(course, s, {"hw.ipynb": s.encode()})
+    real = exchange.stage
+
+    def stage(src, dst, limits):
+        if "bo+" in Path(src).name:
+            raise OSError("unreadable")
+        return real(src, dst, limits)
+
+    monkeypatch.setattr(exchange, "stage", stage)
+    report = exchange.collect(course, submitted, "hw")
+    assert sorted(report.collected) == ["ana", "cy"]
+    assert "unreadable" in report.failed["bo"]
+    assert not list(submitted.glob("bo/.*"))  # no half-collected copy left
+    assert any(line.startswith("FAILED bo") for line in report.lines())
