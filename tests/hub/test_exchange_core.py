@@ -81,8 +81,8 @@ def test_collect_takes_the_newest_of_the_exchanges_folders_only(tmp_path):
     forged = course / "inbound" / "ana+hw+2099-01-01 00:00:00.000000 UTC+x"
     forged.mkdir()
     os.symlink("/etc/passwd", forged / "hw.ipynb")
-    (forged / "receipt.json").write_text(json.dumps({"student": "ana", "assignment": "hw",
-                                                     "timestamp": "2099", "folder": "other"}))  # fmt: skip
+    fake = {"student": "ana", "assignment": "hw", "timestamp": "2099", "folder": "other"}
+    (forged / "receipt.json").write_text(json.dumps(fake))
     report = exchange.collect(course, submitted, "hw")
     assert sorted(report.collected) == ["ana", "bo"]
     assert (submitted / "ana" / "hw" / "hw.ipynb").read_bytes() == b"new"
