@@ -191,7 +191,9 @@ os.makedirs(_sockets, mode=0o700, exist_ok=True)
 os.chmod(_sockets, 0o700)
 c.Execute.kernel_name = "{kernel}"
 c.KernelManager.transport = "ipc"
-c.KernelManager.ip = os.path.join(_sockets, "kernel")
+# one prefix per grading process: kernels of two submissions graded at once (tools.hub
+# grade runs several) must not pick the same socket names
+c.KernelManager.ip = os.path.join(_sockets, f"kernel-{{os.getpid()}}")
 """
 
 NO_SANDBOX = """\
@@ -663,7 +665,8 @@ def _dispatch(a: argparse.Namespace) -> int:
         hubclass.print_summary(summary)
         return 1 if summary["failed"] else 0
     elif a.cmd == "student-repo":
-        wheel = a.wheel or next(iter(sorted((STATE / "wheels").glob("*.whl"))), None)
+        # the wheel `tools.hub venv` built (next to the environment)
+        wheel = a.wheel or next(iter(sorted((VENV.parent / "wheels").glob("*.whl"))), None)
         sols = sorted((ROOT / "notebooks").glob("*.ipynb"))
         print(hubclass.student_repo(a.release, a.out, wheel, sols))
     elif a.cmd == "remove":

@@ -26,6 +26,7 @@ import secrets
 import shutil
 import subprocess
 import sys
+import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -178,19 +179,30 @@ def _nbgrader(instructor: str, env: dict[str, str], *args: str, timeout: float =
 
 
 def _why(r: subprocess.CompletedProcess) -> str:
-    lines = [ln for ln in (r.stdout + r.stderr).splitlines() if "ERROR" in ln or "Error" in ln]
-    return (lines[-1] if lines else (r.stderr or r.stdout).strip()[-300:]).strip()
+    """The telling lines of a failed nbgrader run (not its "see the traceback above")."""
+    text = r.stdout + r.stderr
+    lines = [
+        ln.strip()
+        for ln in text.splitlines()
+        if ("ERROR" in ln or "Error" in ln) and "see the the above traceback" not in ln
+    ]
+    return " | ".join(lines[-3:]) if lines else text.strip()[-300:]
 
 
 def _per_student(instructor, env, step: list[str], student: str) -> str | None:
     """One nbgrader step for one student; None when it worked, else why not. A locked
     gradebook (parallel writers on sqlite) is retried."""
-    for _ in range(4):
+    for attempt in range(4):
         r = _nbgrader(instructor, env, *step, "--student", student)
+        log = Path(pwd.getpwnam(instructor).pw_dir) / "course" / "grade-logs"
+        log.mkdir(exist_ok=True)
+        (log / f"{student}-{step[0]}.log").write_text(r.stdout + r.stderr)
+        subprocess.run(["chown", "-R", instructor, str(log)], check=False)
         if r.returncode == 0:
             return None
         if "database is locked" not in r.stdout + r.stderr:
             break
+        time.sleep(2 + 3 * attempt)
     return _why(r) or f"exit {r.returncode}"
 
 
@@ -257,14 +269,16 @@ def print_summary(summary: dict) -> None:
 # --- the students' repository ------------------------------------------------------------
 
 
-def scan_for_leaks(folder: Path, solutions: list[Path]) -> list[str]:
+def scan_for_leaks(folder: Path, solutions: list[Path], skip: tuple[str, ...] = ()) -> list[str]:
     """Solution markers, solution lines and key values in the text files under
-    ``folder`` (tools.course.leaks), course_lib's own lines exempt as in the wheel scan."""
+    ``folder`` (tools.course.leaks), course_lib's own lines exempt as in the wheel scan;
+    folders named in ``skip`` (and ``.git``) are not scanned."""
     from tools.course import leaks
 
     files = {}
     for p in sorted(folder.rglob("*")):
-        if ".git" in p.relative_to(folder).parts or p.is_symlink() or not p.is_file():
+        parts = p.relative_to(folder).parts
+        if {".git", *skip} & set(parts) or p.is_symlink() or not p.is_file():
             continue
         if p.suffix == ".whl":
             files.update(leaks.files_of(p))

@@ -4,6 +4,7 @@ single-user environment's package list: checked here, without Kubernetes or Dock
 from __future__ import annotations
 
 import ast
+import os
 import re
 import subprocess
 import sys
@@ -177,7 +178,7 @@ def test_instructors_grade_in_the_sandbox_only_where_bwrap_works(
         assert "WARNING" in err and "AS THE INSTRUCTOR" in err
     else:
         assert c.Execute.kernel_name == "course-sandbox" and c.KernelManager.transport == "ipc"
-        assert c.KernelManager.ip == str(sockets / "kernel")
+        assert c.KernelManager.ip == str(sockets / f"kernel-{os.getpid()}")
         assert sockets.is_dir() and (sockets.stat().st_mode & 0o777) == 0o700
         argv = json.loads(spec.read_text())["argv"]
         assert argv == [str(venv / "bin" / "python"), "-m", hubtool.SANDBOX_MODULE, "-f",

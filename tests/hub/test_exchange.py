@@ -16,6 +16,7 @@ import json
 import os
 import shutil
 import subprocess
+import tempfile
 import urllib.error
 import urllib.request
 from pathlib import Path
@@ -189,23 +190,30 @@ def test_a_hostile_class_is_graded_and_the_honest_student_is_not_touched(hub: Hu
         assert secret not in text1, secret
 
 
-def test_the_students_repository_holds_the_release_never_the_source(hub: Hub, released, tmp_path):
+def test_the_students_repository_holds_the_release_never_the_source(hub: Hub, released):
     """``tools.hub student-repo`` from the instructor's release, pulled by nbgitpuller's
     command (as the Kubernetes hook runs it) into a student's home: the scan finds no
     solution marker, solution line or key value there, and finds them in the source."""
     s1 = hub.students[0]
     prof = hub.instructor
     release = prof.home / "course" / "release"
-    repo = tmp_path / "students"
-    r = hub.tool("student-repo", str(repo), "--release", str(release), check=False)
-    assert r.returncode == 0, r.stderr
-    shutil.chown(tmp_path, s1.name)  # git refuses a repository of another user
-    subprocess.run(["chown", "-R", s1.name, str(repo)], check=True)
-    tmp_path.chmod(0o755)
-    pulled = s1.home / "marine-control"
-    _ok(hub.as_user(s1, "gitpuller", f"file://{repo}", "main", str(pulled)), "gitpuller")
+    tmp = Path(tempfile.mkdtemp(prefix="hubt-students-"))  # a place the student can reach
+    repo = tmp / "students"
+    try:
+        r = hub.tool("student-repo", str(repo), "--release", str(release), check=False)
+        assert r.returncode == 0, r.stderr
+        assert list((repo / "wheels").glob("course_lib-*.whl")), "no wheel in the repository"
+        subprocess.run(["chown", "-R", s1.name, str(tmp)], check=True)  # git: owner only
+        tmp.chmod(0o755)
+        pulled = s1.home / "marine-control"
+        _ok(hub.as_user(s1, "gitpuller", f"file://{repo}", "main", str(pulled)), "gitpuller")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     assert (pulled / ASSIGNMENT / f"{ASSIGNMENT}.ipynb").exists()
-    assert hubclass.scan_for_leaks(s1.home, [NOTEBOOK]) == []
+    assert (pulled / "wheels").is_dir()
+    # the whole home but nbgrader's feedback pages (which inline MathJax, whose font
+    # tables are full of numbers; their content is tested in the grading test above)
+    assert hubclass.scan_for_leaks(s1.home, [NOTEBOOK], skip=("feedback",)) == []
     # control: the same scan finds the solutions in the instructor's source
     found = hubclass.scan_for_leaks(prof.home / "course" / "source", [NOTEBOOK])
     assert any("BEGIN SOLUTION" in f for f in found), found[:5]
