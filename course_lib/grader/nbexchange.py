@@ -147,8 +147,9 @@ class ExchangeReleaseFeedback(_release_feedback.ExchangeReleaseFeedback):
     """nbgrader's release_feedback for each student in turn; one failure stops nobody."""
 
     def copy_files(self) -> None:
-        base = Path(self.src_path)  # feedback/<student or *>/<assignment>
-        students = sorted(p.name for p in base.parent.parent.glob(f"*/{base.name}") if p.is_dir())
+        base = Path(self.src_path)  # type: ignore[has-type]  # feedback/<student or *>/<a>
+        found = base.parent.parent.glob(f"*/{base.name}")  # feedback/<student>/<assignment>
+        students = sorted(p.parent.name for p in found if p.is_dir())
         if self.coursedir.student_id not in ("", "*"):
             students = [s for s in students if s == self.coursedir.student_id]
         failed = {}

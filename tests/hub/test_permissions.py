@@ -30,10 +30,13 @@ def course(hub: Hub):
     _ok(hub.as_user(s1, "nbgrader", "fetch_assignment", ASSIGNMENT), "fetch")
     token = {"JUPYTERHUB_API_TOKEN": api_token(hub, s1)}  # as in the student's server
     _ok(hub.as_user(s1, "nbgrader", "submit", ASSIGNMENT, extra_env=token), "submit")
-    inbound = sorted((hub.exchange_course / "inbound").iterdir())  # as root
-    assert inbound and all(p.name.startswith(s1.name + "+") for p in inbound)
+    # as root; the newest of student 1's (other hub tests may have submitted before)
+    mine = [p for p in (hub.exchange_course / "inbound").iterdir() if p.name.startswith(s1.name)]
+    inbound = sorted((p for p in mine if p.name.startswith(s1.name + "+")),
+                     key=lambda p: (p / "timestamp.txt").read_text())  # fmt: skip
+    assert inbound and (inbound[-1] / "receipt.json").exists()
     return {
-        "submission": inbound[0] / f"{ASSIGNMENT}.ipynb",
+        "submission": inbound[-1] / f"{ASSIGNMENT}.ipynb",
         "fetched": s1.home / hub.course_id / ASSIGNMENT / f"{ASSIGNMENT}.ipynb",
         "source": prof.home / "course" / "source" / ASSIGNMENT / f"{ASSIGNMENT}.ipynb",
         "gradebook": prof.home / "course" / "gradebook.db",
