@@ -107,3 +107,39 @@ def test_collect_goes_on_past_a_failing_student(tmp_path, monkeypatch):
     assert "unreadable" in report.failed["bo"]
     assert not list(submitted.glob("bo/.*"))  # no half-collected copy left
     assert any(line.startswith("FAILED bo") for line in report.lines())
+
+
+def test_release_feedback_goes_on_past_a_student_whose_feedback_is_broken(tmp_path):
+    pytest.importorskip("nbgrader")
+    from nbgrader.auth import Authenticator
+    from nbgrader.coursedir import CourseDirectory
+    from nbgrader.utils import notebook_hash
+    from traitlets.config import Config
+
+    from course_lib.grader.nbexchange import ExchangeReleaseFeedback
+
+    course = tmp_path / "course"
+    for s in ("ana", "bo", "cy"):
+        fb = course / "feedback" / s / "hw"
+        fb.mkdir(parents=True)
+        (fb / "hw.html").write_text(f"feedback of {s}")
+        (fb / "timestamp.txt").write_text("2026-01-01 00:00:00.000000 UTC")
+        if s != "bo":  # bo's secret is missing: nbgrader's own release stopped there
+            (fb / "submission_secret.txt").write_text(f"secret-{s}")
+    (tmp_path / "exchange" / "c" / "feedback").mkdir(parents=True)
+    cfg = Config()
+    cfg.CourseDirectory.root = str(course)
+    cfg.CourseDirectory.course_id = "c"
+    cfg.CourseDirectory.assignment_id = "hw"
+    cfg.CourseDirectory.groupshared = True
+    cfg.Exchange.root = str(tmp_path / "exchange")
+    coursedir = CourseDirectory(config=cfg)
+    release = ExchangeReleaseFeedback(
+        coursedir=coursedir, authenticator=Authenticator(config=cfg), config=cfg
+    )
+    release.start()
+    out = tmp_path / "exchange" / "c" / "feedback"
+    for s in ("ana", "cy"):
+        page = out / f"{notebook_hash(secret=f'secret-{s}', notebook_id='hw')}.html"
+        assert page.read_text() == f"feedback of {s}"
+    assert list(release.failed) == ["bo"] and "submission_secret.txt" in release.failed["bo"]
