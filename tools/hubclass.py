@@ -284,7 +284,14 @@ def scan_for_leaks(folder: Path, solutions: list[Path], skip: tuple[str, ...] = 
             files.update(leaks.files_of(p))
         elif text := _text(p):
             files[str(p)] = text
-    found = [f"{n}: marker {m!r}" for n, t in files.items() for m in MARKERS if m in t]
+    # the wheel's METADATA is the README, which documents the markers by name
+    found = [
+        f"{n}: marker {m!r}"
+        for n, t in files.items()
+        if not n.endswith(".dist-info/METADATA")
+        for m in MARKERS
+        if m in t
+    ]
     library = "\n".join(p.read_text() for p in (ROOT / "course_lib").rglob("*.py"))
     lines = {ln for ln in leaks.solution_lines(solutions) if ln not in library}
     plain = leaks.load_plain(ROOT / "data" / "answers.toml")

@@ -20,14 +20,19 @@ def course(hub: Hub):
     prof, s1 = hub.instructor, hub.students[0]
     assert prof is not None
     _ok(
-        hub.as_user(prof, "nbgrader", "generate_assignment", ASSIGNMENT, cwd=prof.home / "course"),
+        hub.as_user(
+            prof, "nbgrader", "generate_assignment", ASSIGNMENT, "--force", cwd=prof.home / "course"
+        ),  # fmt: skip
         "generate",
     )
     _ok(
-        hub.as_user(prof, "nbgrader", "release_assignment", ASSIGNMENT, cwd=prof.home / "course"),
+        hub.as_user(
+            prof, "nbgrader", "release_assignment", ASSIGNMENT, "--force", cwd=prof.home / "course"
+        ),  # fmt: skip
         "release",
     )
-    _ok(hub.as_user(s1, "nbgrader", "fetch_assignment", ASSIGNMENT), "fetch")
+    if not (s1.home / hub.course_id / ASSIGNMENT).exists():  # other hub tests may have
+        _ok(hub.as_user(s1, "nbgrader", "fetch_assignment", ASSIGNMENT), "fetch")
     token = {"JUPYTERHUB_API_TOKEN": api_token(hub, s1)}  # as in the student's server
     _ok(hub.as_user(s1, "nbgrader", "submit", ASSIGNMENT, extra_env=token), "submit")
     # as root; the newest of student 1's (other hub tests may have submitted before)

@@ -134,8 +134,8 @@ def test_a_hostile_submission_graded_as_the_formgrader_does_cannot_touch_the_cou
     assert gradebook.is_file() and sources
     _ok(hub.as_user(prof, "head", "-c", "16", str(gradebook)), "read the gradebook")
     _ok(
-        hub.as_user(prof, "nbgrader", "autograde", ASSIGNMENT, "--student", s_honest,
-                    cwd=course, timeout=900),
+        hub.as_user(prof, "nbgrader", "autograde", ASSIGNMENT, "--student", s_honest, "--force",
+                    cwd=course, timeout=900),  # --force: other hub tests may have graded
         f"autograde {s_honest}",
     )  # fmt: skip
     token = api_token(hub, prof)
