@@ -10,4 +10,10 @@ Modules
 staging
     A submission is data, never a path: :func:`staging.stage` copies only regular
     files, bounded in size and number, into a fresh folder before any grading step.
+exchange
+    The class hub's exchange: submissions stored by the hub's exchange service in the
+    name of the authenticated user, at the server's time; collect through staging.
+nbexchange
+    nbgrader exchange plugins (submit, collect, release feedback) for that exchange;
+    imports nbgrader, which only the hub's environment needs.
 """
