@@ -22,4 +22,12 @@ state
     Notes, completion markers, temporary names and the leftovers of a killed run.
 sandbox
     The grading kernel in bubblewrap (the kernelspec ``course-sandbox``).
+trusted
+    Scores computed in nbgrader's process from the values the kernel hands in.
+exchange
+    The class hub's exchange: submissions stored by the hub's exchange service in the
+    name of the authenticated user, at the server's time; collect through staging.
+nbexchange
+    nbgrader exchange plugins (submit, collect, release feedback) for that exchange;
+    imports nbgrader, which only the hub's environment needs.
 """

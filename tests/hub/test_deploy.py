@@ -4,6 +4,7 @@ single-user environment's package list: checked here, without Kubernetes or Dock
 from __future__ import annotations
 
 import ast
+import os
 import re
 import subprocess
 import sys
@@ -47,8 +48,20 @@ def test_values_yaml_parses_and_matches_the_course():
     su = v["singleuser"]
     assert su["cmd"] == "jupyterhub-singleuser" and su["defaultUrl"] == "/lab"
     assert su["image"]["name"] and str(su["image"]["tag"])
-    mounts = {m["name"]: m["mountPath"] for m in su["storage"]["extraVolumeMounts"]}
-    assert mounts["exchange"] == str(hubtool.EXCHANGE) == su["extraEnv"]["NBGRADER_EXCHANGE"]
+    assert str(hubtool.EXCHANGE) == su["extraEnv"]["NBGRADER_EXCHANGE"]
+    # a student's pod sees the release and the feedback, read-only, never inbound/
+    mounts = [m for m in su["storage"]["extraVolumeMounts"] if m["name"] == "exchange"]
+    course = hubtool.EXCHANGE / hubtool.COURSE_ID
+    assert {m["mountPath"] for m in mounts} == {str(course / "outbound"), str(course / "feedback")}
+    assert all(m["readOnly"] is True and "inbound" not in m["subPath"] for m in mounts)
+    # the hub's pod holds the whole exchange and runs the exchange service
+    hub_mounts = {m["name"]: m["mountPath"] for m in v["hub"]["extraVolumeMounts"]}
+    assert hub_mounts["exchange"] == str(hubtool.EXCHANGE)
+    assert "exchange_service.py" in v["hub"]["extraConfig"]["01-exchange"]
+    assert su["extraEnv"]["COURSE_EXCHANGE_URL"].endswith(":8003")
+    # the hook pulls the students' repository, never the workbook's own
+    hook = su["lifecycleHooks"]["postStart"]["exec"]["command"]
+    assert hook[0] == "gitpuller" and "students" in hook[1] and "workbook" not in hook[1]
     assert su["extraEnv"]["COURSE_ID"] == hubtool.COURSE_ID
     cfg = v["hub"]["config"]
     assert cfg["Authenticator"]["admin_users"] == []
@@ -165,7 +178,7 @@ def test_instructors_grade_in_the_sandbox_only_where_bwrap_works(
         assert "WARNING" in err and "AS THE INSTRUCTOR" in err
     else:
         assert c.Execute.kernel_name == "course-sandbox" and c.KernelManager.transport == "ipc"
-        assert c.KernelManager.ip == str(sockets / "kernel")
+        assert c.KernelManager.ip == str(sockets / f"kernel-{os.getpid()}")
         assert sockets.is_dir() and (sockets.stat().st_mode & 0o777) == 0o700
         argv = json.loads(spec.read_text())["argv"]
         assert argv == [str(venv / "bin" / "python"), "-m", hubtool.SANDBOX_MODULE, "-f",
