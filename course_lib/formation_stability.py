@@ -22,22 +22,20 @@ True
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from typing import Any, TypeAlias
 
 import control as ct
 import numpy as np
 import scipy.linalg
-import scipy.optimize
 from numpy.typing import ArrayLike
 
+from ._crossings import real_gain_crossings, unit_gain_crossings
 from ._validate import LTI, Array, Gain, Instance, Integer, Positive, checked
 from .graphs import check_laplacian
 from .nyquist import (
     StateSpaceLike,
     det_nyquist_many,
-    evaluate,
     scaled_closed_loop,
     state_space_matrices,
 )
@@ -279,69 +277,9 @@ def brute_force_stable(loop: StateSpaceLike, lap: ArrayLike) -> bool:
     return bool(np.all(poles.real < -1e-9 * (1 + np.abs(poles))))
 
 
-def _sorted_magnitudes(mats: Matrices, lam: complex, s: np.ndarray) -> np.ndarray:
-    """|eigenvalues of lam G(s)| sorted per point, shape (len(s), m): continuous in s."""
-    return np.sort(np.abs(np.linalg.eigvals(lam * evaluate(*mats, s))), axis=1)
-
-
-def _frequency_scales(mats: Matrices) -> np.ndarray:
-    """Magnitudes of the nonzero finite poles and (invariant) zeros of G."""
-    a, b, c, d = mats
-    n, m = b.shape
-    system = np.block([[a, b], [c, d]])
-    descriptor = np.zeros_like(system)
-    descriptor[:n, :n] = np.eye(n)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        zeros = scipy.linalg.eigvals(system, descriptor)
-    roots = np.concatenate([np.linalg.eigvals(a), zeros[np.isfinite(zeros)]])
-    mags = np.abs(roots)
-    return mags[(mags > 1e-12 * (1 + mags.max(initial=0.0))) & np.isfinite(mags)]
-
-
-def _crossover_band(mats: Matrices, lam: complex, sign: float) -> tuple[float, float]:
-    """Frequencies (w_lo, w_hi) outside which no |eig(lam G(j sign w))| crosses 1.
-
-    Starts two decades beyond the poles and zeros, then extends decade by decade while a
-    magnitude on the wrong side of 1 is still moving (the power-law ends of the loop).
-    """
-    scales = _frequency_scales(mats)
-    w_lo = float(scales.min()) / 100 if scales.size else 1e-2
-    w_hi = float(scales.max()) * 100 if scales.size else 1e2
-
-    def mags(w: float) -> np.ndarray:
-        return _sorted_magnitudes(mats, lam, np.array([1j * sign * w]))[0]
-
-    for _ in range(60):  # above: wait until every magnitude is below 1 or has settled
-        now, further = mags(w_hi), mags(10 * w_hi)
-        if np.all(now < 1) or np.allclose(now, further, rtol=1e-9, atol=1e-300):
-            break
-        w_hi *= 10
-    for _ in range(60):  # below: every magnitude above 1 or settled
-        now, further = mags(w_lo), mags(w_lo / 10)
-        if np.all(now > 1) or np.allclose(now, further, rtol=1e-9, atol=1e-300):
-            break
-        w_lo /= 10
-    return w_lo, w_hi
-
-
-def _crossings(mats: Matrices, lam: complex, sign: float, w: np.ndarray) -> list[float]:
-    """Delays at which a pole of the lambda loop crosses the axis at ``j sign w_c``."""
-    mag = _sorted_magnitudes(mats, lam, 1j * sign * w) - 1.0
-    out = []
-    for j in range(mag.shape[1]):
-        for i in np.nonzero(np.sign(mag[:-1, j]) * np.sign(mag[1:, j]) < 0)[0]:
-            wc = scipy.optimize.brentq(
-                lambda x, j=j: _sorted_magnitudes(mats, lam, np.array([1j * sign * x]))[0, j] - 1.0,
-                w[i],
-                w[i + 1],
-                xtol=1e-14 * w[i],
-                rtol=1e-14,
-            )
-            eig = np.linalg.eigvals(lam * evaluate(*mats, np.array([1j * sign * wc]))[0])
-            g = eig[np.argmin(np.abs(np.abs(eig) - 1.0))]
-            out.append(float(np.mod(sign * (np.angle(g) - np.pi), 2 * np.pi) / wc))
-    return out
+def _delay(w: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Smallest delay h > 0 with ``g e^{-j w h} = -1``: ``((arg g - pi) sign w mod 2 pi) / |w|``."""
+    return np.asarray(np.mod(np.sign(w) * (np.angle(g) - np.pi), 2 * np.pi) / np.abs(w))
 
 
 @checked(
@@ -355,11 +293,18 @@ def delay_margin(loop: StateSpaceLike, lam: complex, w: ArrayLike | None = None)
     A delay multiplies the whole loop by ``e^{-s h}``, so a closed-loop pole crosses the
     imaginary axis at ``j w`` when an eigenvalue g of ``lam G(jw)`` has ``|g| = 1`` and
     ``w h = arg(g) - pi (mod 2 pi)``. The margin is the smallest such h over all
-    crossings, at positive and (for a complex ``lam``) negative frequencies. Each
-    crossover is bracketed on a grid and then solved to machine precision. The default
-    grid is found from the loop itself: two decades beyond its poles and zeros, then
-    extended until no magnitude can cross 1 further out, so a crossover at any
-    frequency is found.
+    crossings, at positive and (for a complex ``lam``) negative frequencies. The
+    crossings are the exact solutions of an eigenvalue problem (a Hamiltonian matrix for
+    a SISO loop, a Kronecker-sum pencil for a MIMO one, see
+    :mod:`course_lib._crossings`), so no crossover can fall between grid points, however
+    lightly damped the loop.
+
+    With direct feedthrough, if an eigenvalue of ``lam D`` has modulus >= 1 the margin
+    is 0: at high frequency ``det[I + lam D e^{-sh}] = 0`` has an infinite chain of roots
+    with ``Re s = ln|g| / h`` (g the eigenvalue), in the right half plane for every
+    ``h > 0`` when ``|g| > 1`` and accumulating on the imaginary axis when ``|g| = 1``,
+    where the loop is then not stable for any delay with a margin to spare (the
+    boundary case is counted as unstable).
 
     Parameters
     ----------
@@ -369,8 +314,8 @@ def delay_margin(loop: StateSpaceLike, lam: complex, w: ArrayLike | None = None)
     lam : complex
         Laplacian eigenvalue (nonzero).
     w : 1-D array, optional
-        Frequencies to bracket the crossovers on, rad/s (> 0, increasing); default:
-        200 points per decade over the band found from the loop.
+        Band of interest, rad/s (> 0, increasing): only crossovers with
+        ``w[0] <= |w_c| <= w[-1]`` count. Default: every frequency.
 
     Returns
     -------
@@ -380,23 +325,30 @@ def delay_margin(loop: StateSpaceLike, lam: complex, w: ArrayLike | None = None)
     mats = state_space_matrices(loop)
     if lam == 0:
         raise ValueError("lam must be nonzero")
-    grid = None if w is None else np.asarray(w)
-    if np.max(np.linalg.eigvals(scaled_closed_loop(mats, lam)).real) >= 0:
+    d = mats[3]
+    if d.size and np.max(np.abs(np.linalg.eigvals(lam * d))) >= 1.0 - 1e-12:
         return 0.0
-    real = not any(np.iscomplexobj(m) for m in mats) and lam.imag == 0
-    best = np.inf
-    for sign in (1.0,) if real else (1.0, -1.0):
-        if grid is None:
-            lo, hi = _crossover_band(mats, lam, sign)
-            band = np.geomspace(lo, hi, int(np.ceil(200 * np.log10(hi / lo))) + 2)
-        else:
-            band = grid
-        best = min([best, *_crossings(mats, lam, sign, band)])
-    return float(best)
+    if np.max(np.linalg.eigvals(scaled_closed_loop(mats, lam)).real, initial=-np.inf) >= 0:
+        return 0.0
+    wc, g = unit_gain_crossings(mats, lam)
+    if w is not None:
+        band = np.asarray(w)
+        keep = (np.abs(wc) >= band[0]) & (np.abs(wc) <= band[-1])
+        wc, g = wc[keep], g[keep]
+    return float(np.min(_delay(wc, g), initial=np.inf))
 
 
 def _stable_gain(mats: Matrices, gain: float) -> bool:
-    return bool(np.max(np.linalg.eigvals(scaled_closed_loop(mats, gain)).real) < 0)
+    poles = np.linalg.eigvals(scaled_closed_loop(mats, gain))
+    return bool(np.max(poles.real, initial=-np.inf) < 0)
+
+
+def _bisect_gain(mats: Matrices, lo: float, hi: float, tol: float) -> float:
+    """Bisection on the closed-loop poles: ``lo`` stable, ``hi`` not."""
+    while hi - lo > tol * hi:
+        mid = np.sqrt(lo * hi) if hi > 4 * lo else 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _stable_gain(mats, mid) else (lo, mid)
+    return float(lo)
 
 
 @checked(loop=LOOP, g_max=Positive(optional=True), tol=Positive())
@@ -405,8 +357,14 @@ def max_stable_gain(loop: StateSpaceLike, g_max: float | None = None, tol: float
 
     With ``K = Kp K_0`` and real Laplacian eigenvalues, the formation is stable iff
     ``Kp lambda_max <= g*`` (and ``g*`` is the same for every graph): the largest stable
-    formation gain is ``Kp* = g* / lambda_max(L)``. Found by scanning and bisection on the
-    closed-loop poles of :func:`lambda_loop_poles`.
+    formation gain is ``Kp* = g* / lambda_max(L)``. The gains at which a closed-loop
+    pole of ``u = -g y`` reaches the imaginary axis (or passes through infinity) are
+    computed exactly as eigenvalues (:func:`course_lib._crossings.real_gain_crossings`),
+    at whatever scale the plant puts them; between two of them the number of unstable
+    poles is constant, so one closed-loop pole computation per interval tells which
+    interval is the first unstable one, and ``g*`` is its left end. The closed-loop
+    poles at ``g* (1 -+ tol)`` check it; where they disagree (a crossing lost to
+    round-off), bisection on the poles between the neighbouring intervals decides.
 
     Parameters
     ----------
@@ -414,12 +372,9 @@ def max_stable_gain(loop: StateSpaceLike, g_max: float | None = None, tol: float
         ``G_0 = P K_0`` (the controller at Kp = 1).
     g_max : float, optional
         Upper end of the search (> 0): ``inf`` is returned if the loop is stable up to it.
-        By default the search starts at 100 and, while the loop stays stable, extends
-        by factors of 100 up to ``1e8`` times the high-frequency scale of the loop
-        (the largest ``|eig(A)|``, at least 1), so a large ``g*`` is found rather than
-        reported as ``inf`` because of a fixed bound.
+        Default: no bound (``inf`` when no crossing gain destabilises the loop).
     tol : float
-        Relative tolerance of the bisection (> 0).
+        Relative tolerance (> 0) of the check and of the fallback bisection.
 
     Returns
     -------
@@ -427,25 +382,20 @@ def max_stable_gain(loop: StateSpaceLike, g_max: float | None = None, tol: float
         ``g*`` (0 if unstable for arbitrarily small gains).
     """
     mats = state_space_matrices(loop)
-    eig = np.abs(np.linalg.eigvals(np.asarray(mats[0]))) if np.size(mats[0]) else np.zeros(0)
-    limit = g_max if g_max is not None else 1e8 * max(1.0, float(eig.max(initial=0.0)))
-    lo_end, hi_end = 1e-4, min(100.0, limit) if g_max is None else g_max
-    while True:
-        grid = np.geomspace(lo_end, hi_end, 400)
-        ok = [_stable_gain(mats, g) for g in grid]
-        if not ok[0]:
-            return 0.0
-        if not all(ok) or hi_end >= limit:
-            break
-        lo_end, hi_end = hi_end, min(100.0 * hi_end, limit)
-    if all(ok):
+    ks = real_gain_crossings(mats)
+    # one test gain inside each interval (0, k1), (k1, k2), ..., (k_last, inf)
+    probes = np.concatenate([[ks[0] / 2] if ks.size else [1.0], np.sqrt(ks[:-1] * ks[1:])])
+    probes = np.concatenate([probes, [2 * ks[-1]] if ks.size else []])
+    stable = [_stable_gain(mats, g) for g in probes]
+    if not stable[0]:
+        return 0.0
+    if all(stable):
         return float("inf")
-    k = ok.index(False)
-    lo, hi = grid[k - 1], grid[k]
-    while hi - lo > tol * hi:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if _stable_gain(mats, mid) else (lo, mid)
-    return float(lo)
+    i = stable.index(False)  # the interval (ks[i-1], ks[i]) is the first unstable one
+    g_star = float(ks[i - 1])
+    if not (_stable_gain(mats, g_star * (1 - tol)) and not _stable_gain(mats, g_star * (1 + tol))):
+        g_star = _bisect_gain(mats, float(probes[i - 1]), float(probes[i]), tol)
+    return float("inf") if g_max is not None and g_star > g_max else g_star
 
 
 @checked(loop=LOOP, lams=GAINS, chunk=Integer(minimum=1))
