@@ -36,9 +36,11 @@ array([...])
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 
 import numpy as np
 import scipy.linalg
+import scipy.optimize
 
 from .nyquist import evaluate, scaled_closed_loop
 
@@ -71,10 +73,38 @@ def _eigvals(a: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
     return np.asarray(eig[np.isfinite(eig)])
 
 
-def _near_axis(eig: np.ndarray) -> np.ndarray:
-    """The imaginary parts w of the eigenvalues within CANDIDATE_TOL |.| of the axis."""
-    keep = np.abs(eig.real) <= CANDIDATE_TOL * np.abs(eig) + 1e-300
-    return np.asarray(eig[keep].imag)
+def _near_axis(eig: np.ndarray, scale: float) -> np.ndarray:
+    """The imaginary parts w of the eigenvalues within CANDIDATE_TOL |.| of the axis (an
+    eigenvalue below 1e-10 ``scale`` in modulus counts as on the axis, at w = 0)."""
+    keep = np.abs(eig.real) <= CANDIDATE_TOL * np.abs(eig) + 1e-10 * scale
+    return np.where(np.abs(eig[keep]) <= 1e-10 * scale, 0.0, eig[keep].imag)
+
+
+def _scale(a: np.ndarray) -> float:
+    """The frequency scale ||A|| of a realisation (1 for A = 0)."""
+    nrm = float(np.linalg.norm(a, 1)) if a.size else 0.0
+    return nrm if nrm > 0 else 1.0
+
+
+def _polish(f: Callable[[float], float], w: float) -> float:
+    """A sign change of ``f`` within a relative 1e-8 .. 1e-4 of ``w`` solved to round-off
+    (Brent); ``w`` unchanged where there is none (a tangency, or w = 0)."""
+    if w == 0:
+        return w
+    for rel in (1e-8, 1e-6, 1e-4):
+        lo, hi = w - rel * abs(w), w + rel * abs(w)
+        f_lo, f_hi = f(lo), f(hi)
+        if np.isfinite(f_lo) and np.isfinite(f_hi) and f_lo * f_hi < 0:
+            return float(scipy.optimize.brentq(f, lo, hi, xtol=1e-15 * abs(w), rtol=1e-15))
+    return w
+
+
+def _response(mats: Matrices, w: float) -> np.ndarray:
+    """G(jw) (m x m); all-nan at a pole of G."""
+    try:
+        return np.asarray(evaluate(*mats, np.array([1j * w]))[0])
+    except ValueError:
+        return np.full(mats[3].shape, np.nan, dtype=complex)
 
 
 def _siso_unit_candidates(mats: Matrices, lam: complex) -> np.ndarray:
@@ -85,7 +115,7 @@ def _siso_unit_candidates(mats: Matrices, lam: complex) -> np.ndarray:
     at, bt, ct_, dt = -a.conj().T, c.conj().T, -b.conj().T, d.conj().T  # L~
     ap = np.block([[a, np.zeros((n, n))], [bt @ c, at]])  # L~ L in series
     bp, cp, dp = np.vstack([b, bt @ d]), np.hstack([dt @ c, ct_]), (dt @ d)[0, 0]
-    return _near_axis(_eigvals(ap + bp @ cp / (1.0 - dp)))
+    return _near_axis(_eigvals(ap + bp @ cp / (1.0 - dp)), _scale(a))
 
 
 def _kron_parts(mats: Matrices) -> tuple[np.ndarray, ...]:
@@ -118,7 +148,8 @@ def _mimo_unit_candidates(mats: Matrices, lam: complex) -> np.ndarray:
     p1 = np.block([[np.zeros_like(k0), -lam * bk, z_xw], [z_wx, lam * dk, z_ww], [z_wx, z_ww, i_nm]])
     zs = _eigvals(p0, -p1)
     zs = zs[np.abs(np.abs(zs) - 1.0) <= CANDIDATE_TOL]
-    out = [_near_axis(np.linalg.eigvals(scaled_closed_loop(mats, lam * z / abs(z)))) for z in zs]
+    scale = _scale(mats[0])
+    out = [_near_axis(np.linalg.eigvals(scaled_closed_loop(mats, lam * z / abs(z))), scale) for z in zs]
     return np.concatenate([np.zeros(0), *out])
 
 
@@ -146,15 +177,27 @@ def unit_gain_crossings(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.nd
         return np.zeros(0), np.zeros(0, dtype=complex)
     cand = _siso_unit_candidates(mats, lam) if siso else _mimo_unit_candidates(mats, lam)
     ws, gs = [], []
-    for w in np.unique(cand[cand != 0]):
-        try:
-            eig = np.linalg.eigvals(lam * evaluate(*mats, np.array([1j * w]))[0])
-        except ValueError:  # a pole of G on the axis: |G| is infinite there
-            continue
-        for g in eig[np.abs(np.abs(eig) - 1.0) <= CHECK_TOL]:
-            ws.append(float(w))
-            gs.append(complex(g))
+    for w0 in np.unique(cand[cand != 0]):
+        eig0 = _unit_eigs(mats, lam, w0)
+        for g0 in eig0[np.abs(np.abs(eig0) - 1.0) <= CHECK_TOL]:
+
+            def log_mag(x: float, g0: complex = g0) -> float:
+                eig = _unit_eigs(mats, lam, x)  # the branch through g0, |g| - 1 on it
+                return float(np.log(np.abs(eig[np.argmin(np.abs(eig - g0))])))
+
+            w = _polish(log_mag, float(w0))
+            eig = _unit_eigs(mats, lam, w)
+            ws.append(w)
+            gs.append(complex(eig[np.argmin(np.abs(eig - g0))]))
     return np.array(ws), np.array(gs, dtype=complex)
+
+
+def _unit_eigs(mats: Matrices, lam: complex, w: float) -> np.ndarray:
+    """Eigenvalues of lam G(jw) (nan at a pole: |G| is infinite there)."""
+    resp = _response(mats, w)
+    if not np.all(np.isfinite(resp)):
+        return np.full(resp.shape[0], np.nan, dtype=complex)
+    return np.asarray(np.linalg.eigvals(lam * resp))
 
 
 def _siso_real_candidates(mats: Matrices) -> np.ndarray:
@@ -167,11 +210,9 @@ def _siso_real_candidates(mats: Matrices) -> np.ndarray:
     descriptor = np.zeros_like(system, dtype=float)
     descriptor[: 2 * n, : 2 * n] = np.eye(2 * n)
     ks = []
-    for w in np.unique(_near_axis(_eigvals(system, descriptor))):
-        try:
-            gw = complex(evaluate(*mats, np.array([1j * w]))[0, 0, 0])
-        except ValueError:
-            continue
+    for w0 in np.unique(_near_axis(_eigvals(system, descriptor), _scale(a))):
+        w = _polish(lambda x: float(_response(mats, x)[0, 0].imag), float(w0))
+        gw = complex(_response(mats, w)[0, 0])
         if gw.real < 0 and abs(gw.imag) <= CHECK_TOL * abs(gw):
             ks.append(-1.0 / gw.real)
     return np.array(ks)
