@@ -53,16 +53,21 @@ CANDIDATE_TOL = 1e-4
 
 
 def balanced(mats: Matrices) -> Matrices:
-    """(A, B, C, D) after a diagonal similarity that balances A (LAPACK gebal).
+    """(A, B, C, D) after a diagonal similarity that balances ``[[A, B], [C, D]]`` (gebal).
 
-    A similarity leaves G(s), its poles and every crossing unchanged; balancing makes
-    the eigenvalues of a companion-form realisation accurate.
+    The state scaling leaves G(s) unchanged; the input/output scaling ``T_u`` replaces
+    G by ``T_u^-1 G T_u``, with the same eigenvalues at every s, so the poles of
+    ``det[I + k G]`` and every crossing stay where they are. Balancing makes the
+    eigenvalues of a companion-form or badly scaled realisation accurate.
     """
     a, b, c, d = mats
-    if a.size == 0:
+    n = a.shape[0]
+    if n == 0:
         return a, b, c, d
-    _, (scale, _) = scipy.linalg.matrix_balance(a, permute=False, separate=True)
-    return a * (1.0 / scale)[:, None] * scale[None, :], b / scale[:, None], c * scale[None], d
+    system = np.block([[a, b], [c, d]])
+    _, (scale, _) = scipy.linalg.matrix_balance(system, permute=False, separate=True)
+    out = system * (1.0 / scale)[:, None] * scale[None, :]
+    return out[:n, :n], out[:n, n:], out[n:, :n], out[n:, n:]
 
 
 def _eigvals(a: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
@@ -179,16 +184,18 @@ def unit_gain_crossings(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.nd
     ws, gs = [], []
     for w0 in np.unique(cand[cand != 0]):
         eig0 = _unit_eigs(mats, lam, w0)
-        for g0 in eig0[np.abs(np.abs(eig0) - 1.0) <= CHECK_TOL]:
+        for g0 in eig0[np.abs(np.abs(eig0) - 1.0) <= 1e3 * CHECK_TOL]:  # polished, then checked
 
             def log_mag(x: float, g0: complex = g0) -> float:
-                eig = _unit_eigs(mats, lam, x)  # the branch through g0, |g| - 1 on it
+                eig = _unit_eigs(mats, lam, x)  # the branch through g0, log |g| on it
                 return float(np.log(np.abs(eig[np.argmin(np.abs(eig - g0))])))
 
             w = _polish(log_mag, float(w0))
             eig = _unit_eigs(mats, lam, w)
-            ws.append(w)
-            gs.append(complex(eig[np.argmin(np.abs(eig - g0))]))
+            g = complex(eig[np.argmin(np.abs(eig - g0))])
+            if abs(abs(g) - 1.0) <= CHECK_TOL:
+                ws.append(w)
+                gs.append(g)
     return np.array(ws), np.array(gs, dtype=complex)
 
 

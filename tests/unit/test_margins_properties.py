@@ -1,0 +1,309 @@
+"""Property tests of the delay margin and the largest stable gain (issue 23, item 5).
+
+Random plants of order up to 20 (real poles, resonances with damping down to 1e-4), some
+behind a Padé delay of order up to 10, real and complex gains over the unit circle and
+over twelve decades. Each answer is checked two ways:
+
+* against closed-loop roots computed here: the loop with a Padé approximant of the
+  delay just below and just above the margin (no right-half-plane root below, a new one
+  above), the closed-loop eigenvalues just below and above the largest stable gain;
+* metamorphically: the same plant as a modal, similarity-transformed, balanced and
+  companion (TransferFunction) realisation gives the same answer; time scaling
+  ``s -> s / a`` divides the delay margin by ``a``; a gain ``c`` divides ``g*`` by ``c``.
+"""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+import pytest
+import scipy.linalg
+from hypothesis import HealthCheck, Phase, assume, event, given, settings
+from hypothesis import strategies as st
+
+from course_lib import _crossings
+from course_lib import formation_stability as fs
+
+SETTINGS = dict(
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+    phases=(Phase.explicit, Phase.reuse, Phase.generate),  # no shrinking: bounded time
+)
+Mats = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _log_uniform(lo: float, hi: float) -> st.SearchStrategy[float]:
+    return st.floats(np.log10(lo), np.log10(hi)).map(lambda x: float(10.0**x))
+
+
+@st.composite
+def modal_plant(
+    draw: st.DrawFn, max_order: int = 20, passive: bool | None = None, max_pade: int = 10
+) -> Mats:
+    """A stable real SISO plant in modal form: real poles and lightly damped pairs.
+
+    ``passive`` (collocated, positive residues: stable for every positive gain) or
+    random residues; with a Padé delay of order 0..10 in series when there is room.
+    """
+    n_pairs = draw(st.integers(0, max_order // 2))
+    n_real = draw(st.integers(1 if n_pairs == 0 else 0, max_order - 2 * n_pairs))
+    passive = draw(st.booleans()) if passive is None else passive
+    blocks, bs, cs = [], [], []
+    for _ in range(n_real):
+        p = draw(_log_uniform(0.05, 20.0))
+        r = draw(_log_uniform(0.01, 10.0)) * (1 if passive else draw(st.sampled_from([1, -1])))
+        blocks.append(np.array([[-p]]))
+        bs.append([1.0])
+        cs.append([r])
+    for _ in range(n_pairs):
+        w0, zeta = draw(_log_uniform(0.1, 10.0)), draw(_log_uniform(1e-4, 1.0))
+        r = draw(_log_uniform(1e-4, 1.0))
+        blocks.append(np.array([[0.0, 1.0], [-(w0**2), -2 * zeta * w0]]))
+        bs.append([0.0, 1.0])  # r s / (s^2 + 2 zeta w0 s + w0^2): collocated velocity
+        cs.append([0.0, r] if passive else [r * w0 * draw(st.floats(-1, 1)), r])
+    a = scipy.linalg.block_diag(*blocks)
+    b, c = np.concatenate(bs)[:, None], np.concatenate(cs)[None, :]
+    d = np.array([[draw(st.sampled_from([0.0, 0.0, 0.3, -0.5]))]])
+    # scale the output to a peak |G| (on a sweep) of 0.3 .. 5: crossings are likely
+    w = np.geomspace(1e-3, 1e3, 600)
+    resp = np.abs(np.squeeze(ct.ss(a, b, c, d)(1j * w)))
+    c = c * draw(_log_uniform(0.3, 5.0)) / max(float(resp.max()), 1e-300)
+    mats: Mats = (a, b, c, d)
+    order = draw(st.integers(0, min(max_pade, max_order + 10 - a.shape[0])))
+    if order and not passive:
+        num, den = ct.pade(draw(_log_uniform(0.01, 1.0)), order)
+        mats = _series(mats, _pade_ss(num, den))
+    return mats
+
+
+def _pade_ss(num: np.ndarray, den: np.ndarray) -> Mats:
+    """The companion realisation of a Padé approximant, diagonally balanced (entries of
+    1e10 otherwise, which a random similarity would mix into every state)."""
+    p = ct.ss(ct.tf(num, den))
+    system = np.block([[p.A, p.B], [p.C, p.D]])
+    _, (scale, _) = scipy.linalg.matrix_balance(system, permute=False, separate=True)
+    sx, su = scale[:-1], scale[-1]  # states, and the input = output (SISO: G unchanged)
+    return p.A / sx[:, None] * sx[None], p.B / sx[:, None] * su, p.C * sx[None] / su, p.D
+
+
+def _series(g1: Mats, g2: Mats) -> Mats:
+    a1, b1, c1, d1 = g1
+    a2, b2, c2, d2 = g2
+    a = np.block([[a1, np.zeros((a1.shape[0], a2.shape[0]))], [b2 @ c1, a2]])
+    return a, np.vstack([b1, b2 @ d1]), np.hstack([d2 @ c1, c2]), d2 @ d1
+
+
+def _max_real(mats: Mats, lam: complex) -> float:
+    """Largest real part of the poles of u = -lam y, written out here."""
+    a, b, c, d = (np.asarray(x, dtype=complex) for x in mats)
+    gain = np.linalg.solve(np.eye(d.shape[0]) + lam * d, c)
+    return float(np.max(np.linalg.eigvals(a - lam * b @ gain).real))
+
+
+def _rhp_with_pade(mats: Mats, lam: complex, h: float, order: int = 10) -> int:
+    """RHP roots of det[I + lam e^{-sh} G(s)], the delay by a Padé approximant."""
+    m = mats[1].shape[1]
+    delay = tuple(np.kron(np.eye(m), x) for x in _pade_ss(*ct.pade(h, order)))
+    a, b, c, d = (np.asarray(x, dtype=complex) for x in _series(mats, delay))
+    gain = np.linalg.solve(np.eye(m) + lam * d, c)
+    return int(np.sum(np.linalg.eigvals(a - lam * b @ gain).real > 0))
+
+
+def _similar(mats: Mats, seed: int) -> Mats:
+    """A random similarity: orthogonal times a diagonal over a decade."""
+    a, b, c, d = mats
+    rng = np.random.default_rng(seed)
+    q, _ = np.linalg.qr(rng.standard_normal(a.shape))
+    t = q @ np.diag(10.0 ** rng.uniform(-0.5, 0.5, a.shape[0]))
+    ti = np.linalg.inv(t)
+    return ti @ a @ t, ti @ b, c @ t, d
+
+
+def _factor(gram: np.ndarray) -> np.ndarray:
+    """L with L L^T = the (symmetrised, clipped) Gramian."""
+    val, vec = np.linalg.eigh(0.5 * (gram + gram.T))
+    return np.asarray(vec * np.sqrt(np.clip(val, 0, None)))
+
+
+def _balanced(mats: Mats) -> Mats:
+    """The balanced realisation (equal, diagonal Gramians), by square-root balancing;
+    states with Hankel singular values below 1e-13 of the largest (uncontrollable or
+    unobservable to round-off) are dropped."""
+    a, b, c, d = mats
+    lc = _factor(scipy.linalg.solve_continuous_lyapunov(a, -b @ b.T))
+    lo = _factor(scipy.linalg.solve_continuous_lyapunov(a.T, -c.T @ c))
+    u, sv, vt = np.linalg.svd(lo.T @ lc)
+    r = int(np.sum(sv > 1e-13 * sv[0]))
+    t = lc @ vt[:r].T / np.sqrt(sv[:r])
+    ti = (u[:, :r] / np.sqrt(sv[:r])).T @ lo.T
+    return ti @ a @ t, ti @ b, c @ t, d
+
+
+def _transfer_function(mats: Mats) -> ct.TransferFunction:
+    return ct.tf(ct.ss(*mats))
+
+
+def _same_response(mats: Mats, tf: ct.TransferFunction, w: np.ndarray) -> bool:
+    """The TF's coefficients give the modal response to 1e-10 at the frequencies w and on
+    a sweep (else the TF, rounded, is another plant: the TF legs are skipped)."""
+    freqs = np.concatenate([np.abs(w), np.geomspace(1e-3, 1e3, 400)])
+    s = 1j * freqs[freqs > 0]
+    modal = np.squeeze(ct.ss(*mats)(s))
+    poly = np.polyval(tf.num[0][0], s) / np.polyval(tf.den[0][0], s)
+    return bool(np.all(np.abs(poly - modal) <= 1e-10 * np.abs(modal) + 1e-300))
+
+
+def _same_poles(other: Mats, mats: Mats, lam: complex) -> bool:
+    """The closed-loop poles of two realisations agree to 1e-9 of their scale (else the
+    similarity is too ill-conditioned for any eigenvalue solver, and its leg is skipped)."""
+    p1, p2 = (
+        (
+            np.sort_complex(np.linalg.eigvals(m[0] - lam * m[1] @ m[2] / (1 + lam * m[3][0, 0])))
+            for m in (other, mats)
+        )
+        if other[1].shape[1] == 1
+        else (np.zeros(0), np.zeros(0))
+    )
+    scale = 1.0 + np.max(np.abs(p2), initial=0.0)
+    ok = bool(np.all(np.abs(p1 - p2) <= 1e-9 * scale))
+    event(f"similar realisation {'compared' if ok else 'skipped'}")
+    return ok
+
+
+def _clear(mats: Mats, lam: complex) -> bool:
+    """The undelayed loop is stable with a margin and |lam D| is not near 1."""
+    a = np.linalg.eigvals(mats[0])
+    return _max_real(mats, lam) < -1e-6 * max(1.0, float(np.max(np.abs(a))))
+
+
+# ---- the delay margin ----------------------------------------------------------------
+
+
+@settings(max_examples=40, **SETTINGS)
+@given(
+    mats=modal_plant(),
+    lam=st.one_of(
+        _log_uniform(0.1, 10.0),
+        st.floats(0, 2 * np.pi).map(lambda t: complex(np.exp(1j * t))),
+    ),
+    seed=st.integers(0, 2**16),
+)
+def test_delay_margin_against_pade_roots_and_other_realisations(mats, lam, seed) -> None:
+    assume(abs(lam * mats[3][0, 0]) < 0.999)
+    assume(_clear(mats, lam))
+    h = fs.delay_margin(mats, lam)
+    event(f"margin {'finite' if np.isfinite(h) else 'inf'}")
+    if np.isfinite(h):
+        assert h > 0
+        below, above = (
+            _rhp_with_pade(mats, lam, h * (1 - 1e-3)),
+            _rhp_with_pade(mats, lam, h * (1 + 1e-3)),
+        )
+        assert above > below == 0
+    else:  # no crossing: |lam G(jw)| < 1 wherever a dense sweep looks (and at w = 0)
+        w = np.geomspace(1e-4, 1e4, 4000)
+        assert np.all(np.abs(lam * ct.ss(*mats)(1j * w)) < 1 + 1e-9)
+    similar = _similar(mats, seed)
+    if _same_poles(similar, mats, lam):
+        assert fs.delay_margin(similar, lam) == pytest.approx(h, rel=1e-6)
+    # balancing here loses ~1e-8 of the closed-loop poles (ill-conditioned Gramians)
+    assert fs.delay_margin(_balanced(mats), lam) == pytest.approx(h, rel=1e-5)
+    tf = _transfer_function(mats)
+    if _same_response(mats, tf, _crossings.unit_gain_crossings(mats, lam)[0]):
+        event("TF leg")
+        assert fs.delay_margin(tf, lam) == pytest.approx(h, rel=1e-5)
+
+
+@settings(max_examples=25, **SETTINGS)
+@given(
+    mats=modal_plant(max_order=12),
+    lam=st.floats(0, 2 * np.pi).map(lambda t: complex(2 * np.exp(1j * t))),
+    decades=st.integers(-6, 6),
+)
+def test_time_scaling_divides_the_delay_margin(mats, lam, decades) -> None:
+    """G(s / a) = (a A, a B, C, D): crossovers at a w_c, delay margin h / a."""
+    assume(abs(lam * mats[3][0, 0]) < 0.999 and _clear(mats, lam))
+    a_ = 10.0**decades
+    h = fs.delay_margin(mats, lam)
+    scaled = (a_ * mats[0], a_ * mats[1], mats[2], mats[3])
+    assert fs.delay_margin(scaled, lam) * a_ == pytest.approx(h, rel=1e-6)
+    w, _ = _crossings.unit_gain_crossings(mats, lam)
+    w_s, _ = _crossings.unit_gain_crossings(scaled, lam)
+    np.testing.assert_allclose(np.sort(w_s) / a_, np.sort(w), rtol=1e-6)
+
+
+@settings(max_examples=15, **SETTINGS)
+@given(
+    m1=modal_plant(max_order=4, passive=False, max_pade=3),
+    m2=modal_plant(max_order=4, passive=False, max_pade=3),
+    lam=st.floats(0, 2 * np.pi).map(lambda t: complex(1.5 * np.exp(1j * t))),
+    seed=st.integers(0, 2**16),
+)
+def test_mimo_delay_margin_against_pade_roots(m1, m2, lam, seed) -> None:
+    """A coupled 2 x 2 loop (a random similarity mixes the channels) against Padé roots;
+    the uncoupled one against the smaller of the two SISO margins."""
+    diag = tuple(scipy.linalg.block_diag(x, y) for x, y in zip(m1, m2, strict=True))
+    assume(np.max(np.abs(lam * np.diag(diag[3]))) < 0.999 and _clear(diag, lam))
+    want = min(fs.delay_margin(m1, lam), fs.delay_margin(m2, lam))
+    assert fs.delay_margin(diag, lam) == pytest.approx(want, rel=1e-6)
+    rng = np.random.default_rng(seed)
+    mix = np.eye(2) + 0.3 * rng.standard_normal((2, 2))  # y -> mix y, u -> mix^-1 u ...
+    coupled = (diag[0], diag[1] + 0.2 * rng.standard_normal(diag[1].shape), mix @ diag[2], diag[3])
+    assume(np.max(np.abs(np.linalg.eigvals(lam * coupled[3]))) < 0.999 and _clear(coupled, lam))
+    h = fs.delay_margin(coupled, lam)
+    event(f"coupled margin {'finite' if np.isfinite(h) else 'inf'}")
+    if np.isfinite(h):
+        below, above = (
+            _rhp_with_pade(coupled, lam, h * (1 - 1e-3)),
+            _rhp_with_pade(coupled, lam, h * (1 + 1e-3)),
+        )
+        assert above > below == 0
+    assert fs.delay_margin(_similar(coupled, seed), lam) == pytest.approx(h, rel=1e-6)
+
+
+# ---- the largest stable gain ------------------------------------------------------
+
+
+@settings(max_examples=40, **SETTINGS)
+@given(mats=modal_plant(passive=False), decades=st.integers(-6, 6), seed=st.integers(0, 2**16))
+def test_max_stable_gain_against_closed_loop_eigenvalues(mats, decades, seed) -> None:
+    c_ = 10.0**decades  # the plant's gain over twelve decades
+    scaled = (mats[0], mats[1], c_ * mats[2], c_ * mats[3])
+    g = fs.max_stable_gain(scaled)
+    event(f"g* {'0' if g == 0 else 'inf' if np.isinf(g) else 'finite'}")
+    if np.isfinite(g) and g > 0:
+        below = g * np.geomspace(1e-6, 1 - 1e-6, 60)  # stable on all of (0, g*]
+        assert all(_max_real(scaled, k) < 0 for k in below)
+        assert _max_real(scaled, g * (1 + 1e-6)) > 0
+    elif g == 0:
+        assert _max_real(scaled, 1e-9 / c_) >= 0
+    else:
+        assert all(_max_real(scaled, k) < 0 for k in np.geomspace(1e-9, 1e9, 200) / c_)
+    assert fs.max_stable_gain(mats) == pytest.approx(g * c_, rel=1e-7)
+    assert fs.max_stable_gain(_similar(scaled, seed)) == pytest.approx(g, rel=1e-6)
+    assert fs.max_stable_gain(_balanced(scaled)) == pytest.approx(g, rel=1e-5)
+    tf = _transfer_function(scaled)
+    if _same_response(scaled, tf, np.zeros(0)):
+        assert fs.max_stable_gain(tf) == pytest.approx(g, rel=1e-5)
+
+
+@settings(max_examples=15, **SETTINGS)
+@given(
+    m1=modal_plant(max_order=4, passive=False, max_pade=3),
+    m2=modal_plant(max_order=4, passive=False, max_pade=3),
+    seed=st.integers(0, 2**16),
+)
+def test_mimo_max_stable_gain_against_closed_loop_eigenvalues(m1, m2, seed) -> None:
+    diag = tuple(scipy.linalg.block_diag(x, y) for x, y in zip(m1, m2, strict=True))
+    assert fs.max_stable_gain(diag) == pytest.approx(
+        min(fs.max_stable_gain(m1), fs.max_stable_gain(m2)), rel=1e-6
+    )
+    rng = np.random.default_rng(seed)
+    coupled = (diag[0], diag[1] + 0.2 * rng.standard_normal(diag[1].shape), diag[2], diag[3])
+    g = fs.max_stable_gain(coupled)
+    event(f"g* {'0' if g == 0 else 'inf' if np.isinf(g) else 'finite'}")
+    if np.isfinite(g) and g > 0:
+        assert all(_max_real(coupled, k) < 0 for k in g * np.geomspace(1e-6, 1 - 1e-6, 60))
+        assert _max_real(coupled, g * (1 + 1e-6)) > 0
+    assert fs.max_stable_gain(_similar(coupled, seed)) == pytest.approx(g, rel=1e-6)
