@@ -48,8 +48,8 @@ Matrices = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 #: ``| |g| - 1 |`` (unit-gain) or ``|Im G| / |G|`` (real gain) accepted for a candidate.
 CHECK_TOL = 1e-6
-#: off-axis (or off-circle, off-real-line) distance, relative, kept as a candidate.
-CANDIDATE_TOL = 1e-4
+#: off-axis (or off-circle, off-real-line) distance, relative, searched around.
+WINDOW_TOL = 0.05
 
 
 def balanced(mats: Matrices) -> Matrices:
@@ -78,11 +78,17 @@ def _eigvals(a: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
     return np.asarray(eig[np.isfinite(eig)])
 
 
-def _near_axis(eig: np.ndarray, scale: float) -> np.ndarray:
-    """The imaginary parts w of the eigenvalues within CANDIDATE_TOL |.| of the axis (an
-    eigenvalue below 1e-10 ``scale`` in modulus counts as on the axis, at w = 0)."""
-    keep = np.abs(eig.real) <= CANDIDATE_TOL * np.abs(eig) + 1e-10 * scale
-    return np.where(np.abs(eig[keep]) <= 1e-10 * scale, 0.0, eig[keep].imag)
+def _near_axis(eig: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """Search windows (centre w0, half-width r) around the eigenvalues within WINDOW_TOL
+    of the imaginary axis: ``r = 4 |Re|`` (at least 1e-8 |w0|), since an eigenvalue that
+    should be on the axis is moved off it, and along it, by its round-off. An eigenvalue
+    below 1e-10 ``scale`` in modulus is the point w = 0 (r = 0)."""
+    keep = np.abs(eig.real) <= WINDOW_TOL * np.abs(eig) + 1e-10 * scale
+    eig = eig[keep]
+    at_zero = np.abs(eig) <= 1e-10 * scale
+    w0 = np.where(at_zero, 0.0, eig.imag)
+    r = np.where(at_zero, 0.0, np.maximum(4 * np.abs(eig.real), 1e-8 * np.abs(w0)))
+    return w0, r
 
 
 def _scale(a: np.ndarray) -> float:
@@ -91,31 +97,56 @@ def _scale(a: np.ndarray) -> float:
     return nrm if nrm > 0 else 1.0
 
 
-def _polish(f: Callable[[float], float], w: float) -> float:
-    """A sign change of ``f`` within a relative 1e-8 .. 1e-4 of ``w`` solved to round-off
-    (Brent); ``w`` unchanged where there is none (a tangency, or w = 0)."""
-    if w == 0:
-        return w
-    for rel in (1e-8, 1e-6, 1e-4):
-        lo, hi = w - rel * abs(w), w + rel * abs(w)
-        f_lo, f_hi = f(lo), f(hi)
-        if np.isfinite(f_lo) and np.isfinite(f_hi) and f_lo * f_hi < 0:
-            return float(scipy.optimize.brentq(f, lo, hi, xtol=1e-15 * abs(w), rtol=1e-15))
-    return w
-
-
-def _response(mats: Matrices, w: float) -> np.ndarray:
-    """G(jw) (m x m); all-nan at a pole of G."""
+def _response(mats: Matrices, w: np.ndarray) -> np.ndarray:
+    """G(jw) at each w, shape (len(w), m, m); nan at a pole of G."""
     try:
-        return np.asarray(evaluate(*mats, np.array([1j * w]))[0])
-    except ValueError:
-        return np.full(mats[3].shape, np.nan, dtype=complex)
+        return np.asarray(evaluate(*mats, 1j * np.asarray(w)))
+    except ValueError:  # one of them is a pole: point by point
+        if w.size == 1:
+            return np.full((1, *mats[3].shape), np.nan, dtype=complex)
+        return np.concatenate([_response(mats, np.array([x])) for x in w])
 
 
-def _siso_unit_candidates(mats: Matrices, lam: complex) -> np.ndarray:
-    """w with |lam G(jw)| = 1: imaginary eigenvalues of the Hamiltonian of 1 - L~L."""
+def _roots_near(f: Callable[[np.ndarray], np.ndarray], w0: float, r: float) -> list[float]:
+    """Sign changes of ``f`` in [w0 - r, w0 + r] (64 steps), each solved by Brent; a
+    point where |f| <= 1e-10 without a sign change (a tangency) counts too."""
+    if r == 0:
+        return [w0] if abs(float(f(np.array([w0]))[0])) <= CHECK_TOL else []
+    grid = w0 + r * np.linspace(-1.0, 1.0, 65)
+    vals = f(grid)
+    roots = []
+    for i in np.flatnonzero(vals[:-1] * vals[1:] < 0):
+        roots.append(
+            float(
+                scipy.optimize.brentq(
+                    lambda x: float(f(np.array([x]))[0]),
+                    grid[i],
+                    grid[i + 1],
+                    xtol=1e-15 * max(abs(grid[i]), abs(grid[i + 1])),
+                    rtol=1e-15,
+                )
+            )
+        )
+    if not roots and np.nanmin(np.abs(vals), initial=np.inf) <= 1e-10:
+        roots.append(float(grid[np.nanargmin(np.abs(vals))]))
+    return roots
+
+
+def _unit_distance(mats: Matrices, lam: complex, w: np.ndarray) -> np.ndarray:
+    """log |g| of the eigenvalue g of lam G(jw) nearest the unit circle (signed)."""
+    resp = _response(mats, w)
+    out = np.full(w.shape, np.nan)
+    ok = np.all(np.isfinite(resp), axis=(1, 2))
+    if np.any(ok):
+        logs = np.log(np.abs(np.linalg.eigvals(lam * resp[ok])))
+        out[ok] = np.take_along_axis(logs, np.argmin(np.abs(logs), axis=1)[:, None], 1)[:, 0]
+    return out
+
+
+def _siso_unit_candidates(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.ndarray]:
+    """Windows around the imaginary eigenvalues of the Hamiltonian of 1 - L~L, L = lam G."""
     a, b, c, d = mats
-    b, d = lam * b, lam * d  # L = lam G
+    b, d = lam * b, lam * d
     n = a.shape[0]
     at, bt, ct_, dt = -a.conj().T, c.conj().T, -b.conj().T, d.conj().T  # L~
     ap = np.block([[a, np.zeros((n, n))], [bt @ c, at]])  # L~ L in series
@@ -145,17 +176,25 @@ def _kron_parts(mats: Matrices) -> tuple[np.ndarray, ...]:
     )
 
 
-def _mimo_unit_candidates(mats: Matrices, lam: complex) -> np.ndarray:
-    """w where A_cl(lam z), |z| = 1, has the eigenvalue jw (Kronecker pencil in z)."""
+def _mimo_unit_candidates(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.ndarray]:
+    """Windows around the jw where A_cl(lam z), |z| = 1, has an imaginary eigenvalue: z
+    from the Kronecker pencil, w from the eigenvalues of A_cl(lam z)."""
     k0, bk, bc, ck, cc, dk, dc, i_nm, z_xw, z_wx, z_ww, _ = _kron_parts(mats)
     lc = np.conj(lam)
     p0 = np.block([[k0, z_xw, -lc * bc], [-ck, i_nm, z_ww], [-cc, z_ww, lc * dc]])
-    p1 = np.block([[np.zeros_like(k0), -lam * bk, z_xw], [z_wx, lam * dk, z_ww], [z_wx, z_ww, i_nm]])
+    p1 = np.block(
+        [[np.zeros_like(k0), -lam * bk, z_xw], [z_wx, lam * dk, z_ww], [z_wx, z_ww, i_nm]]
+    )
     zs = _eigvals(p0, -p1)
-    zs = zs[np.abs(np.abs(zs) - 1.0) <= CANDIDATE_TOL]
+    zs = zs[np.abs(np.abs(zs) - 1.0) <= WINDOW_TOL]
     scale = _scale(mats[0])
-    out = [_near_axis(np.linalg.eigvals(scaled_closed_loop(mats, lam * z / abs(z))), scale) for z in zs]
-    return np.concatenate([np.zeros(0), *out])
+    windows = [
+        _near_axis(np.linalg.eigvals(scaled_closed_loop(mats, lam * z / abs(z))), scale) for z in zs
+    ]
+    return (
+        np.concatenate([np.zeros(0), *(w for w, _ in windows)]),
+        np.concatenate([np.zeros(0), *(r for _, r in windows)]),
+    )
 
 
 def unit_gain_crossings(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.ndarray]:
@@ -177,38 +216,26 @@ def unit_gain_crossings(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.nd
         The unit-modulus eigenvalue of ``lam G(jw)`` at each.
     """
     mats = balanced(mats)
-    siso = mats[1].shape[1] == 1
     if mats[0].size == 0:  # a static gain: |lam D| is constant, no crossing
         return np.zeros(0), np.zeros(0, dtype=complex)
-    cand = _siso_unit_candidates(mats, lam) if siso else _mimo_unit_candidates(mats, lam)
+    siso = mats[1].shape[1] == 1
+    centres, radii = (_siso_unit_candidates if siso else _mimo_unit_candidates)(mats, lam)
+    found = set()
+    for w0, r in zip(centres, radii, strict=True):
+        if w0 != 0:
+            found.update(_roots_near(lambda w: _unit_distance(mats, lam, w), w0, r))
     ws, gs = [], []
-    for w0 in np.unique(cand[cand != 0]):
-        eig0 = _unit_eigs(mats, lam, w0)
-        for g0 in eig0[np.abs(np.abs(eig0) - 1.0) <= 1e3 * CHECK_TOL]:  # polished, then checked
-
-            def log_mag(x: float, g0: complex = g0) -> float:
-                eig = _unit_eigs(mats, lam, x)  # the branch through g0, log |g| on it
-                return float(np.log(np.abs(eig[np.argmin(np.abs(eig - g0))])))
-
-            w = _polish(log_mag, float(w0))
-            eig = _unit_eigs(mats, lam, w)
-            g = complex(eig[np.argmin(np.abs(eig - g0))])
-            if abs(abs(g) - 1.0) <= CHECK_TOL:
-                ws.append(w)
-                gs.append(g)
+    for w in sorted(found):
+        eig = np.linalg.eigvals(lam * _response(mats, np.array([w]))[0])
+        for g in eig[np.abs(np.abs(eig) - 1.0) <= CHECK_TOL]:
+            ws.append(w)
+            gs.append(complex(g))
     return np.array(ws), np.array(gs, dtype=complex)
 
 
-def _unit_eigs(mats: Matrices, lam: complex, w: float) -> np.ndarray:
-    """Eigenvalues of lam G(jw) (nan at a pole: |G| is infinite there)."""
-    resp = _response(mats, w)
-    if not np.all(np.isfinite(resp)):
-        return np.full(resp.shape[0], np.nan, dtype=complex)
-    return np.asarray(np.linalg.eigvals(lam * resp))
-
-
 def _siso_real_candidates(mats: Matrices) -> np.ndarray:
-    """k > 0 with a pole of 1 + k G on the axis: G(jw) real negative, w a zero of G - G~."""
+    """k > 0 with a pole of 1 + k G on the axis: G(jw) real negative, w a zero of G - G~
+    (searched around the imaginary eigenvalues of its pencil)."""
     a, b, c, d = mats
     n = a.shape[0]
     aq = np.block([[a, np.zeros((n, n))], [np.zeros((n, n)), -a.conj().T]])
@@ -216,13 +243,17 @@ def _siso_real_candidates(mats: Matrices) -> np.ndarray:
     system = np.block([[aq, bq], [cq, dq]])
     descriptor = np.zeros_like(system, dtype=float)
     descriptor[: 2 * n, : 2 * n] = np.eye(2 * n)
-    ks = []
-    for w0 in np.unique(_near_axis(_eigvals(system, descriptor), _scale(a))):
-        w = _polish(lambda x: float(_response(mats, x)[0, 0].imag), float(w0))
-        gw = complex(_response(mats, w)[0, 0])
-        if gw.real < 0 and abs(gw.imag) <= CHECK_TOL * abs(gw):
-            ks.append(-1.0 / gw.real)
-    return np.array(ks)
+
+    def phase_sine(w: np.ndarray) -> np.ndarray:
+        g = _response(mats, w)[:, 0, 0]
+        return np.asarray(g.imag / np.abs(g))
+
+    found: set[float] = set()
+    for w0, r in zip(*_near_axis(_eigvals(system, descriptor), _scale(a)), strict=True):
+        found.update(_roots_near(phase_sine, float(w0), float(r)))
+    gw = _response(mats, np.array(sorted(found)))[:, 0, 0] if found else np.zeros(0, complex)
+    real_negative = (gw.real < 0) & (np.abs(gw.imag) <= CHECK_TOL * np.abs(gw))
+    return np.asarray(-1.0 / gw[real_negative].real)
 
 
 def _mimo_real_candidates(mats: Matrices) -> np.ndarray:
@@ -231,7 +262,7 @@ def _mimo_real_candidates(mats: Matrices) -> np.ndarray:
     p0 = np.block([[k0, z_xw, z_xw], [-ck, i_nm, z_ww], [-cc, z_ww, i_nm]])
     p1 = np.block([[np.zeros_like(k0), -bk, -bc], [z_wx, dk, z_ww], [z_wx, z_ww, dc]])
     ks = _eigvals(p0, -p1)
-    keep = (ks.real > 0) & (np.abs(ks.imag) <= CANDIDATE_TOL * np.abs(ks))
+    keep = (ks.real > 0) & (np.abs(ks.imag) <= WINDOW_TOL * np.abs(ks))
     return np.asarray(ks[keep].real)
 
 
@@ -259,6 +290,8 @@ def real_gain_crossings(mats: Matrices) -> np.ndarray:
     else:
         ks = _siso_real_candidates(mats) if b.shape[1] == 1 else _mimo_real_candidates(mats)
     de = np.linalg.eigvals(d) if d.size else np.zeros(0)
-    de = de[(de.real < 0) & (np.abs(de.imag) <= CANDIDATE_TOL * np.abs(de))]
-    ks = np.concatenate([ks, -1.0 / de.real])
-    return np.unique(ks[np.isfinite(ks) & (ks > 0)])
+    de = de[(de.real < 0) & (np.abs(de.imag) <= WINDOW_TOL * np.abs(de))]
+    ks = np.sort(np.concatenate([ks, -1.0 / de.real]))
+    ks = ks[np.isfinite(ks) & (ks > 0)]
+    distinct = np.concatenate([[True], np.diff(ks) > 1e-9 * ks[1:]]) if ks.size else []
+    return np.asarray(ks[distinct])  # (gains closer than 1e-9 relative are one)

@@ -339,7 +339,11 @@ def delay_margin(loop: StateSpaceLike, lam: complex, w: ArrayLike | None = None)
 
 
 def _stable_gain(mats: Matrices, gain: float) -> bool:
-    poles = np.linalg.eigvals(scaled_closed_loop(mats, gain))
+    """All poles of u = -gain y in the open left half plane (a pole at infinity: no)."""
+    try:
+        poles = np.linalg.eigvals(scaled_closed_loop(mats, gain))
+    except ValueError:  # I + gain D singular
+        return False
     return bool(np.max(poles.real, initial=-np.inf) < 0)
 
 

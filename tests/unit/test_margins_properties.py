@@ -279,7 +279,10 @@ def test_max_stable_gain_against_closed_loop_eigenvalues(mats, decades, seed) ->
     elif g == 0:
         assert _max_real(scaled, 1e-9 / c_) >= 0
     else:
-        assert all(_max_real(scaled, k) < 0 for k in np.geomspace(1e-9, 1e9, 200) / c_)
+        # stable at every gain, to the round-off of the closed-loop matrix (k ||B C||)
+        gains = np.geomspace(1e-9, 1e9, 200) / c_
+        norm = np.linalg.norm(scaled[1] @ scaled[2]) + np.linalg.norm(scaled[0])
+        assert all(_max_real(scaled, k) < 1e-13 * k * norm for k in gains)
     assert fs.max_stable_gain(mats) == pytest.approx(g * c_, rel=1e-7)
     assert fs.max_stable_gain(_similar(scaled, seed)) == pytest.approx(g, rel=1e-6)
     assert fs.max_stable_gain(_balanced(scaled)) == pytest.approx(g, rel=1e-5)
