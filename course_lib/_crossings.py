@@ -78,17 +78,36 @@ def _eigvals(a: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
     return np.asarray(eig[np.isfinite(eig)])
 
 
-def _near_axis(eig: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
+def _eig_errors(a: np.ndarray, b: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Finite eigenvalues of ``a`` (or of the pencil ``(a, b)``) and first-order bounds of
+    their round-off: ``eps (||A|| + |mu| ||B||) / |y^H B x|`` (unit eigenvectors x, y)."""
+    eye = np.eye(a.shape[0]) if b is None else b
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        eig, left, right = scipy.linalg.eig(a, b, left=True, right=True)
+    ok = np.isfinite(eig)
+    eig, left, right = eig[ok], left[:, ok], right[:, ok]
+    overlap = np.abs(np.einsum("ij,ik,kj->j", left.conj(), eye, right))
+    nrm = np.linalg.norm(a) + np.abs(eig) * np.linalg.norm(eye)
+    err = np.finfo(float).eps * nrm / np.maximum(overlap, 1e-300)
+    return np.asarray(eig), np.asarray(err)
+
+
+def _near_axis(
+    eig: np.ndarray, scale: float, err: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Search windows (centre w0, half-width r) around the eigenvalues within WINDOW_TOL
-    of the imaginary axis: ``r = 4 |Re|`` (at least 1e-8 |w0|), since an eigenvalue that
-    should be on the axis is moved off it, and along it, by its round-off. An eigenvalue
-    below 1e-10 ``scale`` in modulus is the point w = 0 (r = 0)."""
-    keep = np.abs(eig.real) <= WINDOW_TOL * np.abs(eig) + 1e-10 * scale
-    eig = eig[keep]
+    of the imaginary axis (or within their round-off ``err``): ``r = 4 |Re| + 10 err``,
+    between 1e-8 |w0| and |w0| / 2, since an eigenvalue that should be on the axis is
+    moved off it, and along it, by its round-off. An eigenvalue below 1e-10 ``scale`` in
+    modulus is the point w = 0 (r = 0)."""
+    err = np.zeros(eig.shape) if err is None else err
+    keep = np.abs(eig.real) <= WINDOW_TOL * np.abs(eig) + 10 * err + 1e-10 * scale
+    eig, err = eig[keep], err[keep]
     at_zero = np.abs(eig) <= 1e-10 * scale
     w0 = np.where(at_zero, 0.0, eig.imag)
-    r = np.where(at_zero, 0.0, np.maximum(4 * np.abs(eig.real), 1e-8 * np.abs(w0)))
-    return w0, r
+    r = np.clip(4 * np.abs(eig.real) + 10 * err, 1e-8 * np.abs(w0), 0.5 * np.abs(w0))
+    return w0, np.where(at_zero, 0.0, r)
 
 
 def _scale(a: np.ndarray) -> float:
@@ -108,21 +127,25 @@ def _response(mats: Matrices, w: np.ndarray) -> np.ndarray:
 
 
 def _roots_near(f: Callable[[np.ndarray], np.ndarray], w0: float, r: float) -> list[float]:
-    """Sign changes of ``f`` in [w0 - r, w0 + r] (64 steps), each solved by Brent; a
-    point where |f| <= 1e-10 without a sign change (a tangency) counts too."""
+    """Sign changes of ``f`` in [w0 - r, w0 + r], each solved by Brent, on a grid that is
+    geometric in the distance from w0 (from 1e-7 r, ratio 1.2: a crossing pair anywhere
+    in the window, however close to w0, falls between grid points); a point where
+    |f| <= 1e-10 without a sign change (a tangency) counts too."""
     if r == 0:
         return [w0] if abs(float(f(np.array([w0]))[0])) <= CHECK_TOL else []
-    grid = w0 + r * np.linspace(-1.0, 1.0, 65)
+    steps = r * np.geomspace(1e-7, 1.0, 90)
+    grid = np.concatenate([w0 - steps[::-1], [w0], w0 + steps])
     vals = f(grid)
     roots = []
     for i in np.flatnonzero(vals[:-1] * vals[1:] < 0):
+        lo, hi = grid[i], grid[i + 1]
         roots.append(
             float(
                 scipy.optimize.brentq(
                     lambda x: float(f(np.array([x]))[0]),
-                    grid[i],
-                    grid[i + 1],
-                    xtol=1e-15 * max(abs(grid[i]), abs(grid[i + 1])),
+                    lo,
+                    hi,
+                    xtol=1e-15 * max(abs(lo), abs(hi)),
                     rtol=1e-15,
                 )
             )
@@ -130,6 +153,15 @@ def _roots_near(f: Callable[[np.ndarray], np.ndarray], w0: float, r: float) -> l
     if not roots and np.nanmin(np.abs(vals), initial=np.inf) <= 1e-10:
         roots.append(float(grid[np.nanargmin(np.abs(vals))]))
     return roots
+
+
+def _distinct(values: set[float]) -> np.ndarray:
+    """The sorted values, those within 1e-12 (relative) of the previous one dropped."""
+    out = np.sort(np.fromiter(values, float, len(values)))
+    if out.size < 2:
+        return out
+    keep = np.concatenate([[True], np.diff(out) > 1e-12 * np.abs(out[1:])])
+    return np.asarray(out[keep])
 
 
 def _unit_distance(mats: Matrices, lam: complex, w: np.ndarray) -> np.ndarray:
@@ -151,7 +183,8 @@ def _siso_unit_candidates(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.
     at, bt, ct_, dt = -a.conj().T, c.conj().T, -b.conj().T, d.conj().T  # L~
     ap = np.block([[a, np.zeros((n, n))], [bt @ c, at]])  # L~ L in series
     bp, cp, dp = np.vstack([b, bt @ d]), np.hstack([dt @ c, ct_]), (dt @ d)[0, 0]
-    return _near_axis(_eigvals(ap + bp @ cp / (1.0 - dp)), _scale(a))
+    eig, err = _eig_errors(ap + bp @ cp / (1.0 - dp))
+    return _near_axis(eig, _scale(a), err)
 
 
 def _kron_parts(mats: Matrices) -> tuple[np.ndarray, ...]:
@@ -188,9 +221,10 @@ def _mimo_unit_candidates(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.
     zs = _eigvals(p0, -p1)
     zs = zs[np.abs(np.abs(zs) - 1.0) <= WINDOW_TOL]
     scale = _scale(mats[0])
-    windows = [
-        _near_axis(np.linalg.eigvals(scaled_closed_loop(mats, lam * z / abs(z))), scale) for z in zs
-    ]
+    windows = []
+    for z in zs:
+        eig, err = _eig_errors(scaled_closed_loop(mats, lam * z / abs(z)))
+        windows.append(_near_axis(eig, scale, err))
     return (
         np.concatenate([np.zeros(0), *(w for w, _ in windows)]),
         np.concatenate([np.zeros(0), *(r for _, r in windows)]),
@@ -225,10 +259,10 @@ def unit_gain_crossings(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.nd
         if w0 != 0:
             found.update(_roots_near(lambda w: _unit_distance(mats, lam, w), w0, r))
     ws, gs = [], []
-    for w in sorted(found):
+    for w in _distinct(found):
         eig = np.linalg.eigvals(lam * _response(mats, np.array([w]))[0])
         for g in eig[np.abs(np.abs(eig) - 1.0) <= CHECK_TOL]:
-            ws.append(w)
+            ws.append(float(w))
             gs.append(complex(g))
     return np.array(ws), np.array(gs, dtype=complex)
 
@@ -249,9 +283,10 @@ def _siso_real_candidates(mats: Matrices) -> np.ndarray:
         return np.asarray(g.imag / np.abs(g))
 
     found: set[float] = set()
-    for w0, r in zip(*_near_axis(_eigvals(system, descriptor), _scale(a)), strict=True):
+    eig, err = _eig_errors(system, descriptor)
+    for w0, r in zip(*_near_axis(eig, _scale(a), err), strict=True):
         found.update(_roots_near(phase_sine, float(w0), float(r)))
-    gw = _response(mats, np.array(sorted(found)))[:, 0, 0] if found else np.zeros(0, complex)
+    gw = _response(mats, _distinct(found))[:, 0, 0] if found else np.zeros(0, complex)
     real_negative = (gw.real < 0) & (np.abs(gw.imag) <= CHECK_TOL * np.abs(gw))
     return np.asarray(-1.0 / gw[real_negative].real)
 
