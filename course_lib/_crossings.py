@@ -328,5 +328,7 @@ def real_gain_crossings(mats: Matrices) -> np.ndarray:
     de = de[(de.real < 0) & (np.abs(de.imag) <= WINDOW_TOL * np.abs(de))]
     ks = np.sort(np.concatenate([ks, -1.0 / de.real]))
     ks = ks[np.isfinite(ks) & (ks > 0)]
-    distinct = np.concatenate([[True], np.diff(ks) > 1e-9 * ks[1:]]) if ks.size else []
+    if ks.size < 2:
+        return np.asarray(ks)
+    distinct = np.concatenate([[True], np.diff(ks) > 1e-9 * ks[1:]])
     return np.asarray(ks[distinct])  # (gains closer than 1e-9 relative are one)

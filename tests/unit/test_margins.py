@@ -7,9 +7,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 import pytest
-import scipy.linalg
-from hypothesis import HealthCheck, assume, given, settings
-from hypothesis import strategies as st
+from hypothesis import HealthCheck
 
 from course_lib import formation_stability as fs
 

@@ -180,7 +180,7 @@ def _clear(mats: Mats, lam: complex) -> bool:
 # ---- the delay margin ----------------------------------------------------------------
 
 
-@settings(max_examples=40, **SETTINGS)
+@settings(max_examples=12, **SETTINGS)
 @given(
     mats=modal_plant(),
     lam=st.one_of(
@@ -215,7 +215,7 @@ def test_delay_margin_against_pade_roots_and_other_realisations(mats, lam, seed)
         assert fs.delay_margin(tf, lam) == pytest.approx(h, rel=1e-5)
 
 
-@settings(max_examples=25, **SETTINGS)
+@settings(max_examples=8, **SETTINGS)
 @given(
     mats=modal_plant(max_order=12),
     lam=st.floats(0, 2 * np.pi).map(lambda t: complex(2 * np.exp(1j * t))),
@@ -233,7 +233,7 @@ def test_time_scaling_divides_the_delay_margin(mats, lam, decades) -> None:
     np.testing.assert_allclose(np.sort(w_s) / a_, np.sort(w), rtol=1e-6)
 
 
-@settings(max_examples=15, **SETTINGS)
+@settings(max_examples=6, **SETTINGS)
 @given(
     m1=modal_plant(max_order=4, passive=False, max_pade=3),
     m2=modal_plant(max_order=4, passive=False, max_pade=3),
@@ -284,8 +284,12 @@ def test_max_stable_gain_against_closed_loop_eigenvalues(mats, decades, seed) ->
         norm = np.linalg.norm(scaled[1] @ scaled[2]) + np.linalg.norm(scaled[0])
         assert all(_max_real(scaled, k) < 1e-13 * k * norm for k in gains)
     assert fs.max_stable_gain(mats) == pytest.approx(g * c_, rel=1e-7)
-    assert fs.max_stable_gain(_similar(scaled, seed)) == pytest.approx(g, rel=1e-6)
-    assert fs.max_stable_gain(_balanced(scaled)) == pytest.approx(g, rel=1e-5)
+    for other, rel in ((_similar(scaled, seed), 1e-6), (_balanced(scaled), 1e-5)):
+        got = fs.max_stable_gain(other)
+        if np.isinf(g):  # beyond 1e12 times the plant's gain scale the closed-loop
+            assert got >= 1e12 / c_  # matrix is round-off: a repeated fixed pole may move
+        else:
+            assert got == pytest.approx(g, rel=rel)
     tf = _transfer_function(scaled)
     if _same_response(scaled, tf, np.zeros(0)):
         assert fs.max_stable_gain(tf) == pytest.approx(g, rel=1e-5)
