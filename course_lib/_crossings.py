@@ -1,0 +1,334 @@
+"""Exact imaginary-axis crossings of a gain-scaled or delayed loop: eigenvalue problems.
+
+A closed-loop pole of ``det[I + k G(s)] = 0`` sits on the imaginary axis at ``j w``
+exactly when ``jw`` is an eigenvalue of ``A_cl(k) = A - k B (I + k D)^-1 C``. Two
+questions of that kind give the margins of :mod:`course_lib.formation_stability`, and
+both are solved here as finite eigenvalue problems, never by stepping a grid:
+
+* **Unit-gain crossings** (the delay margin): frequencies ``w`` where an eigenvalue ``g``
+  of ``lam G(jw)`` has ``|g| = 1``. For a SISO loop they are the imaginary eigenvalues
+  of the Hamiltonian matrix of ``1 - L~(s) L(s)``, ``L = lam G``, ``L~(s) = L(-s*)^H``
+  (its zeros; complex ``lam`` and complex coefficients are allowed). For a MIMO loop,
+  ``z = e^{-jwh}`` on the unit circle makes ``A_cl(lam z)`` and ``conj(A_cl(lam z))``
+  share the eigenvalues ``jw`` and ``-jw``, so their Kronecker sum is singular: ``z`` is
+  an eigenvalue of a linear pencil of size ``n^2 + 2 n m`` (Chen, Gu and Nett, 1995,
+  extended here to a feedthrough D), and ``w`` an imaginary eigenvalue of ``A_cl(lam z)``.
+* **Real-gain crossings** (the largest stable gain): real ``k > 0`` with ``A_cl(k)``
+  singular on the axis. SISO: the imaginary zeros of ``G - G~`` (where ``G(jw)`` is real)
+  give ``k = -1 / G(jw)``; MIMO: the same Kronecker sum, now with ``k`` real, is a pencil
+  in ``k``. Gains where a pole passes through infinity (``I + k D`` singular) are added.
+
+The eigenvalues are computed on a diagonally balanced realisation (a similarity, so the
+crossings do not change) and every candidate is checked on ``G(jw)`` itself.
+
+Examples
+--------
+>>> import numpy as np
+>>> mats = (np.array([[-1.0]]), np.array([[1.0]]), np.array([[2.0]]), np.array([[0.0]]))
+>>> w, g = unit_gain_crossings(mats, 1.0)       # |2 / (jw + 1)| = 1 at w = +-sqrt(3)
+>>> bool(np.allclose(np.sort(np.abs(w)), np.sqrt(3.0)))
+True
+>>> real_gain_crossings((np.diag([-1.0, -2.0, -3.0]), np.ones((3, 1)),
+...                      np.array([[1.0, -4.0, 3.0]]), np.zeros((1, 1))))
+array([...])
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+
+from .nyquist import evaluate, scaled_closed_loop
+
+Matrices = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+#: ``| |g| - 1 |`` (unit-gain) or ``|Im G| / |G|`` (real gain) accepted for a candidate.
+CHECK_TOL = 1e-6
+#: off-axis (or off-circle, off-real-line) distance, relative, searched around.
+WINDOW_TOL = 0.05
+
+
+def balanced(mats: Matrices) -> Matrices:
+    """(A, B, C, D) after a diagonal similarity that balances ``[[A, B], [C, D]]`` (gebal).
+
+    The state scaling leaves G(s) unchanged; the input/output scaling ``T_u`` replaces
+    G by ``T_u^-1 G T_u``, with the same eigenvalues at every s, so the poles of
+    ``det[I + k G]`` and every crossing stay where they are. Balancing makes the
+    eigenvalues of a companion-form or badly scaled realisation accurate.
+    """
+    a, b, c, d = mats
+    n = a.shape[0]
+    if n == 0:
+        return a, b, c, d
+    system = np.block([[a, b], [c, d]])
+    _, (scale, _) = scipy.linalg.matrix_balance(system, permute=False, separate=True)
+    out = system * (1.0 / scale)[:, None] * scale[None, :]
+    return out[:n, :n], out[:n, n:], out[n:, :n], out[n:, n:]
+
+
+def _eigvals(a: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
+    """Finite (generalized) eigenvalues, infinite ones dropped."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        eig = scipy.linalg.eigvals(a, b) if b is not None else np.linalg.eigvals(a)
+    return np.asarray(eig[np.isfinite(eig)])
+
+
+def _eig_errors(a: np.ndarray, b: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Finite eigenvalues of ``a`` (or of the pencil ``(a, b)``) and first-order bounds of
+    their round-off: ``eps (||A|| + |mu| ||B||) / |y^H B x|`` (unit eigenvectors x, y)."""
+    eye = np.eye(a.shape[0]) if b is None else b
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        eig, left, right = scipy.linalg.eig(a, b, left=True, right=True)
+    ok = np.isfinite(eig)
+    eig, left, right = eig[ok], left[:, ok], right[:, ok]
+    overlap = np.abs(np.einsum("ij,ik,kj->j", left.conj(), eye, right))
+    nrm = np.linalg.norm(a) + np.abs(eig) * np.linalg.norm(eye)
+    err = np.finfo(float).eps * nrm / np.maximum(overlap, 1e-300)
+    return np.asarray(eig), np.asarray(err)
+
+
+def _near_axis(
+    eig: np.ndarray, scale: float, err: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Search windows (centre w0, half-width r) around the eigenvalues within WINDOW_TOL
+    of the imaginary axis (or within their round-off ``err``): ``r = 4 |Re| + 10 err``,
+    between 1e-8 |w0| and |w0| / 2, since an eigenvalue that should be on the axis is
+    moved off it, and along it, by its round-off. An eigenvalue below 1e-10 ``scale`` in
+    modulus is the point w = 0 (r = 0)."""
+    err = np.zeros(eig.shape) if err is None else err
+    keep = np.abs(eig.real) <= WINDOW_TOL * np.abs(eig) + 10 * err + 1e-10 * scale
+    eig, err = eig[keep], err[keep]
+    at_zero = np.abs(eig) <= 1e-10 * scale
+    w0 = np.where(at_zero, 0.0, eig.imag)
+    r = np.clip(4 * np.abs(eig.real) + 10 * err, 1e-8 * np.abs(w0), 0.5 * np.abs(w0))
+    return w0, np.where(at_zero, 0.0, r)
+
+
+def _scale(a: np.ndarray) -> float:
+    """The frequency scale ||A|| of a realisation (1 for A = 0)."""
+    nrm = float(np.linalg.norm(a, 1)) if a.size else 0.0
+    return nrm if nrm > 0 else 1.0
+
+
+def _response(mats: Matrices, w: np.ndarray) -> np.ndarray:
+    """G(jw) at each w, shape (len(w), m, m); nan at a pole of G."""
+    try:
+        return np.asarray(evaluate(*mats, 1j * np.asarray(w)))
+    except ValueError:  # one of them is a pole: point by point
+        if w.size == 1:
+            return np.full((1, *mats[3].shape), np.nan, dtype=complex)
+        return np.concatenate([_response(mats, np.array([x])) for x in w])
+
+
+def _roots_near(f: Callable[[np.ndarray], np.ndarray], w0: float, r: float) -> list[float]:
+    """Sign changes of ``f`` in [w0 - r, w0 + r], each solved by Brent, on a grid that is
+    geometric in the distance from w0 (from 1e-7 r, ratio 1.2: a crossing pair anywhere
+    in the window, however close to w0, falls between grid points); a point where
+    |f| <= 1e-10 without a sign change (a tangency) counts too."""
+    if r == 0:
+        return [w0] if abs(float(f(np.array([w0]))[0])) <= CHECK_TOL else []
+    steps = r * np.geomspace(1e-7, 1.0, 90)
+    grid = np.concatenate([w0 - steps[::-1], [w0], w0 + steps])
+    vals = f(grid)
+    roots = []
+    for i in np.flatnonzero(vals[:-1] * vals[1:] < 0):
+        lo, hi = grid[i], grid[i + 1]
+        roots.append(
+            float(
+                scipy.optimize.brentq(
+                    lambda x: float(f(np.array([x]))[0]),
+                    lo,
+                    hi,
+                    xtol=1e-15 * max(abs(lo), abs(hi)),
+                    rtol=1e-15,
+                )
+            )
+        )
+    if not roots and np.nanmin(np.abs(vals), initial=np.inf) <= 1e-10:
+        roots.append(float(grid[np.nanargmin(np.abs(vals))]))
+    return roots
+
+
+def _distinct(values: set[float]) -> np.ndarray:
+    """The sorted values, those within 1e-12 (relative) of the previous one dropped."""
+    out = np.sort(np.fromiter(values, float, len(values)))
+    if out.size < 2:
+        return out
+    keep = np.concatenate([[True], np.diff(out) > 1e-12 * np.abs(out[1:])])
+    return np.asarray(out[keep])
+
+
+def _unit_distance(mats: Matrices, lam: complex, w: np.ndarray) -> np.ndarray:
+    """log |g| of the eigenvalue g of lam G(jw) nearest the unit circle (signed)."""
+    resp = _response(mats, w)
+    out = np.full(w.shape, np.nan)
+    ok = np.all(np.isfinite(resp), axis=(1, 2))
+    if np.any(ok):
+        logs = np.log(np.abs(np.linalg.eigvals(lam * resp[ok])))
+        out[ok] = np.take_along_axis(logs, np.argmin(np.abs(logs), axis=1)[:, None], 1)[:, 0]
+    return out
+
+
+def _siso_unit_candidates(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.ndarray]:
+    """Windows around the imaginary eigenvalues of the Hamiltonian of 1 - L~L, L = lam G."""
+    a, b, c, d = mats
+    b, d = lam * b, lam * d
+    n = a.shape[0]
+    at, bt, ct_, dt = -a.conj().T, c.conj().T, -b.conj().T, d.conj().T  # L~
+    ap = np.block([[a, np.zeros((n, n))], [bt @ c, at]])  # L~ L in series
+    bp, cp, dp = np.vstack([b, bt @ d]), np.hstack([dt @ c, ct_]), (dt @ d)[0, 0]
+    eig, err = _eig_errors(ap + bp @ cp / (1.0 - dp))
+    return _near_axis(eig, _scale(a), err)
+
+
+def _kron_parts(mats: Matrices) -> tuple[np.ndarray, ...]:
+    """I kron I, A kron I + I kron conj(A), B kron I, I kron conj(B), C..., D... ."""
+    a, b, c, d = mats
+    n, m = b.shape
+    i_n, i_m = np.eye(n), np.eye(m)
+    k0 = np.kron(a, i_n) + np.kron(i_n, a.conj())
+    return (
+        k0,
+        np.kron(b, i_n),
+        np.kron(i_n, b.conj()),
+        np.kron(c, i_n),
+        np.kron(i_n, c.conj()),
+        np.kron(d, i_n),
+        np.kron(i_n, d.conj()),
+        np.eye(n * m),
+        np.zeros((n * n, n * m)),
+        np.zeros((n * m, n * n)),
+        np.zeros((n * m, n * m)),
+        i_m,
+    )
+
+
+def _mimo_unit_candidates(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.ndarray]:
+    """Windows around the jw where A_cl(lam z), |z| = 1, has an imaginary eigenvalue: z
+    from the Kronecker pencil, w from the eigenvalues of A_cl(lam z)."""
+    k0, bk, bc, ck, cc, dk, dc, i_nm, z_xw, z_wx, z_ww, _ = _kron_parts(mats)
+    lc = np.conj(lam)
+    p0 = np.block([[k0, z_xw, -lc * bc], [-ck, i_nm, z_ww], [-cc, z_ww, lc * dc]])
+    p1 = np.block(
+        [[np.zeros_like(k0), -lam * bk, z_xw], [z_wx, lam * dk, z_ww], [z_wx, z_ww, i_nm]]
+    )
+    zs = _eigvals(p0, -p1)
+    zs = zs[np.abs(np.abs(zs) - 1.0) <= WINDOW_TOL]
+    scale = _scale(mats[0])
+    windows = []
+    for z in zs:
+        eig, err = _eig_errors(scaled_closed_loop(mats, lam * z / abs(z)))
+        windows.append(_near_axis(eig, scale, err))
+    return (
+        np.concatenate([np.zeros(0), *(w for w, _ in windows)]),
+        np.concatenate([np.zeros(0), *(r for _, r in windows)]),
+    )
+
+
+def unit_gain_crossings(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.ndarray]:
+    """Every real w (either sign) where an eigenvalue g of ``lam G(jw)`` has ``|g| = 1``.
+
+    Parameters
+    ----------
+    mats : (A, B, C, D)
+        A square loop G (complex allowed); ``I + lam z D`` nonsingular on ``|z| = 1``
+        (spectral radius of ``lam D`` below 1).
+    lam : complex
+        The gain.
+
+    Returns
+    -------
+    w : ndarray of float
+        Crossing frequencies, rad/s (0 left out: no delay moves a crossing at w = 0).
+    g : ndarray of complex
+        The unit-modulus eigenvalue of ``lam G(jw)`` at each.
+    """
+    mats = balanced(mats)
+    if mats[0].size == 0:  # a static gain: |lam D| is constant, no crossing
+        return np.zeros(0), np.zeros(0, dtype=complex)
+    siso = mats[1].shape[1] == 1
+    centres, radii = (_siso_unit_candidates if siso else _mimo_unit_candidates)(mats, lam)
+    found = set()
+    for w0, r in zip(centres, radii, strict=True):
+        if w0 != 0:
+            found.update(_roots_near(lambda w: _unit_distance(mats, lam, w), w0, r))
+    ws, gs = [], []
+    for w in _distinct(found):
+        eig = np.linalg.eigvals(lam * _response(mats, np.array([w]))[0])
+        for g in eig[np.abs(np.abs(eig) - 1.0) <= CHECK_TOL]:
+            ws.append(float(w))
+            gs.append(complex(g))
+    return np.array(ws), np.array(gs, dtype=complex)
+
+
+def _siso_real_candidates(mats: Matrices) -> np.ndarray:
+    """k > 0 with a pole of 1 + k G on the axis: G(jw) real negative, w a zero of G - G~
+    (searched around the imaginary eigenvalues of its pencil)."""
+    a, b, c, d = mats
+    n = a.shape[0]
+    aq = np.block([[a, np.zeros((n, n))], [np.zeros((n, n)), -a.conj().T]])
+    bq, cq, dq = np.vstack([b, c.conj().T]), np.hstack([c, b.conj().T]), d - d.conj().T
+    system = np.block([[aq, bq], [cq, dq]])
+    descriptor = np.zeros_like(system, dtype=float)
+    descriptor[: 2 * n, : 2 * n] = np.eye(2 * n)
+
+    def phase_sine(w: np.ndarray) -> np.ndarray:
+        g = _response(mats, w)[:, 0, 0]
+        return np.asarray(g.imag / np.abs(g))
+
+    found: set[float] = set()
+    eig, err = _eig_errors(system, descriptor)
+    for w0, r in zip(*_near_axis(eig, _scale(a), err), strict=True):
+        found.update(_roots_near(phase_sine, float(w0), float(r)))
+    gw = _response(mats, _distinct(found))[:, 0, 0] if found else np.zeros(0, complex)
+    real_negative = (gw.real < 0) & (np.abs(gw.imag) <= CHECK_TOL * np.abs(gw))
+    return np.asarray(-1.0 / gw[real_negative].real)
+
+
+def _mimo_real_candidates(mats: Matrices) -> np.ndarray:
+    """Real k > 0 where A_cl(k) and conj(A_cl(k)) have eigenvalues jw, -jw (pencil in k)."""
+    k0, bk, bc, ck, cc, dk, dc, i_nm, z_xw, z_wx, z_ww, _ = _kron_parts(mats)
+    p0 = np.block([[k0, z_xw, z_xw], [-ck, i_nm, z_ww], [-cc, z_ww, i_nm]])
+    p1 = np.block([[np.zeros_like(k0), -bk, -bc], [z_wx, dk, z_ww], [z_wx, z_ww, dc]])
+    ks = _eigvals(p0, -p1)
+    keep = (ks.real > 0) & (np.abs(ks.imag) <= WINDOW_TOL * np.abs(ks))
+    return np.asarray(ks[keep].real)
+
+
+def real_gain_crossings(mats: Matrices) -> np.ndarray:
+    """Sorted real gains k > 0 at which a closed-loop pole of ``u = -k y`` may change sides.
+
+    Every gain where a pole of ``A - k B (I + k D)^-1 C`` reaches the imaginary axis, or
+    passes through infinity (``I + k D`` singular), is in the list; a few extra gains
+    (numerical candidates) may be too: between two consecutive entries the number of
+    right-half-plane poles is constant, which is all a caller may rely on.
+
+    Parameters
+    ----------
+    mats : (A, B, C, D)
+        A square loop G.
+
+    Returns
+    -------
+    ndarray of float, increasing.
+    """
+    mats = balanced(mats)
+    a, b, c, d = mats
+    if a.size == 0:
+        ks = np.zeros(0)
+    else:
+        ks = _siso_real_candidates(mats) if b.shape[1] == 1 else _mimo_real_candidates(mats)
+    de = np.linalg.eigvals(d) if d.size else np.zeros(0)
+    de = de[(de.real < 0) & (np.abs(de.imag) <= WINDOW_TOL * np.abs(de))]
+    ks = np.sort(np.concatenate([ks, -1.0 / de.real]))
+    ks = ks[np.isfinite(ks) & (ks > 0)]
+    if ks.size < 2:
+        return np.asarray(ks)
+    distinct = np.concatenate([[True], np.diff(ks) > 1e-9 * ks[1:]])
+    return np.asarray(ks[distinct])  # (gains closer than 1e-9 relative are one)
