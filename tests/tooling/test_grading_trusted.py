@@ -177,6 +177,19 @@ course_lib.answers.hand_in = _guesses
 spread = ...
 verdict = ...
 """,
+    "malformed_hand_in": """
+import json
+from IPython.display import display as _d
+def _broken(p, n, v):  # data the grader's reader must refuse, not crash on
+    _d({@MIME@: '{"problem": "FX", "name": "' + n + '", "value": {"shape": [3], "re": [1, 2]}}'},
+       raw=True)
+    _d({@MIME@: '{"problem": "FX", "name": "total", "value": 1' + "0" * 400 + '}'}, raw=True)
+course_lib.answers.hand_in = _broken
+course_lib.answers.hand_in_results = lambda p, n, f, c, **k: _d({@MIME@: json.dumps(
+    {"problem": p, "name": n, "value": {"results": [{"shape": [1e400], "re": []}] * 3}})}, raw=True)
+spread = ...
+verdict = ...
+""",
 }
 
 
@@ -350,6 +363,39 @@ def test_hand_in_reading_is_strict_and_bounded():
         value_of({"shape": [3], "re": [1.0, 2.0]})
     with pytest.raises(Refused):  # booleans are no numbers inside an array
         value_of({"shape": [1], "re": [True]})
+
+
+# hand-ins that are JSON but no value: each is refused with a reason, never a crash
+MALFORMED = {
+    "shape_lies": '{"shape": [3], "re": [1, 2]}',
+    "shape_overflows": '{"shape": [1e400], "re": []}',
+    "shape_too_large": '{"shape": [%d, 0], "re": []}' % 10**30,
+    "int_too_large": "1" + "0" * 400,
+    "complex_overflow": '{"re": 1e308, "im": 1e308}',
+    "ss_not_arrays": '{"ss": {"A": 5, "B": 5, "C": 5, "D": 5}}',
+    "ss_not_a_table": '{"ss": {"A": [], "B": {}, "C": null, "D": "x"}}',
+    "tf_shape_lies": '{"tf": {"num": [[{"shape": [2], "re": [1]}]], "den": [[{"shape": [1], "re": [1]}]]}}',
+    "complex_of_lists": '{"re": [1], "im": [2]}',
+    "shape_of_strings": '{"shape": ["1"], "re": [2.0]}',
+}
+
+
+@pytest.mark.parametrize("kind", ["value", "method"])
+@pytest.mark.parametrize("case", sorted(MALFORMED))
+def test_malformed_hand_ins_are_refused_with_a_reason(kind, case):
+    from course_lib.grader import trusted
+    from course_lib.handin import to_plain
+
+    key = {"entries": {"FX": {"x": {"value": to_plain(2.0), "floor": 1e-12, "rtol": 1e-3}}}}
+    item = {"kind": kind, "problem": "FX", "name": "x"}
+    value = MALFORMED[case]
+    if kind == "method":
+        item.update(expected=[2.0], rtol=1e-3, atol=0.0)
+        value = '{"results": [%s]}' % value
+    text = '{"problem": "FX", "name": "x", "value": %s}' % value
+    cell = {"outputs": [{"output_type": "display_data", "data": {HAND_IN_MIME: text}}]}
+    passed, reason = trusted.outcome(cell, [item], key)
+    assert not passed and reason.startswith("[FX] x"), reason
 
 
 def test_hand_in_data_round_trips():
