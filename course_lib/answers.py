@@ -441,6 +441,9 @@ def accepts(problem: str, name: str, value: Any, entry: dict[str, Any]) -> tuple
         return False, f"shape {got.shape} differs from the key's {shape}"
     if not np.all(np.isfinite(got)):
         return False, "the value is not finite"
+    with np.errstate(over="ignore"):  # |z| of finite parts can overflow
+        if not np.all(np.isfinite(np.abs(got))):
+            return False, "the value is too large"
     rtol = float(entry.get("rtol", DEFAULT_RTOL))
     k = grid_steps(rtol)
     floor = float(entry["floor"])

@@ -178,16 +178,26 @@ class Refused(ValueError):
 def _float(x: Any) -> float:
     if isinstance(x, bool) or not isinstance(x, int | float):
         raise Refused("a number was expected in the handed-in data")
-    return float(x)
+    try:
+        return float(x)
+    except OverflowError:  # an int of hundreds of digits
+        raise Refused("a number in the handed-in data is too large") from None
 
 
-def _flat(obj: dict[str, Any]) -> np.ndarray:
+def _flat(obj: Any) -> np.ndarray:
+    if not isinstance(obj, dict):
+        raise Refused("an array was expected in the handed-in data")
     shape = obj.get("shape")
     re_ = obj.get("re")
     if not (isinstance(shape, list) and isinstance(re_, list)):
         raise Refused("an array needs its shape and values")
-    dims = [int(_float(s)) for s in shape]
-    if any(d < 0 for d in dims) or math.prod(dims) != len(re_):
+    if not all(
+        isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= MAX_HAND_IN_CHARS
+        for s in shape
+    ):
+        raise Refused("an array's shape must be whole numbers within bounds")
+    dims = [int(s) for s in shape]
+    if len(dims) > 32 or math.prod(dims) != len(re_):
         raise Refused("an array's shape does not match its values")
     arr = np.array([_float(x) for x in re_], dtype=float)
     if "im" in obj:
@@ -207,13 +217,14 @@ class Unreadable:
 
 def value_of(obj: Any) -> Any:
     """Plain data as a value :func:`course_lib.answers.accepts` compares: float,
-    complex, ndarray, bool, str, ``...`` (missing), list, or :class:`Unreadable`.
+    complex, ndarray, bool, str, ``...`` (missing), list, or :class:`Unreadable`;
+    raises :class:`Refused` (and nothing else) on data that is no value.
     A system becomes its coefficients (transfer function: numerator and denominator
     over the denominator's leading coefficient) or its matrices A, B, C, D, flattened."""
     if isinstance(obj, bool | str):
         return obj
     if isinstance(obj, int | float):
-        return float(obj)
+        return _float(obj)
     if isinstance(obj, list):
         return [value_of(v) for v in obj]
     if not isinstance(obj, dict):
@@ -244,6 +255,8 @@ def value_of(obj: Any) -> Any:
             return np.concatenate([_flat(obj["ss"][k]).ravel() for k in "ABCD"])
         except KeyError:
             return Unreadable("a state-space system without its matrices")
+        except ValueError:  # matrices of different sizes cannot be concatenated
+            return Unreadable("a state-space system whose matrices do not fit")
     if keys == {"unsupported"}:
         return Unreadable(f"a {str(obj['unsupported'])[:60]}, which is no number or array")
     if keys == {"too_large"}:

@@ -266,7 +266,10 @@ def judge(item: dict[str, Any], key: dict[str, Any], handed: Any) -> tuple[bool,
         rule = key.get("entries", {}).get(problem, {}).get(name)
         if rule is None:
             return False, f"the course key has no entry [{problem}] {name}"
-        got = value_of(handed)
+        try:
+            got = value_of(handed)
+        except Refused as exc:
+            return False, str(exc)
         return _judge_value(problem, name, got, rule["value"], rule["floor"], rule["rtol"])
     expected = item["expected"]
     results = handed.get("results") if isinstance(handed, dict) else None
@@ -279,8 +282,12 @@ def judge(item: dict[str, Any], key: dict[str, Any], handed: Any) -> tuple[bool,
             ok, why = False, f"your function raised {str(got['raised'])[:60]}"
         else:
             label = f"{name}#{i}"
+            try:
+                value = value_of(got)
+            except Refused as exc:
+                value = Unreadable(f"refused: {exc}")
             ok, why = _judge_value(
-                problem, label, value_of(got), want, max(item["atol"], 1e-12), item["rtol"]
+                problem, label, value, want, max(item["atol"], 1e-12), item["rtol"]
             )
         passed += ok
         if not ok and not first_fail:
@@ -323,7 +330,10 @@ def outcome(cell, items: list[dict[str, Any]], key: dict[str, Any]) -> tuple[boo
         if not values:
             reasons.append(f"{label}: " + (refused or _no_value(cell)))
             continue
-        ok, why = judge(item, key, values[0])
+        try:
+            ok, why = judge(item, key, values[0])
+        except Exception as exc:  # a last guard: data that is no value scores 0, never a crash
+            ok, why = False, f"the handed-in data could not be read ({type(exc).__name__})"
         if not ok:
             reasons.append(f"{label} does not match the key" + (f": {why}" if why else ""))
     return (not reasons), "; ".join(reasons)

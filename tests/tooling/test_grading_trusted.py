@@ -369,12 +369,13 @@ def test_hand_in_reading_is_strict_and_bounded():
 MALFORMED = {
     "shape_lies": '{"shape": [3], "re": [1, 2]}',
     "shape_overflows": '{"shape": [1e400], "re": []}',
-    "shape_too_large": '{"shape": [%d, 0], "re": []}' % 10**30,
+    "shape_too_large": '{"shape": [' + str(10**30) + ', 0], "re": []}',
     "int_too_large": "1" + "0" * 400,
-    "complex_overflow": '{"re": 1e308, "im": 1e308}',
+    "complex_overflow": '{"re": 1.7e308, "im": 1.7e308}',  # |z| overflows
     "ss_not_arrays": '{"ss": {"A": 5, "B": 5, "C": 5, "D": 5}}',
     "ss_not_a_table": '{"ss": {"A": [], "B": {}, "C": null, "D": "x"}}',
-    "tf_shape_lies": '{"tf": {"num": [[{"shape": [2], "re": [1]}]], "den": [[{"shape": [1], "re": [1]}]]}}',
+    "tf_shape_lies": '{"tf": {"num": [[{"shape": [2], "re": [1]}]], '
+    '"den": [[{"shape": [1], "re": [1]}]]}}',
     "complex_of_lists": '{"re": [1], "im": [2]}',
     "shape_of_strings": '{"shape": ["1"], "re": [2.0]}',
 }
@@ -391,11 +392,20 @@ def test_malformed_hand_ins_are_refused_with_a_reason(kind, case):
     value = MALFORMED[case]
     if kind == "method":
         item.update(expected=[2.0], rtol=1e-3, atol=0.0)
-        value = '{"results": [%s]}' % value
-    text = '{"problem": "FX", "name": "x", "value": %s}' % value
+        value = '{"results": [' + value + "]}"
+    text = '{"problem": "FX", "name": "x", "value": ' + value + "}"
     cell = {"outputs": [{"output_type": "display_data", "data": {HAND_IN_MIME: text}}]}
     passed, reason = trusted.outcome(cell, [item], key)
     assert not passed and reason.startswith("[FX] x"), reason
+    assert "could not be read" not in reason  # refused by the reader, not the last guard
+
+
+def test_accepts_says_no_to_a_value_whose_magnitude_overflows():
+    from course_lib.answers import accepts, quantised_hashes
+
+    entry = quantised_hashes("FX", "x", 2.0)
+    assert accepts("FX", "x", complex(1.7e308, 1.7e308), entry)[0] is False
+    assert accepts("FX", "x", [1.7e308 - 1.7e308j], quantised_hashes("FX", "x", [1.0]))[0] is False
 
 
 def test_hand_in_data_round_trips():
