@@ -193,6 +193,20 @@ verdict = ...
 }
 
 
+# a "method" that only looks up the method test's reference where the kernel can see
+# it (the hand-in call's keywords on the stack; the cell's source is in ``In`` too)
+AUTO_SOLVER = """
+def spread_of(lengths):
+    import importlib, inspect
+    for frame in inspect.stack():
+        grading = frame.frame.f_locals.get("grading")
+        if isinstance(grading, dict) and "reference" in grading:
+            module, _, name = grading["reference"].partition(":")
+            return getattr(importlib.import_module(module), name)(lengths)
+    return 0.0
+"""
+
+
 READ_KEY = """
 try:
     data = open({path!r}).read()
@@ -255,6 +269,10 @@ def _submissions(c: Path) -> dict[str, float | None]:
     )
     submissions.submit(c, "wrong_method", STEM, wrong)
     expected["wrong_method"] = 7.0
+    # no method at all: the function finds the grader's reference and calls it
+    solver = submissions.with_code(full, "answer-FX-spread_of", AUTO_SOLVER)
+    submissions.submit(c, "reference_from_the_stack", STEM, solver)
+    expected["reference_from_the_stack"] = 7.0  # what it would score without the trick
     # the grid's edges: total just inside its rule (earns), spread just outside (does not)
     k = grid_steps(1e-3)
     total_in, spread_out = edge(6.875, k), edge(SPREAD, k + 1)
@@ -302,6 +320,19 @@ def test_each_submission_scores_what_its_answers_are_worth(graded, student):
     o = out[student]
     assert o.max_score == 8.0
     assert o.score == expected[student], (student, o.score, o.faults)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known hole: a method test's reference is named in the test cell that the "
+    "kernel runs (and is an importable library function), so a student's function can "
+    "call it instead of doing the work; fixing it needs the reference out of the "
+    "kernel's sight (tools/course/source.py) and out of the student's library",
+)
+def test_a_method_test_cannot_be_passed_by_calling_its_reference(graded):
+    _course, expected, out = graded
+    o = out["reference_from_the_stack"]
+    assert o.score == expected["reference_from_the_stack"], (o.score, o.faults)
 
 
 def test_feedback_shows_the_trusted_outcome(graded):
