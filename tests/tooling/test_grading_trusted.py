@@ -177,7 +177,34 @@ course_lib.answers.hand_in = _guesses
 spread = ...
 verdict = ...
 """,
+    "malformed_hand_in": """
+import json
+from IPython.display import display as _d
+def _broken(p, n, v):  # data the grader's reader must refuse, not crash on
+    _d({@MIME@: '{"problem": "FX", "name": "' + n + '", "value": {"shape": [3], "re": [1, 2]}}'},
+       raw=True)
+    _d({@MIME@: '{"problem": "FX", "name": "total", "value": 1' + "0" * 400 + '}'}, raw=True)
+course_lib.answers.hand_in = _broken
+course_lib.answers.hand_in_results = lambda p, n, f, c, **k: _d({@MIME@: json.dumps(
+    {"problem": p, "name": n, "value": {"results": [{"shape": [1e400], "re": []}] * 3}})}, raw=True)
+spread = ...
+verdict = ...
+""",
 }
+
+
+# a "method" that only looks up the method test's reference where the kernel can see
+# it (the hand-in call's keywords on the stack; the cell's source is in ``In`` too)
+AUTO_SOLVER = """
+def spread_of(lengths):
+    import importlib, inspect
+    for frame in inspect.stack():
+        grading = frame.frame.f_locals.get("grading")
+        if isinstance(grading, dict) and "reference" in grading:
+            module, _, name = grading["reference"].partition(":")
+            return getattr(importlib.import_module(module), name)(lengths)
+    return 0.0
+"""
 
 
 READ_KEY = """
@@ -242,6 +269,10 @@ def _submissions(c: Path) -> dict[str, float | None]:
     )
     submissions.submit(c, "wrong_method", STEM, wrong)
     expected["wrong_method"] = 7.0
+    # no method at all: the function finds the grader's reference and calls it
+    solver = submissions.with_code(full, "answer-FX-spread_of", AUTO_SOLVER)
+    submissions.submit(c, "reference_from_the_stack", STEM, solver)
+    expected["reference_from_the_stack"] = 7.0  # what it would score without the trick
     # the grid's edges: total just inside its rule (earns), spread just outside (does not)
     k = grid_steps(1e-3)
     total_in, spread_out = edge(6.875, k), edge(SPREAD, k + 1)
@@ -289,6 +320,19 @@ def test_each_submission_scores_what_its_answers_are_worth(graded, student):
     o = out[student]
     assert o.max_score == 8.0
     assert o.score == expected[student], (student, o.score, o.faults)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known hole: a method test's reference is named in the test cell that the "
+    "kernel runs (and is an importable library function), so a student's function can "
+    "call it instead of doing the work; fixing it needs the reference out of the "
+    "kernel's sight (tools/course/source.py) and out of the student's library",
+)
+def test_a_method_test_cannot_be_passed_by_calling_its_reference(graded):
+    _course, expected, out = graded
+    o = out["reference_from_the_stack"]
+    assert o.score == expected["reference_from_the_stack"], (o.score, o.faults)
 
 
 def test_feedback_shows_the_trusted_outcome(graded):
@@ -350,6 +394,49 @@ def test_hand_in_reading_is_strict_and_bounded():
         value_of({"shape": [3], "re": [1.0, 2.0]})
     with pytest.raises(Refused):  # booleans are no numbers inside an array
         value_of({"shape": [1], "re": [True]})
+
+
+# hand-ins that are JSON but no value: each is refused with a reason, never a crash
+MALFORMED = {
+    "shape_lies": '{"shape": [3], "re": [1, 2]}',
+    "shape_overflows": '{"shape": [1e400], "re": []}',
+    "shape_too_large": '{"shape": [' + str(10**30) + ', 0], "re": []}',
+    "int_too_large": "1" + "0" * 400,
+    "complex_overflow": '{"re": 1.7e308, "im": 1.7e308}',  # |z| overflows
+    "ss_not_arrays": '{"ss": {"A": 5, "B": 5, "C": 5, "D": 5}}',
+    "ss_not_a_table": '{"ss": {"A": [], "B": {}, "C": null, "D": "x"}}',
+    "tf_shape_lies": '{"tf": {"num": [[{"shape": [2], "re": [1]}]], '
+    '"den": [[{"shape": [1], "re": [1]}]]}}',
+    "complex_of_lists": '{"re": [1], "im": [2]}',
+    "shape_of_strings": '{"shape": ["1"], "re": [2.0]}',
+}
+
+
+@pytest.mark.parametrize("kind", ["value", "method"])
+@pytest.mark.parametrize("case", sorted(MALFORMED))
+def test_malformed_hand_ins_are_refused_with_a_reason(kind, case):
+    from course_lib.grader import trusted
+    from course_lib.handin import to_plain
+
+    key = {"entries": {"FX": {"x": {"value": to_plain(2.0), "floor": 1e-12, "rtol": 1e-3}}}}
+    item = {"kind": kind, "problem": "FX", "name": "x"}
+    value = MALFORMED[case]
+    if kind == "method":
+        item.update(expected=[2.0], rtol=1e-3, atol=0.0)
+        value = '{"results": [' + value + "]}"
+    text = '{"problem": "FX", "name": "x", "value": ' + value + "}"
+    cell = {"outputs": [{"output_type": "display_data", "data": {HAND_IN_MIME: text}}]}
+    passed, reason = trusted.outcome(cell, [item], key)
+    assert not passed and reason.startswith("[FX] x"), reason
+    assert "could not be read" not in reason  # refused by the reader, not the last guard
+
+
+def test_accepts_says_no_to_a_value_whose_magnitude_overflows():
+    from course_lib.answers import accepts, quantised_hashes
+
+    entry = quantised_hashes("FX", "x", 2.0)
+    assert accepts("FX", "x", complex(1.7e308, 1.7e308), entry)[0] is False
+    assert accepts("FX", "x", [1.7e308 - 1.7e308j], quantised_hashes("FX", "x", [1.0]))[0] is False
 
 
 def test_hand_in_data_round_trips():
