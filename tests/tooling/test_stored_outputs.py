@@ -6,9 +6,14 @@ text outputs, images, output metadata (``handout_slider``) and normalised cell
 metadata. The test costs no execution of its own; it runs on the worker of its
 notebook's nbval cells (the same xdist group).
 
-Images are compared too: matplotlib's Agg renderer, with the fonts and versions of the
-lock and one BLAS thread (the Makefile), draws the same pixels every run, and its PNG
-writer stores no date (only ``Software: Matplotlib version...``).
+Images are excluded, on purpose: they are the same from run to run on one machine
+(matplotlib's Agg renderer, the lock's fonts, one BLAS thread, no date in the PNG), but
+OpenBLAS picks its kernel by processor (an AVX-512 kernel on the machines that wrote
+the earlier outputs, the Zen kernel here: the round-off of a zero eigenvalue differs,
+-3.6e-16 against -1.4e-16), and a last-bit difference in plotted data can move a pixel.
+A stored image that differs only in pixels is not a wrong number; nbval does not compare
+images either, and the numbers behind every plot are printed and compared as text. Their
+presence, their output metadata (``handout_slider``) and every text output are compared.
 """
 
 from __future__ import annotations
@@ -22,6 +27,16 @@ from tools.nbtools import notebooks
 from tools.nbtools import text as regen_text  # what make regen writes (tools.nbtools.write)
 
 NOTEBOOKS = notebooks()
+
+
+def without_images(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:
+    """A copy of ``nb`` with every image's bytes replaced by a placeholder."""
+    out = nbformat.from_dict(json.loads(json.dumps(nb)))
+    for cell in out.cells:
+        for o in cell.get("outputs", []):
+            for mime in [m for m in o.get("data", {}) if m.startswith("image/")]:
+                o["data"][mime] = "IMAGE"
+    return out
 
 
 def differences(stored: nbformat.NotebookNode, fresh: nbformat.NotebookNode) -> list[str]:
@@ -61,9 +76,11 @@ def differences(stored: nbformat.NotebookNode, fresh: nbformat.NotebookNode) -> 
 def test_stored_outputs_are_what_make_regen_writes(path, executed_notebook):
     run = executed_notebook(path)
     assert not run.errors(), run.errors()
-    if regen_text(run.notebook) == path.read_text(encoding="utf-8"):
+    stored = without_images(nbformat.read(path, as_version=4))
+    made = without_images(run.notebook)
+    if regen_text(made) == regen_text(stored):
         return
-    where = differences(nbformat.read(path, as_version=4), run.notebook)
+    where = differences(stored, made)
     pytest.fail(
         f"{path.name} is not what `make regen` writes (run it and commit the notebook): "
         + "; ".join(where[:12])
@@ -71,7 +88,7 @@ def test_stored_outputs_are_what_make_regen_writes(path, executed_notebook):
     )
 
 
-def test_the_check_sees_a_changed_image_and_a_missing_output_metadata():
+def test_the_check_sees_a_changed_image_a_missing_output_and_its_metadata():
     nb = nbformat.v4.new_notebook()
     png = {"image/png": "iVBORw0KGgo=", "text/plain": "<Figure>"}
     nb.cells = [nbformat.v4.new_code_cell("f()", execution_count=1)]
@@ -82,3 +99,9 @@ def test_the_check_sees_a_changed_image_and_a_missing_output_metadata():
     other.cells[0].outputs[0].metadata = {}
     assert differences(nb, other) == ["cell 0 output 0: data[image/png], metadata"]
     assert regen_text(nb) != regen_text(other)
+    # the test compares without the pixels: only the metadata difference remains
+    assert differences(without_images(nb), without_images(other)) == ["cell 0 output 0: metadata"]
+    other.cells[0].outputs = []
+    assert differences(without_images(nb), without_images(other)) == [
+        "cell 0: 1 outputs stored, 0 made"
+    ]
