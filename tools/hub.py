@@ -302,7 +302,7 @@ def write_settings(venv_dir: Path = VENV) -> None:
 def _feedback_mathjax(venv_dir: Path) -> Path | None:
     """The offline MathJax macro for feedback pages (see NBGRADER_SETTINGS), from the
     handouts' MathJax install (npm ci in tools/mathjax); none, with a warning, without npm."""
-    from tools.handouts import MathJaxMissing, ensure_mathjax
+    from tools.handout_render import MathJaxMissing, ensure_mathjax
 
     folder = venv_dir / "share" / "jupyter" / "course-feedback" / "base"
     try:
