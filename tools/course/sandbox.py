@@ -24,3 +24,8 @@ __all__ = [
     "kernelspec",
     "main",
 ]
+
+if __name__ == "__main__":  # a copy of this file is the hub's kernel module course_sandbox
+    import sys
+
+    raise SystemExit(main(sys.argv[1:]))
