@@ -167,28 +167,43 @@ LAB_NOTIFICATIONS = {"fetchNews": "false", "checkForUpdates": False}
 FRAMES = {"headers": {"Content-Security-Policy": "frame-ancestors 'self'"}}
 
 
-#: The instructors' nbgrader settings: their course folder and, where bubblewrap can make
-#: a sandbox, the grading kernel (``{sandbox}`` is filled in by :func:`write_settings`).
+#: The instructors' nbgrader settings: their course folder ``~/course``, configured by the
+#: installed course_lib as ``make release`` configures a course folder
+#: (:func:`course_lib.grader.config.configure`), and the grading kernel
+#: (``{before}`` and ``{after}`` are filled in by :func:`write_settings`).
 INSTRUCTOR_NBGRADER = """\
-# Written by tools/hub.py: an instructor's course folder is ~/course.
+# Written by tools/hub.py: an instructor's course folder is ~/course, set up by the
+# installed course_lib exactly as `make release` sets up a course folder
+# (course_lib.grader.config.configure): the Formgrader's autograde scores in its own
+# trusted process from the values the test cells hand in (course_lib.grader.trusted,
+# key ~/course/grading/trusted_key.json, written by `python -m tools.hub course`),
+# stages each submission and writes its results atomically (course_lib.grader.hooks).
 import os
 
 c = get_config()  # noqa: F821
-c.CourseDirectory.root = os.path.expanduser("~/course")
-{sandbox}"""
+{before}
+from course_lib.grader.config import configure  # noqa: E402
 
-#: Autograding (the Formgrader's, an instructor's nbgrader) in the sandbox.
-SANDBOX_SETTINGS = """\
+configure(c, os.path.expanduser("~/course"))
+{after}"""
+
+#: Autograding (the Formgrader's, an instructor's nbgrader) in the sandbox: before
+#: configure(), the kernels' socket folder; after it, one socket prefix per process.
+SANDBOX_BEFORE = """\
 # Autograding runs the student's code in the bubblewrap sandbox of `make autograde`
-# (tools/course/sandbox.py, installed here as the module {module}): the kernelspec
-# {kernel} of this environment. The sandbox has no network, so the kernel talks over
-# Unix sockets, in a folder of the instructor's runtime folder that holds nothing else
-# (the sandbox can write there) and that only they can enter.
+# (course_lib.grader.sandbox, run as the module {module} of this environment): the
+# kernelspec {kernel} of this environment. The sandbox has no network, so the kernel
+# talks over Unix sockets, in a folder of the instructor's runtime folder that holds
+# nothing else (the sandbox can write there) and that only they can enter.
 from jupyter_core.paths import jupyter_runtime_dir  # noqa: E402
 
 _sockets = os.path.join(jupyter_runtime_dir(), "{sockets}")
 os.makedirs(_sockets, mode=0o700, exist_ok=True)
 os.chmod(_sockets, 0o700)
+os.environ["COURSE_KERNEL_RUN"] = _sockets
+"""
+
+SANDBOX_AFTER = """\
 c.Execute.kernel_name = "{kernel}"
 c.KernelManager.transport = "ipc"
 # one prefix per grading process: kernels of two submissions graded at once (tools.hub
@@ -199,6 +214,7 @@ c.KernelManager.ip = os.path.join(_sockets, f"kernel-{{os.getpid()}}")
 NO_SANDBOX = """\
 # NO SANDBOX: bubblewrap could not make one on this machine when tools/hub.py wrote this
 # file, so autograding runs the student's code as the instructor (see README).
+os.environ["COURSE_SANDBOX"] = "none"
 """
 
 
@@ -289,13 +305,16 @@ def write_settings(venv_dir: Path = VENV) -> None:
     bwrap = sandbox_available()
     if write_kernelspec(venv_dir, bwrap) is None:
         _warn_no_sandbox()
-        grading = NO_SANDBOX
+        before, after = NO_SANDBOX, ""
     else:
         print(f"autograding runs in the bubblewrap sandbox ({bwrap}, kernel {sandbox.KERNEL_NAME})")
-        grading = SANDBOX_SETTINGS.format(
-            module=SANDBOX_MODULE, kernel=sandbox.KERNEL_NAME, sockets=SANDBOX_SOCKETS
-        )
-    text = INSTRUCTOR_NBGRADER.format(sandbox=grading)
+        names = {
+            "module": SANDBOX_MODULE,
+            "kernel": sandbox.KERNEL_NAME,
+            "sockets": SANDBOX_SOCKETS,
+        }
+        before, after = SANDBOX_BEFORE.format(**names), SANDBOX_AFTER.format(**names)
+    text = INSTRUCTOR_NBGRADER.format(before=before, after=after)
     (inst / "nbgrader_config.py").write_text(text, encoding="utf-8")
 
 
@@ -497,6 +516,7 @@ def course(instructor: str, notebooks: list[Path]) -> list[Path]:
     """Put nbgrader source notebooks (markers -> nbgrader metadata, tools.course.source)
     into the instructor's ``~/course/source/<stem>/``; they generate and release them
     from the Formgrader."""
+    from course_lib.grader import trusted
     from tools.course.source import load_points, source_notebook
     from tools.nbtools import read, write
 
@@ -509,6 +529,9 @@ def course(instructor: str, notebooks: list[Path]) -> list[Path]:
         target = folder / f"{path.stem}.ipynb"
         write(source_notebook(read(path), path.stem, load_points()), target)
         made.append(target)
+    # the trusted scorer's key (the plain key, the method tests' references), as `make
+    # release` writes it: the Formgrader's autograde scores from it (course_lib.grader.trusted)
+    trusted.install_key(home / "course")
     subprocess.run(["chown", "-R", f"{instructor}:{instructor}", str(home / "course")], check=True)
     (home / "course" / "source").chmod(0o700)
     return made

@@ -167,9 +167,26 @@ def test_instructors_grade_in_the_sandbox_only_where_bwrap_works(
     text = (venv / "etc" / "jupyter-instructor" / "nbgrader_config.py").read_text()
     spec = venv / "share" / "jupyter" / "kernels" / "course-sandbox" / "kernel.json"
     monkeypatch.setenv("JUPYTER_RUNTIME_DIR", str(tmp_path / "runtime"))
+    # the settings run course_lib.grader.config.configure, as in the instructor's server:
+    # its environment variables and nbgrader hooks stay inside this test
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    monkeypatch.setenv("NBGRADER_EXCHANGE", str(tmp_path / "exchange"))
+    for var in ("COURSE_SANDBOX", "COURSE_KERNEL_RUN", "COURSE_MPL_CACHE", "JUPYTER_PATH"):
+        monkeypatch.setenv(var, "")
+        monkeypatch.delenv(var)  # restored (removed or reset) after the test
+    hooked = []
+    monkeypatch.setattr("course_lib.grader.hooks.install", lambda: hooked.append(True))
     c = Config()
     exec(compile(text, "nbgrader_config.py", "exec"), {"get_config": lambda: c})
     assert c.CourseDirectory.root.endswith("/course")
+    # the course folder is set up as `make release` sets one up: the trusted scorer
+    # (course_lib.grader.trusted, the key that `tools.hub course` writes) and the hooks
+    from course_lib.grader import trusted
+
+    assert trusted.TrustedGrades in c.Autograde.autograde_preprocessors
+    assert c.TrustedGrades.key_file == str(tmp_path / "home" / "course" / "grading" /
+                                           "trusted_key.json")  # fmt: skip
+    assert hooked == [True]
     sockets = tmp_path / "runtime" / hubtool.SANDBOX_SOCKETS
     err = capsys.readouterr().err
     if bwrap is None:
