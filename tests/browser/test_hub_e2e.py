@@ -18,6 +18,7 @@ from pathlib import Path
 
 import nbformat
 import pytest
+from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "hub"))
 
@@ -103,16 +104,48 @@ def login(browser, hub: Hub, user: User):
     return ctx, page
 
 
+# nbgrader's menu (its Lumino node id): a click on the title of an open menu closes it,
+# and a Lab still restoring its layout can take the focus, so that Escape misses the
+# menu; every step waits until the menu is really open or really closed.
+NBGRADER_MENU = "#jp-mainmenu-nbgrader"
+
+
+def open_nbgrader_menu(page):
+    menu = page.locator(NBGRADER_MENU)
+    for _ in range(6):
+        if not menu.is_visible():
+            page.click("li.lm-MenuBar-item:has-text('Nbgrader')")
+        try:
+            menu.wait_for(state="visible", timeout=10_000)
+            return menu
+        except PlaywrightTimeout:
+            continue
+    raise AssertionError("nbgrader's menu does not open")
+
+
+def close_nbgrader_menu(page) -> None:
+    menu = page.locator(NBGRADER_MENU)
+    for _ in range(6):
+        if not menu.is_visible():
+            return
+        page.keyboard.press("Escape")
+        try:
+            menu.wait_for(state="hidden", timeout=5_000)
+            return
+        except PlaywrightTimeout:
+            page.click("li.lm-MenuBar-item:has-text('Nbgrader')")  # toggles it closed
+    raise AssertionError("nbgrader's menu does not close")
+
+
 def nbgrader_menu(page) -> list[str]:
-    page.click("li.lm-MenuBar-item:has-text('Nbgrader')")
-    labels = page.locator(".lm-Menu-content .lm-Menu-itemLabel").all_inner_texts()
-    page.keyboard.press("Escape")
+    menu = open_nbgrader_menu(page)
+    labels = menu.locator(".lm-Menu-itemLabel").all_inner_texts()
+    close_nbgrader_menu(page)
     return labels
 
 
 def open_assignment_list(page):
-    page.click("li.lm-MenuBar-item:has-text('Nbgrader')")
-    page.click(".lm-Menu-content .lm-Menu-item:has-text('Assignment List')")
+    open_nbgrader_menu(page).locator(".lm-Menu-item:has-text('Assignment List')").click()
     page.wait_for_selector("#released_assignments_list", timeout=60_000)
 
 
@@ -218,8 +251,7 @@ def test_a_class_on_the_hub(browser, hub: Hub, hub_shots: Path):
     # 1. the instructor sees the Formgrader and releases the assignment
     ctx, page = login(browser, hub, prof)
     assert "Formgrader" in nbgrader_menu(page)
-    page.click("li.lm-MenuBar-item:has-text('Nbgrader')")
-    page.locator(".lm-Menu-content .lm-Menu-item").filter(
+    open_nbgrader_menu(page).locator(".lm-Menu-item").filter(
         has_text=re.compile(r"^Formgrader$")
     ).click()
     page.wait_for_selector("iframe[src*='formgrader']", timeout=120_000)
