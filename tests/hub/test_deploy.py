@@ -22,7 +22,20 @@ DOCKERFILE = ROOT / "hub" / "Dockerfile"
 PIN = re.compile(r"^([A-Za-z0-9_.\-\[\]]+)==([^\s;#]+)")
 
 
-def pins(path: Path) -> dict[str, str]:
+def pins(path: Path, python: Path | None = None) -> dict[str, str]:
+    """The ``==`` pins of a requirement file; with ``python``, only the lines whose
+    environment marker holds for that interpreter (the lock pins some packages per
+    Python version, e.g. ``soupsieve==2.10; python_full_version < "3.11.5"``)."""
+    env = None
+    if python is not None:
+        from packaging.markers import default_environment
+
+        version = subprocess.run(
+            [str(python), "-c", "import platform; print(platform.python_version())"],
+            capture_output=True, text=True, check=True,
+        ).stdout.strip()  # fmt: skip
+        env = dict(default_environment(), python_full_version=version,
+                   python_version=".".join(version.split(".")[:2]))  # fmt: skip
     out = {}
     for line in path.read_text().splitlines():
         line = line.split("#", 1)[0].strip()
@@ -30,6 +43,11 @@ def pins(path: Path) -> dict[str, str]:
             continue
         m = PIN.match(line)
         assert m, f"{path.name}: not pinned with ==: {line!r}"
+        if env is not None and ";" in line:
+            from packaging.markers import Marker
+
+            if not Marker(line.split(";", 1)[1]).evaluate(env):
+                continue
         out[re.sub(r"[-_.]+", "-", m.group(1)).lower()] = m.group(2)
     return out
 
@@ -137,7 +155,7 @@ def test_the_built_environment_holds_the_locked_versions(request):
             have[re.sub(r"[-_.]+", "-", line.split(" @ ")[0]).lower()] = "direct"
     want = {}
     for f in hubtool.requirement_files():
-        want.update(pins(f))
+        want.update(pins(f, py))  # the pins for the environment's Python
     assert "course-lib" in have
     wrong = {k: (want[k], have.get(k)) for k in want if have.get(k) != want[k]}
     assert not wrong, f"not at the locked version: {wrong}"
