@@ -27,6 +27,7 @@ import base64
 import json
 import os
 import shutil
+import stat
 import tempfile
 import urllib.error
 import urllib.request
@@ -38,10 +39,14 @@ from nbgrader.exchange.default import release_feedback as _release_feedback
 from nbgrader.exchange.default import submit as _submit
 from traitlets import Unicode
 
-from . import exchange
+from . import exchange, state
 from .staging import stage
 
 __all__ = ["ExchangeCollect", "ExchangeReleaseFeedback", "ExchangeSubmit"]
+
+#: what nbgrader's release_feedback reads beside a student's feedback pages
+SUBMISSION_FILES = ("timestamp.txt", "submission_secret.txt")
+MAX_SUBMISSION_FILE = 4096
 
 
 class ExchangeSubmit(_submit.ExchangeSubmit):
@@ -146,6 +151,19 @@ class ExchangeCollect(_collect.ExchangeCollect):
 class ExchangeReleaseFeedback(_release_feedback.ExchangeReleaseFeedback):
     """nbgrader's release_feedback for each student in turn; one failure stops nobody."""
 
+    def _submission_files(self, student: str) -> None:
+        """nbgrader reads the submission's time and feedback secret beside the pages
+        (``feedback/<student>/<assignment>/``), where the feedback hooks
+        (:mod:`course_lib.grader.hooks`) copy no file: they come from the collected
+        submission, ``submitted/<student>/<assignment>/`` (small regular files only)."""
+        cd = self.coursedir
+        src = Path(cd.format_path(cd.submitted_directory, student, cd.assignment_id))
+        for name in SUBMISSION_FILES:
+            st = os.lstat(src / name)
+            if not stat.S_ISREG(st.st_mode) or st.st_size > MAX_SUBMISSION_FILE:
+                raise ValueError(f"{src / name}: not a small regular file")
+            state.write_atomic(Path(self.src_path) / name, (src / name).read_bytes())
+
     def copy_files(self) -> None:
         base = Path(self.src_path)  # type: ignore[has-type]  # feedback/<student or *>/<a>
         found = base.parent.parent.glob(f"*/{base.name}")  # feedback/<student>/<assignment>
@@ -158,6 +176,7 @@ class ExchangeReleaseFeedback(_release_feedback.ExchangeReleaseFeedback):
                 self.coursedir.feedback_directory, student, self.coursedir.assignment_id
             )
             try:
+                self._submission_files(student)
                 super().copy_files()
             except (OSError, ExchangeError, ValueError) as exc:
                 failed[student] = f"{type(exc).__name__}: {exc}"

@@ -109,7 +109,8 @@ def test_collect_goes_on_past_a_failing_student(tmp_path, monkeypatch):
     assert any(line.startswith("FAILED bo") for line in report.lines())
 
 
-def test_release_feedback_goes_on_past_a_student_whose_feedback_is_broken(tmp_path):
+@pytest.mark.parametrize("link", [False, True])
+def test_release_feedback_goes_on_past_a_student_whose_feedback_is_broken(tmp_path, link):
     pytest.importorskip("nbgrader")
     from nbgrader.auth import Authenticator
     from nbgrader.coursedir import CourseDirectory
@@ -120,12 +121,17 @@ def test_release_feedback_goes_on_past_a_student_whose_feedback_is_broken(tmp_pa
 
     course = tmp_path / "course"
     for s in ("ana", "bo", "cy"):
-        fb = course / "feedback" / s / "hw"
+        fb = course / "feedback" / s / "hw"  # the pages only (course_lib.grader.hooks)
         fb.mkdir(parents=True)
         (fb / "hw.html").write_text(f"feedback of {s}")
-        (fb / "timestamp.txt").write_text("2026-01-01 00:00:00.000000 UTC")
+        sub = course / "submitted" / s / "hw"  # the time and secret of the exchange
+        sub.mkdir(parents=True)
+        (sub / "timestamp.txt").write_text("2026-01-01 00:00:00.000000 UTC")
         if s != "bo":  # bo's secret is missing: nbgrader's own release stopped there
-            (fb / "submission_secret.txt").write_text(f"secret-{s}")
+            (sub / "submission_secret.txt").write_text(f"secret-{s}")
+    if link:  # a link in place of cy's time is refused, never followed
+        (course / "submitted" / "cy" / "hw" / "timestamp.txt").unlink()
+        (course / "submitted" / "cy" / "hw" / "timestamp.txt").symlink_to(tmp_path / "elsewhere")
     (tmp_path / "exchange" / "c" / "feedback").mkdir(parents=True)
     cfg = Config()
     cfg.CourseDirectory.root = str(course)
@@ -139,6 +145,12 @@ def test_release_feedback_goes_on_past_a_student_whose_feedback_is_broken(tmp_pa
     )
     release.start()
     out = tmp_path / "exchange" / "c" / "feedback"
+    if link:
+        page = out / f"{notebook_hash(secret='secret-ana', notebook_id='hw')}.html"
+        assert sorted(release.failed) == ["bo", "cy"], release.failed
+        assert "not a small regular file" in release.failed["cy"]
+        assert sorted(p.name for p in out.iterdir()) == [page.name]
+        return
     for s in ("ana", "cy"):
         page = out / f"{notebook_hash(secret=f'secret-{s}', notebook_id='hw')}.html"
         assert page.read_text() == f"feedback of {s}"
