@@ -387,7 +387,7 @@ def venv() -> None:
     run([py, "-m", "pip", "install", "--quiet", "pip==26.3"])
     reqs = [a for f in requirement_files() for a in ("-r", f)]
     run([py, "-m", "pip", "install", "--quiet", *reqs])
-    wheels = STATE / "wheels"
+    wheels = VENV.parent / "wheels"  # beside the environment, where student-repo takes it
     shutil.rmtree(wheels, ignore_errors=True)
     # The wheel is built by the interpreter that runs this (the project's .venv, which has
     # setuptools), or in pip's build isolation: the runtime lock has no build tools.
@@ -690,6 +690,11 @@ def _dispatch(a: argparse.Namespace) -> int:
     elif a.cmd == "student-repo":
         # the wheel `tools.hub venv` built (next to the environment)
         wheel = a.wheel or next(iter(sorted((VENV.parent / "wheels").glob("*.whl"))), None)
+        if wheel is None:
+            raise SystemExit(
+                f"no course_lib wheel in {VENV.parent / 'wheels'}: run `python -m tools.hub venv`"
+                " (or pass --wheel)"
+            )
         sols = sorted((ROOT / "notebooks").glob("*.ipynb"))
         print(hubclass.student_repo(a.release, a.out, wheel, sols))
     elif a.cmd == "remove":
