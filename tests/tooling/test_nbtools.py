@@ -135,7 +135,7 @@ def test_a_stalled_or_dead_grading_run_is_graded_once_more(tmp_path, monkeypatch
     fake = FakeNbgrader(tmp_path, first)
     monkeypatch.chdir(tmp_path)  # a grading worker runs in the course folder
     monkeypatch.setattr(autograde, "_API", fake)
-    ok, _, _ = autograde._autograde("ann", "a1")
+    ok, _ = autograde._autograde("ann", "a1")
     err = capfd.readouterr().err
     assert ok and fake.calls == (1 if said is None else 2)
     if said is None:
@@ -150,7 +150,7 @@ def test_a_stall_that_comes_back_is_not_graded_a_third_time(tmp_path, monkeypatc
     fake = FakeNbgrader(tmp_path, "always")
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(autograde, "_API", fake)
-    ok, _, _ = autograde._autograde("ann", "a1")
+    ok, _ = autograde._autograde("ann", "a1")
     assert ok and fake.calls == 2  # the second stall stands: a fault in the report
 
 

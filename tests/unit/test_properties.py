@@ -631,7 +631,9 @@ def test_delay_margin_equals_the_crossover_polynomial(loop, lam, decades) -> Non
     num_s = num / scale ** np.arange(num.size)[::-1]
     den_s = den / scale ** np.arange(den.size)[::-1]
     d_gain = num_s[0] / den_s[0] if num.size == den.size else 0.0
-    assume(abs(1.0 + lam * d_gain) > 0.1 and abs(abs(lam * d_gain) - 1.0) > 1e-3)
+    # |lam D| >= 1: every positive delay destabilises (a neutral chain of roots), margin 0
+    # (test_margins.py); the crossover polynomial knows nothing of it, so it is left out here
+    assume(abs(1.0 + lam * d_gain) > 0.1 and abs(lam * d_gain) < 1.0 - 1e-3)
     assume(_clear_of_axis(_siso_closed_loop_roots(num_s, den_s, lam) / scale))
     assume(_rhp(_siso_closed_loop_roots(num_s, den_s, lam)) == 0)
     sys = ct.ss(ct.tf(num_s, den_s))
