@@ -284,11 +284,19 @@ def scan_for_leaks(folder: Path, solutions: list[Path], skip: tuple[str, ...] = 
             files.update(leaks.files_of(p))
         elif text := _text(p):
             files[str(p)] = text
-    # the wheel's METADATA is the README, which documents the markers by name
+
+    # the wheel's METADATA is the README, which documents the markers by name, and the
+    # grading modules (course_lib.grader) name them to handle them: a module of the wheel
+    # that is exactly the checkout's course_lib source is library code, not a solution
+    def library_module(name: str, text: str) -> bool:
+        _, _, inner = name.partition(".whl!")
+        src = ROOT / inner
+        return inner.startswith("course_lib/") and src.is_file() and src.read_text() == text
+
     found = [
         f"{n}: marker {m!r}"
         for n, t in files.items()
-        if not n.endswith(".dist-info/METADATA")
+        if not n.endswith(".dist-info/METADATA") and not library_module(n, t)
         for m in MARKERS
         if m in t
     ]
