@@ -34,6 +34,7 @@ from pathlib import Path
 
 __all__ = [
     "STATE",
+    "alive",
     "add_notes",
     "clean_leftovers",
     "clear_notes",
@@ -151,7 +152,8 @@ def staging_folder(root: Path) -> Path:
     return base / f"{os.getpid()}-{secrets.token_hex(4)}"
 
 
-def _alive(pid: int) -> bool:
+def alive(pid: int) -> bool:
+    """Whether a process ``pid`` exists (one of another user counts as alive)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -172,7 +174,7 @@ def clean_leftovers(root: Path, all_runs: bool = False) -> list[str]:
     if staging.is_dir():
         for d in sorted(staging.iterdir()):
             pid = d.name.split("-", 1)[0]
-            if all_runs or not (pid.isdigit() and _alive(int(pid))):
+            if all_runs or not (pid.isdigit() and alive(int(pid))):
                 shutil.rmtree(d, ignore_errors=True)
                 out.append(f"removed the staging folder {d.relative_to(root)}")
     for top in ("autograded", "feedback", STATE):

@@ -369,20 +369,10 @@ def clean_leftovers(course: Path) -> list[str]:
     prefix = _kernel_run_prefix(course)
     for d in Path(tempfile.gettempdir()).glob(prefix + "*"):
         pid = d.name[len(prefix) :].split("-", 1)[0]
-        if pid.isdigit() and not _alive(int(pid)):
+        if pid.isdigit() and not state.alive(int(pid)):
             shutil.rmtree(d, ignore_errors=True)
             out.append(f"removed the kernel socket folder {d}")
     return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def autograde(
