@@ -69,6 +69,6 @@ def test_every_import_is_declared_and_pinned_for_students():
             )
         if not names & runtime:
             missing.append(
-                f"{module} (imported by {sorted(files)[0]}) is not pinned in requirements-runtime.txt"
+                f"{module} (imported by {sorted(files)[0]}) is not in the runtime lock"
             )
     assert not missing, "\n".join(missing)
