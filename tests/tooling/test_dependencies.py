@@ -68,7 +68,5 @@ def test_every_import_is_declared_and_pinned_for_students():
                 f"{module} (imported by {sorted(files)[0]}) is not in pyproject's dependencies"
             )
         if not names & runtime:
-            missing.append(
-                f"{module} (imported by {sorted(files)[0]}) is not in the runtime lock"
-            )
+            missing.append(f"{module} (imported by {sorted(files)[0]}) is not in the runtime lock")
     assert not missing, "\n".join(missing)
