@@ -70,6 +70,138 @@ def balanced(mats: Matrices) -> Matrices:
     return out[:n, :n], out[:n, n:], out[n:, :n], out[n:, n:]
 
 
+#: rank decisions of the staircase: singular values below ``n^2 eps ||[A B; C D]||``.
+RANK_TOL = 1.0
+#: a reduction is kept only if it leaves ``G`` unchanged to this (relative) on the check set.
+REDUCTION_TOL = 1e-8
+#: real-gain candidates beyond this factor from the gain scale are round-off (``gain_scale``).
+GAIN_RANGE = 1e12
+
+
+def _reachable_basis(a: np.ndarray, b: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Orthonormal bases (V, W) of the reachable subspace of (A, B) and of its orthogonal
+    complement, by the staircase algorithm: each block of new directions is the part of
+    ``A V_last`` (first ``B``) outside V, its rank decided by singular values above ``tol``."""
+    n = a.shape[0]
+    v, w, block = np.zeros((n, 0), dtype=a.dtype), np.eye(n, dtype=a.dtype), b
+    while w.shape[1] and block.shape[1]:
+        u, sv, _ = np.linalg.svd(w.conj().T @ block)
+        rank = int(np.sum(sv > tol))
+        if rank == 0:
+            break
+        block = w @ u[:, :rank]
+        v, w = np.hstack([v, block]), w @ u[:, rank:]
+        block = a @ block
+    return v, w
+
+
+def _kalman_split(mats: Matrices, tol: float) -> tuple[Matrices, np.ndarray]:
+    """The controllable and observable part of (A, B, C, D), and the eigenvalues of the
+    modes split off (A on the unobservable subspace, A on the quotient by the reachable
+    one), by two orthogonal staircase reductions."""
+    a, b, c, d = mats
+    fixed = [np.zeros(0, dtype=complex)]
+    v, w = _reachable_basis(a, b, tol)
+    if w.shape[1]:
+        fixed.append(np.linalg.eigvals(w.conj().T @ a @ w))
+        a, b, c = v.conj().T @ a @ v, v.conj().T @ b, c @ v
+    v, w = _reachable_basis(a.conj().T, c.conj().T, tol)
+    if w.shape[1]:
+        fixed.append(np.linalg.eigvals(w.conj().T @ a @ w))
+        a, b, c = v.conj().T @ a @ v, v.conj().T @ b, c @ v
+    return (a, b, c, d), np.concatenate(fixed)
+
+
+def _check_points(a: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+    """Points s where a reduction must leave G unchanged: the imaginary axis over every
+    pole's decade and beyond, and a circle of radius 1e-3 ||A|| around each removed
+    eigenvalue (where a near pole-zero cancellation wrongly removed shows: ``G`` changes
+    there by ``|p - z| / r``, relative)."""
+    scale = _scale(a)
+    mags = np.abs(np.linalg.eigvals(a))
+    mags = mags[mags > 1e-12 * scale]
+    lo, hi = (mags.min(), mags.max()) if mags.size else (scale, scale)
+    w = np.geomspace(1e-2 * lo, 1e2 * max(hi, scale), 60)
+    circle = 1e-3 * scale * np.exp(1j * np.linspace(0.1, 2 * np.pi + 0.1, 8, endpoint=False))
+    return np.concatenate([1j * w, -1j * w, (fixed[:, None] + circle[None]).ravel()])
+
+
+def _same_transfer(full: Matrices, reduced: Matrices, s: np.ndarray) -> bool:
+    """``||G_full(s) - G_reduced(s)|| <= REDUCTION_TOL ||G(s)||`` (plus 1e-12 of the
+    largest ``||G||``) at every point s where both are finite."""
+
+    def response(mats: Matrices) -> np.ndarray:
+        try:
+            return np.asarray(evaluate(*mats, s))
+        except ValueError:  # a point on a pole: point by point, nan there
+            return np.concatenate([response_at(mats, x) for x in s])
+
+    def response_at(mats: Matrices, x: complex) -> np.ndarray:
+        try:
+            return np.asarray(evaluate(*mats, np.array([x])))
+        except ValueError:
+            return np.full((1, *mats[3].shape), np.nan, dtype=complex)
+
+    g1, g2 = response(full), response(reduced)
+    ok = np.all(np.isfinite(g1) & np.isfinite(g2), axis=(1, 2))
+    diff = np.linalg.norm(g1[ok] - g2[ok], axis=(1, 2))
+    size = np.linalg.norm(g1[ok], axis=(1, 2))
+    return bool(np.all(diff <= REDUCTION_TOL * size + 1e-12 * np.max(size, initial=0.0)))
+
+
+def minimal(mats: Matrices) -> tuple[Matrices, np.ndarray]:
+    """A minimal realisation of G = (A, B, C, D) and the eigenvalues of the modes removed.
+
+    The uncontrollable and then the unobservable modes are split off by orthogonal
+    staircase reductions (Kalman decomposition) with rank decisions relative to the
+    system's scale, ``n^2 eps ||[A B; C D]||`` (as SLICOT's TB01PD). Output feedback and
+    delays cannot move the removed modes (they are eigenvalues of the closed loop at
+    every gain), and keeping them leaves a repeated fixed pole whose round-off splits it
+    into spurious axis crossings; their stability is judged once, from the returned
+    values. A reduction is kept only if it leaves G unchanged beyond round-off on a set
+    of check points (the axis, and circles around each removed eigenvalue), so a near
+    pole-zero cancellation is never removed; a system with nothing to remove is
+    returned as it is (not rotated).
+
+    Parameters
+    ----------
+    mats : (A, B, C, D)
+
+    Returns
+    -------
+    mats : (A, B, C, D)
+        The minimal part (``mats`` itself when nothing is removed).
+    fixed : ndarray of complex
+        The eigenvalues of the removed modes (empty when nothing is removed).
+
+    Examples
+    --------
+    >>> a = -np.eye(3)
+    >>> (am, bm, cm, dm), fixed = minimal((a, np.ones((3, 1)), np.ones((1, 3)), np.zeros((1, 1))))
+    >>> am.shape, np.round(fixed.real, 12).tolist()
+    ((1, 1), [-1.0, -1.0])
+    """
+    a, b, c, d = mats
+    n = a.shape[0]
+    none = np.zeros(0, dtype=complex)
+    if n == 0:
+        return mats, none
+    size = float(np.linalg.norm(np.block([[a, b], [c, d]])))
+    reduced, fixed = _kalman_split(mats, RANK_TOL * n * n * np.finfo(float).eps * size)
+    if fixed.size == 0 or not _same_transfer(mats, reduced, _check_points(a, fixed)):
+        return mats, none
+    return reduced, fixed
+
+
+def gain_scale(mats: Matrices) -> float:
+    """``||A|| / (||B|| ||C||)``: the gain at which ``k B C`` is as large as ``A`` (1 when
+    A, B or C vanishes): the centre of the range of gains the eigenvalues resolve."""
+    a, b, c, _ = mats
+    nb, nc = (float(np.linalg.norm(x)) if x.size else 0.0 for x in (b, c))
+    na = float(np.linalg.norm(a)) if a.size else 0.0
+    return na / (nb * nc) if na > 0 and nb * nc > 0 else 1.0
+
+
 def _eigvals(a: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
     """Finite (generalized) eigenvalues, infinite ones dropped."""
     with warnings.catch_warnings():
@@ -249,7 +381,7 @@ def unit_gain_crossings(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.nd
     g : ndarray of complex
         The unit-modulus eigenvalue of ``lam G(jw)`` at each.
     """
-    mats = balanced(mats)
+    mats = minimal(balanced(mats))[0]  # the fixed modes never cross: only G counts
     if mats[0].size == 0:  # a static gain: |lam D| is constant, no crossing
         return np.zeros(0), np.zeros(0, dtype=complex)
     siso = mats[1].shape[1] == 1
@@ -307,7 +439,13 @@ def real_gain_crossings(mats: Matrices) -> np.ndarray:
     Every gain where a pole of ``A - k B (I + k D)^-1 C`` reaches the imaginary axis, or
     passes through infinity (``I + k D`` singular), is in the list; a few extra gains
     (numerical candidates) may be too: between two consecutive entries the number of
-    right-half-plane poles is constant, which is all a caller may rely on.
+    right-half-plane poles is constant, which is all a caller may rely on. The crossings
+    are those of the minimal part (:func:`minimal`: a fixed mode never moves), within a
+    factor ``GAIN_RANGE`` (1e12) of :func:`gain_scale`: below it ``A - k B C`` is A to
+    round-off (a "crossing" there is an open-loop pole on the axis, at k = 0), above it
+    the closed-loop matrix is ``k B C`` to round-off (its eigenvalues cannot place a pole
+    within ``||k B C|| eps`` of the axis). The gains where ``I + k D`` is singular are
+    always in.
 
     Parameters
     ----------
@@ -318,12 +456,14 @@ def real_gain_crossings(mats: Matrices) -> np.ndarray:
     -------
     ndarray of float, increasing.
     """
-    mats = balanced(mats)
+    mats = minimal(balanced(mats))[0]  # the fixed modes never cross: only G counts
     a, b, c, d = mats
     if a.size == 0:
         ks = np.zeros(0)
     else:
         ks = _siso_real_candidates(mats) if b.shape[1] == 1 else _mimo_real_candidates(mats)
+        scale = gain_scale(mats)  # beyond the range, A - k B C is A (or k B C) to round-off
+        ks = ks[(ks >= scale / GAIN_RANGE) & (ks <= scale * GAIN_RANGE)]
     de = np.linalg.eigvals(d) if d.size else np.zeros(0)
     de = de[(de.real < 0) & (np.abs(de.imag) <= WINDOW_TOL * np.abs(de))]
     ks = np.sort(np.concatenate([ks, -1.0 / de.real]))

@@ -30,7 +30,13 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from ._crossings import real_gain_crossings, unit_gain_crossings
+from ._crossings import (
+    balanced,
+    gain_scale,
+    minimal,
+    real_gain_crossings,
+    unit_gain_crossings,
+)
 from ._validate import LTI, Array, Gain, Instance, Integer, Positive, checked
 from .graphs import check_laplacian
 from .nyquist import (
@@ -337,6 +343,16 @@ def _stable_gain(mats: Matrices, gain: float) -> bool:
     return bool(np.max(poles.real, initial=-np.inf) < 0)
 
 
+def _fixed_unstable(mats: Matrices, fixed: np.ndarray) -> bool:
+    """A fixed mode (uncontrollable or unobservable) in the closed right half plane, or
+    on the axis within its round-off: the loop is then unstable at every gain."""
+    if fixed.size == 0:
+        return False
+    scale = float(np.linalg.norm(mats[0])) + float(np.max(np.abs(fixed)))
+    # a repeated (defective) fixed mode is split by up to sqrt(eps) of the scale
+    return bool(np.any(fixed.real >= -np.sqrt(np.finfo(float).eps) * scale))
+
+
 def _bisect_gain(mats: Matrices, lo: float, hi: float, tol: float) -> float:
     """Bisection on the closed-loop poles: ``lo`` stable, ``hi`` not."""
     while hi - lo > tol * hi:
@@ -359,6 +375,10 @@ def max_stable_gain(loop: StateSpaceLike, g_max: float | None = None, tol: float
     interval is the first unstable one, and ``g*`` is its left end. The closed-loop
     poles at ``g* (1 -+ tol)`` check it; where they disagree (a crossing lost to
     round-off), bisection on the poles between the neighbouring intervals decides.
+    The modes that no output feedback moves (uncontrollable or unobservable ones, split
+    off by :func:`course_lib._crossings.minimal`) are judged once: one in the closed
+    right half plane (or on the axis, within ``sqrt(eps)`` of the scale) gives 0; the
+    crossings and the pole checks are those of the minimal part.
 
     Parameters
     ----------
@@ -375,10 +395,13 @@ def max_stable_gain(loop: StateSpaceLike, g_max: float | None = None, tol: float
     float
         ``g*`` (0 if unstable for arbitrarily small gains).
     """
-    mats = state_space_matrices(loop)
+    mats, fixed = minimal(balanced(state_space_matrices(loop)))
+    if _fixed_unstable(mats, fixed):
+        return 0.0
     ks = real_gain_crossings(mats)
     # one test gain inside each interval (0, k1), (k1, k2), ..., (k_last, inf)
-    probes = np.concatenate([[ks[0] / 2] if ks.size else [1.0], np.sqrt(ks[:-1] * ks[1:])])
+    first = [ks[0] / 2] if ks.size else [gain_scale(mats)]
+    probes = np.concatenate([first, np.sqrt(ks[:-1] * ks[1:])])
     probes = np.concatenate([probes, [2 * ks[-1]] if ks.size else []])
     stable = [_stable_gain(mats, g) for g in probes]
     if not stable[0]:

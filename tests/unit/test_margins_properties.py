@@ -284,15 +284,9 @@ def test_max_stable_gain_against_closed_loop_eigenvalues(mats, decades, seed) ->
         norm = np.linalg.norm(scaled[1] @ scaled[2]) + np.linalg.norm(scaled[0])
         assert all(_max_real(scaled, k) < 1e-13 * k * norm for k in gains)
     assert fs.max_stable_gain(mats) == pytest.approx(g * c_, rel=1e-7)
-    poles = np.sort_complex(np.linalg.eigvals(mats[0]))
-    if np.min(np.abs(np.diff(poles)), initial=np.inf) < 1e-6:
-        return  # KNOWN GAP (issue 23): repeated poles, non-minimal; see the margins report
     for other, rel in ((_similar(scaled, seed), 1e-6), (_balanced(scaled), 1e-5)):
         got = fs.max_stable_gain(other)
-        if np.isinf(g):  # beyond 1e12 times the plant's gain scale the closed-loop
-            assert got >= 1e12 / c_  # matrix is round-off: a repeated fixed pole may move
-        else:
-            assert got == pytest.approx(g, rel=rel)
+        assert got == pytest.approx(g, rel=rel)
     tf = _transfer_function(scaled)
     if _same_response(scaled, tf, np.zeros(0)):
         assert fs.max_stable_gain(tf) == pytest.approx(g, rel=1e-5)
