@@ -42,7 +42,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from .nyquist import evaluate, scaled_closed_loop
+from .nyquist import _evaluate, scaled_closed_loop
 
 Matrices = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
@@ -130,20 +130,10 @@ def _same_transfer(full: Matrices, reduced: Matrices, s: np.ndarray) -> bool:
     """``||G_full(s) - G_reduced(s)|| <= REDUCTION_TOL ||G(s)||`` (plus 1e-12 of the
     largest ``||G||``) at every point s where both are finite."""
 
-    def response(mats: Matrices) -> np.ndarray:
-        try:
-            return np.asarray(evaluate(*mats, s))
-        except ValueError:  # a point on a pole: point by point, nan there
-            return np.concatenate([response_at(mats, x) for x in s])
-
-    def response_at(mats: Matrices, x: complex) -> np.ndarray:
-        try:
-            return np.asarray(evaluate(*mats, np.array([x])))
-        except ValueError:
-            return np.full((1, *mats[3].shape), np.nan, dtype=complex)
-
-    g1, g2 = response(full), response(reduced)
+    g1, g2 = _values(full, s), _values(reduced, s)
     ok = np.all(np.isfinite(g1) & np.isfinite(g2), axis=(1, 2))
+    if np.count_nonzero(ok) < s.size // 2:
+        return False
     diff = np.linalg.norm(g1[ok] - g2[ok], axis=(1, 2))
     size = np.linalg.norm(g1[ok], axis=(1, 2))
     return bool(np.all(diff <= REDUCTION_TOL * size + 1e-12 * np.max(size, initial=0.0)))
@@ -248,14 +238,24 @@ def _scale(a: np.ndarray) -> float:
     return nrm if nrm > 0 else 1.0
 
 
+def _values(mats: Matrices, s: np.ndarray) -> np.ndarray:
+    """G(s) at each point s, shape (len(s), p, m); nan at a pole of G (no argument checks:
+    the hot path of the crossing searches)."""
+    a, b, c, d = mats
+    s = np.asarray(s, dtype=complex).ravel()
+    if a.shape[0] == 0:
+        return np.broadcast_to(d.astype(complex), (s.size, *d.shape)).copy()
+    try:
+        return np.asarray(_evaluate(a, b, c, d, s))
+    except np.linalg.LinAlgError:  # one of them is a pole: point by point
+        if s.size == 1:
+            return np.full((1, *d.shape), np.nan, dtype=complex)
+        return np.concatenate([_values(mats, np.array([x])) for x in s])
+
+
 def _response(mats: Matrices, w: np.ndarray) -> np.ndarray:
     """G(jw) at each w, shape (len(w), m, m); nan at a pole of G."""
-    try:
-        return np.asarray(evaluate(*mats, 1j * np.asarray(w)))
-    except ValueError:  # one of them is a pole: point by point
-        if w.size == 1:
-            return np.full((1, *mats[3].shape), np.nan, dtype=complex)
-        return np.concatenate([_response(mats, np.array([x])) for x in w])
+    return _values(mats, 1j * np.asarray(w))
 
 
 def _roots_near(f: Callable[[np.ndarray], np.ndarray], w0: float, r: float) -> list[float]:
@@ -412,7 +412,8 @@ def _siso_real_candidates(mats: Matrices) -> np.ndarray:
 
     def phase_sine(w: np.ndarray) -> np.ndarray:
         g = _response(mats, w)[:, 0, 0]
-        return np.asarray(g.imag / np.abs(g))
+        with np.errstate(invalid="ignore", divide="ignore"):  # G = 0: nan, no sign change
+            return np.asarray(g.imag / np.abs(g))
 
     found: set[float] = set()
     eig, err = _eig_errors(system, descriptor)

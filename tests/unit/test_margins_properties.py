@@ -311,3 +311,96 @@ def test_mimo_max_stable_gain_against_closed_loop_eigenvalues(m1, m2, seed) -> N
         assert all(_max_real(coupled, k) < 0 for k in g * np.geomspace(1e-6, 1 - 1e-6, 60))
         assert _max_real(coupled, g * (1 + 1e-6)) > 0
     assert fs.max_stable_gain(_similar(coupled, seed)) == pytest.approx(g, rel=1e-6)
+
+
+# ---- fixed (uncontrollable, unobservable) modes ---------------------------------------
+
+
+@st.composite
+def fixed_block(draw: st.DrawFn, plant: np.ndarray) -> np.ndarray:
+    """A block of modes to add: 1 to 3 copies of one real pole, of a double pole (a
+    companion block: defective), of a damped pair, or of the plant's own first block
+    (the repeated-mode case); mirrored into the right half plane when ``unstable``."""
+    kind = draw(st.sampled_from(["real", "double", "pair", "plant"]))
+    p = draw(_log_uniform(0.05, 20.0))
+    blk = {
+        "real": np.array([[-p]]),
+        "double": np.array([[0.0, 1.0], [-(p**2), -2 * p]]),
+        "pair": np.array([[0.0, 1.0], [-(p**2), -2 * draw(st.floats(0.05, 0.9)) * p]]),
+        "plant": plant[:2, :2] if plant.shape[0] > 1 and plant[0, 1] != 0 else plant[:1, :1],
+    }[kind]
+    return np.kron(np.eye(draw(st.integers(1, 3))), blk)
+
+
+def _copies(plant: Mats, k: int) -> Mats:
+    """k copies of the plant in parallel (G -> k G): k - 1 copies of every mode are
+    uncontrollable and unobservable, each pole repeated k times (the gap of issue 23)."""
+    a, b, c, d = plant
+    return np.kron(np.eye(k), a), np.tile(b, (k, 1)), np.tile(c, (1, k)), k * d
+
+
+def _kalman_form(plant: Mats, au: np.ndarray, ao: np.ndarray, rng: np.random.Generator) -> Mats:
+    """States [plant, uncontrollable, unobservable]: the uncontrollable block drives the
+    plant and is seen at the output, the plant and the input drive the unobservable
+    block, so G is the plant's and the added eigenvalues are the closed loop's at every
+    gain."""
+    a, b, c, d = plant
+    n, nu, no = a.shape[0], au.shape[0], ao.shape[0]
+    big = scipy.linalg.block_diag(a, au, ao)
+    big[:n, n : n + nu] = rng.standard_normal((n, nu))
+    big[n + nu :, : n + nu] = rng.standard_normal((no, n + nu))
+    big_b = np.vstack([b, np.zeros((nu, 1)), rng.standard_normal((no, 1))])
+    big_c = np.hstack([c, rng.standard_normal((1, nu)), np.zeros((1, no))])
+    return big, big_b, big_c, d
+
+
+@st.composite
+def with_fixed_modes(draw: st.DrawFn) -> tuple[Mats, Mats, bool]:
+    """(the minimal part, the plant with fixed modes in random coordinates, a fixed mode
+    is unstable): fixed blocks added in Kalman form, or parallel copies of the plant."""
+    plant = draw(modal_plant(max_order=10, max_pade=4))
+    where = draw(st.sampled_from(["uncontrollable", "unobservable", "both", "copies"]))
+    seed = draw(st.integers(0, 2**16))
+    if where == "copies":
+        k = draw(st.integers(2, 4))
+        a, b, c, d = plant
+        return (a, b, k * c, k * d), _similar(_copies(plant, k), seed), False
+    unstable = draw(st.booleans())
+    blocks = [
+        draw(fixed_block(plant[0])) if where in (w, "both") else np.zeros((0, 0))
+        for w in ("uncontrollable", "unobservable")
+    ]
+    if unstable:  # one of the added blocks mirrored into the right half plane
+        i = 0 if blocks[0].size else 1
+        blocks[i] = -blocks[i]
+    aug = _kalman_form(plant, *blocks, np.random.default_rng(seed))
+    return plant, _similar(aug, seed), unstable
+
+
+@settings(max_examples=20, **SETTINGS)
+@given(case=with_fixed_modes())
+def test_fixed_modes_against_closed_loop_eigenvalues(case) -> None:
+    """g* of the augmented loop against its own closed-loop eigenvalues on a gain sweep
+    (0 with an unstable fixed mode: it never moves); the same g* and delay margin as the
+    plant without the added modes when they are stable."""
+    plant, aug, unstable = case  # plant: the minimal part of aug
+    g = fs.max_stable_gain(aug)
+    scale = _crossings.gain_scale(_crossings.balanced(plant))
+    event(f"g* {'0' if g == 0 else 'inf' if np.isinf(g) else 'finite'}, unstable {unstable}")
+    if unstable:
+        assert g == 0.0
+        assert all(_max_real(aug, k) > 0 for k in scale * np.geomspace(1e-6, 1e6, 25))
+        assert fs.delay_margin(aug, 1.0) == 0.0
+        return
+    assert g == pytest.approx(fs.max_stable_gain(plant), rel=1e-6)
+    if g == 0:
+        assert _max_real(aug, 1e-9 * scale) >= 0
+    elif np.isfinite(g):
+        below = g * np.geomspace(1e-6, 1 - 1e-4, 30)  # stable on all of (0, g*)
+        assert all(_max_real(aug, k) < 0 for k in below)
+        assert _max_real(aug, g * (1 + 1e-4)) > 0
+    else:
+        assert all(_max_real(aug, k) < 0 for k in scale * np.geomspace(1e-6, 1e6, 49))
+    lam = 0.5 * min(g, 2 * scale) if g > 0 else None
+    if lam is not None and _clear(plant, lam):
+        assert fs.delay_margin(aug, lam) == pytest.approx(fs.delay_margin(plant, lam), rel=1e-6)
