@@ -386,17 +386,24 @@ def unit_gain_crossings(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.nd
         return np.zeros(0), np.zeros(0, dtype=complex)
     siso = mats[1].shape[1] == 1
     centres, radii = (_siso_unit_candidates if siso else _mimo_unit_candidates)(mats, lam)
+    mirrored = _is_real(mats) and complex(lam).imag == 0  # lam G(-jw) = conj(lam G(jw))
     found = set()
     for w0, r in zip(centres, radii, strict=True):
-        if w0 != 0:
+        if w0 > 0 or (w0 < 0 and not mirrored):
             found.update(_roots_near(lambda w: _unit_distance(mats, lam, w), w0, r))
     ws, gs = [], []
     for w in _distinct(found):
         eig = np.linalg.eigvals(lam * _response(mats, np.array([w]))[0])
         for g in eig[np.abs(np.abs(eig) - 1.0) <= CHECK_TOL]:
-            ws.append(float(w))
-            gs.append(complex(g))
+            ws.extend([float(w), -float(w)] if mirrored else [float(w)])
+            gs.extend([complex(g), complex(g).conjugate()] if mirrored else [complex(g)])
     return np.array(ws), np.array(gs, dtype=complex)
+
+
+def _is_real(mats: Matrices) -> bool:
+    """All of A, B, C, D real: G(-jw) is the conjugate of G(jw), so searching w >= 0 is
+    enough (the pencils' eigenvalues come in conjugate pairs, and so do their windows)."""
+    return all(not np.iscomplexobj(x) or not np.any(x.imag) for x in mats)
 
 
 def _siso_real_candidates(mats: Matrices) -> np.ndarray:
@@ -417,8 +424,10 @@ def _siso_real_candidates(mats: Matrices) -> np.ndarray:
 
     found: set[float] = set()
     eig, err = _eig_errors(system, descriptor)
+    real = _is_real(mats)  # then a window at -w0 finds the k of the one at w0
     for w0, r in zip(*_near_axis(eig, _scale(a), err), strict=True):
-        found.update(_roots_near(phase_sine, float(w0), float(r)))
+        if w0 >= 0 or not real:
+            found.update(_roots_near(phase_sine, float(w0), float(r)))
     gw = _response(mats, _distinct(found))[:, 0, 0] if found else np.zeros(0, complex)
     real_negative = (gw.real < 0) & (np.abs(gw.imag) <= CHECK_TOL * np.abs(gw))
     return np.asarray(-1.0 / gw[real_negative].real)
