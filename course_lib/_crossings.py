@@ -42,7 +42,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from .nyquist import _evaluate, scaled_closed_loop
+from .nyquist import scaled_closed_loop
 
 Matrices = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
@@ -130,7 +130,7 @@ def _same_transfer(full: Matrices, reduced: Matrices, s: np.ndarray) -> bool:
     """``||G_full(s) - G_reduced(s)|| <= REDUCTION_TOL ||G(s)||`` (plus 1e-12 of the
     largest ``||G||``) at every point s where both are finite."""
 
-    g1, g2 = _values(full, s), _values(reduced, s)
+    g1, g2 = _Transfer(full)(s), _Transfer(reduced)(s)
     ok = np.all(np.isfinite(g1) & np.isfinite(g2), axis=(1, 2))
     if np.count_nonzero(ok) < s.size // 2:
         return False
@@ -238,24 +238,39 @@ def _scale(a: np.ndarray) -> float:
     return nrm if nrm > 0 else 1.0
 
 
-def _values(mats: Matrices, s: np.ndarray) -> np.ndarray:
-    """G(s) at each point s, shape (len(s), p, m); nan at a pole of G (no argument checks:
-    the hot path of the crossing searches)."""
-    a, b, c, d = mats
-    s = np.asarray(s, dtype=complex).ravel()
-    if a.shape[0] == 0:
-        return np.broadcast_to(d.astype(complex), (s.size, *d.shape)).copy()
-    try:
-        return np.asarray(_evaluate(a, b, c, d, s))
-    except np.linalg.LinAlgError:  # one of them is a pole: point by point
-        if s.size == 1:
-            return np.full((1, *d.shape), np.nan, dtype=complex)
-        return np.concatenate([_values(mats, np.array([x])) for x in s])
+class _Transfer:
+    """G(s) = C (sI - A)^-1 B + D at many points from one complex Schur form
+    ``A = U T U^H``: each point is a triangular solve (backward stable, as LU), the
+    points of a grid all at once by back substitution over the rows of T. nan at a pole
+    of G (no argument checks: the hot path of the crossing searches)."""
 
+    def __init__(self, mats: Matrices) -> None:
+        a, b, c, d = mats
+        self.d = np.asarray(d, dtype=complex)
+        if a.shape[0]:
+            self.t, u = scipy.linalg.schur(np.asarray(a, dtype=complex), output="complex")
+            self.b, self.c = u.conj().T @ b, c @ u
+        else:
+            self.t = np.zeros((0, 0), dtype=complex)
 
-def _response(mats: Matrices, w: np.ndarray) -> np.ndarray:
-    """G(jw) at each w, shape (len(w), m, m); nan at a pole of G."""
-    return _values(mats, 1j * np.asarray(w))
+    def __call__(self, s: np.ndarray) -> np.ndarray:
+        s = np.asarray(s, dtype=complex).ravel()
+        n = self.t.shape[0]
+        if n == 0:
+            return np.broadcast_to(self.d, (s.size, *self.d.shape)).copy()
+        # one code path for one point and for many, so a sign seen on a grid is the
+        # sign a root polish sees at the same point
+        x = np.zeros((s.size, n, self.b.shape[1]), dtype=complex)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for i in range(n - 1, -1, -1):
+                rhs = self.b[i] + np.einsum("j,kjm->km", self.t[i, i + 1 :], x[:, i + 1 :])
+                x[:, i] = rhs / (s - self.t[i, i])[:, None]
+        out = self.c[None] @ x + self.d[None]
+        return np.where(np.isfinite(out), out, np.nan)
+
+    def jw(self, w: np.ndarray) -> np.ndarray:
+        """G(jw) at each w, shape (len(w), p, m)."""
+        return self(1j * np.asarray(w, dtype=float))
 
 
 def _roots_near(f: Callable[[np.ndarray], np.ndarray], w0: float, r: float) -> list[float]:
@@ -296,9 +311,9 @@ def _distinct(values: set[float]) -> np.ndarray:
     return np.asarray(out[keep])
 
 
-def _unit_distance(mats: Matrices, lam: complex, w: np.ndarray) -> np.ndarray:
+def _unit_distance(tf: _Transfer, lam: complex, w: np.ndarray) -> np.ndarray:
     """log |g| of the eigenvalue g of lam G(jw) nearest the unit circle (signed)."""
-    resp = _response(mats, w)
+    resp = tf.jw(w)
     out = np.full(w.shape, np.nan)
     ok = np.all(np.isfinite(resp), axis=(1, 2))
     if np.any(ok):
@@ -388,12 +403,13 @@ def unit_gain_crossings(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.nd
     centres, radii = (_siso_unit_candidates if siso else _mimo_unit_candidates)(mats, lam)
     mirrored = _is_real(mats) and complex(lam).imag == 0  # lam G(-jw) = conj(lam G(jw))
     found = set()
+    tf = _Transfer(mats)
     for w0, r in zip(centres, radii, strict=True):
         if w0 > 0 or (w0 < 0 and not mirrored):
-            found.update(_roots_near(lambda w: _unit_distance(mats, lam, w), w0, r))
+            found.update(_roots_near(lambda w: _unit_distance(tf, lam, w), w0, r))
     ws, gs = [], []
     for w in _distinct(found):
-        eig = np.linalg.eigvals(lam * _response(mats, np.array([w]))[0])
+        eig = np.linalg.eigvals(lam * tf.jw(np.array([w]))[0])
         for g in eig[np.abs(np.abs(eig) - 1.0) <= CHECK_TOL]:
             ws.extend([float(w), -float(w)] if mirrored else [float(w)])
             gs.extend([complex(g), complex(g).conjugate()] if mirrored else [complex(g)])
@@ -417,8 +433,10 @@ def _siso_real_candidates(mats: Matrices) -> np.ndarray:
     descriptor = np.zeros_like(system, dtype=float)
     descriptor[: 2 * n, : 2 * n] = np.eye(2 * n)
 
+    tf = _Transfer(mats)
+
     def phase_sine(w: np.ndarray) -> np.ndarray:
-        g = _response(mats, w)[:, 0, 0]
+        g = tf.jw(w)[:, 0, 0]
         with np.errstate(invalid="ignore", divide="ignore"):  # G = 0: nan, no sign change
             return np.asarray(g.imag / np.abs(g))
 
@@ -428,7 +446,7 @@ def _siso_real_candidates(mats: Matrices) -> np.ndarray:
     for w0, r in zip(*_near_axis(eig, _scale(a), err), strict=True):
         if w0 >= 0 or not real:
             found.update(_roots_near(phase_sine, float(w0), float(r)))
-    gw = _response(mats, _distinct(found))[:, 0, 0] if found else np.zeros(0, complex)
+    gw = tf.jw(_distinct(found))[:, 0, 0] if found else np.zeros(0, complex)
     real_negative = (gw.real < 0) & (np.abs(gw.imag) <= CHECK_TOL * np.abs(gw))
     return np.asarray(-1.0 / gw[real_negative].real)
 
