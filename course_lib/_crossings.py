@@ -258,8 +258,12 @@ class _Transfer:
         n = self.t.shape[0]
         if n == 0:
             return np.broadcast_to(self.d, (s.size, *self.d.shape)).copy()
-        # one code path for one point and for many, so a sign seen on a grid is the
-        # sign a root polish sees at the same point
+        if s.size == 1:  # a root polish: one LAPACK triangular solve
+            m_ = s[0] * np.eye(n) - self.t
+            if not np.all(np.diag(m_)):
+                return np.full((1, *self.d.shape), np.nan, dtype=complex)
+            x1 = scipy.linalg.solve_triangular(m_, self.b, check_finite=False)
+            return np.asarray((self.c @ x1 + self.d)[None])
         x = np.zeros((s.size, n, self.b.shape[1]), dtype=complex)
         with np.errstate(divide="ignore", invalid="ignore"):
             for i in range(n - 1, -1, -1):
@@ -286,17 +290,17 @@ def _roots_near(f: Callable[[np.ndarray], np.ndarray], w0: float, r: float) -> l
     roots = []
     for i in np.flatnonzero(vals[:-1] * vals[1:] < 0):
         lo, hi = grid[i], grid[i + 1]
-        roots.append(
-            float(
-                scipy.optimize.brentq(
-                    lambda x: float(f(np.array([x]))[0]),
-                    lo,
-                    hi,
-                    xtol=1e-15 * max(abs(lo), abs(hi)),
-                    rtol=1e-15,
-                )
+        try:
+            root = scipy.optimize.brentq(
+                lambda x: float(f(np.array([x]))[0]),
+                lo,
+                hi,
+                xtol=1e-15 * max(abs(lo), abs(hi)),
+                rtol=1e-15,
             )
-        )
+        except ValueError:  # no sign change point by point: the grid sign was round-off,
+            root = lo if abs(vals[i]) <= abs(vals[i + 1]) else hi  # a root to round-off
+        roots.append(float(root))
     if not roots and np.nanmin(np.abs(vals), initial=np.inf) <= 1e-10:
         roots.append(float(grid[np.nanargmin(np.abs(vals))]))
     return roots
@@ -461,7 +465,7 @@ def _mimo_real_candidates(mats: Matrices) -> np.ndarray:
     return np.asarray(ks[keep].real)
 
 
-def real_gain_crossings(mats: Matrices) -> np.ndarray:
+def real_gain_crossings(mats: Matrices, reduced: bool = False) -> np.ndarray:
     """Sorted real gains k > 0 at which a closed-loop pole of ``u = -k y`` may change sides.
 
     Every gain where a pole of ``A - k B (I + k D)^-1 C`` reaches the imaginary axis, or
@@ -479,12 +483,15 @@ def real_gain_crossings(mats: Matrices) -> np.ndarray:
     ----------
     mats : (A, B, C, D)
         A square loop G.
+    reduced : bool
+        ``mats`` is already ``minimal(balanced(...))[0]`` (skip that step).
 
     Returns
     -------
     ndarray of float, increasing.
     """
-    mats = minimal(balanced(mats))[0]  # the fixed modes never cross: only G counts
+    if not reduced:  # the fixed modes never cross: only G counts
+        mats = minimal(balanced(mats))[0]
     a, b, c, d = mats
     if a.size == 0:
         ks = np.zeros(0)

@@ -398,7 +398,7 @@ def max_stable_gain(loop: StateSpaceLike, g_max: float | None = None, tol: float
     mats, fixed = minimal(balanced(state_space_matrices(loop)))
     if _fixed_unstable(mats, fixed):
         return 0.0
-    ks = real_gain_crossings(mats)
+    ks = real_gain_crossings(mats, reduced=True)
     # one test gain inside each interval (0, k1), (k1, k2), ..., (k_last, inf)
     first = [ks[0] / 2] if ks.size else [gain_scale(mats)]
     probes = np.concatenate([first, np.sqrt(ks[:-1] * ks[1:])])
