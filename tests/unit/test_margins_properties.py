@@ -67,7 +67,7 @@ def modal_plant(
     d = np.array([[draw(st.sampled_from([0.0, 0.0, 0.3, -0.5]))]])
     # scale the output to a peak |G| (on a sweep) of 0.3 .. 5: crossings are likely
     w = np.geomspace(1e-3, 1e3, 600)
-    resp = np.abs(np.squeeze(ct.ss(a, b, c, d)(1j * w)))
+    resp = np.abs(_freq((a, b, c, d), 1j * w))
     c = c * draw(_log_uniform(0.3, 5.0)) / max(float(resp.max()), 1e-300)
     mats: Mats = (a, b, c, d)
     order = draw(st.integers(0, min(max_pade, max_order + 10 - a.shape[0])))
@@ -75,6 +75,15 @@ def modal_plant(
         num, den = ct.pade(draw(_log_uniform(0.01, 1.0)), order)
         mats = _series(mats, _pade_ss(num, den))
     return mats
+
+
+def _freq(mats: Mats, s: np.ndarray) -> np.ndarray:
+    """G(s) of a SISO plant at the points s, by batched LU solves (written out here;
+    python-control's own evaluation is ~20 times slower on a 600-point sweep)."""
+    a, b, c, d = mats
+    eye = np.eye(a.shape[0])
+    x = np.linalg.solve(s[:, None, None] * eye - a, np.broadcast_to(b, (s.size, *b.shape)))
+    return np.asarray((c @ x)[:, 0, 0] + d[0, 0])
 
 
 def _pade_ss(num: np.ndarray, den: np.ndarray) -> Mats:
@@ -149,7 +158,7 @@ def _same_response(mats: Mats, tf: ct.TransferFunction, w: np.ndarray) -> bool:
     a sweep (else the TF, rounded, is another plant: the TF legs are skipped)."""
     freqs = np.concatenate([np.abs(w), np.geomspace(1e-3, 1e3, 400)])
     s = 1j * freqs[freqs > 0]
-    modal = np.squeeze(ct.ss(*mats)(s))
+    modal = _freq(mats, s)
     poly = np.polyval(tf.num[0][0], s) / np.polyval(tf.den[0][0], s)
     return bool(np.all(np.abs(poly - modal) <= 1e-10 * np.abs(modal) + 1e-300))
 
@@ -203,7 +212,7 @@ def test_delay_margin_against_pade_roots_and_other_realisations(mats, lam, seed)
         assert above > below == 0
     else:  # no crossing: |lam G(jw)| < 1 wherever a dense sweep looks (and at w = 0)
         w = np.geomspace(1e-4, 1e4, 4000)
-        assert np.all(np.abs(lam * ct.ss(*mats)(1j * w)) < 1 + 1e-9)
+        assert np.all(np.abs(lam * _freq(mats, 1j * w)) < 1 + 1e-9)
     similar = _similar(mats, seed)
     if _same_poles(similar, mats, lam):
         assert fs.delay_margin(similar, lam) == pytest.approx(h, rel=1e-6)
