@@ -119,12 +119,12 @@ def _rhp_with_pade(mats: Mats, lam: complex, h: float, order: int = 10) -> int:
     return int(np.sum(np.linalg.eigvals(a - lam * b @ gain).real > 0))
 
 
-def _similar(mats: Mats, seed: int) -> Mats:
-    """A random similarity: orthogonal times a diagonal over a decade."""
+def _similar(mats: Mats, seed: int, spread: float = 0.5) -> Mats:
+    """A random similarity: orthogonal times a diagonal over ``2 spread`` decades."""
     a, b, c, d = mats
     rng = np.random.default_rng(seed)
     q, _ = np.linalg.qr(rng.standard_normal(a.shape))
-    t = q @ np.diag(10.0 ** rng.uniform(-0.5, 0.5, a.shape[0]))
+    t = q @ np.diag(10.0 ** rng.uniform(-spread, spread, a.shape[0]))
     ti = np.linalg.inv(t)
     return ti @ a @ t, ti @ b, c @ t, d
 
@@ -175,15 +175,43 @@ def _same_poles(other: Mats, mats: Mats, lam: complex) -> bool:
         else (np.zeros(0), np.zeros(0))
     )
     scale = 1.0 + np.max(np.abs(p2), initial=0.0)
-    ok = bool(np.all(np.abs(p1 - p2) <= 1e-9 * scale))
-    event(f"similar realisation {'compared' if ok else 'skipped'}")
-    return ok
+    return bool(np.all(np.abs(p1 - p2) <= 1e-9 * scale))
+
+
+def _similar_close(mats: Mats, seed: int, lam: complex) -> Mats | None:
+    """A random similarity whose closed-loop poles agree with the plant's (``_same_poles``):
+    the diagonal's spread is narrowed (a decade, a half, none: orthogonal) until they do,
+    so the leg is run, not skipped; None only when even an orthogonal one cannot."""
+    for spread in (0.5, 0.25, 0.0):
+        other = _similar(mats, seed, spread)
+        if _same_poles(other, mats, lam):
+            event(f"similar realisation compared (spread {spread})")
+            return other
+    event("similar realisation skipped")
+    return None
 
 
 def _clear(mats: Mats, lam: complex) -> bool:
     """The undelayed loop is stable with a margin and |lam D| is not near 1."""
     a = np.linalg.eigvals(mats[0])
     return _max_real(mats, lam) < -1e-6 * max(1.0, float(np.max(np.abs(a))))
+
+
+def _made_clear(mats: Mats, lam: complex) -> Mats:
+    """The loop with its output (C, D) scaled by 1, 1/2, 1/4, ... until it is clear at
+    lam and ``|eig(lam D)| < 0.999``: the first such, so a case is generated near its
+    stability boundary instead of being filtered out. The plant is stable, so a small
+    enough scale is clear unless an open-loop pole is within 1e-6 of the axis (then, and
+    only then, the case is rejected)."""
+    a, b, c, d = mats
+    for i in range(40):
+        f = 0.5**i
+        scaled = (a, b, f * c, f * d)
+        if np.max(np.abs(np.linalg.eigvals(lam * scaled[3]))) < 0.999 and _clear(scaled, lam):
+            event(f"output scaled {'down' if i else 'by 1'} to a clear loop")
+            return scaled
+    assume(False)  # an open-loop pole within 1e-6 of the axis
+    raise AssertionError  # not reached
 
 
 # ---- the delay margin ----------------------------------------------------------------
@@ -199,8 +227,7 @@ def _clear(mats: Mats, lam: complex) -> bool:
     seed=st.integers(0, 2**16),
 )
 def test_delay_margin_against_pade_roots_and_other_realisations(mats, lam, seed) -> None:
-    assume(abs(lam * mats[3][0, 0]) < 0.999)
-    assume(_clear(mats, lam))
+    mats = _made_clear(mats, lam)
     h = fs.delay_margin(mats, lam)
     event(f"margin {'finite' if np.isfinite(h) else 'inf'}")
     if np.isfinite(h):
@@ -213,8 +240,8 @@ def test_delay_margin_against_pade_roots_and_other_realisations(mats, lam, seed)
     else:  # no crossing: |lam G(jw)| < 1 wherever a dense sweep looks (and at w = 0)
         w = np.geomspace(1e-4, 1e4, 4000)
         assert np.all(np.abs(lam * _freq(mats, 1j * w)) < 1 + 1e-9)
-    similar = _similar(mats, seed)
-    if _same_poles(similar, mats, lam):
+    similar = _similar_close(mats, seed, lam)
+    if similar is not None:
         assert fs.delay_margin(similar, lam) == pytest.approx(h, rel=1e-6)
     # balancing here loses ~1e-8 of the closed-loop poles (ill-conditioned Gramians)
     assert fs.delay_margin(_balanced(mats), lam) == pytest.approx(h, rel=1e-5)
@@ -232,7 +259,7 @@ def test_delay_margin_against_pade_roots_and_other_realisations(mats, lam, seed)
 )
 def test_time_scaling_divides_the_delay_margin(mats, lam, decades) -> None:
     """G(s / a) = (a A, a B, C, D): crossovers at a w_c, delay margin h / a."""
-    assume(abs(lam * mats[3][0, 0]) < 0.999 and _clear(mats, lam))
+    mats = _made_clear(mats, lam)
     a_ = 10.0**decades
     h = fs.delay_margin(mats, lam)
     scaled = (a_ * mats[0], a_ * mats[1], mats[2], mats[3])
@@ -252,14 +279,14 @@ def test_time_scaling_divides_the_delay_margin(mats, lam, decades) -> None:
 def test_mimo_delay_margin_against_pade_roots(m1, m2, lam, seed) -> None:
     """A coupled 2 x 2 loop (a random similarity mixes the channels) against Padé roots;
     the uncoupled one against the smaller of the two SISO margins."""
+    m1, m2 = _made_clear(m1, lam), _made_clear(m2, lam)  # then so is the diagonal loop
     diag = tuple(scipy.linalg.block_diag(x, y) for x, y in zip(m1, m2, strict=True))
-    assume(np.max(np.abs(lam * np.diag(diag[3]))) < 0.999 and _clear(diag, lam))
     want = min(fs.delay_margin(m1, lam), fs.delay_margin(m2, lam))
     assert fs.delay_margin(diag, lam) == pytest.approx(want, rel=1e-6)
     rng = np.random.default_rng(seed)
     mix = np.eye(2) + 0.3 * rng.standard_normal((2, 2))  # y -> mix y, u -> mix^-1 u ...
     coupled = (diag[0], diag[1] + 0.2 * rng.standard_normal(diag[1].shape), mix @ diag[2], diag[3])
-    assume(np.max(np.abs(np.linalg.eigvals(lam * coupled[3]))) < 0.999 and _clear(coupled, lam))
+    coupled = _made_clear(coupled, lam)
     h = fs.delay_margin(coupled, lam)
     event(f"coupled margin {'finite' if np.isfinite(h) else 'inf'}")
     if np.isfinite(h):
