@@ -9,15 +9,19 @@ simulation, least-squares attitude fit) and compares it with
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import control as ct
+import nbformat
 import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 from scipy.linalg import expm
 from scipy.optimize import brentq, least_squares, minimize_scalar
 
-from course_lib.answers import expected
+from course_lib.answers import AnswerMismatch, expected, verify_method
 from course_lib.data import load_data, values
+from tools.course import cells as course_cells
 
 DATA = {k: values(v) for k, v in load_data("dynamics_problems").items()}
 
@@ -381,3 +385,124 @@ def test_p67_rebuilt_reading_magnitude_and_small_angle():
     # the small-angle pitch is the first Taylor term of asin(f_x/g)
     assert np.degrees(f[0] / g) == pytest.approx(expected("P67", "pitch_small_deg"), rel=1e-12)
     assert abs(expected("P67", "pitch_small_deg") - np.degrees(np.arcsin(f[0] / g))) < 0.01
+
+
+# ------------------------------------------------------------------ method tests
+# Each method test of the notebook (a verify_method call in a hidden block) is run here
+# on its own unseen cases twice: an independent implementation (numerical integration,
+# finite differences, a rotation) must pass it, and a function with one typical mistake
+# must fail it. Cheap: no kernel, no nbgrader.
+NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "01_dynamics_fundamentals.ipynb"
+
+
+def _method_tests(path):
+    tests = {}
+    for i, cell in enumerate(nbformat.read(path, as_version=4).cells):
+        ex = course_cells.exercise(cell.source, f"cell {i}") if cell.cell_type == "code" else None
+        for g in ex.graded if ex else ():
+            if g.kind == "method":
+                tests[g.name] = g.method | {"problem": g.problem}
+    return tests
+
+
+METHODS = _method_tests(NOTEBOOK)
+
+
+def _run(name, function):
+    m = METHODS[name]
+    grading = {k: m[k] for k in ("rtol", "atol") if k in m}
+    verify_method(m["problem"], name, function, m["cases"], m["reference"], **grading)
+
+
+def _bearing_by_differences(mass, offset, rpm):
+    """m |r_G''| with r_G = y_G (0, cos pt, sin pt) differenced twice in time."""
+    p, h = rpm * 2 * np.pi / 60, 1e-3 / (rpm * 2 * np.pi / 60)
+    r = [offset * np.array([0.0, np.cos(p * t), np.sin(p * t)]) for t in (-h, 0.0, h)]
+    return mass * float(np.linalg.norm((r[0] - 2 * r[1] + r[2]) / h**2))
+
+
+def _position_by_quadrature(t, speed, psi_max, t_up, t_hold_end, t_end):
+    knots = [0.0, t_up, t_hold_end, t_end]
+
+    def psi(s):
+        return np.interp(s, knots, [0.0, psi_max, psi_max, 0.0])
+
+    pts = [k for k in knots if 0 < k < t]
+    X = quad(lambda s: speed * np.cos(psi(s)), 0.0, t, points=pts or None, epsrel=1e-12)[0]
+    Y = quad(lambda s: speed * np.sin(psi(s)), 0.0, t, points=pts or None, epsrel=1e-12)[0]
+    return X, Y
+
+
+def _tail_by_differences(rho, speed, area, lift_slope, arm, h=1e-4):
+    def moment(th, thd):
+        return -arm * 0.5 * rho * speed**2 * area * lift_slope * (th + arm * thd / speed)
+
+    return (
+        (moment(h, 0.0) - moment(-h, 0.0)) / (2 * h),
+        (moment(0.0, h) - moment(0.0, -h)) / (2 * h),
+    )
+
+
+def _simulated(t, m, b, k, x0, v0, u):
+    sol = solve_ivp(
+        lambda _t, s: [s[1], (u - b * s[1] - k * s[0]) / m],
+        (0.0, max(t)),
+        [x0, v0],
+        t_eval=t,
+        rtol=1e-11,
+        atol=1e-14,
+    )
+    return sol.y[0]
+
+
+def _gravity_by_rotation(roll, pitch, g):
+    from scipy.spatial.transform import Rotation
+
+    f = Rotation.from_euler("ZYX", [0.0, pitch, roll]).inv().apply([0.0, 0.0, -g])
+    return f * np.array([1.0, -1.0, -1.0])  # (fwd, stbd, down) -> (fwd, port, up)
+
+
+RIGHT = {
+    "bearing_force": _bearing_by_differences,
+    "position_at": _position_by_quadrature,
+    "tail_derivatives": _tail_by_differences,
+    "impulse_g": lambda t, m, b, k: _simulated(t, m, b, k, 0.0, 1.0 / m, 0.0),
+    "step_h": lambda t, m, b, k: _simulated(t, m, b, k, 0.0, 0.0, 1.0),
+    "gravity_reading": _gravity_by_rotation,
+}
+
+WRONG = {  # one typical mistake each
+    "bearing_force": lambda mass, offset, rpm: mass * offset * (rpm / 60) ** 2,  # no 2 pi
+    # the heading jumps to psi_max at t_up instead of ramping
+    "position_at": lambda t, speed, psi_max, t_up, t_hold_end, t_end: _position_by_quadrature(
+        t, speed, psi_max, 1e-9, t_hold_end, t_hold_end + 1e-9
+    ),
+    # N_thetadot with the arm once, not squared
+    "tail_derivatives": lambda rho, speed, area, lift_slope, arm: (
+        -0.5 * rho * speed**2 * area * lift_slope * arm,
+        -0.5 * rho * speed * area * lift_slope * arm,
+    ),
+    # the impulse response without the 1/m
+    "impulse_g": lambda t, m, b, k: m * _simulated(t, m, b, k, 0.0, 1.0 / m, 0.0),
+    # the step response without the static gain 1/k
+    "step_h": lambda t, m, b, k: k * _simulated(t, m, b, k, 0.0, 0.0, 1.0),
+    # the y axis to starboard instead of port
+    "gravity_reading": lambda roll, pitch, g: (
+        _gravity_by_rotation(roll, pitch, g) * np.array([1.0, -1.0, 1.0])
+    ),
+}
+
+
+def test_every_method_test_of_the_notebook_is_checked_here():
+    assert set(METHODS) == set(RIGHT) == set(WRONG)
+
+
+@pytest.mark.parametrize("name", sorted(RIGHT))
+def test_method_test_passes_an_independent_implementation(name):
+    _run(name, RIGHT[name])
+
+
+@pytest.mark.parametrize("name", sorted(WRONG))
+def test_method_test_fails_a_typical_mistake(name):
+    with pytest.raises(AnswerMismatch):
+        _run(name, WRONG[name])
