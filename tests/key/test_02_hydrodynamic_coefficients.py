@@ -10,14 +10,17 @@ root finding where the notebook uses a closed form.
 """
 
 import math
+from pathlib import Path
 
 import mpmath
+import nbformat
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from course_lib.answers import expected
+from course_lib.answers import AnswerMismatch, expected, verify_method
 from course_lib.data import load_data, values
+from tools.course import cells as course_cells
 
 GIVEN = {k: values(v) for k, v in load_data("hydro_problems").items()}
 HOERNER = values(load_data("hoerner")["body_of_revolution"])
@@ -385,3 +388,131 @@ def test_p19_lift_slope_models_by_root_finding():
     zw = zh - S19 * cla_nr / L19**2
     x_ac = brentq(lambda xp: mw * L19 + xp * zw, -L19, L19, xtol=1e-13)
     close(expected("P19", "x_ac_net_no_reflection"), x_ac, rtol=1e-9)
+
+
+# ------------------------------------------------------------------ method tests
+# Each method test of the notebook (a verify_method call in a hidden block) is run here
+# on its own unseen cases twice: an independent implementation (finite differences, root
+# finding, mpmath integrals) must pass it, and a function with one typical mistake must
+# fail it. Cheap: no kernel, no nbgrader.
+NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "02_hydrodynamic_coefficients.ipynb"
+
+
+def _method_tests(path):
+    tests = {}
+    for i, cell in enumerate(nbformat.read(path, as_version=4).cells):
+        ex = course_cells.exercise(cell.source, f"cell {i}") if cell.cell_type == "code" else None
+        for g in ex.graded if ex else ():
+            if g.kind == "method":
+                tests[g.name] = g.method | {"problem": g.problem}
+    return tests
+
+
+METHODS = _method_tests(NOTEBOOK)
+
+
+def _run(name, function):
+    m = METHODS[name]
+    grading = {k: m[k] for k in ("rtol", "atol") if k in m}
+    verify_method(m["problem"], name, function, m["cases"], m["reference"], **grading)
+
+
+def _slope(f, h=1e-5):
+    return (f(h) - f(-h)) / (2 * h)
+
+
+def _sail(chord, height, x_sail, z_root, U, rho, cp_fraction, doubled=True):
+    """Side force differenced in v; K_v and N_v as its moments about the axes."""
+    aspect = (2 if doubled else 1) * height / chord
+    cla = helmbold_rearranged(aspect)
+    yv = _slope(lambda v: -0.5 * rho * U**2 * chord * height * cla * v / U)
+    z_cp = z_root - cp_fraction * height
+    return cla, yv, -z_cp * yv, x_sail * yv, z_cp
+
+
+def _lamb(length, diameter, swapped=False):
+    if length == diameter:
+        al, be, k1, k2, krot = 2 / 3, 2 / 3, 0.5, 0.5, 0.0
+    else:
+        al, be, k1, k2, krot = lamb_mp(length / diameter)
+    if swapped:
+        k1, k2 = k2, k1
+    return math.sqrt(1 - (diameter / length) ** 2), al, be, k1, k2, krot
+
+
+def _fins(area, lift_slope, x_fin, U, rho, q_sign=1.0):
+    def lift(w, q):
+        return -0.5 * rho * U**2 * area * lift_slope * (w - q_sign * x_fin * q) / U
+
+    def moment(w, q):  # bow-up moment of a downward force at x_fin about the midpoint
+        return -x_fin * lift(w, q)
+
+    zw, zq = _slope(lambda w: lift(w, 0.0)), _slope(lambda q: lift(0.0, q))
+    return zw, _slope(lambda w: moment(w, 0.0)), zq, _slope(lambda q: moment(0.0, q))
+
+
+def _jorgensen(length, volume, base_area, x_moment, U, rho, lever=None):
+    """Jorgensen's potential terms (cross flow is O(alpha^2)) differenced at 0; A = 1."""
+    lever = length - x_moment if lever is None else lever
+
+    def coefficients(al):
+        pot = math.sin(2 * al) * math.cos(al / 2)
+        return base_area * pot, (volume - base_area * lever) / length * pot
+
+    dcn = _slope(lambda al: coefficients(al)[0])
+    dcm = _slope(lambda al: coefficients(al)[1])
+    return -0.5 * rho * U * dcn, 0.5 * rho * U * length * dcm
+
+
+def _hoerner(C_z, C_m, length, diameter, U, rho, area=None):
+    area = diameter**2 if area is None else area
+    zw = _slope(lambda w: -0.5 * rho * U**2 * area * C_z * math.tan(w / U))
+    mw = _slope(lambda w: 0.5 * rho * U**2 * diameter**2 * length * C_m * math.tan(w / U))
+    return zw, mw
+
+
+def _stern_by_root(M_w_target, volume, x_tail, U, rho):
+    def mw(d):
+        return rho * U * (volume + x_tail * math.pi * d * d / 4) - M_w_target
+
+    return brentq(mw, 0.0, math.sqrt(4 * volume / (math.pi * abs(x_tail))), xtol=1e-14)
+
+
+RIGHT = {
+    "sail_derivatives": _sail,
+    "lamb_coefficients": _lamb,
+    "fin_derivatives": _fins,
+    "jorgensen_derivatives": _jorgensen,
+    "hoerner_derivatives": _hoerner,
+    "flat_stern_diameter": _stern_by_root,
+    "helmbold": helmbold_rearranged,
+    "lifting_line": lambda A: 2 * math.pi / (1 + 2 / A),
+}
+
+WRONG = {  # one typical mistake each
+    "sail_derivatives": lambda *a: _sail(*a, doubled=False),  # no reflection in the hull
+    "lamb_coefficients": lambda *a: _lamb(*a, swapped=True),  # alpha0 and beta0 mixed up
+    "fin_derivatives": lambda *a: _fins(*a, q_sign=-1.0),  # alpha = (w + x q) / U
+    # the lever of the base from the nose, not from the moment station
+    "jorgensen_derivatives": lambda L, V, Ab, xm, U, rho: _jorgensen(L, V, Ab, xm, U, rho, xm),
+    # the side area D L where Hoerner's coefficient is referred to D^2
+    "hoerner_derivatives": lambda cz, cm, L, D, U, rho: _hoerner(cz, cm, L, D, U, rho, D * L),
+    "flat_stern_diameter": lambda *a: _stern_by_root(*a) / 2,  # a radius, not a diameter
+    "helmbold": lambda A: 2 * math.pi * A / (A + 2),  # lifting-line theory instead
+    "lifting_line": lambda A: math.pi * A / 2,  # the slender-wing value instead
+}
+
+
+def test_every_method_test_of_the_notebook_is_checked_here():
+    assert set(METHODS) == set(RIGHT) == set(WRONG)
+
+
+@pytest.mark.parametrize("name", sorted(RIGHT))
+def test_method_test_passes_an_independent_implementation(name):
+    _run(name, RIGHT[name])
+
+
+@pytest.mark.parametrize("name", sorted(WRONG))
+def test_method_test_fails_a_typical_mistake(name):
+    with pytest.raises(AnswerMismatch):
+        _run(name, WRONG[name])
