@@ -10,15 +10,18 @@ speed from its closed form.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
+import nbformat
 import numpy as np
 import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from course_lib.answers import expected
+from course_lib.answers import AnswerMismatch, expected, verify_method
 from course_lib.data import load_data, values
+from tools.course import cells as course_cells
 
 G_ACC = 9.81
 DATA = load_data("dsrv")
@@ -412,3 +415,133 @@ def _upward_z(_t, x):
 
 
 _upward_z.direction = 1.0
+
+
+# ---------------------------------------------------------------- method tests (issue 20)
+# The hidden cases of the notebook's verify_method calls, read from the notebook itself:
+# the right function passes them, and each typical mistake fails at least one case.
+
+NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "03_submarine_pitch.ipynb"
+
+
+def _method_tests() -> dict[str, dict]:
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    out = {}
+    for i, cell in enumerate(nb.cells):
+        if cell.cell_type != "code":
+            continue
+        ex = course_cells.exercise(cell.source, f"03 cell {i}")
+        for g in ex.graded if ex else []:
+            if g.kind == "method":
+                out[g.name] = dict(g.method, problem=g.problem)
+    return out
+
+
+METHODS = _method_tests()
+
+
+def _grade(name, function):
+    m = METHODS[name]
+    grading = {k: m[k] for k in ("rtol", "atol") if k in m}
+    verify_method(m["problem"], name, function, m["cases"], m["reference"], **grading)
+
+
+def _roll_poles_flipped_fin(k, inertia, damping, stiffness, K_delta):
+    disc = np.sqrt(complex(damping**2 - 4.0 * inertia * (stiffness + K_delta * k)))
+    return np.array([-damping + disc, -damping - disc]) / (2.0 * inertia)
+
+
+def _roll_poles_by_numpy(k, inertia, damping, stiffness, K_delta, ascending=False):
+    """numpy's roots, the larger real part first (of a pair, +imag first), or reversed."""
+    roots = np.roots([inertia, damping, stiffness - K_delta * k]).astype(complex)
+    order = sorted(roots, key=lambda z: (-round(z.real, 9), -z.imag))
+    return np.array(order[::-1] if ascending else order)
+
+
+def _model(c, with_x_G=True, added_mass=True):
+    m, x_g = c["m"], c["x_G"] if with_x_G else 0.0
+    za, ma = (c["Z_wdot"], c["M_qdot"]) if added_mass else (0.0, 0.0)
+    mass = np.eye(4)
+    mass[:2, :2] = [[m - za, -(m * x_g + c["Z_qdot"])], [-(m * x_g + c["M_wdot"]), c["I_y"] - ma]]
+    force = np.array(
+        [
+            [c["Z_w"], c["Z_q"] + m, 0.0, 0.0],
+            [c["M_w"], c["M_q"] - m * x_g, c["M_theta"], 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [-1.0, 0.0, 1.0, 0.0],
+        ]
+    )
+    plane = np.array([[c["Z_delta"]], [c["M_delta"]], [0.0], [0.0]])
+    return np.linalg.solve(mass, force), np.linalg.solve(mass, plane)
+
+
+def _scaled(A, B, U, L, time_factor=True, inverse=False):
+    T = np.diag([U, U / L, 1.0, L])
+    Ti = np.linalg.inv(T)
+    f = U / L if time_factor else 1.0
+    A_d = f * (Ti @ np.asarray(A) @ T if inverse else T @ np.asarray(A) @ Ti)
+    return A_d, f * T @ np.reshape(B, (4, 1))
+
+
+def _ackermann(A, B, poles, sign=1.0, flat=False):
+    a, b = np.asarray(A, float), np.asarray(B, float).reshape(-1, 1)
+    n = a.shape[0]
+    ctrb = np.hstack([np.linalg.matrix_power(a, i) @ b for i in range(n)])
+    phi = np.real(np.poly(poles))
+    phi_a = sum(c * np.linalg.matrix_power(a, n - i) for i, c in enumerate(phi))
+    K = sign * np.linalg.solve(ctrb.T, np.eye(n)[-1]) @ phi_a
+    return K if flat else K.reshape(1, n)
+
+
+RIGHT = {
+    "roll_poles": _roll_poles_by_numpy,
+    "pitch_heave_matrices": _model,
+    "dimensional_model": _scaled,
+    "stability_parameter": lambda c: (
+        c["Z_w"] * (c["M_q"] - c["m"] * c["x_G"]) - c["M_w"] * (c["Z_q"] + c["m"])
+    ),
+    "placement_gain": _ackermann,
+}
+WRONG = {
+    "roll_poles": {
+        "the fin moment with the wrong sign": _roll_poles_flipped_fin,
+        "the smaller real part first": lambda *a: _roll_poles_by_numpy(*a, ascending=True),
+    },
+    "pitch_heave_matrices": {
+        "x_G left out": lambda c: _model(c, with_x_G=False),
+        "no added mass": lambda c: _model(c, added_mass=False),
+        "B flat, shape (4,)": lambda c: (_model(c)[0], _model(c)[1].ravel()),
+    },
+    "dimensional_model": {
+        "time left nondimensional": lambda A, B, U, L: _scaled(A, B, U, L, time_factor=False),
+        "T^-1 A T": lambda A, B, U, L: _scaled(A, B, U, L, inverse=True),
+    },
+    "stability_parameter": {
+        "x_G left out": lambda c: c["Z_w"] * c["M_q"] - c["M_w"] * (c["Z_q"] + c["m"]),
+        "the sign of the Munk term": lambda c: (
+            c["Z_w"] * (c["M_q"] - c["m"] * c["x_G"]) + c["M_w"] * (c["Z_q"] + c["m"])
+        ),
+    },
+    "placement_gain": {
+        "the gain of A + BK": lambda A, B, p: _ackermann(A, B, p, sign=-1.0),
+        "a flat gain, shape (n,)": lambda A, B, p: _ackermann(A, B, p, flat=True),
+        "the poles' conjugates dropped": lambda A, B, p: _ackermann(A, B, np.real(p)),
+    },
+}
+
+
+def test_every_method_test_is_covered_here():
+    assert set(METHODS) == set(RIGHT) == set(WRONG)
+
+
+@pytest.mark.parametrize("name", sorted(RIGHT))
+def test_an_independent_right_function_passes_the_hidden_cases(name):
+    _grade(name, RIGHT[name])
+
+
+@pytest.mark.parametrize(
+    ("name", "mistake"), [(n, w) for n in sorted(WRONG) for w in WRONG[n]], ids=str
+)
+def test_a_typical_mistake_fails_the_hidden_cases(name, mistake):
+    with pytest.raises(AnswerMismatch):
+        _grade(name, WRONG[name][mistake])
