@@ -4,7 +4,8 @@ Nothing here calls the notebook's code path: the DSRV model is rebuilt from the 
 file with explicit 2x2 inverse formulas (as Fossen's MSS ``DSRV.m`` writes them), gains
 come from our own Ackermann formula, responses from tightly tolerated ``solve_ivp``
 runs, stability edges from eigenvalue sweeps and simulated growth, and the reversal
-speed from its closed form.
+speed from its closed form. The method tests (at the end) take only the hidden cases
+from the notebook, and grade functions written here against them.
 """
 
 from __future__ import annotations

@@ -11,14 +11,17 @@ the cable settles on its angle at the ship.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
+import nbformat
 import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
 
-from course_lib.answers import expected
+from course_lib.answers import AnswerMismatch, expected, verify_method
 from course_lib.data import load_data, values
+from tools.course import cells as course_cells
 
 RTOL = 1e-3  # the notebook's verify tolerance; shooting is far more accurate than that
 
@@ -232,3 +235,87 @@ def test_P21_number_of_modes_below_the_maximum_speed():
     zeros = len(sol.t_events[0])
     assert sol.y[0, -1] != 0.0
     assert zeros == expected("P21", "n_modes_below_U_max")
+
+
+# --- method tests (issue 20): the notebook's hidden cases fail typical mistakes -------------
+
+NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "04_cables.ipynb"
+
+
+def _method_tests() -> dict[str, dict]:
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    out = {}
+    for i, cell in enumerate(nb.cells):
+        ex = (
+            course_cells.exercise(cell.source, f"04 cell {i}") if cell.cell_type == "code" else None
+        )
+        for g in ex.graded if ex else []:
+            if g.kind == "method":
+                out[g.name] = dict(g.method, problem=g.problem)
+    return out
+
+
+METHODS = _method_tests()
+
+
+def _grade(name, function):
+    m = METHODS[name]
+    grading = {k: m[k] for k in ("rtol", "atol") if k in m}
+    verify_method(m["problem"], name, function, m["cases"], m["reference"], **grading)
+
+
+def _axial_by_shooting(mass_ratio, n_modes):
+    """beta_n from the frequency equation by a sign scan and Brent, no brackets given."""
+
+    def f(b):
+        return mass_ratio * b * math.sin(b) - math.cos(b)
+
+    grid = np.linspace(1e-9, (n_modes + 1) * math.pi, 20000 * (n_modes + 1))
+    vals = np.array([f(b) for b in grid])
+    edges = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0][:n_modes]
+    return np.array([brentq(f, grid[i], grid[i + 1], xtol=1e-15) for i in edges])
+
+
+def _lateral_by_series(s, length, mode):
+    """J0(j_0n sqrt(s/L)) from the power series of J0 (no scipy.special.jv)."""
+    from scipy.special import jn_zeros
+
+    z = jn_zeros(0, mode)[-1] * np.sqrt(np.asarray(s, float) / length)
+    terms = [(-1) ** k * (z / 2) ** (2 * k) / math.factorial(k) ** 2 for k in range(60)]
+    return np.sum(terms, axis=0)
+
+
+RIGHT = {"axial_eigenvalues": _axial_by_shooting, "lateral_mode_shape": _lateral_by_series}
+WRONG = {
+    "axial_eigenvalues": {
+        "the massless roots for every vehicle": lambda mu, n: (
+            (2 * np.arange(1, n + 1) - 1) * np.pi / 2
+        ),
+        "beta tan(beta) = mu instead of 1/mu": lambda mu, n: _axial_by_shooting(
+            1.0 / mu if mu else 0.0, n
+        ),
+    },
+    "lateral_mode_shape": {
+        "s/L without the square root": lambda s, L, n: _lateral_by_series(
+            np.asarray(s, float) ** 2 / L, L, n
+        ),
+        "the zero of the next mode": lambda s, L, n: _lateral_by_series(s, L, n + 1),
+    },
+}
+
+
+def test_every_method_test_is_covered_here():
+    assert set(METHODS) == set(RIGHT) == set(WRONG)
+
+
+@pytest.mark.parametrize("name", sorted(RIGHT))
+def test_an_independent_right_function_passes_the_hidden_cases(name):
+    _grade(name, RIGHT[name])
+
+
+@pytest.mark.parametrize(
+    ("name", "mistake"), [(n, w) for n in sorted(WRONG) for w in WRONG[n]], ids=str
+)
+def test_a_typical_mistake_fails_the_hidden_cases(name, mistake):
+    with pytest.raises(AnswerMismatch):
+        _grade(name, WRONG[name][mistake])
