@@ -574,15 +574,13 @@ def verify_method(
     AnswerMismatch
         If ``function`` disagrees with ``reference`` on a case.
     """
-    from .handin import to_plain
+    from .handin import compare, to_plain, value_of
 
     ref = _reference(reference)
     for i, case in enumerate(cases):
-        want, got = (_call(f, case) for f in (ref, function))
-        label = f"{name}#{i}"
+        want, got = (value_of(to_plain(_call(f, case))) for f in (ref, function))
         floor = max(atol, ZERO_FLOOR)
-        entry = quantised_hashes(problem, label, _plain_value(to_plain(want)), floor, rtol)
-        ok, why = accepts(problem, label, _plain_value(to_plain(got)), entry)
+        ok, why = compare(problem, f"{name}#{i}", got, want, floor, rtol)
         if not ok:
             raise AnswerMismatch(
                 f"[{problem}] {name}: case {i + 1} of {len(cases)} disagrees with the reference"
@@ -593,12 +591,6 @@ def verify_method(
 
 def _call(function: Any, case: Any) -> Any:
     return function(**case) if isinstance(case, dict) else function(*case)
-
-
-def _plain_value(obj: Any) -> Any:
-    from .handin import value_of
-
-    return value_of(obj)
 
 
 from .handin import HAND_IN_MIME, hand_in, hand_in_results, to_plain  # noqa: E402

@@ -36,12 +36,21 @@ from nbgrader.preprocessors import SaveAutoGrades
 from traitlets import Unicode
 
 from .. import answers
-from ..handin import HAND_IN_MIME, MAX_HAND_IN_CHARS, Refused, Unreadable, to_plain, value_of
+from ..handin import (
+    HAND_IN_MIME,
+    MAX_HAND_IN_CHARS,
+    MAX_JSON_DEPTH,
+    Refused,
+    Unreadable,
+    compare,
+    to_plain,
+    value_of,
+)
 
 KEY_FOLDER = "grading"
 KEY_NAME = "trusted_key.json"
 FORMAT = "course_lib trusted key 1"
-MAX_DEPTH = 12
+MAX_DEPTH = MAX_JSON_DEPTH
 MAX_ELEMENTS = 200_000
 #: modules whose functions a method test may name as its reference
 REFERENCE_MODULES = ("course_lib", "numpy", "scipy", "control", "math")
@@ -253,8 +262,7 @@ def _judge_value(problem, name, got, want, floor, rtol) -> tuple[bool, str]:
     if isinstance(got, Unreadable):
         return False, f"the value handed in was {got.why}"
     try:
-        entry = answers.quantised_hashes(problem, name, value_of(want), floor, rtol)
-        return answers.accepts(problem, name, got, entry)
+        return compare(problem, name, got, value_of(want), floor, rtol)
     except Refused as exc:
         return False, str(exc)
 

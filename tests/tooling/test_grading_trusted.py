@@ -450,9 +450,9 @@ def test_hand_in_data_round_trips():
     assert value_of(to_plain(...)) is Ellipsis
     assert np.isnan(value_of(to_plain(np.array([1.0, np.inf]))))
     tf = value_of(to_plain(control.tf([2.0], [2.0, 4.0])))
-    assert np.allclose(tf, [1.0, 1.0, 2.0])  # over the leading denominator coefficient
+    assert np.allclose(tf.response([0.0])[0], 0.5)  # systems: data the grader evaluates
     ss = value_of(to_plain(control.ss([[-1.0]], [[1.0]], [[2.0]], [[0.0]])))
-    assert np.allclose(ss, [-1.0, 1.0, 2.0, 0.0])
+    assert np.allclose(ss.response([0.0])[0], 2.0)
 
     class Bad:
         def __array__(self, dtype=None, copy=None):
