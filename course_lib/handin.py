@@ -132,10 +132,11 @@ def _number(value: Any, conv: Any) -> Any:
         if not (math.isfinite(z.real) and math.isfinite(z.imag)):
             return {"nonfinite": True}
         return {"re": float(z.real), "im": float(z.imag)} if z.imag != 0 else float(z.real)
+    real: Any = value  # a real scalar (complex ones are above)
     try:
-        return _finite(float(value))
+        return _finite(float(real))
     except OverflowError:  # an int of hundreds of digits
-        return _finite(math.inf if value > 0 else -math.inf)
+        return _finite(math.inf if real > 0 else -math.inf)
 
 
 def _system(value: Any, conv: Any) -> Any:
