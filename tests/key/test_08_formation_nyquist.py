@@ -8,7 +8,11 @@ brute-force eigenvalues of the whole six-vehicle interconnection.
 
 from __future__ import annotations
 
+import ast
+import importlib
+import json
 import warnings
+from pathlib import Path
 
 import control as ct
 import networkx as nx
@@ -19,7 +23,7 @@ import scipy.optimize
 from scipy.integrate import solve_ivp
 
 from course_lib import formation as fm
-from course_lib.answers import expected
+from course_lib.answers import AnswerMismatch, expected, verify_method
 from course_lib.data import load_data, values
 
 KEY = "formation"
@@ -550,3 +554,124 @@ def test_ramped_nonlinear_case1_by_a_finer_simulation() -> None:
     assert (sim.formation_error()[-1].max() < 1e-5) == expected(
         KEY, "nonlinear_case1_ramped_converges"
     )
+
+
+# ---------------------------------------------------------------- method tests (issue 20)
+# The notebook's verify_method calls, read from its source (one copy of the hidden cases):
+# the reference passes its own cases, and a plausible wrong function fails them.
+
+NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "08_formation_nyquist.ipynb"
+
+
+def _method_tests() -> dict[str, dict]:
+    out = {}
+    for cell in json.loads(NOTEBOOK.read_text(encoding="utf-8"))["cells"]:
+        if cell["cell_type"] != "code" or "verify_method(" not in "".join(cell["source"]):
+            continue
+        for node in ast.walk(ast.parse("".join(cell["source"]))):
+            if isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "verify_method":
+                kw = {k.arg: ast.literal_eval(k.value) for k in node.keywords}
+                out[ast.literal_eval(node.args[1])] = kw
+    return out
+
+
+METHOD_TESTS = _method_tests()
+
+
+def _reference(name: str):
+    module, _, attr = METHOD_TESTS[name]["reference"].partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def _check(name: str, function) -> None:
+    spec = METHOD_TESTS[name]
+    verify_method(
+        KEY,
+        name,
+        function,
+        cases=spec["cases"],
+        reference=spec["reference"],
+        **{k: spec[k] for k in ("rtol", "atol") if k in spec},
+    )
+
+
+def _wrong_laplacian_column_sums(graph, normalise):
+    """Divides by the column sums (who senses j) instead of the row sums."""
+    adj = np.asarray(graph, dtype=float)
+    deg = adj.sum(axis=0)
+    if not normalise:
+        return np.diag(deg) - adj
+    return np.diag((deg > 0).astype(float)) - adj / np.where(deg > 0, deg, 1.0)[None, :]
+
+
+def _wrong_laplacian_leader(graph, normalise):
+    """Forgets the leader: I - D^-1 A with a one on the leader's diagonal."""
+    adj = np.asarray(graph, dtype=float)
+    deg = adj.sum(axis=1)
+    if not normalise:
+        return np.diag(deg) - adj
+    return np.eye(adj.shape[0]) - adj / np.where(deg > 0, deg, 1.0)[:, None]
+
+
+def _wrong_gain_positive_feedback(loop):
+    """Scans A + g B C (positive feedback) instead of A - g B C."""
+    a, b, c, _ = (np.atleast_2d(np.asarray(m, dtype=float)) for m in loop)
+    for g in np.geomspace(1e-4, 100.0, 400):
+        if np.max(np.linalg.eigvals(a + g * b @ c).real) >= 0:
+            return float(g)
+    return float("inf")
+
+
+def _wrong_delay_largest_crossing(loop, lam):
+    """The largest delay over the unit-gain crossings instead of the smallest."""
+    w = np.logspace(-3, 3, 20000)
+    resp = ct.ss(*loop)(1j * w, squeeze=False)
+    g = np.linalg.eigvals(lam * np.moveaxis(resp, -1, 0))
+    hs = []
+    for branch in np.sort_complex(g).T:
+        mag = np.abs(branch) - 1.0
+        for i in np.flatnonzero(mag[:-1] * mag[1:] < 0):
+            hs.append(float(np.mod(np.angle(branch[i]) - np.pi, 2 * np.pi) / w[i]))
+    return max(hs)
+
+
+def test_method_tests_are_the_three_functions() -> None:
+    assert set(METHOD_TESTS) == {"laplacian_of", "largest_stable_gain", "delay_margin_of"}
+    assert all(len(spec["cases"]) >= 3 for spec in METHOD_TESTS.values())
+
+
+@pytest.mark.parametrize("name", sorted(METHOD_TESTS))
+def test_method_reference_passes_its_own_cases(name: str) -> None:
+    _check(name, _reference(name))
+
+
+@pytest.mark.parametrize(
+    ("name", "wrong"),
+    [
+        ("laplacian_of", _wrong_laplacian_column_sums),
+        ("laplacian_of", _wrong_laplacian_leader),
+        ("largest_stable_gain", _wrong_gain_positive_feedback),
+        ("largest_stable_gain", lambda loop: 1.01 * fm.max_stable_gain(loop)),
+        ("delay_margin_of", _wrong_delay_largest_crossing),
+        ("delay_margin_of", lambda loop, lam: 0.99 * fm.delay_margin(loop, lam)),
+    ],
+)
+def test_method_wrong_function_fails(name: str, wrong) -> None:
+    with pytest.raises(AnswerMismatch):
+        _check(name, wrong)
+
+
+def test_method_cases_by_independent_computations() -> None:
+    """The cases' references a second way: the Routh limit of the lag, networkx's
+    Laplacian, and the delay margin of the SISO lag from its phase margin."""
+    lag = METHOD_TESTS["largest_stable_gain"]["cases"][0][0]
+    assert fm.max_stable_gain(lag) == pytest.approx(8.0, rel=1e-9)  # (s + 1)^3 + g: g < 8
+    wc = np.sqrt(4.0 ** (2 / 3) - 1)  # |4 / (1 + jw)^3| = 1
+    h = (np.pi - 3 * np.arctan(wc)) / wc  # phase margin / crossover
+    lag_case = METHOD_TESTS["delay_margin_of"]["cases"][0]
+    assert lag_case[1] == 4.0
+    assert fm.delay_margin(*lag_case) == pytest.approx(h, rel=1e-9)
+    star = METHOD_TESTS["laplacian_of"]["cases"][3]  # the star of five, plain
+    assert star["graph"][0] == [0, 1, 1, 1, 1] and not star["normalise"]
+    want = nx.laplacian_matrix(nx.from_numpy_array(np.array(star["graph"], float))).toarray()
+    np.testing.assert_allclose(_reference("laplacian_of")(star["graph"], normalise=False), want)
