@@ -90,12 +90,20 @@ def toc_html(state: PageState) -> str:
     )
 
 
-def nav_html(prev: str | None, nxt: str | None, edition: str) -> str:
+def nav_html(prev: str | None, nxt: str | None, edition: str, stem: str = "") -> str:
     left = f'<a rel="prev" href="{prev}">&larr; previous</a>' if prev else "<span></span>"
     right = f'<a rel="next" href="{nxt}">next &rarr;</a>' if nxt else "<span></span>"
+    other = "student" if edition == "instructor" else "instructor"
+    switch = (
+        f'<a class="other-edition" href="{stem}.{other}.html">{other} edition</a>'
+        f'<a class="pdf" href="{stem}.{edition}.pdf">PDF (A4)</a>'
+        f'<a class="pdf" href="{stem}.{edition}.letter.pdf">PDF (Letter)</a>'
+        if stem
+        else ""
+    )
     return (
         f'<nav class="handout-nav" aria-label="handouts">{left}'
-        f'<a href="index.html">all problem sets</a>'
+        f'<a href="index.html">all problem sets</a>{switch}'
         f"<strong>{html.escape(edition.capitalize())} edition</strong>{right}</nav>"
     )
 
@@ -113,7 +121,13 @@ def finish(page: Page, typeset_page: dict, css: str, prev: str | None, nxt: str 
         return math[i].replace("<mjx-container ", f'<mjx-container data-where="{where}" ', 1)
 
     body = page.html
-    nav = nav_html(prev, nxt, page.edition)
+    # a "section N" with no section N on this page is no link
+    body = re.sub(
+        r'<a class="xref" href="#(sec-\d+)">(.*?)</a>',
+        lambda m: m.group(0) if m.group(1) in page.state.ids else m.group(2),
+        body,
+    )
+    nav = nav_html(prev, nxt, page.edition, page.stem)
     if "<!--handout-toc-->" not in body:  # the first cell is not markdown: after the nav
         body = body.replace("<!--handout-nav-->", "<!--handout-nav--><!--handout-toc-->", 1)
     body = body.replace("<!--handout-toc-->", toc_html(page.state), 1)
@@ -123,48 +137,85 @@ def finish(page: Page, typeset_page: dict, css: str, prev: str | None, nxt: str 
     return SLOT.sub(fill, body)
 
 
+def _natural(item: str) -> list:
+    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", item)]
+
+
+def problem_links(row: dict) -> str:
+    """The problems of one notebook, in order, each a link to its place on the page:
+    ``P22`` to the anchor ``#P22``, ``thesis §4`` to the first section naming it."""
+    numbers = [p for p in row["problems"] if PROBLEM.fullmatch(p)]
+    others = sorted((p for p in row["problems"] if not PROBLEM.fullmatch(p)), key=_natural)
+    links = [f'<a href="{row["instructor"]}#{p}">{html.escape(p)}</a>' for p in numbers]
+    prefix = ""
+    for item in others:
+        target = row.get("sections", {}).get(item)
+        label = item
+        m = re.match(r"(\w+)\s+(§.*)", item)
+        if m and m.group(1) == prefix:
+            label = m.group(2)  # "thesis §3, §4, §5.1": the word once
+        elif m:
+            prefix = m.group(1)
+        text = html.escape(label)
+        links.append(f'<a href="{row["instructor"]}#{target}">{text}</a>' if target else text)
+    return ", ".join(links)
+
+
+INDEX_CSS = """
+ :root { --handout-width: 60rem; }
+ body { font: 15px/1.5 system-ui, -apple-system, "Segoe UI", Helvetica, Arial, sans-serif;
+        color: #1f1f1f; margin: 0; }
+ main { max-width: var(--handout-width); margin: 0 auto; padding: 0 16px 2em; }
+ .handout-nav { font-size: 14px; padding: 8px 16px; background: #eef3f8;
+                border-bottom: 1px solid #c8d3de; display: flex; gap: 1.5em; flex-wrap: wrap; }
+ h1 { font-size: 1.9em; margin: 0.6em 0 0.3em; }
+ ol.problem-sets { list-style: none; padding: 0; margin: 1em 0; }
+ ol.problem-sets li { border-top: 1px solid #dde3ea; padding: 10px 0; display: grid;
+                      grid-template-columns: 2.4em 1fr; column-gap: 0.6em; }
+ .num { font-weight: bold; color: #555; font-size: 1.2em; }
+ .title { font-weight: bold; font-size: 1.08em; }
+ .summary { color: #333; margin: 2px 0; }
+ .problems, .editions { font-size: 14px; color: #333; }
+ .label { color: #666; }
+ a { color: #1a5aa6; }
+ @media (max-width: 480px) { ol.problem-sets li { grid-template-columns: 1fr; } }
+"""
+
+
 def index_page(rows: list[dict]) -> str:
     items = []
     for r in rows:
-        probs = []
-        for p in r["problems"]:
-            m = PROBLEM.fullmatch(p)
-            if m:
-                probs.append(f'<a href="{r["instructor"]}#{p}">{html.escape(p)}</a>')
-            else:
-                probs.append(html.escape(p))
+        title = re.sub(r"^\d+\s*·\s*", "", r["title"])  # the number is shown once
+        eds = " · ".join(
+            f'<a href="{r[ed]}">{ed}</a> (PDF <a href="{r[ed + "_pdf"]}">A4</a>, '
+            f'<a href="{r[ed + "_letter_pdf"]}">Letter</a>)'
+            for ed in ("instructor", "student")
+            if ed in r
+        )
         items.append(
-            f'<tr><td class="stem">{html.escape(r["stem"][:2])}</td>'
-            f'<td class="title"><a href="{r["instructor"]}">'
-            f"<strong>{html.escape(r['title'])}</strong></a>"
-            f'<div class="summary">{html.escape(r["summary"])}</div></td>'
-            f'<td class="problems">{", ".join(probs)}</td>'
-            f'<td><a href="{r["instructor"]}">instructor</a> '
-            f'(<a href="{r["instructor_pdf"]}">PDF</a>)<br>'
-            f'<a href="{r["student"]}">student</a> (<a href="{r["student_pdf"]}">PDF</a>)</td></tr>'
+            f'<li><span class="num">{html.escape(r["stem"][:2])}</span><div>'
+            f'<a class="title" href="{r["instructor"]}">{html.escape(title)}</a>'
+            f'<div class="summary">{html.escape(r["summary"])}</div>'
+            f'<div class="problems"><span class="label">Problems:</span> {problem_links(r)}</div>'
+            f'<div class="editions"><span class="label">Editions:</span> {eds}</div></div></li>'
         )
     body = "\n".join(items)
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1.0">
 <title>Maneuvering and control of marine vehicles - handouts</title>
-<style>
- body {{ font: 15px/1.5 sans-serif; max-width: 64em; margin: 2em auto; padding: 0 1em; }}
- table {{ border-collapse: collapse; width: 100%; }}
- td, th {{ border-bottom: 1px solid #ddd; padding: 8px 10px; text-align: left;
-           vertical-align: top; }}
- td.stem {{ font-weight: bold; color: #555; }}
- td.problems {{ max-width: 16em; }}
- td.title {{ min-width: 22em; }}
- .summary {{ color: #333; font-size: 14px; margin-top: 2px; }}
-</style></head>
+<style>{INDEX_CSS}</style></head>
 <body>
+<nav class="handout-nav" aria-label="handouts"><strong>Handouts</strong></nav>
+<main>
 <h1>Maneuvering and control of marine vehicles</h1>
-<p>Course workbook handouts. The <em>instructor</em> edition has the worked solutions and
-their checked answers; the <em>student</em> edition has the problems, the given code and
-a stub wherever a solution goes. Each page has a PDF for printing (A4 or Letter).</p>
-<table><thead><tr><th>#</th><th>problem set</th><th>problems</th><th>editions</th></tr></thead>
-<tbody>
+<p>Course workbook handouts. The <em>instructor</em> edition is the worked solution with
+its checked answers; the <em>student</em> edition is the problem sheet: the problems, the
+given code and figures, and a stub wherever a solution goes. Each page has PDFs for
+printing on A4 or Letter paper.</p>
+<ol class="problem-sets">
 {body}
-</tbody></table>
+</ol>
+</main>
 </body></html>
 """

@@ -8,13 +8,13 @@ import queue
 import shutil
 import subprocess
 import threading
+import time
 from pathlib import Path
 
 CHROMIUM = "/usr/bin/chromium"
-# The printed page: the intersection of A4 (210 x 297 mm) and Letter (215.9 x 279.4 mm),
-# less a hair for chromium's rounding to whole CSS pixels, so a PDF prints at 100 % on
-# either paper with nothing cut off.
-PAPER = {"width": "209.5mm", "height": "279mm"}
+# Two PDFs per page, one per paper (A4: 595 x 842 pt, Letter: 612 x 792 pt), with a
+# document outline (bookmarks) from the headings and tagged for assistive technology.
+PAPERS = {"A4": "", "Letter": ".letter"}  # paper -> suffix before ".pdf"
 PDF_MARGIN = {"top": "14mm", "bottom": "16mm", "left": "14mm", "right": "14mm"}
 CHROMIUM_FLAGS = [
     "--no-sandbox",
@@ -45,6 +45,7 @@ class PdfPrinter:
     def __init__(self) -> None:
         self.jobs: queue.Queue = queue.Queue()
         self.written: list[Path] = []
+        self.seconds: list[tuple[str, float]] = []  # (page, seconds to print its PDFs)
         self.error: BaseException | None = None
         self.thread = threading.Thread(target=self._run, name="pdf-printer", daemon=True)
         self.thread.start()
@@ -70,7 +71,9 @@ class PdfPrinter:
                     ctx.route("**/*", _offline_route)
                     page = ctx.new_page()
                     while (job := self.jobs.get()) is not None:
-                        self.written.append(print_pdf(page, *job))
+                        t0 = time.perf_counter()
+                        self.written.extend(print_pdf(page, *job))
+                        self.seconds.append((job[0].stem, time.perf_counter() - t0))
                 finally:
                     browser.close()
         except BaseException as exc:  # reported by close()
@@ -86,20 +89,30 @@ def _offline_route(route) -> None:
         route.abort()
 
 
-def print_pdf(page, src: Path, title: str, edition: str) -> Path:
-    """Print one HTML page to the PDF beside it."""
+def pdf_path(src: Path, paper: str) -> Path:
+    """``05_x.student.html`` -> ``05_x.student.pdf`` (A4), ``05_x.student.letter.pdf``."""
+    return src.with_name(f"{src.stem}{PAPERS[paper]}.pdf")
+
+
+def print_pdf(page, src: Path, title: str, edition: str) -> list[Path]:
+    """Print one HTML page to its PDFs beside it, A4 and Letter."""
     page.goto(src.as_uri(), wait_until="load")
-    pdf = src.with_suffix(".pdf")
-    page.pdf(
-        path=str(pdf),
-        **PAPER,
-        margin=PDF_MARGIN,
-        print_background=True,
-        display_header_footer=True,
-        header_template="<span></span>",
-        footer_template=footer_template(title, edition),
-    )
-    return pdf
+    written = []
+    for paper in PAPERS:
+        pdf = pdf_path(src, paper)
+        page.pdf(
+            path=str(pdf),
+            format=paper,
+            margin=PDF_MARGIN,
+            print_background=True,
+            display_header_footer=True,
+            header_template="<span></span>",
+            footer_template=footer_template(title, edition),
+            outline=True,
+            tagged=True,
+        )
+        written.append(pdf)
+    return written
 
 
 def screenshots(site: Path, shots: Path) -> list[Path]:

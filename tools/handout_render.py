@@ -17,6 +17,7 @@ from jinja2 import pass_context
 from nbconvert import HTMLExporter
 from nbconvert.filters.markdown_mistune import IPythonRenderer, MarkdownWithMath
 
+from . import handout_cells as hc
 from .nbtools import ROOT
 
 TEMPLATES = ROOT / "tools" / "templates"
@@ -61,10 +62,14 @@ def ensure_mathjax() -> Path:
     return MATHJAX / "tex2svg.js"
 
 
-def typeset(pages: list[list[tuple[str, bool]]]) -> dict:
-    """TeX to SVG for every page at once: ``{"css", "pages": [{"math", "defs", "errors"}]}``."""
+def typeset(pages: list[list[tuple]], chapters: list[str] | None = None) -> dict:
+    """TeX to SVG for every page at once: ``{"css", "pages": [{"math", "defs", "errors"}]}``.
+
+    Each expression is ``(tex, display)`` or ``(tex, display, numbered)``: a numbered
+    display equation gets the tag ``(N.k)``, N the page's entry of ``chapters``."""
     script = ensure_mathjax()
-    request = json.dumps({"pages": [[[t, bool(d)] for t, d in p] for p in pages]})
+    exprs = [[[e[0], bool(e[1]), bool(e[2]) if len(e) > 2 else False] for e in p] for p in pages]
+    request = json.dumps({"pages": exprs, "chapters": list(chapters or [])})
     r = subprocess.run(
         ["node", str(script)],
         input=request,
@@ -87,6 +92,13 @@ class PageState:
     headings: list[tuple[int, str, str]] = field(default_factory=list)  # (level, id, html)
     anchored: set[str] = field(default_factory=set)
     ids: set[str] = field(default_factory=set)
+    edition: str = "instructor"
+    stems: list[str] = field(default_factory=list)  # the notebooks a page may link to
+
+    def page_of(self, number: str) -> str | None:
+        """``06`` -> ``06_nyquist_stability.student.html`` (this page's edition)."""
+        stem = next((s for s in self.stems if s.startswith(f"{number}_")), None)
+        return f"{stem}.{self.edition}.html" if stem else None
 
     def slot(self, tex: str, display: bool, where: str = "markdown") -> str:
         self.math.append((tex.strip(), display, where))
@@ -122,12 +134,40 @@ def slug(text: str) -> str:
     return re.sub(r"\s+", "-", text)[:80]
 
 
+NOTEBOOK_LINK = re.compile(r"^(?:\./)?(\d{2}_[\w-]+)\.ipynb(#.*)?$")
+XREF = re.compile(
+    r"\b(?P<nbword>notebooks?)\s+(?P<nb>\d{2})\b"
+    r"|\b(?P<secword>sections?)\s+(?P<sec>\d+)\b"
+    r"(?!\.\d|\s+(?:of|in)\s+(?:the\s+)?(?:thesis|problem|source|paper|report|book|notebook))"
+)
+
+
 class HandoutRenderer(IPythonRenderer):
-    """nbconvert's markdown renderer with math to MathJax slots, ids and problem anchors."""
+    """nbconvert's markdown renderer with math to MathJax slots, ids and problem anchors,
+    and cross-references as links: ``[..](06_x.ipynb)`` to the page of the same edition,
+    "notebook 06" to that page, "section 2" to this page's section 2."""
 
     def __init__(self, state: PageState, **kw):
         super().__init__(**kw)
         self.state = state
+
+    def link(self, text: str, url: str, title: str | None = None) -> str:
+        m = NOTEBOOK_LINK.match(url)
+        if m:
+            url = f"{m.group(1)}.{self.state.edition}.html{m.group(2) or ''}"
+        text = re.sub(r'<a class="xref"[^>]*>(.*?)</a>', r"\1", text)  # no link in a link
+        return super().link(text, url, title)
+
+    def text(self, text: str) -> str:
+        out = super().text(text)
+
+        def xref(m: re.Match) -> str:
+            if m.group("nb"):
+                page = self.state.page_of(m.group("nb"))
+                return f'<a class="xref" href="{page}">{m.group(0)}</a>' if page else m.group(0)
+            return f'<a class="xref" href="#sec-{m.group("sec")}">{m.group(0)}</a>'
+
+        return XREF.sub(xref, out)
 
     def block_math(self, body: str) -> str:
         return self.state.slot(body, True)
@@ -142,6 +182,10 @@ class HandoutRenderer(IPythonRenderer):
         hid = self.state.unique_id(slug(SLOT.sub("", text)))
         self.state.headings.append((level, hid, text))
         anchors = self.state.problem_anchors(plain_text(SLOT.sub("", text)))
+        number = re.match(r"(\d+)\.\s", plain_text(SLOT.sub("", text)))
+        if level == 2 and number and f"sec-{number.group(1)}" not in self.state.ids:
+            self.state.ids.add(f"sec-{number.group(1)}")
+            anchors += f'<a class="section-anchor" id="sec-{number.group(1)}"></a>'
         link = f'<a class="anchor-link" href="#{hid}">¶</a>'
         return f'<h{level} id="{hid}">{anchors}{text}{link}</h{level}>\n'
 
@@ -216,15 +260,14 @@ def player_html(slider: dict, index: int) -> str:
     )
 
 
-def add_players(nb: nbformat.NotebookNode, sliders: list[dict]) -> int:
-    """After each ``handout_slider`` figure that the edition keeps, put its player."""
-    added = 0
+def slider_players(nb: nbformat.NotebookNode, sliders: list[dict]) -> dict[int, str]:
+    """The player of each ``handout_slider`` figure that the edition keeps (slider index ->
+    HTML); the figure's ``<figure>`` holds it (:func:`tools.handout_cells.figures`)."""
+    players: dict[int, str] = {}
     for cell in nb.cells:
         if cell.cell_type != "code":
             continue
-        new = []
         for out in cell.get("outputs", []):
-            new.append(out)
             tag = out.get("metadata", {}).get(SLIDER_META)
             if tag is None or "image/png" not in out.get("data", {}):
                 continue
@@ -233,14 +276,77 @@ def add_players(nb: nbformat.NotebookNode, sliders: list[dict]) -> int:
                 raise ValueError(f"handout_slider output names slider {i!r}: no such frames")
             if sliders[i]["name"] != tag.get("name"):
                 raise ValueError(f"slider {i} is {sliders[i]['name']!r}, the figure says {tag}")
-            new.append(
-                nbformat.v4.new_output(
-                    "display_data", data={"text/html": player_html(sliders[i], i)}
-                )
-            )
-            added += 1
-        cell.outputs = new
-    return added
+            players[i] = player_html(sliders[i], i)
+    return players
+
+
+HANG_TAG = re.compile(r"<(/?)([A-Za-z][\w-]*)[^>]*?(/?)>")
+PRE = re.compile(r"<pre([^>]*)>(.*?)</pre>", re.S)
+
+
+def hang_lines(inner: str) -> str:
+    """Each line of a ``<pre>`` as its own block (``<span class="hl" style="--i:N">``, N its
+    indentation in characters), so that a long line wraps with a hanging indent below its
+    own indentation (CSS ``.hl``); tags open across a line break are closed and reopened."""
+    lines = inner.split("\n")
+    if len(lines) > 1 and lines[-1] == "":
+        lines.pop()
+    out, stack = [], []
+    for line in lines:
+        prefix = "".join(full for _, full in stack)
+        for m in HANG_TAG.finditer(line):
+            closing, name, void = m.group(1), m.group(2).lower(), m.group(3)
+            if closing:
+                if stack and stack[-1][0] == name:
+                    stack.pop()
+            elif not void and name not in ("br", "img", "wbr"):
+                stack.append((name, m.group(0)))
+        suffix = "".join(f"</{name}>" for name, _ in reversed(stack))
+        text = html.unescape(re.sub(r"<[^>]+>", "", line)).expandtabs(4)
+        indent = len(text) - len(text.lstrip(" "))
+        body = f"{prefix}{line}{suffix}" if text.strip() else f"{prefix}{line}{suffix} "
+        out.append(f'<span class="hl" style="--i:{indent}">{body}</span>')
+    return "".join(out)
+
+
+def hang_pres(body: str) -> str:
+    """:func:`hang_lines` in every ``<pre>`` of a page."""
+    return PRE.sub(lambda m: f"<pre{m.group(1)}>{hang_lines(m.group(2))}</pre>", body)
+
+
+def markdown_snippet(state: PageState):
+    """Render a caption or a note (markdown with math) for ``state``'s page, unwrapped."""
+
+    def render_md(text: str) -> str:
+        renderer = HandoutRenderer(state, escape=False)
+        out = MarkdownWithMath(renderer=renderer).render(text).strip()
+        m = re.fullmatch(r"<p>(.*)</p>", out, flags=re.S)
+        return m.group(1) if m else out
+
+    return render_md
+
+
+def prepare(
+    nb: nbformat.NotebookNode, stem: str, edition: str, sliders: list[dict], state: PageState
+) -> int:
+    """What the edition shows of each code cell (:mod:`tools.handout_cells`): clean code,
+    one verified mark per cell, numbered figures with their players, the student notes.
+    Returns the number of players."""
+    if not any(
+        hc.FIGURE_META in o.get("metadata", {}) for c in nb.cells for o in c.get("outputs", [])
+    ):
+        hc.number_figures(nb, stem)
+    for cell in nb.cells:
+        if cell.cell_type != "code":
+            continue
+        cell.source, hidden = hc.clean_source(cell.source)
+        hc.clean_outputs(cell, hidden)
+    render_md = markdown_snippet(state)
+    players = slider_players(nb, sliders)
+    hc.figures(nb, render_md, players)
+    if edition == "student":
+        hc.student_notes(nb, render_md)
+    return len(players)
 
 
 @dataclass
@@ -257,13 +363,20 @@ class Page:
         return f"{self.stem}.{self.edition}.html"
 
 
-def render(nb: nbformat.NotebookNode, stem: str, edition: str, sliders: list[dict]) -> Page:
-    """One edition of one notebook as HTML with its math still in slots."""
+def render(
+    nb: nbformat.NotebookNode,
+    stem: str,
+    edition: str,
+    sliders: list[dict],
+    stems: list[str] | None = None,
+) -> Page:
+    """One edition of one notebook as HTML with its math still in slots (``stems``: the
+    notebooks its cross-references may link to)."""
     nb = nbformat.from_dict(json.loads(json.dumps(nb)))
     nb.metadata.pop("widgets", None)
-    state = PageState()
+    state = PageState(edition=edition, stems=list(stems or [stem]))
     latex_outputs(nb, state)
-    players = add_players(nb, sliders)
+    players = prepare(nb, stem, edition, sliders, state)
     from .handout_nav import lead_of
 
     title = lead_of(nb, stem)["title"]
@@ -272,4 +385,4 @@ def render(nb: nbformat.NotebookNode, stem: str, edition: str, sliders: list[dic
     body, _ = ex.from_notebook_node(
         nb, resources={"edition": edition.capitalize(), "metadata": {"name": title}}
     )
-    return Page(stem, edition, title, body, state, players)
+    return Page(stem, edition, title, hang_pres(body), state, players)

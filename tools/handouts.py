@@ -24,7 +24,9 @@ The pages load nothing from the network: no CDN script, font or stylesheet.
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -33,6 +35,7 @@ from pathlib import Path
 import nbformat
 
 from .executed import Execution, executed
+from .handout_cells import chapter_of, number_figures
 from .handout_nav import (  # noqa: F401  (the handout API, used by the tests)
     finish,
     index_page,
@@ -48,13 +51,15 @@ from .handout_render import (  # noqa: F401
     HandoutRenderer,
     Page,
     PageState,
-    add_players,
     ensure_mathjax,
+    hang_pres,
     player_html,
+    prepare,
     render,
+    slider_players,
     typeset,
 )
-from .nbtools import BUILD, ROOT, notebooks
+from .nbtools import BUILD, ROOT, notebooks, read
 from .student import student_notebook
 
 OUT = BUILD / "handouts"
@@ -82,11 +87,27 @@ def execute(
     run: Execution = executed(path, timeout=timeout)
     if run.errors():
         raise NotebookFailed(f"{path.name}: {run.errors()[0]}")
+    run.notebook = current_text(run.notebook, read(path))
     if run.frames:
         n = sum(len(f["frames"]) for f in run.frames)
         how = "from build/executed" if run.cached else "rendered"
         print(f"{path.stem}: {n} slider frames {how}", flush=True)
     return run.notebook, run.frames, run.seconds
+
+
+def current_text(done: nbformat.NotebookNode, source: nbformat.NotebookNode):
+    """The notebook as it is now, with the outputs of ``done``. An execution is reused
+    (:mod:`tools.executed`) while the code cells are unchanged, whatever their markdown
+    and metadata (captions, student notes) say: those come from the source."""
+    code = [c for c in done.cells if c.cell_type == "code"]
+    mine = [c for c in source.cells if c.cell_type == "code"]
+    if [c.source for c in code] != [c.source for c in mine]:
+        return done  # not the same program (cannot happen with a matching key)
+    new = nbformat.from_dict(json.loads(json.dumps(source)))
+    for cell, ran in zip((c for c in new.cells if c.cell_type == "code"), code, strict=True):
+        cell.outputs = ran.outputs
+        cell.execution_count = ran.get("execution_count")
+    return new
 
 
 def _execute_job(path: str) -> tuple[str, list[dict], float]:
@@ -109,11 +130,16 @@ def write_notebook_pages(
 ) -> tuple[list[Page], list[Path], int]:
     """Both editions of one executed notebook: render, typeset, navigate, write."""
     stem = path.stem
+    nb = nbformat.from_dict(json.loads(json.dumps(nb)))
+    number_figures(nb, stem)  # before the student edition is made: both keep the numbers
+    stems = [p.stem for p in paths]
     pages = [
-        render(nb, stem, "instructor", sliders),
-        render(student_notebook(nb, path.name), stem, "student", sliders),
+        render(nb, stem, "instructor", sliders, stems),
+        render(student_notebook(nb, path.name), stem, "student", sliders, stems),
     ]
-    mj = typeset([[(t, d) for t, d, _ in p.state.math] for p in pages])
+    # display equations of the markdown are numbered (N.k); LaTeX outputs are not
+    exprs = [[(t, d, d and w == "markdown") for t, d, w in p.state.math] for p in pages]
+    mj = typeset(exprs, [chapter_of(stem)] * len(pages))
     written, errors = [], 0
     for page, typeset_page in zip(pages, mj["pages"], strict=True):
         for j, msg in typeset_page["errors"]:
@@ -126,6 +152,17 @@ def write_notebook_pages(
     return pages, written, errors
 
 
+def section_targets(nb: nbformat.NotebookNode) -> dict[str, str]:
+    """Each non-numbered item of the sections' problem lists (``thesis §4``) -> the anchor
+    of the first numbered section naming it (``sec-4``, which the renderer puts there)."""
+    found: dict[str, str] = {}
+    for title, probs in sections_of(nb):
+        m = re.match(r"(\d+)\.\s", title)
+        for item in probs if m else []:
+            found.setdefault(item, f"sec-{m.group(1)}")
+    return found
+
+
 def index_row(path: Path, nb: nbformat.NotebookNode) -> dict:
     info = lead_of(nb, path.stem)
     return {
@@ -135,6 +172,8 @@ def index_row(path: Path, nb: nbformat.NotebookNode) -> dict:
         "problems": problems_of(nb),
         **{ed: f"{path.stem}.{ed}.html" for ed in EDITIONS},
         **{f"{ed}_pdf": f"{path.stem}.{ed}.pdf" for ed in EDITIONS},
+        **{f"{ed}_letter_pdf": f"{path.stem}.{ed}.letter.pdf" for ed in EDITIONS},
+        "sections": section_targets(nb),
     }
 
 
@@ -151,6 +190,7 @@ def build(
     A pipeline: ``jobs`` notebooks execute at a time in their own kernels while the pages
     of those already done are rendered here and printed to PDF by a chromium thread.
     """
+    out = out.resolve()
     out.mkdir(parents=True, exist_ok=True)
     paths = list(sources) if sources is not None else notebooks()
     t0 = time.perf_counter()
@@ -162,7 +202,9 @@ def build(
 
     def done(path: Path, nb: nbformat.NotebookNode, sliders: list[dict], seconds: float) -> None:
         nonlocal errors, n_math, n_players
+        t_render = time.perf_counter()
         pages, files, errs = write_notebook_pages(path, nb, sliders, paths, out, log)
+        t_render = time.perf_counter() - t_render
         errors += errs
         n_math += sum(len(p.state.math) for p in pages)
         n_players += sum(p.players for p in pages)
@@ -170,7 +212,7 @@ def build(
         rows[path] = index_row(path, nb)
         log(
             f"{path.stem}: executed in {seconds:.1f} s (or reused: tools.executed), "
-            f"{len(sliders)} sliders, pages written"
+            f"{len(sliders)} sliders, both pages rendered and typeset in {t_render:.1f} s"
         )
         if printer is not None:
             for page, target in zip(pages, files, strict=True):
@@ -197,7 +239,8 @@ def build(
         f"({errors} TeX errors), {n_players} slider players"
     )
     if printer is not None:
-        log(f"printed {len(pdfs)} PDFs")
+        per = ", ".join(f"{name} {sec:.1f} s" for name, sec in printer.seconds)
+        log(f"printed {len(pdfs)} PDFs ({per})")
         written += pdfs
     elif pdf:
         log(

@@ -26,9 +26,13 @@ from tools.nbtools import notebooks, read
 from tools.student import student_notebook
 
 MAX_PAGE_BYTES = 15 * 1024 * 1024
-A4_LETTER = (595.3, 792.0)  # points: A4's width, Letter's height
-# the printable width of the PDF page (209.5 mm less 2 x 14 mm margins) in CSS pixels
-PRINT_WIDTH_PX = int((209.5 - 28) / 25.4 * 96)
+PAPERS = {"": (595.3, 841.9), ".letter": (612.0, 792.0)}  # PDF suffix -> A4, Letter (pt)
+# the printable width of the narrower paper (A4: 210 mm less 2 x 14 mm) in CSS pixels
+PRINT_WIDTH_PX = int((210 - 28) / 25.4 * 96)
+MARKERS = re.compile(
+    r"### (BEGIN|END) (SOLUTION|HIDDEN TESTS)|NBVAL_|#\s*fmt:\s*skip|#\s*noqa|#\s*type:\s*ignore"
+    r"|No description has been provided"
+)
 EDITIONS = ("instructor", "student")
 PAGES = [f"{p.stem}.{ed}.html" for p in notebooks() for ed in EDITIONS]
 PDFTOTEXT = shutil.which("pdftotext")
@@ -184,6 +188,115 @@ def cut_off_in_print(page) -> list[str]:
     return wide[:5]
 
 
+PAGE_REPORT = """() => {
+  const visible = e => e.offsetParent !== null;
+  const clipped = [...document.querySelectorAll('body *')].filter(e => {
+      const st = getComputedStyle(e);
+      return ['hidden', 'clip'].includes(st.overflowX) && visible(e)
+             && e.scrollWidth > e.clientWidth + 1 && !e.closest('mjx-assistive-mml')
+             && e.tagName !== 'MJX-ASSISTIVE-MML';
+  }).map(e => e.tagName + '.' + e.className + ': ' + (e.textContent || '').slice(0, 60));
+  const figs = [...document.querySelectorAll('figure.handout-figure')].map(f => [
+      f.id, (f.querySelector('.handout-fignum') || {}).textContent || '',
+      (f.querySelector('img') || {alt: f.getAttribute('aria-label') || ''}).alt || '']);
+  const imgs = [...document.querySelectorAll('.jp-OutputArea img')]
+      .filter(i => !i.closest('.handout-player') && !i.closest('.animation'))
+      .filter(i => !i.closest('figure.handout-figure')).length;
+  const code = [...document.querySelectorAll('.jp-InputArea, .jp-OutputArea')]
+      .map(e => e.textContent).join('\\n');
+  const links = [...document.querySelectorAll('a[href]')].map(a => a.getAttribute('href'));
+  const ids = [...document.querySelectorAll('[id]')].map(e => e.id);
+  return {clipped: clipped.slice(0, 5), figs, unfigured: imgs, code, links, ids,
+          verified: document.querySelectorAll('details.handout-verified').length,
+          notes: document.querySelectorAll('.handout-note').length,
+          wide: document.documentElement.scrollWidth};
+}"""
+
+
+def page_problems(page, site: Path, name: str) -> list[str]:
+    """Code that is clipped, figures unnumbered or without a real alt text, markers in
+    the page, links to nowhere."""
+    r = page.evaluate(PAGE_REPORT)
+    out = []
+    if r["clipped"]:
+        out.append(f"clipped with no scrollbar: {r['clipped']}")
+    numbers = [num for _, num, _ in r["figs"]]
+    if r["unfigured"]:
+        out.append(f"{r['unfigured']} output images outside a numbered figure")
+    bad_alt = [fid for fid, _, alt in r["figs"] if not alt.strip() or "No description" in alt]
+    if bad_alt:
+        out.append(f"figures without an alt text: {bad_alt}")
+    keys = [tuple(int(x) for x in re.findall(r"\d+", n)) for n in numbers]
+    if (
+        keys != sorted(keys)
+        or len(set(keys)) != len(keys)
+        or not all(re.fullmatch(r"Figure \d+\.\d+\.", n) for n in numbers)
+    ):
+        out.append(f"figure numbers not 'Figure N.k.' in order: {numbers}")
+    m = MARKERS.search(r["code"])
+    if m:
+        out.append(f"marker or tooling comment on the page: {m.group(0)!r}")
+    for href in r["links"]:
+        if href.startswith(("http:", "https:", "mailto:")):
+            continue
+        target, _, frag = href.partition("#")
+        if target and not (site / target).exists():
+            out.append(f"link to a missing file: {href}")
+        elif not target and frag and frag not in r["ids"]:
+            out.append(f"link to a missing anchor: {href}")
+    stem, edition, _ = name.split(".")
+    other = "student" if edition == "instructor" else "instructor"
+    if f"{stem}.{other}.html" not in r["links"]:
+        out.append(f"no link to the {other} edition")
+    return out
+
+
+def narrow_problems(page) -> list[str]:
+    """At 400 px wide the page has no horizontal scroll of its own."""
+    page.set_viewport_size({"width": 400, "height": 800})
+    wide = page.evaluate("document.documentElement.scrollWidth")
+    page.set_viewport_size({"width": 1100, "height": 900})
+    return [f"{wide} px wide at a 400 px viewport"] if wide > 401 else []
+
+
+def pdf_outline(pdf: Path) -> list[str]:
+    """The bookmark titles of a PDF, read from its outline dictionaries (chromium writes
+    them as plain objects: no object streams)."""
+    raw = pdf.read_bytes()
+    if b"/Outlines" not in raw:
+        return []
+    titles = []
+    for m in re.finditer(rb"/Title\s*(<[0-9A-Fa-f\s]+>|\((?:\\.|[^\\)])*\))", raw):
+        t = m.group(1)
+        if t.startswith(b"<"):
+            b = bytes.fromhex(re.sub(rb"\s", b"", t[1:-1]).decode())
+            titles.append(
+                b[2:].decode("utf-16-be") if b[:2] == b"\xfe\xff" else b.decode("latin-1")
+            )
+        else:
+            titles.append(t[1:-1].decode("latin-1"))
+    return titles
+
+
+def broken_numbers(pdf_txt: str, page_txt: str) -> list[str]:
+    """PDF lines that start with a fragment of a longer token of the page: a number or a
+    name broken across lines (``0e+00`` of ``2.0000e+00``). The page's own tokens that start
+    that way are no break."""
+    starts = set()
+    for tok in page_txt.split():
+        for cut in range(min(len(tok), 40)):
+            starts.add(tok[cut:])
+    whole = set(page_txt.split())
+    bad = []
+    for line in pdf_txt.splitlines():
+        first = line.strip().split(" ")[0] if line.strip() else ""
+        if not first or not re.match(r"[\d.]", first):
+            continue
+        if first not in whole and first in starts:
+            bad.append(line.strip()[:60])
+    return bad
+
+
 def pdf_text(pdf: Path) -> str:
     return subprocess.run(
         [PDFTOTEXT, "-layout", str(pdf), "-"], capture_output=True, text=True, check=True
@@ -207,7 +320,7 @@ def pdf_screenshots(pdf: Path, shots: Path) -> None:
         )
 
 
-def check_pdf(pdf: Path, problems: list[str]) -> list[str]:
+def check_pdf(pdf: Path, problems: list[str], paper=PAPERS[""]) -> list[str]:
     if not pdf.exists():
         return [f"{pdf.name} was not written"]
     if PDFTOTEXT is None:
@@ -215,8 +328,8 @@ def check_pdf(pdf: Path, problems: list[str]) -> list[str]:
     n, (w, h) = pdf_pages(pdf)
     text = pdf_text(pdf)
     out = []
-    if w > A4_LETTER[0] or h > A4_LETTER[1]:
-        out.append(f"{pdf.name}: page {w} x {h} pt does not fit both A4 and Letter")
+    if abs(w - paper[0]) > 1 or abs(h - paper[1]) > 1:
+        out.append(f"{pdf.name}: page {w} x {h} pt, not {paper[0]} x {paper[1]}")
     if not 1 <= n <= 80:
         out.append(f"{pdf.name}: {n} pages")
     if f"page {n} of {n}" not in text:
@@ -259,8 +372,12 @@ def test_page_offline_math_sliders_size(browser, site, shots, name):
     page.screenshot(path=str(shots / name.replace(".html", ".png")))
     page.screenshot(path=str(shots / name.replace(".html", ".full.png")), full_page=True)
     cut = cut_off_in_print(page)
+    apparatus = page_problems(page, site, name)
+    narrow = narrow_problems(page)
     ctx.close()
     assert not cut, f"cut off at the right margin in print: {cut}"
+    assert not apparatus, apparatus
+    assert not narrow, narrow
     assert not problems, problems
     assert not broken, f"images that did not load: {broken}"
     if edition == "instructor":
@@ -273,14 +390,33 @@ def test_page_offline_math_sliders_size(browser, site, shots, name):
 
 @pytest.mark.parametrize("name", PAGES)
 def test_pdf_pages_and_problems(site, shots, name):
+    """A4 and Letter, numbered pages naming the problems, bookmarks from the headings, no
+    number or name broken across lines."""
     stem, edition, _ = name.split(".")
     path = next(p for p in notebooks() if p.stem == stem)
-    pdf = site / name.replace(".html", ".pdf")
     if not Path(handouts.CHROMIUM).exists():
         pytest.skip("chromium missing: make handouts skips the PDFs")
     probs = [p for p in handouts.problems_of(read(path)) if re.fullmatch(r"P\d+", p)]
-    bad = check_pdf(pdf, probs)
-    pdf_screenshots(pdf, shots)
+    sections = [t for t, _ in handouts.sections_of(read(path))]
+    page_src = (site / name).read_text(encoding="utf-8")
+    page_src = re.sub(r"<(script|style|svg)\b.*?</\1>", " ", page_src, flags=re.S)
+    page_txt = re.sub(r"<[^>]+>", " ", page_src)
+    import html as _html
+
+    page_txt = _html.unescape(page_txt)
+    bad = []
+    for suffix, paper in PAPERS.items():
+        pdf = site / name.replace(".html", f"{suffix}.pdf")
+        bad += check_pdf(pdf, probs, paper)
+        if not pdf.exists():
+            continue
+        outline = pdf_outline(pdf)
+        if len(outline) < len(sections):
+            bad.append(f"{pdf.name}: {len(outline)} bookmarks for {len(sections)} sections")
+        broken = broken_numbers(pdf_text(pdf), page_txt)
+        if broken:
+            bad.append(f"{pdf.name}: lines starting inside a number or name: {broken[:5]}")
+    pdf_screenshots(site / name.replace(".html", ".pdf"), shots)
     assert not bad, bad
 
 
@@ -316,7 +452,7 @@ def test_fixture_site(browser, fixture_site, shots):
     )
     static_hidden = page.evaluate(
         "() => { const p = document.querySelector('.handout-player');"
-        " const s = p.closest('.jp-OutputArea-child').previousElementSibling;"
+        " const s = p.closest('figure').querySelector('img.handout-static');"
         " return getComputedStyle(s).display === 'none'; }"
     )
     page.screenshot(path=str(shots / "fixture.instructor.png"), full_page=True)

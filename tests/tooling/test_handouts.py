@@ -16,7 +16,7 @@ import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_output
 
 import course_lib.notebook as cn
-from tools import handouts, lint
+from tools import handout_cells, handouts, lint
 
 NODE = shutil.which("node")
 needs_node = pytest.mark.skipif(NODE is None, reason="node not found (MathJax runs under node)")
@@ -247,20 +247,44 @@ def test_player_starts_at_the_design_point_and_carries_every_frame():
     assert "http" not in html
 
 
-def test_players_follow_their_tagged_figures_only():
+def test_players_go_in_the_figure_of_their_tagged_image_only():
     fig = new_output("display_data", data={"image/png": "AAAA"})
     fig.metadata = {handouts.SLIDER_META: {"index": 0, "name": "k"}}
     plain = new_output("display_data", data={"image/png": "BBBB"})
     cell = new_code_cell("handout_slider(...)")
     cell.outputs = [plain, fig]
     nb = nbformat.v4.new_notebook(cells=[cell])
-    assert handouts.add_players(nb, [_slider()]) == 1
-    outs = nb.cells[0].outputs
-    assert len(outs) == 3 and "handout-player" in outs[2]["data"]["text/html"]
+    players = handouts.slider_players(nb, [_slider()])
+    assert list(players) == [0]
+    handouts.number_figures(nb, "03_x")
+    handout_cells.figures(nb, lambda s: s, players)
+    first, second = (o["data"]["text/html"] for o in nb.cells[0].outputs)
+    assert "handout-player" not in first and "Figure 3.1." in first
+    assert second.count('class="handout-player"') == 1 and "Figure 3.2." in second
+    assert 'class="handout-static has-player"' in second
     with pytest.raises(ValueError, match="slider 0 is 'x'"):
-        handouts.add_players(nb, [_slider("x")])
+        handouts.slider_players(nb_with_slider(), [_slider("x")])
     with pytest.raises(ValueError, match="no such frames"):
-        handouts.add_players(nb, [])
+        handouts.slider_players(nb_with_slider(), [])
+
+
+def nb_with_slider() -> nbformat.NotebookNode:
+    fig = new_output("display_data", data={"image/png": "AAAA"})
+    fig.metadata = {handouts.SLIDER_META: {"index": 0, "name": "k"}}
+    cell = new_code_cell("handout_slider(...)")
+    cell.outputs = [fig]
+    return nbformat.v4.new_notebook(cells=[cell])
+
+
+def test_hang_lines_keeps_indentation_and_balances_tags():
+    inner = 'def f(x):\n    <span class="s">"""a\n    b"""</span>\n\n    return x\n'
+    out = handouts.hang_pres(f"<pre>{inner}</pre>")
+    lines = re.findall(
+        r'<span class="hl" style="--i:(\d+)">(.*?)</span>(?=<span class="hl"|</pre>)', out
+    )
+    assert [int(i) for i, _ in lines] == [0, 4, 4, 0, 4]
+    assert lines[1][1].endswith("</span>") and lines[2][1].startswith('<span class="s">')
+    assert re.sub(r"<[^>]+>", "", out).split() == ["def", "f(x):", '"""a', 'b"""', "return", "x"]
 
 
 # --- a whole build of the fixtures, without PDFs --------------------------------------------
@@ -282,6 +306,8 @@ def test_build_fixture_notebooks(tmp_path, monkeypatch):
     inst = (out / "91_lag_demo.instructor.html").read_text()
     stud = (out / "91_lag_demo.student.html").read_text()
     assert inst.count('class="handout-player"') == 1 and 'class="handout-player"' not in stud
+    assert inst.count('class="handout-figure"') == 1 and "Figure 91.1." in inst
+    assert "No description has been provided" not in inst
     assert inst.count('id="P90"') == 1 and inst.count('id="P91"') == 1
     assert "<mjx-slot" not in inst and inst.count("<mjx-container") >= 14
     assert 'id="MJX-SVG-global-cache"' in inst

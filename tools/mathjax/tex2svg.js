@@ -1,6 +1,10 @@
 // TeX to SVG for the handouts, at build time (no MathJax in the pages, no network).
 //
-// stdin:  {"pages": [[[tex, display], ...], ...]}   one list of expressions per page
+// stdin:  {"pages": [[[tex, display, numbered], ...], ...], "chapters": ["5", ...]}
+//         one list of expressions per page; a "numbered" display equation gets the tag
+//         (N.k), N the page's chapter ("chapters", default none) and k its order; \label
+//         and \eqref work across a page's expressions (a second pass when a page refers
+//         to a label before the equation that sets it).
 // stdout: {"css": "...", "pages": [{"math": [html, ...], "defs": "<svg ...>", "errors": [[i, msg], ...]}]}
 //
 // MathJax 3 (mathjax-full, the version JupyterLab 4 uses) with every TeX package, so
@@ -20,28 +24,56 @@ const { AllPackages } = require('mathjax-full/js/input/tex/AllPackages.js');
 // noerrors/noundefined would hide mistakes; autoload/require only matter in a browser.
 const SKIP = new Set(['noerrors', 'noundefined', 'autoload', 'require']);
 
+// Wrap a numbered display in an equation environment unless it numbers itself.
+const OWN = /\\(tag|notag|nonumber)\b|\\begin\{(equation|align|gather|multline|flalign|alignat)\*?\}/;
+function numberedSource(src) {
+  return OWN.test(src) ? src : `\\begin{equation}${src}\\end{equation}`;
+}
+
 function main(request) {
   const adaptor = liteAdaptor();
   AssistiveMmlHandler(RegisterHTMLHandler(adaptor));
+  let chapter = '';
   const tex = new TeX({
     packages: AllPackages.filter((p) => !SKIP.has(p)),
     formatError: (jax, err) => { throw err; },
+    tags: 'ams',
+    tagformat: {
+      number: (n) => (chapter ? `${chapter}.${n}` : String(n)),
+      id: (id) => 'eq-' + id.replace(/[^\w-]/g, '_'),
+    },
   });
   const svg = new SVG({ fontCache: 'global' });
   const html = mathjax.document('', { InputJax: tex, OutputJax: svg });
   const css = adaptor.textContent(svg.styleSheet(html));
-  const pages = request.pages.map((exprs) => {
+  const chapters = request.chapters || [];
+  const pages = request.pages.map((exprs, p) => {
     svg.fontCache.clearCache();
-    const errors = [];
-    const math = exprs.map(([src, display], i) => {
-      try {
-        const node = html.convert(src, { display: !!display, em: 16, ex: 8, containerWidth: 80 * 16 });
-        return adaptor.outerHTML(node);
-      } catch (err) {
-        errors.push([i, String(err.message || err)]);
-        return null;
-      }
-    });
+    chapter = chapters[p] || '';
+    const tags = () => tex.parseOptions.tags;
+    const pass = () => {
+      const errors = [];
+      const math = exprs.map(([src, display, numbered], i) => {
+        const source = display && numbered ? numberedSource(src) : src;
+        try {
+          const node = html.convert(source, { display: !!display, em: 16, ex: 8, containerWidth: 80 * 16 });
+          return adaptor.outerHTML(node);
+        } catch (err) {
+          errors.push([i, String(err.message || err)]);
+          return null;
+        }
+      });
+      return { math, errors };
+    };
+    tex.reset(0);
+    let { math, errors } = pass();
+    if (exprs.some(([src]) => /\\(eq)?ref\b/.test(src))) {  // forward references: again
+      const labels = Object.assign({}, tags().allLabels);
+      tex.reset(0);
+      tags().allLabels = labels;
+      svg.fontCache.clearCache();
+      ({ math, errors } = pass());
+    }
     const defs = adaptor.outerHTML(svg.fontCache.getCache());
     return {
       math,
