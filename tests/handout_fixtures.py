@@ -40,8 +40,11 @@ and the sign function is
 $$\operatorname{sgn} x = \begin{cases} 1 & x > 0 \\ -1 & x < 0 \end{cases}.$$
 
 \begin{equation}
-y(\infty) = \frac{k_p K}{1 + k_p K}
+y(\infty) = \frac{k_p K}{1 + k_p K} \label{eq:final}
 \end{equation}
+
+The final value \eqref{eq:final} is below one for every gain (section 2 has the margin;
+[the old notebook](92_old_style.ipynb) has none, nor has notebook 92).
 """
 
 SETUP = """import matplotlib.pyplot as plt
@@ -87,16 +90,21 @@ def _nb(cells) -> nbformat.NotebookNode:
     return nb
 
 
+CAPTION = "The step response $y(t)$ under the gain $k_p$ (the slider's value)."
+
+
 def converted() -> nbformat.NotebookNode:
     """A notebook that follows the handout conventions."""
     discussion = new_markdown_cell(DISCUSSION)
     discussion.metadata["tags"] = ["solution"]
+    slider = new_code_cell(SLIDER)
+    slider.metadata["handout"] = {"caption": CAPTION}
     return _nb(
         [
             new_markdown_cell(LEAD),
             new_code_cell(SETUP),
             new_markdown_cell(MATH),
-            new_code_cell(SLIDER),
+            slider,
             new_markdown_cell(MARGIN),
             new_code_cell(LATEX_OUT),
             discussion,

@@ -159,6 +159,12 @@ class HandoutRenderer(IPythonRenderer):
         return super().link(text, url, title)
 
     def text(self, text: str) -> str:
+        # a bare \eqref{...} in prose is math (as MathJax's processRefs has it in JupyterLab)
+        parts = re.split(r"(\\(?:eq)?ref\{[^{}]+\})", text)
+        if len(parts) > 1:
+            return "".join(
+                self.state.slot(p, False) if i % 2 else self.text(p) for i, p in enumerate(parts)
+            )
         out = super().text(text)
 
         def xref(m: re.Match) -> str:

@@ -51,6 +51,7 @@ def math_in_markdown(md: str) -> int:
         r"\$[^$]+?\$",
         r"\\\(.+?\\\)",
         r"\\begin\{([A-Za-z]+\*?)\}.*?\\end\{\1\}",
+        r"\\(?:eq)?ref\{[^{}]+\}",  # a bare reference in prose is typeset too
     ):
         n += len(re.findall(pattern, md, flags=re.S))
         md = re.sub(pattern, " ", md, flags=re.S)
@@ -274,7 +275,7 @@ def pdf_outline(pdf: Path) -> list[str]:
                 b[2:].decode("utf-16-be") if b[:2] == b"\xfe\xff" else b.decode("latin-1")
             )
         else:
-            titles.append(t[1:-1].decode("latin-1"))
+            titles.append(re.sub(rb"\\([()\\])", rb"\1", t[1:-1]).decode("latin-1"))
     return titles
 
 
@@ -328,7 +329,7 @@ def check_pdf(pdf: Path, problems: list[str], paper=PAPERS[""]) -> list[str]:
     n, (w, h) = pdf_pages(pdf)
     text = pdf_text(pdf)
     out = []
-    if abs(w - paper[0]) > 1 or abs(h - paper[1]) > 1:
+    if abs(w - paper[0]) > 1.5 or abs(h - paper[1]) > 1.5:  # chromium rounds to 1/100 in
         out.append(f"{pdf.name}: page {w} x {h} pt, not {paper[0]} x {paper[1]}")
     if not 1 <= n <= 80:
         out.append(f"{pdf.name}: {n} pages")
@@ -456,6 +457,19 @@ def test_fixture_site(browser, fixture_site, shots):
         " return getComputedStyle(s).display === 'none'; }"
     )
     page.screenshot(path=str(shots / "fixture.instructor.png"), full_page=True)
+    apparatus = page_problems(page, out, name)
+    book = page.evaluate(
+        """() => ({
+          caption: document.querySelector('figure.handout-figure figcaption').textContent,
+          alt: document.querySelector('figure.handout-figure img').alt,
+          eqref: [...document.querySelectorAll('.jp-MarkdownCell mjx-container a')]
+                   .map(a => [a.getAttribute('href'), a.closest('mjx-container').textContent]),
+          tags: [...document.querySelectorAll('.jp-MarkdownCell mjx-container')]
+                   .map(m => m.textContent).filter(t => /\(91\.\d+\)/.test(t)).length,
+          xrefs: [...document.querySelectorAll('a.xref, .jp-MarkdownCell a[href$=".html"]')]
+                   .map(a => [a.getAttribute('href'), a.textContent]),
+        })"""
+    )
     page.emulate_media(media="print")
     player_in_print = page.evaluate(
         "getComputedStyle(document.querySelector('.handout-player')).display"
@@ -469,6 +483,14 @@ def test_fixture_site(browser, fixture_site, shots):
     assert "index.html" in nav and f"{old.stem}.instructor.html" in nav
     assert target and target[:2] == ["P91", "H2"] and "(P91)" in target[2], target
     assert static_hidden and player_in_print == "none"
+    assert not apparatus, apparatus
+    assert book["caption"].startswith("Figure 91.1. The step response"), book
+    assert book["alt"] == "The step response y(t) under the gain kp (the slider's value).", book
+    assert book["tags"] >= 4, book  # the display equations are numbered (91.k)
+    assert any("(91." in text for _, text in book["eqref"]), book  # \eqref, a link
+    assert ["#sec-2", "section 2"] in book["xrefs"], book
+    assert ["92_old_style.instructor.html", "the old notebook"] in book["xrefs"], book
+    assert ["92_old_style.instructor.html", "notebook 92"] in book["xrefs"], book
     assert not check_pdf(out / name.replace(".html", ".pdf"), ["P90", "P91"])
     # the old-style notebook: no lead, no sections with problems, still a page with math
     ctx, page, problems = open_offline(browser, (out / f"{old.stem}.student.html").as_uri())
@@ -493,3 +515,12 @@ def test_formation_animation_plays_offline(browser, site, shots):
     ctx.close()
     assert not problems, problems
     assert first != later, "the animation did not advance after Play"
+
+
+def test_broken_numbers_finds_a_number_split_across_lines():
+    page = "Nv = -0.00385 and x = 2.0000e+00, [[0.0498]] 1. Steps"
+    assert broken_numbers("Nv = -\n0.00385 and x = 2.000\n0e+00,\n1. Steps", page) == [
+        "0.00385 and x = 2.000",
+        "0e+00,",
+    ]
+    assert broken_numbers("Nv = -0.00385 and\nx = 2.0000e+00, [[0.0498]]\n1. Steps", page) == []

@@ -50,30 +50,26 @@ function main(request) {
   const pages = request.pages.map((exprs, p) => {
     svg.fontCache.clearCache();
     chapter = chapters[p] || '';
-    const tags = () => tex.parseOptions.tags;
-    const pass = () => {
-      const errors = [];
-      const math = exprs.map(([src, display, numbered], i) => {
-        const source = display && numbered ? numberedSource(src) : src;
-        try {
-          const node = html.convert(source, { display: !!display, em: 16, ex: 8, containerWidth: 80 * 16 });
-          return adaptor.outerHTML(node);
-        } catch (err) {
-          errors.push([i, String(err.message || err)]);
-          return null;
-        }
-      });
-      return { math, errors };
-    };
+    const convert = (src, display, numbered) => html.convert(
+      display && numbered ? numberedSource(src) : src,
+      { display: !!display, em: 16, ex: 8, containerWidth: 80 * 16 });
     tex.reset(0);
-    let { math, errors } = pass();
-    if (exprs.some(([src]) => /\\(eq)?ref\b/.test(src))) {  // forward references: again
-      const labels = Object.assign({}, tags().allLabels);
-      tex.reset(0);
-      tags().allLabels = labels;
-      svg.fontCache.clearCache();
-      ({ math, errors } = pass());
-    }
+    const errors = [];
+    const math = exprs.map(([src, display, numbered], i) => {
+      try {
+        return adaptor.outerHTML(convert(src, display, numbered));
+      } catch (err) {
+        errors.push([i, String(err.message || err)]);
+        return null;
+      }
+    });
+    // A reference to a label set later on the page: once every label is known, convert
+    // again the expressions that refer without numbering or labelling anything.
+    exprs.forEach(([src, display, numbered], i) => {
+      if (math[i] === null || !/\\(eq)?ref\b/.test(src)) return;
+      if (/\\label\b/.test(src) || (display && numbered)) return;
+      math[i] = adaptor.outerHTML(convert(src, display, numbered));
+    });
     const defs = adaptor.outerHTML(svg.fontCache.getCache());
     return {
       math,
