@@ -459,7 +459,7 @@ def test_fixture_site(browser, fixture_site, shots):
     page.screenshot(path=str(shots / "fixture.instructor.png"), full_page=True)
     apparatus = page_problems(page, out, name)
     book = page.evaluate(
-        """() => ({
+        r"""() => ({
           caption: document.querySelector('figure.handout-figure figcaption').textContent,
           alt: document.querySelector('figure.handout-figure img').alt,
           eqref: [...document.querySelectorAll('.jp-MarkdownCell mjx-container a')]
