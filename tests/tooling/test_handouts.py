@@ -318,3 +318,17 @@ def test_build_fixture_notebooks(tmp_path, monkeypatch):
     assert 'href="91_lag_demo.instructor.html#P90"' in index
     assert "A fixture for the handout tools" in index
     assert "92_old_style.student.pdf" in index
+
+
+def test_a_reused_execution_takes_the_current_markdown_and_metadata():
+    """tools.executed keys an execution by the code cells only: the handout takes the
+    outputs from it and everything else (markdown, captions, notes) from the source."""
+    ran = nbformat.v4.new_notebook(cells=[new_markdown_cell("old text"), new_code_cell("x = 1")])
+    ran.cells[1].outputs = [new_output("stream", name="stdout", text="1\n")]
+    ran.cells[1].execution_count = 1
+    now = nbformat.v4.new_notebook(cells=[new_markdown_cell("new text"), new_code_cell("x = 1")])
+    now.cells[1].metadata["handout"] = {"caption": "A caption."}
+    got = handouts.current_text(ran, now)
+    assert got.cells[0].source == "new text"
+    assert got.cells[1].metadata["handout"] == {"caption": "A caption."}
+    assert got.cells[1].outputs[0]["text"] == "1\n" and got.cells[1].execution_count == 1
