@@ -108,6 +108,27 @@ def nav_html(prev: str | None, nxt: str | None, edition: str, stem: str = "") ->
     )
 
 
+PRINT_EX = 84  # the printed line (A4 less the margins) in MathJax ex at the page's font
+
+
+def print_fit(container: str) -> str:
+    """A display equation wider than the printed line (its SVG's width or, numbered, its
+    ``min-width``, in ex) gets ``--print-scale`` < 1: print shrinks it to fit (CSS)."""
+    m = re.search(r'<svg[^>]*?(?:min-width:\s*([\d.]+)ex|width="([\d.]+)ex")', container)
+    if not m:
+        return container
+    width = float(m.group(1) or m.group(2))
+    if width <= PRINT_EX:
+        return container
+    var = f"--print-scale: {PRINT_EX / width:.3f};"
+    head, sep, rest = container.partition(">")
+    if 'style="' in head:
+        head = head.replace('style="', f'style="{var} ', 1)
+    else:
+        head += f' style="{var}"'
+    return head + sep + rest
+
+
 def finish(page: Page, typeset_page: dict, css: str, prev: str | None, nxt: str | None) -> str:
     """Put the SVGs in the slots, the font cache, MathJax's CSS and the navigation in."""
     math = typeset_page["math"]
@@ -118,7 +139,8 @@ def finish(page: Page, typeset_page: dict, css: str, prev: str | None, nxt: str 
         if math[i] is None:
             tag = "pre" if display else "code"
             return f'<{tag} class="tex-error">{html.escape(tex)}</{tag}>'
-        return math[i].replace("<mjx-container ", f'<mjx-container data-where="{where}" ', 1)
+        out = math[i].replace("<mjx-container ", f'<mjx-container data-where="{where}" ', 1)
+        return print_fit(out) if display else out
 
     body = page.html
     # a "section N" with no section N on this page is no link
