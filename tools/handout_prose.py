@@ -114,13 +114,15 @@ def edition_notebook(nb: nbformat.NotebookNode, stem: str, edition: str, name: s
 
 def shows(cell) -> set[str]:
     """What a prepared code cell shows: "player", "figure", "output" (a kind implies the
-    ones after it: a player is a figure, a figure is an output)."""
+    ones after it: a player is a figure, a figure is an output), or "note" (a student note
+    saying what the reader's own code draws there)."""
     kinds: set[str] = set()
     if cell.cell_type == "markdown":
         return {"output"} if MD_TABLE.search(cell.source) else kinds
     for out in cell.get("outputs", []):
         html_ = hc._text(out.get("data", {}).get("text/html", ""))
         if "handout-note" in html_:
+            kinds.add("note")
             continue
         kinds.add("output")
         if "<figure" in html_ or hc.has_image(out):
@@ -136,6 +138,15 @@ def _window(cells, k: int, direction: str, sections: list[str]) -> list:
     after = [j for j in same if j > k] + list(range(k + 1, min(len(cells), k + 1 + WINDOW)))
     picked = {"above": before, "below": after, "near": before + after}[direction]
     return [cells[j] for j in sorted(set(picked))]
+
+
+def _answers(needs: str, kinds: set[str], edition: str) -> bool:
+    """Whether a cell showing ``kinds`` is what a phrase needing ``needs`` points at. In the
+    student edition a student note in place of a figure or player answers for it: the page
+    says there what the reader's own code will draw."""
+    if needs in kinds:
+        return True
+    return edition == "student" and needs in ("player", "figure") and "note" in kinds
 
 
 def absent_references(nb: nbformat.NotebookNode, stem: str, edition: str) -> list[Absent]:
@@ -165,7 +176,7 @@ def absent_references(nb: nbformat.NotebookNode, stem: str, edition: str) -> lis
                 side = {"above": text[: m.start()], "below": text[m.end() :]}.get(direction, text)
                 if needs == "output" and MD_TABLE.search(side):
                     continue  # a markdown table of the same cell
-                if not any(needs in shows(c) for c in near):
+                if not any(_answers(needs, shows(c), edition) for c in near):
                     found.append(Absent(stem, edition, index, m.group(0), needs, direction))
         for m in FIGURE_REF.finditer(text):
             if m.group(1) not in numbers:

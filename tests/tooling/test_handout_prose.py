@@ -217,3 +217,18 @@ def test_absent_references(markdown, tagged, edition, phrase):
     else:
         assert [a.phrase for a in found] == [phrase]
         assert "01_x" in str(found[0]) and "cell 2" in str(found[0])
+
+
+@pytest.mark.parametrize(("needs", "found"), [("slider", None), ("printed above", "printed above")])
+def test_a_student_note_answers_for_the_figure_it_replaces(needs, found):
+    """In the student edition a note in place of a player (what the reader's code will draw)
+    answers for prose about that player, not for prose about printed numbers."""
+    cell = _fig_cell(note="With your gains, this cell draws the locus, with a slider over k.")
+    cell.source = "### BEGIN SOLUTION\nplot_it()\n### END SOLUTION"
+    prose = {"slider": "Once P1 is done, a slider moves $k$.", "printed above": "As printed above."}
+    nb = nbformat.v4.new_notebook(
+        cells=[new_markdown_cell("## 1. A (P1)"), cell, new_markdown_cell(prose[needs])]
+    )
+    assert [a.phrase for a in absent_references(nb, "01_x", "student")] == (
+        [found] if found else []
+    )
