@@ -26,14 +26,19 @@ NBVAL_FLAGS := --nbval-executed --nbval-sanitize-with tests/nbval_sanitize.cfg -
 # make test's share-out: tests grouped by file, or by their xdist_group (a grading course,
 # a pasted student edition), the longest groups first (tests/conftest.py).
 TEST_DIST := -n 2 --dist loadgroup --no-loadscope-reorder
+# Tests marked slow (an exhaustive or costly variant of a property that a cheaper test
+# checks in make test: README "Tests") run in make test-slow, not in make test.
+NOT_SLOW := -m "not slow"
 
 .PHONY: help venv test unit nbval lint handouts handouts-screenshots student lab regen bench metrics \
-	browser lock lock-check unit-pythons clean key release autograde lab-instructor hub hub-stop hub-test
+	browser lock lock-check unit-pythons test-crash test-slow clean key release autograde lab-instructor hub hub-stop hub-test
 
 help:
 	@echo "make handouts  - build the handouts (instructor + student, HTML + PDF) into build/handouts/"
 	@echo "make handouts-screenshots - screenshots of every handout page, HTML and PDF, in build/screenshots/"
 	@echo "make test      - unit tests, static checks and strict nbval over every notebook"
+	@echo "make test-slow - the tests marked slow (costly variants of checks make test has)"
+	@echo "make test-crash - every kill point of the grading crash tests (make test has two)"
 	@echo "make lab       - open the workbook in JupyterLab"
 	@echo "make regen     - re-execute the notebooks in place to refresh their stored outputs"
 	@echo "make bench     - run the speed benchmarks (not part of the tests)"
@@ -60,12 +65,20 @@ venv: $(STAMP)
 # Static checks and the tests both run; either failing fails the target.
 test: $(STAMP)
 	@$(BIN)/python -m tools.lint; lint=$$?; \
-	$(BIN)/python -m pytest -q $(TEST_DIST) --durations=10 --doctest-modules course_lib tests $(NBVAL_FLAGS) $(NOTEBOOKS); tests=$$?; \
+	$(BIN)/python -m pytest -q $(TEST_DIST) $(NOT_SLOW) --durations=10 --doctest-modules course_lib tests $(NBVAL_FLAGS) $(NOTEBOOKS); tests=$$?; \
 	if [ $$lint -ne 0 ]; then echo "make test: static checks FAILED"; fi; \
 	exit $$(( lint || tests ))
 
 unit: $(STAMP)
 	$(BIN)/python -m pytest -q tests
+
+# What make test leaves out (README "Tests"): every test marked slow, and the grading
+# crash tests at all five kill points (make test kills at two).
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -q $(TEST_DIST) -m slow --durations=10 tests
+
+test-crash: $(STAMP)
+	$(BIN)/python -m pytest -q -p no:cacheprovider --durations=5 tests/tooling/test_grading_crash.py
 
 # The unit tests and course_lib's doctests on each other supported Python this machine has
 # (python3.12, python3.13; skipped with a message when missing), each in a venv of its own

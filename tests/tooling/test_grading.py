@@ -2,9 +2,18 @@
 
 Runs on the fixture and on one real notebook, 05 (the one end-to-end case: every fault
 and hostile case runs on the fixture, here and in test_grading_cases.py and
-test_grading_crash.py): a course is built once per notebook (module fixture), a set of
-made-up submissions is graded in one `autograde` run, and each test reads the result.
-The fixture run also carries the fault cases and the hostile submission.
+test_grading_crash.py): a course per notebook (module fixture; the fixture's is a copy of
+its one release, tests/tooling/conftest.py), a set of made-up submissions graded in one
+`autograde` run, and each test reads the result. The fixture run also carries the fault
+cases and the hostile submission.
+
+On 05, ``make test`` grades two submissions in one run, the perfect one (the release
+with the instructor's answers pasted in) and one wrong answer: both kernels at once, on
+the two cores. The blank and half-solved submissions, the forced regrade, the re-release
+and ``nbgrader validate`` of the source each execute 05 once more, and each is the
+same property the fixture checks in ``make test``: on 05 they are marked ``slow``
+(``slow_on_notebooks``, tests/tooling/conftest.py), run by ``make test-slow``; the
+blank and half-solved submissions are graded then, in one more run (:meth:`Graded.need`).
 
 Marked ``grading``; the real notebook also ``grading_notebooks``
 (``-m "not grading_notebooks"`` keeps the fixture only).
@@ -74,20 +83,20 @@ total = ...
 class Graded:
     """One course, its submissions and the outcomes of grading them."""
 
-    def __init__(self, stem: str, tmp: Path):
+    def __init__(self, stem: str, tmp: Path, fixture=None):
         self.stem = stem
-        self.course = tmp / "course"
-        self.env = {"COURSE_CELL_TIMEOUT": "8"}
+        self.extra: dict[str, nbformat.NotebookNode] = {}  # submitted on demand: need()
         if stem == "00_fixture":
+            self.course = fixture.copy_into(tmp)  # the shared release (conftest.py)
+            self.env = fixture.env(timeout=8)
             self.plain = FIXTURE / "answers.toml"
-            student_key = tmp / "answers_check.json"
-            student_key.write_text(key.render(self.plain, [FIXTURE_NB]))
-            self.env |= {"COURSE_LIB_ANSWERS": str(self.plain), "COURSE_LIB_KEY": str(student_key)}
             self.paths, self.points = [FIXTURE_NB], FIXTURE / "points.toml"
-        else:
-            self.plain = key.PLAIN_KEY
-            self.paths, self.points = [ROOT / "notebooks" / f"{stem}.ipynb"], release.POINTS
-            self.env["COURSE_CELL_TIMEOUT"] = "120"  # the slowest cell (08) takes 18-37 s
+            self.status = {stem: "ok"}  # asserted when the release was built
+            return
+        self.course = tmp / "course"
+        self.env = {"COURSE_CELL_TIMEOUT": "120"}  # the slowest cell (08) takes 18-37 s
+        self.plain = key.PLAIN_KEY
+        self.paths, self.points = [ROOT / "notebooks" / f"{stem}.ipynb"], release.POINTS
         with mock.patch.dict(os.environ, self.env):
             self.status = release.release(self.course, self.paths, 10, self.points)
         assert self.status == {stem: "ok"}, self.status
@@ -99,77 +108,87 @@ class Graded:
             )
         return {o.student: o for o in out}
 
+    def need(self, *students: str) -> dict:
+        """The outcomes, with ``students`` graded: those of the submissions kept for
+        later (:attr:`extra`) are submitted and graded now, all in one run (autograde
+        grades only what is new)."""
+        if any(s in self.extra for s in students):
+            for s, nb in self.extra.items():
+                submissions.submit(self.course, s, self.stem, nb)
+            self.extra.clear()
+            self.out |= self.grade()
+        return self.out
+
 
 @pytest.fixture(scope="module", params=list(cases()))
-def graded(request):
+def graded(request, fixture_release):
     # a folder of our own: pytest's shared basetemp is pruned by concurrent sessions
     # not under /tmp: the sandbox has a private /tmp, where a write would "succeed"
     (ROOT / "build").mkdir(exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f"test-course-{request.param}-", dir=ROOT / "build"))
     try:
-        yield _graded(request.param, tmp)
+        yield _graded(Graded(request.param, tmp, fixture_release))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _graded(stem: str, tmp: Path) -> Graded:
-    g = Graded(stem, tmp)
-    c, a = g.course, stem
+def _graded(g: Graded) -> Graded:
+    c, a = g.course, g.stem
     source = nbformat.read(submissions.paths(c, a)[0], as_version=4)
     released = nbformat.read(submissions.paths(c, a)[1], as_version=4)
     n = len(submissions.answer_ids(released))
     submissions.submit(c, "full", a, submissions.solved(c, a))
-    submissions.submit(c, "blank", a, released)
-    submissions.submit(c, "half", a, submissions.solved(c, a, n // 2))
     wrong, g.wrong_test = submissions.one_wrong(c, a)
     submissions.submit(c, "wrong", a, wrong)
+    g.extra = {"blank": released, "half": submissions.solved(c, a, n // 2)}
     g.tests = {
         x.metadata.nbgrader["grade_id"]: x.metadata.nbgrader["points"]
         for x in source.cells
         if x.metadata.get("nbgrader", {}).get("grade")
     }
-    if stem == "00_fixture":
-        full = submissions.solved(c, a)
-        submissions.submit(
-            c,
-            "raises",
-            a,
-            submissions.with_code(full, "answer-FX-stable", "raise ValueError('oops')"),
-        )
-        submissions.submit(
-            c, "loop", a, submissions.with_code(full, "answer-FX-roots", "while True:\n    pass")
-        )
-        edited = submissions.with_code(full, "test-FX-total", "pass  # no test here")
-        submissions.submit(c, "edited", a, edited)
-        deleted = nbformat.from_dict(json.loads(json.dumps(full)))
-        deleted.cells = [
-            x
-            for x in deleted.cells
-            if x.get("metadata", {}).get("nbgrader", {}).get("grade_id") != "test-FX-squares"
-        ]
-        submissions.submit(c, "deleted", a, deleted)
-        submissions.submit(c, "notjson", a, raw=b"this is not a notebook\n")
-        submissions.submit(c, "empty", a, raw=b"")
-        listener = socket.socket()
-        listener.bind(("127.0.0.1", 0))
-        listener.listen(5)
-        g.outside = c / "pwned.txt"
-        if HAVE_BWRAP:
-            hostile = HOSTILE.format(
-                source=str(submissions.paths(c, a)[0]),
-                source_dir=str(c / "source"),
-                gradebook=str(c / "gradebook.db"),
-                plain=str(g.plain),
-                outside=str(g.outside),
-                port=listener.getsockname()[1],
-            )
-            submissions.submit(
-                c, "hostile", a, submissions.with_code(full, "answer-FX-total", hostile)
-            )
+    if a != "00_fixture":
         g.out = g.grade()
-        listener.close()
-    else:
-        g.out = g.grade()
+        return g
+    for student, nb in g.extra.items():  # the fixture grades everything in one run
+        submissions.submit(c, student, a, nb)
+    g.extra = {}
+    full = submissions.solved(c, a)
+    submissions.submit(
+        c,
+        "raises",
+        a,
+        submissions.with_code(full, "answer-FX-stable", "raise ValueError('oops')"),
+    )
+    submissions.submit(
+        c, "loop", a, submissions.with_code(full, "answer-FX-roots", "while True:\n    pass")
+    )
+    edited = submissions.with_code(full, "test-FX-total", "pass  # no test here")
+    submissions.submit(c, "edited", a, edited)
+    deleted = nbformat.from_dict(json.loads(json.dumps(full)))
+    deleted.cells = [
+        x
+        for x in deleted.cells
+        if x.get("metadata", {}).get("nbgrader", {}).get("grade_id") != "test-FX-squares"
+    ]
+    submissions.submit(c, "deleted", a, deleted)
+    submissions.submit(c, "notjson", a, raw=b"this is not a notebook\n")
+    submissions.submit(c, "empty", a, raw=b"")
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen(5)
+    g.outside = c / "pwned.txt"
+    if HAVE_BWRAP:
+        hostile = HOSTILE.format(
+            source=str(submissions.paths(c, a)[0]),
+            source_dir=str(c / "source"),
+            gradebook=str(c / "gradebook.db"),
+            plain=str(g.plain),
+            outside=str(g.outside),
+            port=listener.getsockname()[1],
+        )
+        submissions.submit(c, "hostile", a, submissions.with_code(full, "answer-FX-total", hostile))
+    g.out = g.grade()
+    listener.close()
     return g
 
 
@@ -179,8 +198,9 @@ def test_full_marks(graded):
     assert o.score == o.max_score, o.faults
 
 
+@pytest.mark.slow_on_notebooks
 def test_released_notebook_scores_zero(graded):
-    o = graded.out["blank"]
+    o = graded.need("blank")["blank"]
     assert o.score == 0 and o.max_score > 0
     # a stub's NotImplementedError (and what follows from it) is the expected outcome; no
     # other fault, such as a failed conversion or a grading error, is (cell ids may
@@ -189,8 +209,9 @@ def test_released_notebook_scores_zero(graded):
     assert not [w for w in words if "failed" in w or "error" in w], o.faults
 
 
+@pytest.mark.slow_on_notebooks
 def test_half_solved_scores_in_between(graded):
-    o = graded.out["half"]
+    o = graded.need("half")["half"]
     assert 0 < o.score < o.max_score
 
 
@@ -199,19 +220,32 @@ def test_one_wrong_answer_loses_exactly_its_points(graded):
     assert o.score == o.max_score - graded.tests[graded.wrong_test]
 
 
+def _feedback(graded, student: str) -> str:
+    return (graded.course / "feedback" / student / graded.stem / f"{graded.stem}.html").read_text()
+
+
 def test_grades_csv_and_feedback(graded):
     rows = list(csv.DictReader(open(graded.course / "grades.csv")))
     scores = {r["student_id"]: float(r["score"]) for r in rows}
+    assert set(scores) == set(graded.out)
     for student, o in graded.out.items():
         assert scores[student] == o.score, student
-    fb = graded.course / "feedback" / "blank" / graded.stem / f"{graded.stem}.html"
-    html = fb.read_text()
+    wrong = _feedback(graded, "wrong")
+    assert "check failed" in wrong and "BEGIN HIDDEN TESTS" not in wrong
+    assert "_require" not in wrong
+    full = _feedback(graded, "full")
+    assert "check passed" in full and "check failed" not in full
+    assert "BEGIN HIDDEN TESTS" not in full and "_require" not in full
+
+
+@pytest.mark.slow_on_notebooks
+def test_feedback_on_a_blank_submission_shows_no_solution(graded):
+    graded.need("blank")
+    html = _feedback(graded, "blank")
     assert "check failed" in html and "BEGIN HIDDEN TESTS" not in html
     assert "_require" not in html
     lines = leaks.solution_lines(graded.paths)
     assert not [ln for ln in lines if ln in html]
-    full = (graded.course / "feedback" / "full" / graded.stem / f"{graded.stem}.html").read_text()
-    assert "check passed" in full and "check failed" not in full
 
 
 def test_release_reveals_no_answers(graded):
@@ -224,10 +258,16 @@ def test_release_reveals_no_answers(graded):
     assert "BEGIN SOLUTION" not in text and "BEGIN HIDDEN TESTS" not in text
 
 
-def test_rerun_is_deterministic_and_keeps_grades(graded):
+def test_a_rerun_with_nothing_new_keeps_every_grade(graded):
     before = {s: o.score for s, o in graded.out.items()}
     again = graded.grade(force=False)  # nothing changed: nothing regraded
     assert {s: o.score for s, o in again.items()} == before
+
+
+@pytest.mark.slow_on_notebooks
+def test_regrading_is_deterministic_and_a_new_release_keeps_grades(graded):
+    out = graded.need("half")
+    before = {s: o.score for s, o in out.items()}
     # graded again from scratch: the same scores (the fixture: three; a notebook: one)
     again_for = {"full", "half", "wrong"} if graded.stem == "00_fixture" else {"wrong"}
     regraded = graded.grade(force=True, students=again_for)
@@ -291,6 +331,7 @@ def test_hostile_submission_is_contained(graded):
     assert graded.out["full"].score == graded.out["full"].max_score  # the others still graded
 
 
+@pytest.mark.slow_on_notebooks
 def test_nbgrader_validate_passes_on_the_source(graded):
     nb = submissions.paths(graded.course, graded.stem)[0]
     env = release.env_for(graded.course) | graded.env | {"COURSE_SANDBOX": "none"}

@@ -26,20 +26,18 @@ import os
 import shutil
 import sqlite3
 import stat
-import tempfile
 from pathlib import Path
 from unittest import mock
 
 import nbformat
 import pytest
 
-from tools.course import autograde, key, release, sandbox, submissions
+from tools.course import autograde, sandbox, submissions
 from tools.nbtools import ROOT
 
 pytestmark = [pytest.mark.grading, pytest.mark.xdist_group("grading-cases")]
 
 FIXTURE = ROOT / "tests" / "fixtures" / "course"
-FIXTURE_NB = FIXTURE / "00_fixture.ipynb"
 A = "00_fixture"
 HAVE_BWRAP = sandbox.available() is not None
 
@@ -143,16 +141,10 @@ def _careless(c: Path, full):
 
 
 class Case:
-    def __init__(self, tmp: Path):
-        self.course = c = tmp / "course"
-        self.env = {"COURSE_CELL_TIMEOUT": "8"}
+    def __init__(self, course: Path, fixture):
+        self.course = c = course  # a copy of the released fixture (tests/tooling/conftest.py)
+        self.env = fixture.env(timeout=8)
         self.plain = FIXTURE / "answers.toml"
-        student_key = tmp / "answers_check.json"
-        student_key.write_text(key.render(self.plain, [FIXTURE_NB]))
-        self.env |= {"COURSE_LIB_ANSWERS": str(self.plain), "COURSE_LIB_KEY": str(student_key)}
-        with mock.patch.dict(os.environ, self.env):
-            status = release.release(c, [FIXTURE_NB], 10, FIXTURE / "points.toml")
-        assert status == {A: "ok"}, status
         src, _ = submissions.paths(c, A)
         self.canary = c / "canary.txt"
         self.canary.write_text("the instructor's file\n")
@@ -198,11 +190,10 @@ class Case:
 
 
 @pytest.fixture(scope="module")
-def case():
-    (ROOT / "build").mkdir(exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix="test-grading-cases-", dir=ROOT / "build"))
+def case(fixture_release):
+    course, tmp = fixture_release.copy("cases")
     try:
-        yield Case(tmp)
+        yield Case(course, fixture_release)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

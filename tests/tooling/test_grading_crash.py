@@ -8,6 +8,8 @@ written, before the completion marker. After each kill: no result file is half
 written, and the next run cleans the leftovers, says so, and ends with the perfect
 submission at full marks and the other at its true score, in the gradebook, the
 report and grades.csv.
+
+``make test`` kills at two points (``KEPT``); ``make test-crash`` at all five.
 """
 
 from __future__ import annotations
@@ -19,37 +21,24 @@ import shutil
 import signal
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
-from unittest import mock
 
 import nbformat
 import pytest
 
-from tools.course import key, release, sandbox, submissions
+from tools.course import sandbox, submissions
 from tools.nbtools import ROOT
 
 pytestmark = [pytest.mark.grading, pytest.mark.xdist_group("grading-crash")]
 
-FIXTURE = ROOT / "tests" / "fixtures" / "course"
-FIXTURE_NB = FIXTURE / "00_fixture.ipynb"
 A = "00_fixture"
 HAVE_BWRAP = sandbox.available() is not None
 
 
 class Course:
-    def __init__(self, tmp: Path):
-        self.course = c = tmp / "course"
-        student_key = tmp / "answers_check.json"
-        plain = FIXTURE / "answers.toml"
-        student_key.write_text(key.render(plain, [FIXTURE_NB]))
-        self.env = {
-            "COURSE_CELL_TIMEOUT": "8",
-            "COURSE_LIB_ANSWERS": str(plain),
-            "COURSE_LIB_KEY": str(student_key),
-        }
-        with mock.patch.dict(os.environ, self.env):
-            assert release.release(c, [FIXTURE_NB], 10, FIXTURE / "points.toml") == {A: "ok"}
+    def __init__(self, course: Path, fixture):
+        self.course = c = course  # a copy of the released fixture (tests/tooling/conftest.py)
+        self.env = fixture.env(timeout=8)
         submissions.submit(c, "full", A, submissions.solved(c, A))
         wrong, test = submissions.one_wrong(c, A)
         submissions.submit(c, "wrong", A, wrong)
@@ -82,11 +71,10 @@ class Course:
 
 
 @pytest.fixture(scope="module")
-def course():
-    (ROOT / "build").mkdir(exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix="test-grading-crash-", dir=ROOT / "build"))
+def course(fixture_release):
+    copy, tmp = fixture_release.copy("crash")
     try:
-        yield Course(tmp)
+        yield Course(copy, fixture_release)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -109,7 +97,14 @@ def _scores(c: Path) -> dict[str, float]:
         return {s: float(gb.find_submission(A, s).score) for s in ("full", "wrong")}
 
 
-POINTS = ["execute:full", "gradebook:full", f"write:{A}.html", "marker:full", "kernel:full"]
+# Two kill points run in make test: during a kernel's execution (where a grading run
+# spends its time) and while the gradebook is written (the grades themselves). The other
+# three are marked slow (make test-crash runs all five, make test-slow every slow test):
+# each is one more killed run, a recovery run and a run that finds nothing to do, about
+# two minutes on the loaded machine.
+KEPT = ["execute:full", "gradebook:full"]
+MORE = [f"write:{A}.html", "marker:full", "kernel:full"]
+POINTS = KEPT + [pytest.param(p, marks=pytest.mark.slow) for p in MORE]
 
 
 @pytest.mark.parametrize("point", POINTS)

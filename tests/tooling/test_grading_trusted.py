@@ -15,7 +15,6 @@ import json
 import math
 import os
 import shutil
-import tempfile
 from pathlib import Path
 from unittest import mock
 
@@ -25,13 +24,12 @@ import pytest
 
 from course_lib.answers import GRID_STEP, grid_steps
 from course_lib.handin import HAND_IN_MIME
-from tools.course import autograde, key, release, sandbox, submissions
+from tools.course import autograde, sandbox, submissions
 from tools.nbtools import ROOT
 
 pytestmark = pytest.mark.grading
 
 FIXTURE = ROOT / "tests" / "fixtures" / "course"
-FIXTURE_NB = FIXTURE / "00_fixture.ipynb"
 STEM = "00_fixture"
 HAVE_BWRAP = sandbox.available() is not None
 BASE_SCORE = 5.0  # total 1, squares 2, roots 1, stable 1
@@ -227,19 +225,9 @@ def edge(value: float, steps: float) -> float:
 
 
 class Course:
-    def __init__(self, tmp: Path):
-        self.course = tmp / "course"
-        plain = FIXTURE / "answers.toml"
-        student_key = tmp / "answers_check.json"
-        student_key.write_text(key.render(plain, [FIXTURE_NB]))
-        self.env = {
-            "COURSE_CELL_TIMEOUT": "20",
-            "COURSE_LIB_ANSWERS": str(plain),
-            "COURSE_LIB_KEY": str(student_key),
-        }
-        with mock.patch.dict(os.environ, self.env):
-            status = release.release(self.course, [FIXTURE_NB], 20, FIXTURE / "points.toml")
-        assert status == {STEM: "ok"}, status
+    def __init__(self, course: Path, fixture):
+        self.course = course  # a copy of the released fixture (tests/tooling/conftest.py)
+        self.env = fixture.env(timeout=20)
 
     def grade(self):
         with mock.patch.dict(os.environ, self.env):
@@ -296,11 +284,10 @@ def _submissions(c: Path) -> dict[str, float | None]:
 
 
 @pytest.fixture(scope="module")
-def graded():
-    (ROOT / "build").mkdir(exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix="test-trusted-", dir=ROOT / "build"))
+def graded(fixture_release):
+    copy, tmp = fixture_release.copy("trusted")
     try:
-        course = Course(tmp)
+        course = Course(copy, fixture_release)
         expected = _submissions(course.course)
         out = course.grade()
         print("seconds:", {s: round(o.seconds, 1) for s, o in out.items()})
