@@ -19,10 +19,13 @@ collect_ignore_glob = ["fixtures/*"]
 # two notebooks at a time while the other worker grades.
 LONGEST_FIRST = [
     "tests/browser/test_handouts.py",  # the handout build (8 notebooks, PDFs) and 33 pages: ~250
-    "grading-08_formation_nyquist",  # ~200
-    "grading-05_ship_steering",  # ~120
-    "grading-06_nyquist_stability",  # ~85
-    "grading-fixture",  # ~70
+    # the grading tests on the fixture course share its one release (tests/tooling/conftest.py:
+    # the first to need it builds it, the other worker waits); estimates from 2026-12-20
+    "grading-crash",  # two kill points, three grading runs each: ~230
+    "tests/tooling/test_grading_trusted.py",  # 23 submissions in one run: ~200
+    "grading-cases",  # 15 submissions in one run: ~180
+    "grading-05_ship_steering",  # two submissions of 05 in one run: ~110
+    "grading-fixture",  # 14 submissions in one run, a regrade, a re-release: ~100
     "tests/key/test_mutation.py",  # ~60
     "notebooks/08_formation_nyquist.ipynb",  # ~40
     "tests/browser/test_jupyterlab.py",  # ~35
