@@ -9,6 +9,12 @@ system of every process they started) and the ratio, the target being
 loaded machine blurs least. The clone uses this checkout's venv (and its MathJax
 install); nothing in this checkout is changed. The figures go to
 ``build/bench/tests.json`` too. This runs the whole test suite: minutes of CPU.
+
+``python -m benchmarks.bench_tests FILE ...`` times test files instead, one at a time in
+this checkout, each as ``make test`` runs it but on one process (``-p no:xdist -m "not
+slow"``): wall and CPU seconds with the load average before and after, in
+``build/bench/test_files.json``; the figures to compare before and after a change to a
+test file, on a machine shared with others.
 """
 
 from __future__ import annotations
@@ -48,7 +54,27 @@ def fresh_clone(tmp: Path) -> Path:
     return clone
 
 
+def per_file(paths: list[str]) -> list[dict]:
+    """Each test file's wall and CPU seconds, run alone (see the module docstring)."""
+    python = str(ROOT / ".venv" / "bin" / "python")
+    rows = []
+    for path in paths:
+        load_before = os.getloadavg()[0]
+        cmd = [python, "-m", "pytest", "-q", "-p", "no:xdist", "-p", "no:cacheprovider"]
+        row = timed([*cmd, "-m", "not slow", path], ROOT)
+        row |= {"file": path, "load_before": load_before, "load_after": os.getloadavg()[0]}
+        print(json.dumps(row), flush=True)
+        rows.append(row)
+    out = ROOT / "build" / "bench" / "test_files.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(rows, indent=1) + "\n")
+    return rows
+
+
 def main(argv: list[str] | None = None) -> None:
+    if argv:
+        per_file(argv)
+        return
     venv_bin = ROOT / ".venv" / "bin"
     make = ["make", "--no-print-directory", "STAMP=", f"BIN={venv_bin}"]
     with tempfile.TemporaryDirectory(prefix="bench-tests-") as tmp:
