@@ -20,6 +20,7 @@ import hashlib
 import os
 import shutil
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from unittest import mock
@@ -38,6 +39,9 @@ STEM = "00_fixture"
 CACHE = ROOT / "build" / "test-fixture-release"
 # what the release depends on besides environment_digest's course_lib, data and locks
 SOURCES = (FIXTURE, ROOT / "tools" / "course", Path(__file__))
+# an older release is removed once it is this old (s): a session still running on it, as
+# when a test file is run while another is, keeps it
+STALE_SECONDS = 6 * 3600
 
 
 @dataclass(frozen=True)
@@ -114,8 +118,8 @@ def fixture_release():
     with open(CACHE / "lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # the other worker may be building it
         if not target.exists():
-            for old in CACHE.iterdir():  # releases of older sources
-                if old.is_dir() and not old.name.startswith("session-"):
+            for old in CACHE.iterdir():  # releases of older sources, not in use by now
+                if old.is_dir() and time.time() - old.stat().st_mtime > STALE_SECONDS:
                     shutil.rmtree(old, ignore_errors=True)
             _build(target)
     # the student key the release was built with: where the tests point COURSE_LIB_KEY
