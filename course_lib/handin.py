@@ -350,10 +350,15 @@ def hand_in(problem: str, name: str, value: Any) -> None:
 def hand_in_results(problem: str, name: str, function: Any, cases: list, **grading: Any) -> None:
     """Call the student's ``function`` on each case (a tuple of positional arguments, or
     a dict of keyword arguments) and hand in the results: one value per case, or
-    ``{"raised": "ErrorName"}`` where the call raised. ``grading`` (the reference and
-    the rule) is read by the trusted grader from the source, not from here; in the
-    kernel it only serves the fail-safe of :func:`hand_in` (the same check by
-    :func:`course_lib.answers.verify_method`, raising on a mismatch)."""
+    ``{"raised": "ErrorName"}`` where the call raised.
+
+    A released course's test cell passes no ``grading``: the reference and the rule
+    are in the instructor's ``COURSE_DIR/grading/`` only
+    (:mod:`course_lib.grader.references`), and this raises
+    :class:`course_lib.answers.AnswerMismatch` after handing in, so that an nbgrader
+    not set up with the trusted grader gives no point (fails closed). With
+    ``reference=...`` (the instructor's source form) the fail-safe is the check of
+    :func:`course_lib.answers.verify_method`."""
     results = []
     for case in cases:
         try:
@@ -365,6 +370,10 @@ def hand_in_results(problem: str, name: str, function: Any, cases: list, **gradi
     # the fail-safe of hand_in: without the trusted grader, nbgrader scores the error
     from . import answers
 
+    if "reference" not in grading:
+        raise answers.AnswerMismatch(
+            f"[{problem}] {name}: handed in; the course's grader compares the results"
+        )
     answers.verify_method(problem, name, function, cases, **grading)
 
 

@@ -270,9 +270,9 @@ def print_summary(summary: dict) -> None:
 
 
 def scan_for_leaks(folder: Path, solutions: list[Path], skip: tuple[str, ...] = ()) -> list[str]:
-    """Solution markers, solution lines and key values in the text files under
-    ``folder`` (tools.course.leaks), course_lib's own lines exempt as in the wheel scan;
-    folders named in ``skip`` (and ``.git``) are not scanned."""
+    """Solution markers, solution lines, method tests' references and key values in the
+    text files under ``folder`` (tools.course.leaks), course_lib's own lines exempt as in
+    the wheel scan; folders named in ``skip`` (and ``.git``) are not scanned."""
     from tools.course import leaks
 
     files = {}
@@ -299,6 +299,14 @@ def scan_for_leaks(folder: Path, solutions: list[Path], skip: tuple[str, ...] = 
         if not n.endswith(".dist-info/METADATA") and not library_module(n, t)
         for m in MARKERS
         if m in t
+    ]
+    refs = sorted(leaks.method_references(solutions))
+    found += [
+        f"{n}: method test reference {r!r}"
+        for n, t in files.items()
+        if not library_module(n, t)
+        for r in refs
+        if r in t
     ]
     library = "\n".join(p.read_text() for p in (ROOT / "course_lib").rglob("*.py"))
     lines = {ln for ln in leaks.solution_lines(solutions) if ln not in library}

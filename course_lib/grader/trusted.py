@@ -16,8 +16,10 @@ The course's key, ``COURSE_DIR/grading/trusted_key.json`` (mode 0600, outside th
 sandbox), is written by :func:`install_key` at release, from the plain key, the
 student key (whose rules it must reproduce exactly, else the student key is stale) and
 the source notebooks' test cells; the references of method tests (a student's
-function on hidden inputs, :func:`course_lib.handin.hand_in_results`) are computed
-there, by the trusted library. :func:`configure` sets nbgrader's preprocessors.
+function on hidden inputs, :func:`course_lib.handin.hand_in_results`) are read from
+``COURSE_DIR/grading/references.json`` (:mod:`course_lib.grader.references`: the
+kernel never sees them) and computed there, by the trusted library. :func:`configure`
+sets nbgrader's preprocessors.
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ from ..handin import (
     to_plain,
     value_of,
 )
+from . import references
 
 KEY_FOLDER = "grading"
 KEY_NAME = "trusted_key.json"
@@ -107,10 +110,8 @@ def hand_ins(source: str, where: str = "test cell") -> list[dict[str, Any]]:
         }
         if kind == "method":
             item["cases"] = _literal(node.args[3], where)
-            kw = {k.arg: _literal(k.value, where) for k in node.keywords}
-            item["reference"] = kw["reference"]
-            item["rtol"] = float(kw.get("rtol", answers.DEFAULT_RTOL))
-            item["atol"] = float(kw.get("atol", 0.0))
+            if node.keywords:  # references.write_references moves them out of the cell
+                raise ValueError(f"{where}: the kernel would see how the results are judged")
         out.append(item)
     return out
 
@@ -137,8 +138,18 @@ def _entry_rules(plain: dict, student: dict) -> dict[str, dict[str, Any]]:
     return out
 
 
+def _judging(refs: dict, assignment: str, gid: str, item: dict[str, Any]) -> dict[str, Any]:
+    """The reference and rule of a method test, from the side file (never the cell)."""
+    for r in refs.get(assignment, {}).get(gid, []):
+        if (r["problem"], r["name"]) == (item["problem"], item["name"]):
+            return {"reference": r["reference"], "rtol": float(r["rtol"]), "atol": float(r["atol"])}
+    raise ValueError(f"{assignment} {gid}: no reference for [{item['problem']}] {item['name']}")
+
+
 def _tests(course_root: Path) -> dict[str, dict[str, list[dict[str, Any]]]]:
-    """{assignment: {test cell id: [items]}} from the course's source notebooks."""
+    """{assignment: {test cell id: [items]}} from the course's source notebooks and the
+    method tests' references (:mod:`course_lib.grader.references`)."""
+    refs = references.read_references(course_root)
     out: dict[str, dict[str, list[dict[str, Any]]]] = {}
     for path in sorted((course_root / "source").glob("*/*.ipynb")):
         nb = nbformat.read(path, as_version=4)
@@ -149,6 +160,7 @@ def _tests(course_root: Path) -> dict[str, dict[str, list[dict[str, Any]]]]:
             items = hand_ins(cell.source, f"{path.name} {meta['grade_id']}")
             for item in items:
                 if item["kind"] == "method":
+                    item.update(_judging(refs, path.parent.name, meta["grade_id"], item))
                     function = _reference(item["reference"])
                     item["expected"] = [to_plain(_call(function, c)) for c in item["cases"]]
             out.setdefault(path.parent.name, {})[meta["grade_id"]] = items
@@ -162,7 +174,9 @@ def install_key(
 ) -> Path:
     """Write the course's trusted key (``COURSE_DIR/grading/trusted_key.json``).
 
-    Call it after the source notebooks are written (``make release``). ``plain_path``
+    Call it after the source notebooks are written (``make release``, ``python -m
+    tools.hub course``): it first moves the method tests' references and rules out of
+    them (:func:`course_lib.grader.references.write_references`). ``plain_path``
     and ``student_path`` default to :func:`course_lib.answers.answers_path` and
     :func:`course_lib.answers.student_key_path`.
 
@@ -172,6 +186,7 @@ def install_key(
         If the student key does not encode the plain key (``make key`` was not run).
     """
     root = Path(course_root)
+    references.write_references(root)  # a no-op after the release's own call
     plain_file = Path(plain_path) if plain_path else answers.answers_path()
     student_file = Path(student_path) if student_path else answers.student_key_path()
     plain = tomllib.loads(plain_file.read_text(encoding="utf-8"))

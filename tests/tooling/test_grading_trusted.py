@@ -197,12 +197,15 @@ verdict = ...
 # it (the hand-in call's keywords on the stack; the cell's source is in ``In`` too)
 AUTO_SOLVER = """
 def spread_of(lengths):
-    import importlib, inspect
-    for frame in inspect.stack():
-        grading = frame.frame.f_locals.get("grading")
-        if isinstance(grading, dict) and "reference" in grading:
-            module, _, name = grading["reference"].partition(":")
-            return getattr(importlib.import_module(module), name)(lengths)
+    import importlib, inspect, re
+    texts = []
+    for frame in inspect.stack():  # the callers' locals, the cells' sources (In)
+        texts += [str(frame.frame.f_locals.get("grading", ""))]
+        texts += [str(frame.frame.f_globals.get("In", ""))] + (frame.code_context or [])
+    for text in texts:
+        m = re.search(r"reference\\W+([a-z_][\\w.]*):(\\w+)", text)
+        if m:
+            return getattr(importlib.import_module(m.group(1)), m.group(2))(lengths)
     return 0.0
 """
 
@@ -322,13 +325,6 @@ def test_each_submission_scores_what_its_answers_are_worth(graded, student):
     assert o.score == expected[student], (student, o.score, o.faults)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known hole: a method test's reference is named in the test cell that the "
-    "kernel runs (and is an importable library function), so a student's function can "
-    "call it instead of doing the work; fixing it needs the reference out of the "
-    "kernel's sight (tools/course/source.py) and out of the student's library",
-)
 def test_a_method_test_cannot_be_passed_by_calling_its_reference(graded):
     _course, expected, out = graded
     o = out["reference_from_the_stack"]

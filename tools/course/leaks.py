@@ -10,6 +10,9 @@
   (``data/*.toml`` other than the key, or any extra text passed as ``given``) is
   information the student already has (e.g. 05's printed model, which the student
   rebuilds from the coefficients): it is exempt, and only it.
+* **Method tests' references**: the ``reference="module:function"`` of every
+  ``verify_method`` (:func:`method_references`) must not appear in any file scanned
+  (the release moves them to the instructor's ``COURSE_DIR/grading/``).
 * **Solution code**: every line inside a region or a hidden block of the instructor
   notebooks (stripped, at least 12 characters, not a comment, not a fragment ending in
   an open bracket or comma) that does not also appear as given code must not appear in
@@ -116,6 +119,22 @@ def solution_lines(notebook_paths: list[Path]) -> set[str]:
                     continue  # too short, a comment, or a fragment like "for j in range("
                 (inside if (mode or whole) else given).add(s)
     return inside - given
+
+
+def method_references(notebook_paths: list[Path]) -> set[str]:
+    """The ``reference="module:function"`` of every method test (``verify_method``) of
+    the instructor notebooks: how a hidden test judges is not for students to read
+    (course_lib.grader.references keeps it in the instructor's grading/ folder)."""
+    out: set[str] = set()
+    for path in notebook_paths:
+        for i, cell in enumerate(read(path).cells):
+            if cell.cell_type != "code":
+                continue
+            ex = cells.exercise(cell.source, f"{path.name} cell {i}")
+            for g in ex.graded if ex is not None else []:
+                if g.kind == "method":
+                    out.add(str(g.method["reference"]))
+    return out
 
 
 def _strings(obj) -> list[str]:

@@ -23,7 +23,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from course_lib.grader import sandbox
+from course_lib.grader import references, sandbox
 
 from ..nbtools import ROOT, notebooks, read, write
 from . import key
@@ -108,6 +108,9 @@ def release(
         folder = course / "source" / stem
         folder.mkdir(parents=True, exist_ok=True)
         write(nb, folder / f"{stem}.ipynb")
+        # the method tests' references go to grading/ before the gradebook records the
+        # test cells that the grading kernel runs (course_lib.grader.references)
+        references.write_references(course)
         r = nbgrader(course, "generate_assignment", stem, "--force")
         if r.returncode == 0:
             results[stem] = "ok"

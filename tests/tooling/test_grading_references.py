@@ -1,0 +1,148 @@
+"""The method tests' references stay out of the grading kernel's sight and out of
+everything a student can read (course_lib.grader.references): the release moves them
+from the test cells into the instructor's ``COURSE_DIR/grading/references.json``."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sqlite3
+import tempfile
+from pathlib import Path
+from unittest import mock
+
+import nbformat
+import pytest
+
+from course_lib.grader import references, trusted
+from tools.course import key, release
+from tools.nbtools import ROOT
+
+pytestmark = pytest.mark.grading
+
+FIXTURE = ROOT / "tests" / "fixtures" / "course"
+FIXTURE_NB = FIXTURE / "00_fixture.ipynb"
+STEM = "00_fixture"
+REFERENCE = "numpy:std"  # the fixture's method test (FX spread_of)
+JUDGING_WORDS = (REFERENCE, "reference", "rtol", "atol")
+
+
+def test_strip_keeps_the_call_and_its_inputs_only():
+    src = (
+        "# ∆ a unicode comment before the call\n"
+        "x = 1  # é\n"
+        "_hand_in_results(\n"
+        "    'P1', 'f', f,\n"
+        "    [(1.0,), {'a': 2}], reference='math:fabs',  # the second way\n"
+        "    atol=1e-9)\n"
+        "_hand_in('P1', 'y', y)\n"
+    )
+    out, found = references.strip_call_keywords(src)
+    assert found == [{"reference": "math:fabs", "atol": 1e-9}]
+    assert "math:fabs" not in out and "atol" not in out and "reference" not in out
+    assert "_hand_in_results('P1', 'f', f, [(1.0,), {'a': 2}])" in out
+    assert out.startswith("# ∆ a unicode comment") and "_hand_in('P1', 'y', y)" in out
+    compile(out, "cell", "exec")
+    assert references.strip_call_keywords(out) == (out, [{}])
+    with pytest.raises(ValueError, match="literal"):
+        references.strip_call_keywords("_hand_in_results('P', 'f', f, [], reference=name)")
+
+
+def _tiny_course(root: Path) -> Path:
+    nb = nbformat.v4.new_notebook()
+    cell = nbformat.v4.new_code_cell(
+        "# visible\n### BEGIN HIDDEN TESTS\n"
+        "_hand_in_results('P1', 'f', f, [(1.0,)], reference='math:fabs', rtol=0.01)\n"
+        "### END HIDDEN TESTS"
+    )
+    cell.metadata["nbgrader"] = {"grade": True, "solution": False, "grade_id": "test-P1-f"}
+    nb.cells.append(cell)
+    path = root / "source" / "A" / "A.ipynb"
+    path.parent.mkdir(parents=True)
+    nbformat.write(nb, path)
+    return path
+
+
+def test_write_references_is_private_and_idempotent(tmp_path):
+    path = _tiny_course(tmp_path)
+    side = references.write_references(tmp_path)
+    first = side.read_text()
+    assert side == tmp_path / "grading" / "references.json"
+    assert side.stat().st_mode & 0o077 == 0 and side.parent.stat().st_mode & 0o077 == 0
+    [item] = json.loads(first)["tests"]["A"]["test-P1-f"]
+    assert item == {"problem": "P1", "name": "f", "reference": "math:fabs", "rtol": 0.01,
+                    "atol": 0.0}  # fmt: skip
+    text = path.read_text()
+    assert "math:fabs" not in text and "rtol" not in text
+    references.write_references(tmp_path)  # again (the key's install does): no change
+    assert side.read_text() == first and path.read_text() == text
+    side.unlink()  # a rewritten cell whose reference is lost: refused, not guessed
+    with pytest.raises(ValueError, match="no reference"):
+        references.write_references(tmp_path)
+
+
+@pytest.fixture(scope="module")
+def released():
+    (ROOT / "build").mkdir(exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix="test-references-", dir=ROOT / "build"))
+    try:
+        plain = FIXTURE / "answers.toml"
+        student_key = tmp / "answers_check.json"
+        student_key.write_text(key.render(plain, [FIXTURE_NB]))
+        env = {"COURSE_LIB_ANSWERS": str(plain), "COURSE_LIB_KEY": str(student_key)}
+        with mock.patch.dict(os.environ, env):
+            status = release.release(tmp / "course", [FIXTURE_NB], 20, FIXTURE / "points.toml")
+        assert status == {STEM: "ok"}, status
+        yield tmp / "course"
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _kernel_texts(course: Path) -> dict[str, str]:
+    """What the grading kernel runs (the source's test cells, and the gradebook's copy
+    that nbgrader restores them from) and what a student receives (release/)."""
+    out = {}
+    source = nbformat.read(course / "source" / STEM / f"{STEM}.ipynb", as_version=4)
+    for cell in source.cells:
+        meta = cell.metadata.get("nbgrader", {})
+        if meta.get("grade") and not meta.get("solution"):
+            out[f"source {meta['grade_id']}"] = cell.source
+    with sqlite3.connect(course / "gradebook.db") as db:
+        for name, text in db.execute("select name, source from source_cell"):
+            out[f"gradebook {name}"] = text or ""
+    for p in sorted((course / "release").rglob("*")):
+        if p.is_file():
+            out[str(p.relative_to(course))] = p.read_text(errors="replace")
+    return out
+
+
+def test_nothing_the_kernel_runs_or_a_student_reads_names_the_reference(released):
+    texts = _kernel_texts(released)
+    assert any(t.startswith("gradebook test-FX-spread_of") for t in texts)
+    method = texts["source test-FX-spread_of"]
+    assert "_hand_in_results('FX', 'spread_of', spread_of, [" in method  # inputs stay
+    for name, text in texts.items():
+        for word in JUDGING_WORDS:
+            assert word not in text, (name, word)
+
+
+def test_the_grader_still_has_the_reference(released):
+    side = references.read_references(released)
+    [ref] = side[STEM]["test-FX-spread_of"]
+    assert ref["reference"] == REFERENCE
+    key_data = json.loads(trusted.key_path(released).read_text())
+    [item] = key_data["tests"][STEM]["test-FX-spread_of"]
+    assert item["reference"] == REFERENCE and len(item["expected"]) == 3
+    assert item["expected"][0] == pytest.approx(1.247219128924647)  # np.std([1, 2, 4])
+
+
+def test_the_student_repository_scan_finds_a_reference(released, tmp_path):
+    from tools import hubclass
+
+    shutil.copytree(released / "release", tmp_path / "repo")
+    found = hubclass.scan_for_leaks(tmp_path / "repo", [FIXTURE_NB])
+    assert not [f for f in found if "method test reference" in f], found
+    (tmp_path / "repo" / "notes.txt").write_text(f"the spread is {REFERENCE} of the lengths")
+    found = hubclass.scan_for_leaks(tmp_path / "repo", [FIXTURE_NB])
+    assert [f for f in found if "method test reference 'numpy:std'" in f], found
