@@ -33,7 +33,7 @@ from traitlets import Unicode
 
 from . import state
 
-__all__ = ["RepairCells"]
+__all__ = ["RepairCells", "first_copies"]
 
 
 def _nbg(cell) -> dict:
@@ -43,6 +43,25 @@ def _nbg(cell) -> dict:
 
 def _marked(cell) -> bool:
     return "nbgrader" in cell.get("metadata", {})
+
+
+def first_copies(cells) -> dict[str, int]:
+    """The rule for duplicates, one for the whole pipeline: {grade id: the index of its
+    first cell}. :class:`RepairCells` strips the later copies before execution and
+    :class:`course_lib.grader.trusted.TrustedGrades` scores only the first.
+
+    Examples
+    --------
+    >>> cells = [{"metadata": {"nbgrader": {"grade_id": g}}} for g in "aba"]
+    >>> first_copies(cells)
+    {'a': 0, 'b': 1}
+    """
+    out: dict[str, int] = {}
+    for i, cell in enumerate(cells):
+        gid = _nbg(cell).get("grade_id")
+        if gid is not None:
+            out.setdefault(gid, i)
+    return out
 
 
 class RepairCells(NbGraderPreprocessor):
@@ -74,7 +93,7 @@ class RepairCells(NbGraderPreprocessor):
     @staticmethod
     def _dedupe(nb, known: dict[str, dict]) -> list[str]:
         notes: list[str] = []
-        seen: set[str] = set()
+        first = first_copies(nb.cells)
         for i, cell in enumerate(nb.cells):
             if not _marked(cell):
                 continue
@@ -83,12 +102,11 @@ class RepairCells(NbGraderPreprocessor):
                 if any(_nbg(cell).get(k) for k in ("grade", "solution", "locked", "task")):
                     notes.append(f"cell {i + 1} had grading metadata without a grade id: ignored")
                 why = None
-            elif gid in seen:
+            elif first[gid] != i:
                 why = f"cell {gid} appears more than once: the first copy is graded"
             elif gid not in known:
                 why = f"cell id {gid!r} is not in the assignment (renamed?): graded as plain code"
             else:
-                seen.add(gid)
                 meta = cell.metadata["nbgrader"]
                 changed = [
                     k

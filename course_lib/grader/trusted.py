@@ -48,7 +48,7 @@ from ..handin import (
     to_plain,
     value_of,
 )
-from . import references
+from . import references, repair
 
 KEY_FOLDER = "grading"
 KEY_NAME = "trusted_key.json"
@@ -390,9 +390,16 @@ class TrustedGrades(SaveAutoGrades):
             self._key = json.load(fh)
         assignment = resources["nbgrader"]["assignment"]
         self._tests = self._key.get("tests", {}).get(assignment, {})
+        self._first = set(repair.first_copies(nb.cells).values())
         return super().preprocess(nb, resources)
 
     def preprocess_cell(self, cell, resources, cell_index):
+        gid = cell.get("metadata", {}).get("nbgrader", {}).get("grade_id")
+        if gid is not None and cell_index not in self._first:  # one rule: the first copy
+            if utils.is_grade(cell) and cell.cell_type == "code":
+                text = f"a copy of {gid}: the first copy is graded\n"
+                cell.outputs = [nbformat.v4.new_output("stream", name="stdout", text=text)]
+            return cell, resources
         if utils.is_grade(cell) and cell.cell_type == "code" and not utils.is_solution(cell):
             items = self._tests.get(cell.metadata["nbgrader"]["grade_id"], [])
             passed, reason = outcome(cell, items, self._key)

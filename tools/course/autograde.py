@@ -114,11 +114,10 @@ def _faults(graded_nb: Path, sub, source_cells: dict[str, str]) -> list[str]:
         return out
     from nbgrader.utils import compute_checksum
 
-    seen: dict = {}
-    for c in sub.cells if sub is not None else []:
-        gid = c.get("metadata", {}).get("nbgrader", {}).get("grade_id")
-        if gid:
-            seen.setdefault(gid, c)  # the first copy counts (course_lib.grader.repair)
+    from course_lib.grader.repair import first_copies
+
+    cells = sub.cells if sub is not None else []
+    seen = {gid: cells[i] for gid, i in first_copies(cells).items()}  # the first copy counts
     for gid, checksum in source_cells.items():
         if gid not in seen:
             continue  # restored by course_lib.grader.repair, which says so in the notes
