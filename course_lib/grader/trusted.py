@@ -95,7 +95,9 @@ def _literal(node: ast.AST, where: str) -> Any:
 
 def hand_ins(source: str, where: str = "test cell") -> list[dict[str, Any]]:
     """The hand-in calls of a generated test cell: ``{"kind", "problem", "name"}`` and,
-    for a method test, its ``cases``, ``reference`` and ``rtol``/``atol``."""
+    for a method test, its ``cases`` (and, in the instructor's form before
+    :func:`course_lib.grader.references.write_references`, ``reference``, ``rtol``,
+    ``atol``)."""
     out = []
     for node in ast.walk(ast.parse(source)):
         if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)):
@@ -110,8 +112,8 @@ def hand_ins(source: str, where: str = "test cell") -> list[dict[str, Any]]:
         }
         if kind == "method":
             item["cases"] = _literal(node.args[3], where)
-            if node.keywords:  # references.write_references moves them out of the cell
-                raise ValueError(f"{where}: the kernel would see how the results are judged")
+            # in a course's source, references.write_references has moved these out
+            item.update({k.arg: _literal(k.value, where) for k in node.keywords if k.arg})
         out.append(item)
     return out
 
@@ -160,6 +162,8 @@ def _tests(course_root: Path) -> dict[str, dict[str, list[dict[str, Any]]]]:
             items = hand_ins(cell.source, f"{path.name} {meta['grade_id']}")
             for item in items:
                 if item["kind"] == "method":
+                    if set(item) & set(references.JUDGING):  # the kernel would see them
+                        raise ValueError(f"{path.name} {meta['grade_id']}: run write_references")
                     item.update(_judging(refs, path.parent.name, meta["grade_id"], item))
                     function = _reference(item["reference"])
                     item["expected"] = [to_plain(_call(function, c)) for c in item["cases"]]
@@ -205,18 +209,21 @@ def install_key(
 
 def configure(c, course_root: str | os.PathLike) -> None:
     """nbgrader settings of a course graded here: :class:`TrustedGrades` in place of
-    ``SaveAutoGrades`` (the rest of nbgrader 0.9.6's autograde chain unchanged)."""
+    ``SaveAutoGrades``, and :class:`course_lib.grader.outputs.CappedExecute` (outputs
+    bounded as they arrive) in place of ``Execute`` (the rest of nbgrader 0.9.6's
+    autograde chain unchanged)."""
     from nbconvert.preprocessors import ClearMetadataPreprocessor
     from nbgrader.preprocessors import (
         AssignLatePenalties,
         CheckCellMetadata,
-        Execute,
         IgnorePattern,
         LimitOutput,
     )
 
+    from .outputs import CappedExecute  # nbgrader's Execute, its outputs bounded
+
     c.Autograde.autograde_preprocessors = [
-        Execute,
+        CappedExecute,
         IgnorePattern,
         ClearMetadataPreprocessor,
         LimitOutput,
