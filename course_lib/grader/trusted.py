@@ -370,6 +370,10 @@ def outcome(cell, items: list[dict[str, Any]], key: dict[str, Any]) -> tuple[boo
 
 
 def _no_value(cell) -> str:
+    from .outputs import NOTE
+
+    if any(NOTE in str(o.get("text", "")) for o in cell.get("outputs", [])):
+        return "no value handed in (the cell's output was cut at the grader's limit)"
     errors = [o for o in cell.get("outputs", []) if o.get("output_type") == "error"]
     if errors:
         e = errors[-1]
