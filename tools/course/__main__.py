@@ -4,6 +4,12 @@ from __future__ import annotations
 
 import sys
 
+# nbformat imports jsonschema, whose format checkers import rfc3987_syntax if it is
+# installed (jupyter_events pulls it in): building its grammar takes 3-10 s at import,
+# most of a no-change `make autograde`, for an "iri" format no notebook schema uses. A
+# None entry makes that optional import fail, which jsonschema expects and skips.
+sys.modules.setdefault("rfc3987_syntax", None)  # type: ignore[arg-type]
+
 USAGE = (
     "usage: python -m tools.course key | release [COURSE_DIR]"
     " | autograde [COURSE_DIR] [--jobs N] [--force] [--no-sandbox]"
