@@ -38,7 +38,7 @@ import urllib.parse
 import urllib.request
 from pathlib import Path
 
-from tools import hubclass
+from tools import hubclass, hubenv
 from tools.course import sandbox
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -117,11 +117,12 @@ c.ExchangeFactory.submit = "course_lib.grader.nbexchange.ExchangeSubmit"
 c.ExchangeFactory.collect = "course_lib.grader.nbexchange.ExchangeCollect"
 c.ExchangeFactory.release_feedback = "course_lib.grader.nbexchange.ExchangeReleaseFeedback"
 c.ClearSolutions.code_stub = {"python": "# YOUR CODE HERE\\nraise NotImplementedError()"}
-# Autograding (run by the instructor's server): a time limit on every cell, errors are
-# graded rather than fatal, a deleted test cell is put back, unknown students are added.
+# Autograding (run by the instructor's server): a time limit on every cell, a deleted
+# test cell is put back, unknown students are added. Errors are graded, not fatal:
+# nbgrader's Execute always allows them (its allow_errors is not a config option, and
+# setting it makes every nbgrader command warn "not recognized by `Execute`").
 c.Execute.timeout = 120
 c.Execute.interrupt_on_timeout = True
-c.Execute.allow_errors = True
 c.OverwriteCells.add_missing_cells = True
 c.Autograde.create_student = True
 # Feedback shows each test's outcome, never the hidden tests (tools/course/feedback.py,
@@ -353,9 +354,8 @@ def _install_feedback(py: Path) -> None:
 
 def _inputs_digest() -> str:
     """What the environment is made from: the requirement files and the package's source."""
-    h = hashlib.sha256()
+    h = hashlib.sha256(hubenv.lock_digest(requirement_files(), HUB_PYTHON).encode())
     files = [
-        *requirement_files(),
         ROOT / "pyproject.toml",
         ROOT / "tools" / "course" / "feedback.py",
         ROOT / "tools" / "course" / "sandbox.py",
@@ -368,8 +368,7 @@ def _inputs_digest() -> str:
 
 
 def _up_to_date() -> bool:
-    stamp = VENV / ".hub-installed"
-    return stamp.exists() and stamp.read_text().strip() == _inputs_digest()
+    return hubenv.is_complete(VENV, _inputs_digest())
 
 
 def _has_setuptools(python: str) -> bool:
@@ -379,14 +378,15 @@ def _has_setuptools(python: str) -> bool:
 
 
 def venv() -> None:
-    """The single-user (and hub) environment: runtime lock, hub lock, course_lib wheel."""
-    py = VENV / "bin" / "python"
+    """The single-user (and hub) environment: runtime lock, hub lock, course_lib wheel.
+
+    The locks go into an environment keyed on their hash (tools.hubenv: a changed lock
+    gets a fresh one, an interrupted build is never reused); ``VENV`` is switched to it
+    once the wheel and the settings are in too."""
     _grant_traverse(Path(HUB_PYTHON))
-    if not py.exists():
-        run([HUB_PYTHON, "-m", "venv", VENV])
-    run([py, "-m", "pip", "install", "--quiet", "pip==26.3"])
-    reqs = [a for f in requirement_files() for a in ("-r", f)]
-    run([py, "-m", "pip", "install", "--quiet", *reqs])
+    env = hubenv.locked_env(VENV, HUB_PYTHON, requirement_files(), run)
+    hubenv.begin(env)
+    py = env / "bin" / "python"
     wheels = VENV.parent / "wheels"  # beside the environment, where student-repo takes it
     shutil.rmtree(wheels, ignore_errors=True)
     # The wheel is built by the interpreter that runs this (the project's .venv, which has
@@ -408,14 +408,14 @@ def venv() -> None:
         ]
     )
     _install_feedback(py)
-    write_settings()
-    jupyter = VENV / "bin" / "jupyter"
+    write_settings(env)
+    jupyter = env / "bin" / "jupyter"
     for ext in INSTRUCTOR_SERVER_EXTENSIONS:
         run([jupyter, "server", "extension", "disable", "--sys-prefix", ext])
     for plugin in INSTRUCTOR_LAB_PLUGINS:
         run([jupyter, "labextension", "disable", "--level=sys_prefix", plugin])
         run([jupyter, "labextension", "lock", "--level=sys_prefix", plugin])
-    (VENV / ".hub-installed").write_text(_inputs_digest() + "\n")
+    hubenv.finish(env, VENV, _inputs_digest())
 
 
 def _group(name: str) -> None:

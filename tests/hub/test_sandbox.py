@@ -181,3 +181,5 @@ def test_a_students_own_validate_still_works(hub: Hub, generated: Path):
     subprocess.run(["chown", "-R", f"{s1.name}:{s1.name}", str(folder)], check=True)
     r = _ok(hub.as_user(s1, "nbgrader", "validate", str(nb), cwd=folder, timeout=600), "validate")
     assert "Success! Your notebook passes all the tests." in r.stdout, r.stdout[-2000:]
+    # every option of the course-wide settings is one nbgrader knows (tools.hub)
+    assert "not recognized" not in r.stdout + r.stderr, (r.stdout + r.stderr)[-2000:]
