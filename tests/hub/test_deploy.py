@@ -77,6 +77,11 @@ def test_values_yaml_parses_and_matches_the_course():
     assert hub_mounts["exchange"] == str(hubtool.EXCHANGE)
     assert "exchange_service.py" in v["hub"]["extraConfig"]["01-exchange"]
     assert su["extraEnv"]["COURSE_EXCHANGE_URL"].endswith(":8003")
+    # the service is not root there (the chart's hub runs as uid 1000): it can give a
+    # submission to the instructors' gid only as a member of that group
+    gid = re.search(r'"COURSE_INSTRUCTORS": "(\d+)"', v["hub"]["extraConfig"]["01-exchange"])
+    assert gid and int(gid.group(1)) in v["hub"]["podSecurityContext"]["supplementalGroups"]
+    assert "runAsUser" not in v["hub"].get("containerSecurityContext", {})  # not made root
     # the hook pulls the students' repository, never the workbook's own
     hook = su["lifecycleHooks"]["postStart"]["exec"]["command"]
     assert hook[0] == "gitpuller" and "students" in hook[1] and "workbook" not in hook[1]
@@ -115,10 +120,15 @@ def test_tools_hub_venv_installs_exactly_the_runtime_lock_hub_pins_and_the_wheel
     monkeypatch.setattr(hubtool, "VENV", tmp_path / "venv")
     monkeypatch.setattr(hubtool, "STATE", tmp_path)
     monkeypatch.setattr(hubtool, "_grant_traverse", lambda p: None)
-    monkeypatch.setattr(hubtool, "run", lambda cmd, **kw: calls.append([str(c) for c in cmd]))
+
+    def run(cmd, **kw):
+        calls.append([str(c) for c in cmd])
+        if cmd[1:3] == ["-m", "venv"]:
+            Path(cmd[3]).mkdir(parents=True)
+
+    monkeypatch.setattr(hubtool, "run", run)
     monkeypatch.setattr(hubtool, "write_settings", lambda *a, **k: None)
     monkeypatch.setattr(hubtool, "_install_feedback", lambda py: None)
-    (tmp_path / "venv").mkdir()
     hubtool.venv()
     installs = [c for c in calls if c[1:4] == ["-m", "pip", "install"]]
     reqs = [c[i + 1] for c in installs for i, a in enumerate(c) if a == "-r"]
