@@ -113,8 +113,9 @@ def prepare(course: Path, group: str | None) -> list[str]:
     made by the exchange (an old world-writable inbound) are reported, never trusted.
     """
     gid = _gid(group)
+    root = os.geteuid() == 0
     course.mkdir(parents=True, exist_ok=True)
-    os.chown(course, 0 if os.geteuid() == 0 else -1, -1)
+    os.chown(course, 0 if root else -1, -1)
     course.chmod(0o755)
     found = []
     for name, mode in (("inbound", 0o750), ("outbound", 0o2775), ("feedback", 0o2771)):
@@ -123,30 +124,36 @@ def prepare(course: Path, group: str | None) -> list[str]:
             found.append(f"{d}: not a folder, moved aside")
             d.rename(course / f".{name}-unsafe-{secrets.token_hex(4)}")
         d.mkdir(exist_ok=True)
-        if os.geteuid() == 0:
-            os.chown(d, 0, gid)
+        # not root (the hub's pod on Kubernetes): the group too, the service being a
+        # member of the instructors' group (a supplemental gid of its pod)
+        os.chown(d, 0 if root else -1, gid)
         d.chmod(mode)
     log = course / AUDIT_LOG  # the instructors read what the service refused
     if log.is_symlink() or (log.exists() and not log.is_file()):
         log.rename(course / f".{AUDIT_LOG}-unsafe-{secrets.token_hex(4)}")
     os.close(os.open(log, os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW, 0o640))
-    if os.geteuid() == 0:
-        os.chown(log, 0, gid)
+    os.chown(log, 0 if root else -1, gid)
     log.chmod(0o640)
     for entry in sorted((course / "inbound").iterdir()):
-        why = _not_ours(entry)
+        why = _not_ours(entry, _service_uids(course / "inbound"))
         if why:
             found.append(f"inbound/{entry.name}: {why} (ignored by collect)")
     return found
 
 
-def _not_ours(entry: Path) -> str | None:
+def _service_uids(inbound: Path) -> set[int]:
+    """Who may own a submission: root, and the owner of ``inbound/`` (the exchange
+    service made it: root on one machine, the hub pod's uid on Kubernetes)."""
+    return {0, inbound.lstat().st_uid}
+
+
+def _not_ours(entry: Path, service: set[int]) -> str | None:
     st = entry.lstat()
     if entry.name.startswith("."):
         return None  # the service's own work folders
     if not stat.S_ISDIR(st.st_mode):
         return "not a folder made by the exchange"
-    if st.st_uid != os.geteuid() and st.st_uid != 0:
+    if st.st_uid not in service:
         return f"made by uid {st.st_uid}, not by the exchange"
     if not (entry / "receipt.json").is_file() or (entry / "receipt.json").is_symlink():
         return "no receipt of the exchange"
@@ -294,10 +301,11 @@ class CollectReport:
 def _receipts(inbound: Path, assignment: str, report: CollectReport) -> dict[str, dict]:
     """The newest receipt per student (by the server's time) among the exchange's folders."""
     newest: dict[str, dict] = {}
+    service = _service_uids(inbound)
     for entry in sorted(inbound.iterdir()):
         if entry.name.startswith("."):
             continue
-        why = _not_ours(entry)
+        why = _not_ours(entry, service)
         if why:
             report.ignored.append(f"inbound/{entry.name}: {why}")
             continue

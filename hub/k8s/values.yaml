@@ -97,6 +97,14 @@ hub:
     exchange-init-2:
       mountPath: /srv/course-exchange/course_lib/grader/__init__.py
       stringData: ""
+  # The exchange service runs as the hub's user (the chart's uid 1000, not root). It
+  # gives each submission to the instructors' group (gid 2000, COURSE_INSTRUCTORS
+  # below), which a process may only do for a group it is in: the pod's supplemental
+  # group. Collect trusts the folders of the owner of inbound/ (the service), not a
+  # student's (course_lib.grader.exchange; tests/hub/test_exchange_core.py runs it so).
+  podSecurityContext:
+    fsGroup: 1000
+    supplementalGroups: [2000]
   extraVolumes:
     - name: exchange
       persistentVolumeClaim:

@@ -155,3 +155,74 @@ def test_release_feedback_goes_on_past_a_student_whose_feedback_is_broken(tmp_pa
         page = out / f"{notebook_hash(secret=f'secret-{s}', notebook_id='hw')}.html"
         assert page.read_text() == f"feedback of {s}"
     assert list(release.failed) == ["bo"] and "submission_secret.txt" in release.failed["bo"]
+
+
+_AS_SERVICE = """
+import sys
+from pathlib import Path
+from course_lib.grader import exchange
+course, gid = Path(sys.argv[1]), sys.argv[2]
+exchange.prepare(course, gid)
+exchange.record(course, "ana", "hw", {"hw.ipynb": b"ana's"}, group=gid)
+"""
+_AS_INSTRUCTOR = """
+import json, sys
+from pathlib import Path
+from course_lib.grader import exchange
+course, submitted = Path(sys.argv[1]), Path(sys.argv[2])
+(course / "outbound" / "hw").mkdir()  # a release: the instructors write outbound/
+r = exchange.collect(course, submitted, "hw")
+print(json.dumps({"collected": sorted(r.collected), "ignored": r.ignored}))
+"""
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="acts as three other uids: needs root")
+def test_the_exchange_works_as_a_service_that_is_not_root(tmp_path):
+    """As on Kubernetes (hub/k8s/values.yaml): the service runs as the hub pod's uid,
+    not root, with the instructors' gid as a supplemental group; an instructor of that
+    group collects as their own uid, and a student's hand-made folder is still ignored."""
+    import subprocess
+    import sys
+    import tempfile
+
+    svc, prof, student, gid = 61001, 61002, 61003, 61000
+    top = Path(tempfile.mkdtemp(prefix="exchange-k8s-"))  # /tmp, reachable by those uids
+    try:
+        top.chmod(0o755)
+        volume = top / "exchange"  # the volume: owned by the hub pod's uid
+        volume.mkdir()
+        os.chown(volume, svc, svc)
+        course = volume / "c"
+
+        def as_uid(uid: int, code: str, *args: str) -> str:
+            r = subprocess.run(
+                [sys.executable, "-c", code, *map(str, args)],
+                user=uid, group=uid, extra_groups=[gid] if uid != student else [],
+                capture_output=True, text=True, cwd=top, timeout=120,
+            )  # fmt: skip
+            assert r.returncode == 0, r.stderr[-2000:]
+            return r.stdout
+
+        as_uid(svc, _AS_SERVICE, course, gid)
+        inbound = course / "inbound"
+        assert (inbound.stat().st_uid, inbound.stat().st_gid) == (svc, gid)
+        forged = inbound / "bo+hw+2099-01-01 00:00:00.000000 UTC+x"  # not the service's
+        forged.mkdir()
+        (forged / "receipt.json").write_text(
+            json.dumps({"student": "bo", "assignment": "hw", "timestamp": "2099",
+                        "folder": forged.name})
+        )  # fmt: skip
+        os.chown(forged, student, student)
+        submitted = top / "submitted"
+        submitted.mkdir()
+        os.chown(submitted, prof, prof)
+        out = json.loads(as_uid(prof, _AS_INSTRUCTOR, course, submitted))
+        assert out["collected"] == ["ana"]
+        assert [line for line in out["ignored"] if forged.name in line], out
+        assert (submitted / "ana" / "hw" / "hw.ipynb").read_bytes() == b"ana's"
+        # a student (not in the group) reads nothing of inbound/
+        r = subprocess.run(["ls", str(inbound)], user=student, group=student,
+                           extra_groups=[], capture_output=True)  # fmt: skip
+        assert r.returncode != 0
+    finally:
+        subprocess.run(["rm", "-rf", str(top)], check=False)
