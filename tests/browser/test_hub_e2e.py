@@ -230,8 +230,22 @@ def student_feedback(browser, hub: Hub, user: User, shots: Path, tag: str) -> st
                 page.wait_for_timeout(1000)
         assert stamp, "no feedback fetched"
         page.screenshot(path=str(shots / f"07_{tag}_feedback_fetched.png"))
+        # offline, as on a hub without internet access: anything not from the hub fails
+        outside: list[str] = []
+
+        def offline(route):
+            if route.request.url.startswith(hub.url):
+                return route.continue_()
+            outside.append(route.request.url)
+            return route.abort()
+
+        ctx.route("**/*", offline)
         page.goto(f"{hub.url}/user/{user.name}/files/{folder}/{stamp}/{ASSIGNMENT}.html")
         page.wait_for_selector("body")
+        # the math is typeset by the MathJax inlined in the page (tools.hub), not a CDN's
+        page.wait_for_selector("mjx-container svg", timeout=60_000)
+        assert not outside, outside
+        assert page.locator("mjx-container").count() > 0
         body = page.inner_text("body")
         (shots / f"08_{tag}_feedback.html").write_text(page.content())
         page.screenshot(path=str(shots / f"08_{tag}_feedback.png"), full_page=False)
