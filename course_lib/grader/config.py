@@ -86,7 +86,8 @@ def configure(c, root: str | os.PathLike[str], cell_timeout: int = 120) -> None:
     c.Execute.timeout = int(os.environ.get("COURSE_CELL_TIMEOUT", str(cell_timeout)))
     c.Execute.interrupt_on_timeout = True
     c.Execute.raise_on_iopub_timeout = False  # a timed-out cell is an error output
-    c.Execute.allow_errors = True
+    # (errors are always allowed: nbgrader's Execute.allow_errors is True and not a config
+    # option, so setting it only prints "Config option `allow_errors` not recognized")
     c.OverwriteCells.add_missing_cells = True
     c.Autograde.create_student = True
     # nbgrader's DeduplicateIds (last copy wins, and crashes OverwriteCells) replaced by
