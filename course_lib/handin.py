@@ -650,6 +650,17 @@ def _systems(problem: str, label: str, got: Any, want: System, floor: float, rto
     return ok, "" if ok else "its frequency response differs" + (f" ({why})" if why else "")
 
 
+def _parts(value: Any, n: int) -> list | None:
+    """A list or an array of ``n`` parts (along its first axis) as a list, else None: the
+    positional form that a record's fields are compared with when the stub asks for a
+    tuple (``-> (Z_w, M_w, Z_q, M_q)``) and the reference returns a named record."""
+    if isinstance(value, list) and len(value) == n:
+        return value
+    if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == n:
+        return list(value)
+    return None
+
+
 def compare(
     problem: str, label: str, got: Any, want: Any, floor: float, rtol: float
 ) -> tuple[bool, str]:
@@ -657,7 +668,8 @@ def compare(
 
     Numbers and arrays go to :func:`course_lib.answers.accepts` (the students'
     ``check``); a list of parts, part by part; a record, field by field (the same
-    fields, whatever the type); a system, by its frequency response on the reference's
+    fields, whatever the type), or, against a plain tuple or array of as many values, in
+    its fields' order; a system, by its frequency response on the reference's
     :func:`frequency_grid` (a transfer function matches an equal state-space system).
 
     Examples
@@ -667,6 +679,9 @@ def compare(
     >>> compare("P1", "x", Record("PIDGains", {"Kp": 2.0}), Record("dict", {"Kp": 3.0}),
     ...         1e-12, 1e-3)
     (False, 'field Kp')
+    >>> compare("P1", "x", np.array([1.0, 2.0]), Record("Fins", {"Z_w": 1.0, "M_w": 2.0}),
+    ...         1e-12, 1e-3)
+    (True, '')
     """
     if isinstance(got, Unreadable):
         return False, f"the value handed in was {got.why}"
@@ -674,6 +689,12 @@ def compare(
         return False, f"the reference is {want.why} (a course error)"
     if isinstance(want, System):
         return _systems(problem, label, got, want, floor, rtol)
+    if isinstance(want, Record) and not isinstance(got, Record):
+        parts = _parts(got, len(want.fields))
+        if parts is None:
+            names = ", ".join(want.fields)
+            return False, f"expected {_what(want)} ({names}) or a tuple of those values"
+        got, want = parts, list(want.fields.values())
     if isinstance(want, Record):
         if not isinstance(got, Record) or set(got.fields) != set(want.fields):
             return False, f"expected {_what(want)} with fields {', '.join(sorted(want.fields))}"

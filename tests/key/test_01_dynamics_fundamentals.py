@@ -9,19 +9,16 @@ simulation, least-squares attitude fit) and compares it with
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import control as ct
-import nbformat
+import method_tests  # tests/ is on sys.path (pytest's rootdir insertion)
 import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 from scipy.linalg import expm
 from scipy.optimize import brentq, least_squares, minimize_scalar
 
-from course_lib.answers import AnswerMismatch, expected, verify_method
+from course_lib.answers import AnswerMismatch, expected
 from course_lib.data import load_data, values
-from tools.course import cells as course_cells
 
 DATA = {k: values(v) for k, v in load_data("dynamics_problems").items()}
 
@@ -392,26 +389,13 @@ def test_p67_rebuilt_reading_magnitude_and_small_angle():
 # on its own unseen cases twice: an independent implementation (numerical integration,
 # finite differences, a rotation) must pass it, and a function with one typical mistake
 # must fail it. Cheap: no kernel, no nbgrader.
-NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "01_dynamics_fundamentals.ipynb"
 
 
-def _method_tests(path):
-    tests = {}
-    for i, cell in enumerate(nbformat.read(path, as_version=4).cells):
-        ex = course_cells.exercise(cell.source, f"cell {i}") if cell.cell_type == "code" else None
-        for g in ex.graded if ex else ():
-            if g.kind == "method":
-                tests[g.name] = g.method | {"problem": g.problem}
-    return tests
-
-
-METHODS = _method_tests(NOTEBOOK)
+METHODS = method_tests.method_tests("01_dynamics_fundamentals.ipynb")
 
 
 def _run(name, function):
-    m = METHODS[name]
-    grading = {k: m[k] for k in ("rtol", "atol") if k in m}
-    verify_method(m["problem"], name, function, m["cases"], m["reference"], **grading)
+    method_tests.grade(METHODS, name, function)
 
 
 def _bearing_by_differences(mass, offset, rpm):

@@ -10,17 +10,15 @@ root finding where the notebook uses a closed form.
 """
 
 import math
-from pathlib import Path
 
+import method_tests  # tests/ is on sys.path (pytest's rootdir insertion)
 import mpmath
-import nbformat
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from course_lib.answers import AnswerMismatch, expected, verify_method
+from course_lib.answers import AnswerMismatch, expected
 from course_lib.data import load_data, values
-from tools.course import cells as course_cells
 
 GIVEN = {k: values(v) for k, v in load_data("hydro_problems").items()}
 HOERNER = values(load_data("hoerner")["body_of_revolution"])
@@ -395,26 +393,13 @@ def test_p19_lift_slope_models_by_root_finding():
 # on its own unseen cases twice: an independent implementation (finite differences, root
 # finding, mpmath integrals) must pass it, and a function with one typical mistake must
 # fail it. Cheap: no kernel, no nbgrader.
-NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "02_hydrodynamic_coefficients.ipynb"
 
 
-def _method_tests(path):
-    tests = {}
-    for i, cell in enumerate(nbformat.read(path, as_version=4).cells):
-        ex = course_cells.exercise(cell.source, f"cell {i}") if cell.cell_type == "code" else None
-        for g in ex.graded if ex else ():
-            if g.kind == "method":
-                tests[g.name] = g.method | {"problem": g.problem}
-    return tests
-
-
-METHODS = _method_tests(NOTEBOOK)
+METHODS = method_tests.method_tests("02_hydrodynamic_coefficients.ipynb")
 
 
 def _run(name, function):
-    m = METHODS[name]
-    grading = {k: m[k] for k in ("rtol", "atol") if k in m}
-    verify_method(m["problem"], name, function, m["cases"], m["reference"], **grading)
+    method_tests.grade(METHODS, name, function)
 
 
 def _slope(f, h=1e-5):

@@ -11,18 +11,16 @@ from the notebook, and grade functions written here against them.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
-import nbformat
+import method_tests  # tests/ is on sys.path (pytest's rootdir insertion)
 import numpy as np
 import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from course_lib.answers import AnswerMismatch, expected, verify_method
+from course_lib.answers import AnswerMismatch, expected
 from course_lib.data import load_data, values
-from tools.course import cells as course_cells
 
 G_ACC = 9.81
 DATA = load_data("dsrv")
@@ -422,29 +420,12 @@ _upward_z.direction = 1.0
 # The hidden cases of the notebook's verify_method calls, read from the notebook itself:
 # the right function passes them, and each typical mistake fails at least one case.
 
-NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "03_submarine_pitch.ipynb"
 
-
-def _method_tests() -> dict[str, dict]:
-    nb = nbformat.read(NOTEBOOK, as_version=4)
-    out = {}
-    for i, cell in enumerate(nb.cells):
-        if cell.cell_type != "code":
-            continue
-        ex = course_cells.exercise(cell.source, f"03 cell {i}")
-        for g in ex.graded if ex else []:
-            if g.kind == "method":
-                out[g.name] = dict(g.method, problem=g.problem)
-    return out
-
-
-METHODS = _method_tests()
+METHODS = method_tests.method_tests("03_submarine_pitch.ipynb")
 
 
 def _grade(name, function):
-    m = METHODS[name]
-    grading = {k: m[k] for k in ("rtol", "atol") if k in m}
-    verify_method(m["problem"], name, function, m["cases"], m["reference"], **grading)
+    method_tests.grade(METHODS, name, function)
 
 
 def _roll_poles_flipped_fin(k, inertia, damping, stiffness, K_delta):

@@ -11,17 +11,15 @@ the cable settles on its angle at the ship.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
-import nbformat
+import method_tests  # tests/ is on sys.path (pytest's rootdir insertion)
 import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
 
-from course_lib.answers import AnswerMismatch, expected, verify_method
+from course_lib.answers import AnswerMismatch, expected
 from course_lib.data import load_data, values
-from tools.course import cells as course_cells
 
 RTOL = 1e-3  # the notebook's verify tolerance; shooting is far more accurate than that
 
@@ -239,29 +237,12 @@ def test_P21_number_of_modes_below_the_maximum_speed():
 
 # --- method tests (issue 20): the notebook's hidden cases fail typical mistakes -------------
 
-NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "04_cables.ipynb"
 
-
-def _method_tests() -> dict[str, dict]:
-    nb = nbformat.read(NOTEBOOK, as_version=4)
-    out = {}
-    for i, cell in enumerate(nb.cells):
-        ex = (
-            course_cells.exercise(cell.source, f"04 cell {i}") if cell.cell_type == "code" else None
-        )
-        for g in ex.graded if ex else []:
-            if g.kind == "method":
-                out[g.name] = dict(g.method, problem=g.problem)
-    return out
-
-
-METHODS = _method_tests()
+METHODS = method_tests.method_tests("04_cables.ipynb")
 
 
 def _grade(name, function):
-    m = METHODS[name]
-    grading = {k: m[k] for k in ("rtol", "atol") if k in m}
-    verify_method(m["problem"], name, function, m["cases"], m["reference"], **grading)
+    method_tests.grade(METHODS, name, function)
 
 
 def _axial_by_shooting(mass_ratio, n_modes):

@@ -134,8 +134,11 @@ def test_record_adapter_pid_gains_cable_properties_and_named_tuples():
     assert same(dict(Kp=1.5, Ki=0.02, Kd=30.0, time_scale=12.0), gains)[0]
     ok, why = same(dict(Kp=1.5), gains)
     assert not ok and "fields Kd, Ki, Kp, time_scale" in why
-    ok, why = same((1.5, 0.02, 30.0, 12.0), gains)
-    assert not ok and "PIDGains" in why
+    # a plain tuple is compared in the fields' order (a stub may ask for "-> (Kp, Ki, ...)")
+    assert same((1.5, 0.02, 30.0, 12.0), gains) == (True, "")
+    assert same((0.02, 1.5, 30.0, 12.0), gains) == (False, "part 1")
+    ok, why = same((1.5, 0.02, 30.0), gains)
+    assert not ok and "PIDGains (Kp, Ki, Kd, time_scale)" in why
     cable = CableProperties(diameter=0.02, modulus=1e11, density=7800.0)
     assert set(to_plain(cable)["fields"]) >= {"diameter", "modulus", "added_mass_coefficient"}
     assert same(cable, cable)[0]
