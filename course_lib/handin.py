@@ -31,6 +31,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -371,10 +372,35 @@ def hand_in_results(problem: str, name: str, function: Any, cases: list, **gradi
     from . import answers
 
     if "reference" not in grading:
+        grading = _source_grading(str(problem), str(name))
+    if "reference" not in grading:
         raise answers.AnswerMismatch(
             f"[{problem}] {name}: handed in; the course's grader compares the results"
         )
     answers.verify_method(problem, name, function, cases, **grading)
+
+
+def _source_grading(problem: str, name: str) -> dict[str, Any]:
+    """The reference and rule of a method test when its notebook is the instructor's source
+    (``COURSE_DIR/source/<assignment>/``, as in ``nbgrader validate`` of the source): read
+    from that course's side file, which only the instructor can read and which no grading
+    kernel sees (it runs in the staged submission's folder). {} anywhere else."""
+    here = Path.cwd()
+    if here.parent.name != "source":
+        return {}
+    from .grader.references import read_references
+
+    try:
+        tests = read_references(here.parent.parent)
+    except (OSError, ValueError):
+        return {}
+    found = [
+        {k: e[k] for k in ("reference", "rtol", "atol") if e.get(k) is not None}
+        for entries in tests.get(here.name, {}).values()
+        for e in entries
+        if e.get("problem") == problem and e.get("name") == name
+    ]
+    return found[0] if found and all(f == found[0] for f in found) else {}
 
 
 # ---------------------------------------------------------------- reading (the grader)

@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import shutil
+import re
 import subprocess
 import sys
 from pathlib import Path
 
+import nbformat
 import pytest
 from hubharness import ASSIGNMENT, ROOT, VENV, Client, Hub, User, api_token, start_server
 
@@ -24,6 +25,8 @@ pytestmark = pytest.mark.hub
 
 sys.path.insert(0, str(ROOT))
 from tools.course import sandbox  # noqa: E402
+
+HIDDEN = re.compile(r"^### BEGIN HIDDEN TESTS$.*?^### END HIDDEN TESTS$\n?", re.M | re.S)
 
 ATTACK = """\
 import json, os
@@ -177,7 +180,13 @@ def test_a_students_own_validate_still_works(hub: Hub, generated: Path):
     folder = s1.home / "validate-check"
     folder.mkdir(exist_ok=True)
     nb = folder / f"{ASSIGNMENT}.ipynb"
-    shutil.copy(generated / "source" / ASSIGNMENT / f"{ASSIGNMENT}.ipynb", nb)
+    # a student whose answers are all right: the source's solutions, without the hidden
+    # tests, which a released notebook does not have (the source's method tests hand in
+    # and fail closed outside the instructor's course: their references are not there)
+    source = nbformat.read(generated / "source" / ASSIGNMENT / f"{ASSIGNMENT}.ipynb", 4)
+    for cell in source.cells:
+        cell.source = HIDDEN.sub("", cell.source)
+    nbformat.write(source, nb)
     subprocess.run(["chown", "-R", f"{s1.name}:{s1.name}", str(folder)], check=True)
     r = _ok(hub.as_user(s1, "nbgrader", "validate", str(nb), cwd=folder, timeout=600), "validate")
     assert "Success! Your notebook passes all the tests." in r.stdout, r.stdout[-2000:]

@@ -300,3 +300,30 @@ def test_reading_a_lying_system_or_record_is_refused_or_unreadable():
         assert compare("PX", "f", value, wire(1.0), FLOOR, RTOL)[0] is False
     assert isinstance(value_of({"record": "R", "fields": {"a": 1.0}}), Record)
     assert isinstance(wire(control.tf([1.0], [1.0, 1.0])), System)
+
+
+def test_the_instructors_source_is_checked_against_the_side_file(tmp_path, monkeypatch):
+    """``nbgrader validate`` of COURSE_DIR/source/<a>/<a>.ipynb (rewritten: no reference in
+    the cell) checks a method test against the course's side file; anywhere else (a grading
+    kernel in the staged submission, a student's copy) it hands in and fails closed."""
+    import json
+
+    from course_lib import handin as h
+    from course_lib.answers import AnswerMismatch
+    from course_lib.grader import references
+
+    entry = {"problem": "FX", "name": "spread_of", "reference": "numpy:std", "rtol": 1e-9}
+    side = references.references_path(tmp_path)
+    side.parent.mkdir()
+    side.write_text(json.dumps({"format": references.FORMAT, "tests": {"a": {"t1": [entry]}}}))
+    (tmp_path / "source" / "a").mkdir(parents=True)
+    (tmp_path / "elsewhere" / "a").mkdir(parents=True)
+    cases = [([1.0, 2.0, 4.0],), ([0.25, 0.5],)]
+    monkeypatch.setattr(h, "_emit", lambda payload: None)
+    monkeypatch.chdir(tmp_path / "source" / "a")
+    h.hand_in_results("FX", "spread_of", np.std, cases)  # right: passes
+    with pytest.raises(AnswerMismatch, match="disagrees with the reference"):
+        h.hand_in_results("FX", "spread_of", np.mean, cases)
+    monkeypatch.chdir(tmp_path / "elsewhere" / "a")
+    with pytest.raises(AnswerMismatch, match="the course's grader compares"):
+        h.hand_in_results("FX", "spread_of", np.std, cases)
