@@ -110,6 +110,12 @@ def _max_real(mats: Mats, lam: complex) -> float:
     return float(np.max(np.linalg.eigvals(a - lam * b @ gain).real))
 
 
+def _closed_loop_norm(mats: Mats, lam: complex) -> float:
+    """Norm of the closed-loop matrix of u = -lam y (the scale of its round-off)."""
+    a, b, c, d = (np.asarray(x, dtype=complex) for x in mats)
+    return float(np.linalg.norm(a - lam * b @ np.linalg.solve(np.eye(d.shape[0]) + lam * d, c)))
+
+
 def _rhp_with_pade(mats: Mats, lam: complex, h: float, order: int = 10) -> int:
     """RHP roots of det[I + lam e^{-sh} G(s)], the delay by a Padé approximant."""
     m = mats[1].shape[1]
@@ -436,7 +442,11 @@ def test_fixed_modes_against_closed_loop_eigenvalues(case) -> None:
         assert all(_max_real(aug, k) < 0 for k in below)
         assert _max_real(aug, g * (1 + 1e-4)) > 0
     else:
-        assert all(_max_real(aug, k) < 0 for k in scale * np.geomspace(1e-6, 1e6, 49))
+        # stable over twelve decades of gain, to the sweep's own accuracy: at 1e6 times the
+        # gain scale an eigenvalue of A - k B C that tends to a zero at the origin sits at
+        # round-off of the matrix's norm, which went either way in one run of make test
+        for k in scale * np.geomspace(1e-6, 1e6, 49):
+            assert _max_real(aug, k) < 1e-10 * _closed_loop_norm(aug, k), k
     lam = 0.5 * min(g, 2 * scale) if g > 0 else None
     if lam is not None and _clear(plant, lam):
         assert fs.delay_margin(aug, lam) == pytest.approx(fs.delay_margin(plant, lam), rel=1e-6)
