@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -188,7 +189,11 @@ def test_a_students_own_validate_still_works(hub: Hub, generated: Path):
         cell.source = HIDDEN.sub("", cell.source)
     nbformat.write(source, nb)
     subprocess.run(["chown", "-R", f"{s1.name}:{s1.name}", str(folder)], check=True)
-    r = _ok(hub.as_user(s1, "nbgrader", "validate", str(nb), cwd=folder, timeout=600), "validate")
+    try:
+        r = hub.as_user(s1, "nbgrader", "validate", str(nb), cwd=folder, timeout=600)
+    finally:  # the instructor's solutions leave the student's home (the leak scans read it)
+        shutil.rmtree(folder)
+    r = _ok(r, "validate")
     assert "Success! Your notebook passes all the tests." in r.stdout, r.stdout[-2000:]
     # every option of the course-wide settings is one nbgrader knows (tools.hub)
     assert "not recognized" not in r.stdout + r.stderr, (r.stdout + r.stderr)[-2000:]
