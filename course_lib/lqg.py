@@ -147,11 +147,8 @@ def _full(W: np.ndarray, n: int) -> np.ndarray:
     return float(W) * np.eye(n) if np.ndim(W) == 0 else _symmetric(np.asarray(W))
 
 
-#: largest relative residual of the control Riccati equation accepted from the solver: the
-#: gain's relative error is of the same order (about 1e-6 at this bound), far inside the
-#: 1e-3 of every answer; 07's LTR sweep (R down to 1e-10 against a Q of 1) solves to 1e-7
-#: on some processors' BLAS, which 3e-8 refused
-RICCATI_TOL = 1e-6
+#: largest relative residual of the control Riccati equation accepted from the solver
+RICCATI_TOL = 3e-8
 
 
 def _riccati_residual(

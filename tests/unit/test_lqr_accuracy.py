@@ -22,36 +22,20 @@ def _closed_form(r: float) -> np.ndarray:
     return np.array([[k1, np.sqrt(5.0 + 2.0 * (2.0 + k1)) - 3.0]])
 
 
-def _refusal(design, r: float) -> None:
-    with pytest.raises(ValueError, match=r"(?<![A-Za-z])R is too small") as err:
-        design(A, B, Q, r)
-    message = str(err.value)
-    assert f"smallest eigenvalue {r:.3g})" in message
-    found = re.search(r"R with smallest eigenvalue >= (\S+) is solved to it", message)
-    assert found is not None, message
-    bound = float(found.group(1))  # the allowed range it names: R >= bound works
-    assert r < bound <= 1e-10
-    np.testing.assert_allclose(design(A, B, Q, bound), _closed_form(bound), rtol=1e-5)
-
-
-@pytest.mark.parametrize("r", [1e-13, 3e-14, 1e-14, 3e-15, 1e-15])
-def test_a_tiny_r_is_refused_or_solved_accurately(r: float) -> None:
-    # between 1e-13 and 1e-15 the solver fails for some R and returns for others (1e-14:
-    # a residual of 3e-7 here, and a gain within 5e-7 of the closed form): either it is
-    # refused, naming R and the allowed range, or its gain is as accurate as the bound says
-    for design in (kelly.lqr_gain, lqg.lqr_gain):
-        try:
-            K = design(A, B, Q, r)
-        except ValueError:
-            _refusal(design, r)
-        else:
-            np.testing.assert_allclose(K, _closed_form(r), rtol=10 * lqg.RICCATI_TOL)
-
-
-@pytest.mark.parametrize("r", [1e-16, 1e-20])
+@pytest.mark.parametrize("r", [1e-13, 3e-14, 1e-14, 3e-15, 1e-15, 1e-16])
 def test_a_tiny_r_is_refused_naming_r_and_the_allowed_range(r: float) -> None:
+    # between 1e-13 and 1e-15 the solver fails for some R and returns for others (1e-14:
+    # a residual of 3e-7); the refusal is the same either way
     for design in (kelly.lqr_gain, lqg.lqr_gain):
-        _refusal(design, r)
+        with pytest.raises(ValueError, match=r"(?<![A-Za-z])R is too small") as err:
+            design(A, B, Q, r)
+        message = str(err.value)
+        assert f"smallest eigenvalue {r:.3g})" in message
+        found = re.search(r"R with smallest eigenvalue >= (\S+) is solved to it", message)
+        assert found is not None, message
+        bound = float(found.group(1))  # the allowed range it names: R >= bound works
+        assert r < bound <= 1e-10
+        np.testing.assert_allclose(design(A, B, Q, bound), _closed_form(bound), rtol=1e-6)
 
 
 def test_the_smallest_allowed_r_is_accurate() -> None:
@@ -60,15 +44,15 @@ def test_the_smallest_allowed_r_is_accurate() -> None:
 
 
 def test_an_inaccurate_solution_is_refused_even_when_the_solver_returns(monkeypatch) -> None:
-    """A solver that returns a stabilising but wrong X (1e-4 off): refused by the residual."""
+    """A solver that returns a stabilising but wrong X (1e-6 off): refused by the residual."""
     true_lqr = control.lqr
 
     def sloppy(*args):
         k, x, e = true_lqr(*args)
-        return k, x * (1 + 1e-4), e
+        return k, x * (1 + 1e-6), e
 
     monkeypatch.setattr(lqg.control, "lqr", sloppy)
-    with pytest.raises(ValueError, match=r"relative residual is \d\.\de-0[45], above the 1e-06"):
+    with pytest.raises(ValueError, match=r"relative residual is \d\.\de-0[67], above the 3e-08"):
         lqg.lqr_gain(A, B, Q, 1e-2)
     monkeypatch.setattr(lqg.control, "lqr", true_lqr)
     K = lqg.lqr_gain(A, B, Q, 1e-2)
