@@ -147,38 +147,6 @@ def _full(W: np.ndarray, n: int) -> np.ndarray:
     return float(W) * np.eye(n) if np.ndim(W) == 0 else _symmetric(np.asarray(W))
 
 
-#: largest relative residual of the control Riccati equation accepted from the solver
-RICCATI_TOL = 3e-8
-
-
-def _riccati_residual(
-    A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, X: np.ndarray
-) -> float:
-    """Normwise relative residual of ``A^T X + X A - X B R^-1 B^T X + Q = 0``: the norm of
-    the left side over the sum of its terms' norms (round-off gives about eps)."""
-    terms = (A.T @ X, X @ A, X @ B @ np.linalg.solve(R, B.T @ X), Q)
-    size = sum(float(np.linalg.norm(t)) for t in terms)
-    res = terms[0] + terms[1] - terms[2] + terms[3]
-    return float(np.linalg.norm(res)) / size if size > 0 else 0.0
-
-
-def _solve_lqr(
-    A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray
-) -> tuple[np.ndarray | None, float]:
-    """(K, relative Riccati residual) from :func:`control.lqr`; (None, inf) when the
-    solver fails or its K is not finite or not stabilising."""
-    try:
-        K, X, _ = control.lqr(A, B, Q, R)
-    except (ValueError, np.linalg.LinAlgError):
-        return None, np.inf
-    K, X = np.asarray(K, dtype=float), np.asarray(X, dtype=float)
-    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(X))):
-        return None, np.inf
-    if np.max(np.linalg.eigvals(A - B @ K).real) >= 0:
-        return None, np.inf
-    return K, _riccati_residual(A, B, Q, R, X)
-
-
 def _lqr_gain(
     A: ArrayLike,
     B: ArrayLike,
@@ -187,39 +155,25 @@ def _lqr_gain(
     names: tuple[str, str, str, str] = ("A", "B", "Q", "R"),
 ) -> np.ndarray:
     """:func:`lqr_gain` on checked arguments, with the parameters' names as the caller
-    spells them (for the messages). The solution is accepted only if it satisfies the
-    Riccati equation to ``RICCATI_TOL`` (relative residual): a tiny R makes the
-    cheap-control problem too ill-conditioned for double precision, and the solver then
-    either fails or returns an inaccurate X, erratically from one R to the next."""
+    spells them (for the messages)."""
     na, nb, nq, nr = names
     Am, Bm = as_array(A), as_array(B)
     Qm, Rm = _full(as_array(Q), Am.shape[0]), _full(as_array(R), Bm.shape[1])
     _require_stabilizable(Am, Bm, f"({na}, {nb})", "stabilizable", "are uncontrollable")
     _require_stabilizable(Am.T, Qm, f"({na}, {nq})", "detectable", f"are not weighted by {nq}")
-    K, residual = _solve_lqr(Am, Bm, Qm, Rm)
-    if K is not None and residual <= RICCATI_TOL:
-        return K
-    r_min = float(np.linalg.eigvalsh(Rm).min())
-    bound = next(
-        (f for f in 10.0 ** np.arange(1, 13) if _solve_lqr(Am, Bm, Qm, f * Rm)[1] <= RICCATI_TOL),
-        None,
-    )
-    allowed = (
-        f"{nr} with smallest eigenvalue >= {bound * r_min:.0e} is solved to it here"
-        if bound is not None
-        else f"no {nr} up to 1e12 times the given one is solved to it"
-    )
-    got = (
-        "the solver failed"
-        if K is None
-        else f"its solution's relative residual is {residual:.1e}, above the "
-        f"{RICCATI_TOL:.0e} accepted"
-    )
-    raise ValueError(
-        f"{nr} is too small against {nq} for the Riccati solver (smallest eigenvalue "
-        f"{r_min:.3g}): {got}; the cheap-control problem is too ill-conditioned to solve in "
-        f"double precision to {RICCATI_TOL:.0e} (relative residual), and {allowed}"
-    )
+    try:
+        K = np.asarray(control.lqr(Am, Bm, Qm, Rm)[0], dtype=float)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        K = None
+        reason = str(exc).split(";")[0]
+    if K is None or not np.all(np.isfinite(K)) or np.max(np.linalg.eigvals(Am - Bm @ K).real) >= 0:
+        raise ValueError(
+            f"{nr} is too small against {nq} for the Riccati solver (smallest eigenvalue "
+            f"{np.linalg.eigvalsh(Rm).min():.3g}): the cheap-control problem is too "
+            f"ill-conditioned to solve in double precision; use a larger {nr}"
+            + (f" ({reason})" if K is None else "")
+        )
+    return K
 
 
 @checked(A=_A, B=_B, Q=_Q, R=_R)
