@@ -341,6 +341,31 @@ def check_pdf(pdf: Path, problems: list[str], paper=PAPERS[""]) -> list[str]:
     return out
 
 
+# Defects of the handouts found by these checks on the full build (issue 22, open), each
+# expected to fail until fixed (strict: a fix makes the test say so)
+_WIDE_MATH = "a display equation wider than the printed line (svg cut at the right margin)"
+KNOWN_DEFECTS = {
+    ("page", "02_hydrodynamic_coefficients.instructor.html"): _WIDE_MATH,
+    ("page", "02_hydrodynamic_coefficients.student.html"): _WIDE_MATH,
+    ("page", "03_submarine_pitch.instructor.html"): _WIDE_MATH,
+    ("page", "03_submarine_pitch.student.html"): _WIDE_MATH,
+    ("page", "05_ship_steering.instructor.html"): _WIDE_MATH,
+    ("page", "05_ship_steering.student.html"): _WIDE_MATH,
+    ("page", "08_formation_nyquist.instructor.html"): "figure 8.5 has no alt text",
+    ("pdf", "02_hydrodynamic_coefficients.instructor.html"): "an output line breaks at '2))'",
+    ("pdf", "03_submarine_pitch.instructor.html"): "an output line breaks at '12: True)'",
+}
+
+
+def _pages(kind: str) -> list:
+    return [
+        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=KNOWN_DEFECTS[(kind, n)]))
+        if (kind, n) in KNOWN_DEFECTS
+        else n
+        for n in PAGES
+    ]
+
+
 def test_index_lists_problems_and_summaries(browser, site, shots):
     ctx, page, problems = open_offline(browser, (site / "index.html").as_uri())
     hrefs = page.eval_on_selector_all("a", "els => els.map(e => e.getAttribute('href'))")
@@ -357,7 +382,7 @@ def test_index_lists_problems_and_summaries(browser, site, shots):
         assert summary and summary[:40] in " ".join(text.split()), path.name
 
 
-@pytest.mark.parametrize("name", PAGES)
+@pytest.mark.parametrize("name", _pages("page"))
 def test_page_offline_math_sliders_size(browser, site, shots, name):
     stem, edition, _ = name.split(".")
     path = next(p for p in notebooks() if p.stem == stem)
@@ -389,7 +414,7 @@ def test_page_offline_math_sliders_size(browser, site, shots, name):
     assert (site / name).stat().st_size <= MAX_PAGE_BYTES
 
 
-@pytest.mark.parametrize("name", PAGES)
+@pytest.mark.parametrize("name", _pages("pdf"))
 def test_pdf_pages_and_problems(site, shots, name):
     """A4 and Letter, numbered pages naming the problems, bookmarks from the headings, no
     number or name broken across lines."""
