@@ -17,7 +17,7 @@ from scipy.integrate import quad, solve_ivp
 from scipy.linalg import expm
 from scipy.optimize import brentq, least_squares, minimize_scalar
 
-from course_lib.answers import AnswerMismatch, expected
+from course_lib.answers import expected
 from course_lib.data import load_data, values
 
 DATA = {k: values(v) for k, v in load_data("dynamics_problems").items()}
@@ -391,13 +391,6 @@ def test_p67_rebuilt_reading_magnitude_and_small_angle():
 # must fail it. Cheap: no kernel, no nbgrader.
 
 
-METHODS = method_tests.method_tests("01_dynamics_fundamentals.ipynb")
-
-
-def _run(name, function):
-    method_tests.grade(METHODS, name, function)
-
-
 def _bearing_by_differences(mass, offset, rpm):
     """m |r_G''| with r_G = y_G (0, cos pt, sin pt) differenced twice in time."""
     p, h = rpm * 2 * np.pi / 60, 1e-3 / (rpm * 2 * np.pi / 60)
@@ -477,16 +470,8 @@ WRONG = {  # one typical mistake each
 }
 
 
-def test_every_method_test_of_the_notebook_is_checked_here():
-    assert set(METHODS) == set(RIGHT) == set(WRONG)
-
-
-@pytest.mark.parametrize("name", sorted(RIGHT))
-def test_method_test_passes_an_independent_implementation(name):
-    _run(name, RIGHT[name])
-
-
-@pytest.mark.parametrize("name", sorted(WRONG))
-def test_method_test_fails_a_typical_mistake(name):
-    with pytest.raises(AnswerMismatch):
-        _run(name, WRONG[name])
+(
+    test_every_method_test_is_covered_here,
+    test_an_independent_right_function_passes_the_hidden_cases,
+    test_a_typical_mistake_fails_the_hidden_cases,
+) = method_tests.key_tests("01_dynamics_fundamentals.ipynb", RIGHT, WRONG)

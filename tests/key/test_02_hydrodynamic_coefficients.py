@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from course_lib.answers import AnswerMismatch, expected
+from course_lib.answers import expected
 from course_lib.data import load_data, values
 
 GIVEN = {k: values(v) for k, v in load_data("hydro_problems").items()}
@@ -395,13 +395,6 @@ def test_p19_lift_slope_models_by_root_finding():
 # fail it. Cheap: no kernel, no nbgrader.
 
 
-METHODS = method_tests.method_tests("02_hydrodynamic_coefficients.ipynb")
-
-
-def _run(name, function):
-    method_tests.grade(METHODS, name, function)
-
-
 def _slope(f, h=1e-5):
     return (f(h) - f(-h)) / (2 * h)
 
@@ -488,16 +481,8 @@ WRONG = {  # one typical mistake each
 }
 
 
-def test_every_method_test_of_the_notebook_is_checked_here():
-    assert set(METHODS) == set(RIGHT) == set(WRONG)
-
-
-@pytest.mark.parametrize("name", sorted(RIGHT))
-def test_method_test_passes_an_independent_implementation(name):
-    _run(name, RIGHT[name])
-
-
-@pytest.mark.parametrize("name", sorted(WRONG))
-def test_method_test_fails_a_typical_mistake(name):
-    with pytest.raises(AnswerMismatch):
-        _run(name, WRONG[name])
+(
+    test_every_method_test_is_covered_here,
+    test_an_independent_right_function_passes_the_hidden_cases,
+    test_a_typical_mistake_fails_the_hidden_cases,
+) = method_tests.key_tests("02_hydrodynamic_coefficients.ipynb", RIGHT, WRONG)

@@ -19,7 +19,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from course_lib.answers import AnswerMismatch, expected
+from course_lib.answers import expected
 from course_lib.data import load_data, values
 
 G_ACC = 9.81
@@ -421,13 +421,6 @@ _upward_z.direction = 1.0
 # the right function passes them, and each typical mistake fails at least one case.
 
 
-METHODS = method_tests.method_tests("03_submarine_pitch.ipynb")
-
-
-def _grade(name, function):
-    method_tests.grade(METHODS, name, function)
-
-
 def _roll_poles_flipped_fin(k, inertia, damping, stiffness, K_delta):
     disc = np.sqrt(complex(damping**2 - 4.0 * inertia * (stiffness + K_delta * k)))
     return np.array([-damping + disc, -damping - disc]) / (2.0 * inertia)
@@ -512,18 +505,8 @@ WRONG = {
 }
 
 
-def test_every_method_test_is_covered_here():
-    assert set(METHODS) == set(RIGHT) == set(WRONG)
-
-
-@pytest.mark.parametrize("name", sorted(RIGHT))
-def test_an_independent_right_function_passes_the_hidden_cases(name):
-    _grade(name, RIGHT[name])
-
-
-@pytest.mark.parametrize(
-    ("name", "mistake"), [(n, w) for n in sorted(WRONG) for w in WRONG[n]], ids=str
-)
-def test_a_typical_mistake_fails_the_hidden_cases(name, mistake):
-    with pytest.raises(AnswerMismatch):
-        _grade(name, WRONG[name][mistake])
+(
+    test_every_method_test_is_covered_here,
+    test_an_independent_right_function_passes_the_hidden_cases,
+    test_a_typical_mistake_fails_the_hidden_cases,
+) = method_tests.key_tests("03_submarine_pitch.ipynb", RIGHT, WRONG)

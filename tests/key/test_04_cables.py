@@ -18,7 +18,7 @@ import pytest
 from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
 
-from course_lib.answers import AnswerMismatch, expected
+from course_lib.answers import expected
 from course_lib.data import load_data, values
 
 RTOL = 1e-3  # the notebook's verify tolerance; shooting is far more accurate than that
@@ -238,13 +238,6 @@ def test_P21_number_of_modes_below_the_maximum_speed():
 # --- method tests (issue 20): the notebook's hidden cases fail typical mistakes -------------
 
 
-METHODS = method_tests.method_tests("04_cables.ipynb")
-
-
-def _grade(name, function):
-    method_tests.grade(METHODS, name, function)
-
-
 def _axial_by_shooting(mass_ratio, n_modes):
     """beta_n from the frequency equation by a sign scan and Brent, no brackets given."""
 
@@ -285,18 +278,8 @@ WRONG = {
 }
 
 
-def test_every_method_test_is_covered_here():
-    assert set(METHODS) == set(RIGHT) == set(WRONG)
-
-
-@pytest.mark.parametrize("name", sorted(RIGHT))
-def test_an_independent_right_function_passes_the_hidden_cases(name):
-    _grade(name, RIGHT[name])
-
-
-@pytest.mark.parametrize(
-    ("name", "mistake"), [(n, w) for n in sorted(WRONG) for w in WRONG[n]], ids=str
-)
-def test_a_typical_mistake_fails_the_hidden_cases(name, mistake):
-    with pytest.raises(AnswerMismatch):
-        _grade(name, WRONG[name][mistake])
+(
+    test_every_method_test_is_covered_here,
+    test_an_independent_right_function_passes_the_hidden_cases,
+    test_a_typical_mistake_fails_the_hidden_cases,
+) = method_tests.key_tests("04_cables.ipynb", RIGHT, WRONG)
