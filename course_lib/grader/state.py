@@ -163,7 +163,14 @@ def alive(pid: int) -> bool:
     Returns
     -------
     bool
-        False only when no such process exists.
+        False when no such process exists, or when it is a zombie (it has exited and
+        waits to be reaped: a killed grader's worker, reparented to an init that reaps
+        late, as in some containers).
+
+    Examples
+    --------
+    >>> alive(os.getpid())
+    True
     """
     try:
         os.kill(pid, 0)
@@ -171,7 +178,18 @@ def alive(pid: int) -> bool:
         return False
     except PermissionError:
         return True
-    return True
+    return not _zombie(pid)
+
+
+def _zombie(pid: int) -> bool:
+    """Whether ``/proc`` says the process has exited and is not yet reaped (Linux; False
+    where there is no ``/proc``)."""
+    try:
+        line = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    # the state follows the command name, which is in parentheses and may hold any byte
+    return line.rpartition(")")[2].split()[:1] == ["Z"]
 
 
 def clean_leftovers(root: Path, all_runs: bool = False) -> list[str]:

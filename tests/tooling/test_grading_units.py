@@ -79,6 +79,28 @@ def test_markers_and_leftovers(tmp_path):
     assert len(lines) == 2 and all("removed" in ln for ln in lines)
 
 
+def test_a_zombie_is_not_alive():
+    """A killed grader's worker that nobody has reaped yet (a container's init may reap
+    late) has exited: its leftovers belong to a dead run (CI saw them kept, then removed
+    by the run after)."""
+    import time
+
+    pid = os.fork()
+    if pid == 0:  # the child exits at once and stays a zombie until we wait for it
+        os._exit(0)
+    try:
+        for _ in range(200):
+            if state._zombie(pid):
+                break
+            time.sleep(0.01)
+        assert state._zombie(pid)
+        assert not state.alive(pid)
+    finally:
+        os.waitpid(pid, 0)
+    assert not state.alive(pid)
+    assert state.alive(os.getpid())
+
+
 def _cell(kind, src, gid=None, **meta):
     c = nbformat.v4.new_code_cell(src) if kind == "code" else nbformat.v4.new_markdown_cell(src)
     if gid:

@@ -361,16 +361,16 @@ def _locked(course: Path):
 
 def clean_leftovers(course: Path) -> list[str]:
     """What a killed run left (we hold the lock: no run of this course is alive):
-    staging folders, half-written files, the kernel socket folders of dead graders.
-    The sandbox leaves no mount behind: bubblewrap's mounts live in the kernel's own
-    namespace, which ends with it (and the kernel dies with its grader)."""
+    staging folders, half-written files, the kernel socket folders of its graders.
+    Every socket folder of this course goes, whatever its process: a killed run's
+    workers may still be exiting, or be zombies nobody has reaped yet, when the next
+    run starts (CI saw them kept, then reported by the run after). The sandbox leaves
+    no mount behind: bubblewrap's mounts live in the kernel's own namespace, which ends
+    with it (and the kernel dies with its grader)."""
     out = state.clean_leftovers(course, all_runs=True)
-    prefix = _kernel_run_prefix(course)
-    for d in Path(tempfile.gettempdir()).glob(prefix + "*"):
-        pid = d.name[len(prefix) :].split("-", 1)[0]
-        if pid.isdigit() and not state.alive(int(pid)):
-            shutil.rmtree(d, ignore_errors=True)
-            out.append(f"removed the kernel socket folder {d}")
+    for d in Path(tempfile.gettempdir()).glob(_kernel_run_prefix(course) + "*"):
+        shutil.rmtree(d, ignore_errors=True)
+        out.append(f"removed the kernel socket folder {d}")
     return out
 
 
