@@ -33,19 +33,32 @@ __all__ = ["setup", "SEED", "handout_slider", "slider_frames", "offline_jshtml"]
 SEED = 20261214
 
 
-def setup(seed: int = SEED) -> np.random.Generator:
+def setup(
+    seed: int = SEED, *, student: str | None = None, variant_file: str | None = None
+) -> np.random.Generator:
     """Fix print options, figure style, the inline backend and the random seed.
 
     Parameters
     ----------
     seed : int, optional
         Seed of the returned generator (and of ``random``), the course's by default.
+    student, variant_file : str, optional
+        A per-student variant (issue 25): ``variant_file`` (given data written by the
+        instructor's release) becomes the active variant, checked to be ``student``'s.
+        Without it the data are the printed ones (variant 0), unless
+        ``COURSE_LIB_VARIANT`` names a variant file.
 
     Returns
     -------
     numpy.random.Generator
         Seeded, for any randomness the notebook needs.
     """
+    if variant_file is not None:
+        from . import variants
+
+        variants.from_file(variant_file, student)
+    elif student is not None:
+        raise ValueError(f"student {student!r}: give the variant_file of their given data")
     np.set_printoptions(precision=4, suppress=True, linewidth=100, floatmode="maxprec")
     random.seed(seed)
     import matplotlib
