@@ -146,11 +146,25 @@ def load_key() -> dict[str, Any]:
 
 
 def _entry(problem: str, name: str) -> tuple[bool, Any]:
-    key = load_key()
+    key = _variant_key() or load_key()
     table = key.get(problem)
     if not isinstance(table, dict) or name not in table:
         return False, None
     return True, _decode(table[name])
+
+
+def _variant_key() -> dict[str, Any]:
+    """The plain key of the active variant, if an instructor's run gave one (issue 25).
+
+    A variant's key (``course_lib.variants``) replaces ``data/answers.toml`` only for the
+    problems it holds; without an active variant the key is the file's, variant 0.
+    """
+    from . import variants
+
+    variant = variants.active()
+    if variant is None or not variant.key:
+        return {}
+    return {**load_key(), **variant.key}
 
 
 def _decode(raw: Any) -> Any:

@@ -54,7 +54,8 @@ def load_data(name: str) -> dict[str, Any]:
 
     Each numeric entry in these files is an inline table
     ``{ value = ..., unit = "...", source = "..." }``; use :func:`values` to strip
-    them to plain numbers.
+    them to plain numbers. When a per-student variant is active
+    (:mod:`course_lib.variants`), its values replace the varied entries' values.
 
     Parameters
     ----------
@@ -71,7 +72,10 @@ def load_data(name: str) -> dict[str, Any]:
     if not path.exists():
         raise ValueError(f"name {name!r}: no data/{name}.toml; available: {_data_names()}")
     with open(path, "rb") as fh:
-        return tomllib.load(fh)
+        tables = tomllib.load(fh)
+    from . import variants  # here: variants reads data_dir
+
+    return variants.apply(name, tables)
 
 
 def values(table: dict[str, Any]) -> dict[str, Any]:
