@@ -1,0 +1,125 @@
+"""Per-student variants, the instructor's side (issue 25): keys, claims, sampling, secret.
+
+``course_lib.variants`` (in the student wheel) declares, draws and applies variants; this
+package (not in the wheel) computes their keys and checks the notebooks' claims:
+
+* :func:`student_variant` - a student's valid variant: the first attempt of
+  ``course_lib.variants.draw`` whose data keep every claim of the notebook, with its key;
+* :func:`sample` - the rejection rate of each claim over many draws;
+* :func:`course_secret` - the course secret in ``COURSE_DIR/grading/variant_secret``
+  (made with mode 0600 on first use).
+
+Examples
+--------
+>>> v = student_variant(b"course secret", "04_cables", "ann")
+>>> v.key["P20"]["unloads"], failed(v)
+(True, [])
+>>> key_of(variant_zero("04_cables"))["P20"]["T_dyn_top"] == expected("P20", "T_dyn_top")
+True
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+from dataclasses import replace
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+from course_lib.answers import expected
+from course_lib.data import load_data
+from course_lib.variants import (
+    ASSIGNMENT_DATA,
+    Variant,
+    active_variant,
+    draw,
+    variant_zero,
+)
+
+from . import cables
+
+__all__ = [
+    "MODULES",
+    "course_secret",
+    "data_of",
+    "expected",
+    "failed",
+    "key_of",
+    "sample",
+    "student_variant",
+    "variant_zero",
+]
+
+#: The instructor-side module (``key``, ``CLAIMS``, ``failed_claims``) of each assignment.
+MODULES: dict[str, ModuleType] = {cables.STEM: cables}
+MAX_ATTEMPTS = 1000
+
+
+def data_of(variant: Variant) -> dict[str, Any]:
+    """The data tables the notebook reads under ``variant`` (one assignment, one file now)."""
+    (file,) = ASSIGNMENT_DATA[variant.assignment]
+    with active_variant(replace(variant, key={})):
+        return load_data(file)
+
+
+def key_of(variant: Variant) -> dict[str, dict[str, Any]]:
+    """The key of ``variant``, computed by its assignment's key functions."""
+    return MODULES[variant.assignment].key(data_of(variant))
+
+
+def failed(variant: Variant) -> list[str]:
+    """The claims of the notebook that ``variant`` breaks (an empty list: valid)."""
+    module = MODULES[variant.assignment]
+    tables = data_of(variant)
+    return module.failed_claims(tables, variant.key or module.key(tables))
+
+
+def student_variant(secret: bytes, assignment: str, student: str) -> Variant:
+    """The student's valid variant with its key: the first attempt that keeps every claim.
+
+    Raises
+    ------
+    RuntimeError
+        If no attempt of :data:`MAX_ATTEMPTS` is valid (the declared ranges are wrong).
+    """
+    for attempt in range(MAX_ATTEMPTS):
+        variant = draw(secret, assignment, student, attempt)
+        variant = replace(variant, key=key_of(variant))
+        if not failed(variant):
+            return variant
+    raise RuntimeError(f"{assignment}: no valid variant for {student!r} in {MAX_ATTEMPTS} draws")
+
+
+def sample(assignment: str, n: int, secret: bytes = b"sampling") -> dict[str, Any]:
+    """Draw ``n`` variants and count, per claim, the draws that break it.
+
+    Returns
+    -------
+    dict
+        ``{"n": n, "rejected": count of invalid draws, "per_claim": {claim: count}}``.
+    """
+    module = MODULES[assignment]
+    per_claim = dict.fromkeys(module.CLAIMS, 0)
+    rejected = 0
+    for i in range(n):
+        v = draw(secret, assignment, f"sample-{i}")
+        broken = failed(v)
+        rejected += bool(broken)
+        for name in broken:
+            per_claim[name] += 1
+    return {"n": n, "rejected": rejected, "per_claim": per_claim}
+
+
+def course_secret(course_dir: str | os.PathLike[str]) -> bytes:
+    """The course's variant secret, ``COURSE_DIR/grading/variant_secret`` (0600, made once)."""
+    folder = Path(course_dir) / "grading"
+    folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    path = folder / "variant_secret"
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    except FileExistsError:
+        return path.read_bytes()
+    with os.fdopen(fd, "wb") as fh:
+        fh.write(secrets.token_hex(32).encode())
+    return path.read_bytes()
