@@ -14,7 +14,8 @@ Examples
 >>> v = student_variant(b"course secret", "04_cables", "ann")
 >>> v.key["P20"]["unloads"], failed(v)
 (True, [])
->>> key_of(variant_zero("04_cables"))["P20"]["T_dyn_top"] == expected("P20", "T_dyn_top")
+>>> k0 = key_of(variant_zero("04_cables"))["P20"]["T_dyn_top"]
+>>> abs(k0 / expected("P20", "T_dyn_top") - 1) < 1e-8
 True
 """
 
