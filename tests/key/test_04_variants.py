@@ -1,0 +1,64 @@
+"""The instructor notebook 04_cables run under random valid variants (issue 25).
+
+With ``COURSE_LIB_VARIANT`` naming a variant file that holds the variant's given data and
+its key (computed by ``tools/variants/cables.py``), the notebook reads the variant's data
+and every ``course_lib.verify`` compares against that key: every verify cell, hidden
+second-way block and assert of the notebook must pass. Two variants here; twenty in the
+slow test.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import nbformat
+import numpy as np
+import pytest
+
+from course_lib.answers import expected
+from course_lib.variants import ENV, write_variant_file
+from tools import nbtools
+from tools.variants import student_variant
+
+NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "04_cables.ipynb"
+SECRET = b"tests/key/test_04_variants.py"
+VERIFIED = re.compile(r"^verified \[(P2[01])\] (\w+) = ", re.M)
+
+
+def _verify_calls(nb: nbformat.NotebookNode) -> list[tuple[str, str]]:
+    calls = []
+    for cell in nb.cells:
+        if cell.cell_type == "code":
+            calls += re.findall(r'course_lib\.verify\(\s*"(P2[01])",\s*"(\w+)"', cell.source)
+    return calls
+
+
+def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    variant = student_variant(SECRET, "04_cables", f"student-{i:02d}")
+    # the variant really differs from the printed problem, where the key would refuse it
+    assert not np.isclose(variant.key["P20"]["T_dyn_top"], expected("P20", "T_dyn_top"), rtol=1e-3)
+    path = write_variant_file(tmp_path / f"variant-{i}.json", variant, with_key=True)
+    monkeypatch.setenv(ENV, str(path))
+    nb = nbtools.read(NOTEBOOK)
+    run = nbtools.execute(nb, NOTEBOOK.parent, name=f"04_cables variant {i}", retries=0)
+    text = "\n".join(
+        out.get("text", "")
+        for cell in run.cells
+        if cell.cell_type == "code"
+        for out in cell.outputs
+    )
+    assert sorted(VERIFIED.findall(text)) == sorted(_verify_calls(nb))  # every verify passed
+    length = variant.data["cable"]["P20"]["length"]
+    assert re.search(rf"P20\.length\s+{length:.4g} m", text), "cell 1 prints the variant's data"
+
+
+@pytest.mark.parametrize("i", [1, 2])
+def test_the_instructor_notebook_passes_every_verify_under_a_variant(i, tmp_path, monkeypatch):
+    _run_under(i, tmp_path, monkeypatch)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("i", range(3, 23))
+def test_the_instructor_notebook_under_20_more_variants(i, tmp_path, monkeypatch):
+    _run_under(i, tmp_path, monkeypatch)
