@@ -478,7 +478,11 @@ def accepts(problem: str, name: str, value: Any, entry: dict[str, Any]) -> tuple
 
 
 def _student_entry(problem: str, name: str) -> dict[str, Any] | None:
-    table = load_student_key().get(problem)
+    from . import variants
+
+    variant = variants.active()  # a student's variant file brings its own hashed tables
+    own = variant.check_key if variant is not None else {}
+    table = own[problem] if problem in own else load_student_key().get(problem)
     if not isinstance(table, dict):
         return None
     return table.get(name)

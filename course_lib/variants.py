@@ -185,7 +185,9 @@ class Variant:
     """One student's given data: ``data[file][table][name] = value`` for the varied ones.
 
     ``key`` (instructor runs only, never in a student's file) holds plain key tables that
-    :func:`course_lib.verify` then uses instead of ``data/answers.toml``.
+    :func:`course_lib.verify` then uses instead of ``data/answers.toml``; ``check_key``
+    (the student's own, in their file) holds the variant's student-key tables (salted
+    hashes, no values, as ``data/answers_check.json``) that :func:`course_lib.check` uses.
     """
 
     assignment: str
@@ -193,6 +195,7 @@ class Variant:
     attempt: int = 0
     data: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
     key: dict[str, dict[str, Any]] = field(default_factory=dict)
+    check_key: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def value(self, file: str, table: str, name: str) -> Any:
         """The varied value, or ``KeyError`` if this quantity does not vary here."""
@@ -348,13 +351,15 @@ def apply(name: str, tables: dict[str, Any]) -> dict[str, Any]:
 def write_variant_file(
     path: str | os.PathLike[str], variant: Variant, with_key: bool = False
 ) -> Path:
-    """Write ``variant`` as JSON, mode 0600; the key only with ``with_key`` (instructor runs)."""
+    """Write ``variant`` as JSON, mode 0600: its given data and its student key (hashes);
+    the plain key only with ``with_key`` (instructor runs, never a student's file)."""
     body = {
         "assignment": variant.assignment,
         "student": variant.student,
         "attempt": variant.attempt,
     }
     body["data"] = variant.data
+    body["check_key"] = variant.check_key
     if with_key:
         body["key"] = variant.key
     target = Path(path)
@@ -380,6 +385,7 @@ def read_variant_file(path: str | os.PathLike[str]) -> Variant:
             int(body.get("attempt", 0)),
             dict(body["data"]),
             dict(body.get("key", {})),
+            dict(body.get("check_key", {})),
         )
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise ValueError(f"variant file {path}: not a readable variant file ({err})") from err

@@ -6,7 +6,7 @@ import json
 import stat
 
 from tools.variants import __main__ as cli
-from tools.variants import course_secret, failed, student_variant
+from tools.variants import course_secret, failed, release_files, student_variant
 
 
 def test_the_course_secret_is_made_once_private_and_kept(tmp_path):
@@ -32,3 +32,29 @@ def test_sample_reports_the_rejection_rate_of_every_claim(capsys):
     out = capsys.readouterr().out
     assert out.startswith("04_cables: 10 draws, ")
     assert "the cable unloads at the top" in out and out.count(" %  ") == 7
+
+
+def test_a_students_release_file_self_checks_their_variant_and_leaks_no_key(tmp_path, capsys):
+    from course_lib import variants
+    from course_lib.answers import check, expected
+    from tools.course import leaks
+
+    secret = course_secret(tmp_path)
+    (path,) = release_files(secret, "04_cables", ["ann"], tmp_path / "out")
+    assert path == tmp_path / "out" / "ann" / "04_cables.variant.json"
+    assert stat.S_IMODE(path.stat().st_mode) == 0o600
+    text = path.read_text()
+    ann = student_variant(secret, "04_cables", "ann")
+    given = json.dumps(ann.data) + leaks.given_text()
+    secret_numbers = {s for s in leaks.key_strings(ann.key) if not leaks._number_in(given, s)}
+    assert secret_numbers and not [s for s in secret_numbers if leaks._number_in(text, s)]
+    assert '"key"' not in text and secret.decode() not in text
+    try:
+        variants.from_file(path, "ann")
+        ok = check("P20", "T_dyn_top", ann.key["P20"]["T_dyn_top"])
+        printed = check("P20", "T_dyn_top", expected("P20", "T_dyn_top"))  # variant 0's
+        n_ok = check("P21", "n_modes_below_U_max", ann.key["P21"]["n_modes_below_U_max"])
+    finally:
+        variants.deactivate()
+    assert (ok, printed, n_ok) == (True, False, True)
+    assert "Correct" in capsys.readouterr().out

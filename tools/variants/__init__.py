@@ -6,6 +6,7 @@ package (not in the wheel) computes their keys and checks the notebooks' claims:
 * :func:`student_variant` - a student's valid variant: the first attempt of
   ``course_lib.variants.draw`` whose data keep every claim of the notebook, with its key;
 * :func:`sample` - the rejection rate of each claim over many draws;
+* :func:`release_files` - each roster student's variant file (given data, hashed key);
 * :func:`course_secret` - the course secret in ``COURSE_DIR/grading/variant_secret``
   (made with mode 0600 on first use).
 
@@ -28,7 +29,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from course_lib.answers import expected
+from course_lib.answers import expected, load_key
 from course_lib.data import load_data
 from course_lib.variants import (
     ASSIGNMENT_DATA,
@@ -36,12 +37,15 @@ from course_lib.variants import (
     active_variant,
     draw,
     variant_zero,
+    write_variant_file,
 )
 
 from . import cables
 
 __all__ = [
     "MODULES",
+    "check_key_of",
+    "release_files",
     "course_secret",
     "data_of",
     "expected",
@@ -74,6 +78,37 @@ def failed(variant: Variant) -> list[str]:
     module = MODULES[variant.assignment]
     tables = data_of(variant)
     return module.failed_claims(tables, variant.key or module.key(tables))
+
+
+def check_key_of(variant: Variant) -> dict[str, dict[str, Any]]:
+    """The variant's student key: its key hashed as ``make key`` hashes ``answers.toml``."""
+    from tools.course.key import student_key, verify_atols
+
+    notebook = Path(__file__).resolve().parents[2] / "notebooks" / f"{variant.assignment}.ipynb"
+    plain = {p: {n: _with_rule(p, n, v) for n, v in t.items()} for p, t in variant.key.items()}
+    return student_key(plain, verify_atols([notebook]))["entries"]
+
+
+def _with_rule(problem: str, name: str, value: Any) -> Any:
+    """``value`` with the acceptance rule of its entry in ``answers.toml`` (if it has one)."""
+    raw = load_key().get(problem, {}).get(name)
+    return {**raw, "value": value} if isinstance(raw, dict) and "value" in raw else value
+
+
+def release_files(
+    secret: bytes, assignment: str, students: list[str], out: str | os.PathLike[str]
+) -> list[Path]:
+    """Write each student's variant file (given data and hashed key, no plain key, 0600)
+    as ``out/<student>/<assignment>.variant.json``; the instructor copies each into the
+    student's home (on the hub) or hands it to that student only."""
+    written = []
+    for student in students:
+        variant = student_variant(secret, assignment, student)
+        folder = Path(out) / student
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+        variant = replace(variant, check_key=check_key_of(variant))
+        written.append(write_variant_file(folder / f"{assignment}.variant.json", variant))
+    return written
 
 
 def student_variant(secret: bytes, assignment: str, student: str) -> Variant:
