@@ -309,8 +309,9 @@ def test_the_key_functions_reproduce_answers_toml_for_variant_0():
                 np.testing.assert_allclose(value, want, rtol=1e-8, err_msg=name)
 
 
-def test_every_claim_holds_for_variant_0_and_each_breaks_somewhere():
-    """The printed problem keeps every claim; a claim that no draw can break is no check."""
+def test_every_claim_holds_for_variant_0_and_the_sampler_rejects_draws():
+    """The printed problem keeps every claim; the declared ranges reach past the unloading
+    boundary, so the sampler rejects some draws (the other claims guard the ranges)."""
     assert failed_claims(load_data("cable"), cables_key(load_data("cable"))) == []
     stats = sample("04_cables", 40, secret=SECRET)
     assert stats["rejected"] > 0
