@@ -127,7 +127,7 @@ class LoopCurves:
         ax.plot(self.nyquist.real, -self.nyquist.imag, color="tab:blue", ls="--",
                 label=r"$\omega < 0$")  # fmt: skip
         ax.plot([-1], [0], "r+", ms=10, mew=2)
-        ax.set(xlabel="Re L", ylabel="Im L", title=f"Nyquist: Z = {self.rhp_closed}")
+        ax.set(xlabel="Re L (–)", ylabel="Im L (–)", title=f"Nyquist: Z = {self.rhp_closed}")
         return ax
 
 
@@ -196,6 +196,7 @@ _LOG_RANGE = Array(shape=(2,), positive=True, increasing=True)  # (low, high), 0
     n_gains=Integer(minimum=10),
     omega=_LOG_RANGE,
     sector=Record(of=Sector, optional=True),
+    time_unit=Instance(types=(str,), hint='the unit of time of P, e.g. "s"'),
 )
 class LoopExplorer:
     """Root locus, step response and Nyquist plot of ``P C(**params)``, redrawn in place.
@@ -221,6 +222,9 @@ class LoopExplorer:
         A design sector to shade on the root locus.
     figsize : (float, float)
         Figure size, inches.
+    time_unit : str
+        The unit of the plant's time, for the axis labels: ``"s"`` (the default) labels
+        time ``(s)`` and ``s`` ``(1/s)``; ``"nondimensional"`` labels both nondimensional.
     """
 
     def __init__(
@@ -235,6 +239,7 @@ class LoopExplorer:
         ylim: tuple[float, float] = (-1.0, 1.0),
         sector: SectorLike | None = None,
         figsize: tuple[float, float] = (10.5, 3.4),
+        time_unit: str = "s",
     ):
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
@@ -259,17 +264,21 @@ class LoopExplorer:
         (self._ol_poles,) = ax.plot([], [], "x", color="k", ms=7, label="open-loop poles")
         (self._ol_zeros,) = ax.plot([], [], "o", mfc="none", color="k", ms=7,
                                     label="open-loop zeros")  # fmt: skip
-        ax.set(xlim=xlim, ylim=ylim, xlabel="Re s", ylabel="Im s", title="root locus")
+        s_unit = time_unit if time_unit == "nondimensional" else f"1/{time_unit}"
+        ax.set(xlim=xlim, ylim=ylim, title="root locus")
+        ax.set(xlabel=f"Re s ({s_unit})", ylabel=f"Im s ({s_unit})")
         ax.set_aspect("equal", adjustable="box")
         ax.axhline(0, color="k", lw=0.5)
         ax.axvline(0, color="k", lw=0.5)
         (self._step,) = self.ax_st.plot([], [], color="tab:blue")
         self.ax_st.axhline(1.0, color="k", lw=0.5, ls="--")
-        self.ax_st.set(xlim=(0, t_final), ylim=(-0.2, 1.8), xlabel="t", title="closed-loop step")
+        self.ax_st.set(xlim=(0, t_final), ylim=(-0.2, 1.8), title="closed-loop step")
+        self.ax_st.set(xlabel=f"time t ({time_unit})", ylabel="output / reference (–)")
         (self._ny_pos,) = self.ax_ny.plot([], [], color="tab:blue", label=r"$\omega > 0$")
         (self._ny_neg,) = self.ax_ny.plot([], [], color="tab:blue", ls="--", label=r"$\omega < 0$")
         self.ax_ny.plot([-1], [0], "r+", ms=10, mew=2)
-        self.ax_ny.set(xlim=(-3, 1), ylim=(-2, 2), xlabel="Re L", ylabel="Im L", title="Nyquist")
+        self.ax_ny.set(xlim=(-3, 1), ylim=(-2, 2), title="Nyquist")
+        self.ax_ny.set(xlabel="Re L (–)", ylabel="Im L (–)")
         self.ax_ny.set_aspect("equal", adjustable="box")
         self._verdict = self.ax_ny.text(0.03, 0.97, "", transform=self.ax_ny.transAxes,
                                         va="top", fontsize=8)  # fmt: skip

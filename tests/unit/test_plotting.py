@@ -95,3 +95,18 @@ def test_explorer_names_the_bad_argument(param, value):
     kwargs = dict(P=_P, controller=lambda kp: steering.pid_controller(kp, 2.0, 6.0))
     with pytest.raises(ValueError, match=rf"(?<![A-Za-z0-9_]){param}(?![A-Za-z0-9_])"):
         LoopExplorer(**{**kwargs, param: value})
+
+
+def test_explorer_labels_every_axis_with_its_unit():
+    ex = LoopExplorer(_P, lambda kp: steering.pid_controller(kp, 2.0, 6.0))
+    rl, st, ny = ex.ax_rl, ex.ax_st, ex.ax_ny
+    assert (rl.get_xlabel(), rl.get_ylabel()) == ("Re s (1/s)", "Im s (1/s)")
+    assert (st.get_xlabel(), st.get_ylabel()) == ("time t (s)", "output / reference (–)")
+    assert (ny.get_xlabel(), ny.get_ylabel()) == ("Re L (–)", "Im L (–)")
+    nd = LoopExplorer(
+        _P, lambda kp: steering.pid_controller(kp, 2.0, 6.0), time_unit="nondimensional"
+    )
+    assert nd.ax_rl.get_xlabel() == "Re s (nondimensional)"
+    assert nd.ax_st.get_xlabel() == "time t (nondimensional)"
+    with pytest.raises(ValueError, match="time_unit"):
+        LoopExplorer(_P, lambda kp: steering.pid_controller(kp, 2.0, 6.0), time_unit=1.0)
