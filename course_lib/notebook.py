@@ -17,6 +17,7 @@ import hashlib
 import random
 import re
 from collections.abc import Callable
+from html import escape as html_escape
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -225,7 +226,7 @@ _FA_GLYPHS = {
 }
 
 
-def offline_jshtml(html: str) -> str:
+def offline_jshtml(html: str, alt: str = "") -> str:
     """Make ``Animation.to_jshtml()`` output self-contained: no Font Awesome from a CDN.
 
     matplotlib's player links a Font Awesome style sheet for its button icons; offline the
@@ -243,6 +244,9 @@ def offline_jshtml(html: str) -> str:
     ----------
     html : str
         The string returned by ``to_jshtml()``.
+    alt : str, optional
+        A text alternative for the player's frame image (its ``alt`` attribute, read by
+        screen readers and by the handout's figure checks); none by default, as matplotlib.
 
     Returns
     -------
@@ -250,12 +254,18 @@ def offline_jshtml(html: str) -> str:
     """
     if not isinstance(html, str) or "<script" not in html:
         raise ValueError("html must be the string returned by Animation.to_jshtml()")
+    if not isinstance(alt, str):
+        raise ValueError(f"alt must be a string (the frame image's text), got {alt!r}")
     out = re.sub(r"<link[^>]*font-awesome[^>]*>", "", html, flags=re.S)
     for cls, glyph in _FA_GLYPHS.items():
         out = out.replace(f'<i class="{cls}"></i>', glyph)
     for random_id in dict.fromkeys(re.findall(r'id="_anim_img([0-9a-f]{32})"', out)):
         stable_id = hashlib.sha256(out.replace(random_id, "").encode()).hexdigest()[:32]
         out = out.replace(random_id, stable_id)
+    if alt:
+        out = out.replace(
+            '<img id="_anim_img', f'<img alt="{html_escape(alt, quote=True)}" id="_anim_img'
+        )
     return out
 
 

@@ -298,6 +298,15 @@ def test_offline_jshtml_has_no_network_links() -> None:
     assert "fa fa-" not in html and "&#9654;" in html
     with pytest.raises(ValueError, match="to_jshtml"):
         fm.offline_jshtml("<p>no player</p>")
+    assert "alt=" not in html  # matplotlib's frame image has none
+    fig, ax = plt.subplots(figsize=(1, 1), dpi=20)
+    (line,) = ax.plot([0, 1], [0, 1])
+    anim = FuncAnimation(fig, lambda k: line.set_ydata([0, k]), frames=3)
+    with_alt = fm.offline_jshtml(anim.to_jshtml(), alt='Six "vehicles" & fans')
+    plt.close(fig)
+    assert with_alt.count('<img alt="Six &quot;vehicles&quot; &amp; fans" id="_anim_img') == 1
+    with pytest.raises(ValueError, match="alt"):
+        fm.offline_jshtml(with_alt, alt=3.0)
 
 
 def test_ramped_reference() -> None:
