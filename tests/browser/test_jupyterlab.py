@@ -86,3 +86,37 @@ def test_run_all_and_move_a_slider(browser, lab, shots):
     ctx.close()
     assert before and after and before != after
     assert errors == 0
+
+
+def test_tagged_equations_and_eqref_render(browser, tmp_path, shots):
+    """The equation markup the notebooks may use renders in JupyterLab (issue 22 item 6).
+
+    JupyterLab 4's MathJax numbers no display by itself (its TeX input has no ``tags``
+    option and no setting), so an unnumbered ``\\label`` is cited as "(???)"; an explicit
+    ``\\tag{N.k}`` is drawn, and ``$\\eqref{...}$`` to it resolves in a later cell."""
+    import nbformat
+
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [
+        nbformat.v4.new_markdown_cell("$$\nx = 1 \\label{eq:untagged}\n$$"),
+        nbformat.v4.new_markdown_cell("$$\ny = 2 \\tag{5.2}\\label{eq:tagged}\n$$"),
+        nbformat.v4.new_markdown_cell("see $\\eqref{eq:tagged}$ and $\\eqref{eq:untagged}$"),
+    ]
+    nbformat.write(nb, tmp_path / "equations.ipynb")
+    with running(tmp_path / "state", labtool.lab_args(tmp_path), cwd=tmp_path) as url:
+        page = browser.new_context(viewport={"width": 1100, "height": 700}).new_page()
+        page.goto(f"{url}/lab/tree/equations.ipynb?token={TOKEN}")
+        page.wait_for_function(
+            "() => document.querySelectorAll('.jp-MarkdownCell mjx-container').length >= 4",
+            timeout=120_000,
+        )
+        texts = page.evaluate(
+            "() => [...document.querySelectorAll('.jp-MarkdownCell .jp-RenderedMarkdown')]"
+            ".map(e => e.innerText.replace(/\\s+/g, ''))"
+        )
+        page.screenshot(path=str(shots / "lab_equations.png"))
+        page.context.close()
+    assert len(texts) == 3
+    assert "(" not in texts[0]  # no automatic number
+    assert "(5.2)" in texts[1]  # the explicit tag
+    assert texts[2] == "see(5.2)and(???)"  # the tagged label resolves, the untagged does not
