@@ -40,9 +40,34 @@ Examples
 True
 """
 
-from .answers import AnswerMismatch, check, expected, verify
-from .data import load_data
-from .notebook import setup
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .answers import AnswerMismatch, check, expected, verify
+    from .data import load_data
+    from .notebook import setup
+
+# imported on first use (PEP 562): ``import course_lib.grader.state`` (a no-change
+# ``make autograde``) then costs no numpy or matplotlib import
+_LAZY = {
+    "AnswerMismatch": "answers",
+    "check": "answers",
+    "expected": "answers",
+    "verify": "answers",
+    "load_data": "data",
+    "setup": "notebook",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = ["AnswerMismatch", "check", "expected", "verify", "setup", "load_data"]
 __version__ = "0.1.0"
