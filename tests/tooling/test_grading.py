@@ -22,6 +22,7 @@ Marked ``grading``; the real notebook also ``grading_notebooks``
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import os
 import re
@@ -34,7 +35,7 @@ from unittest import mock
 import nbformat
 import pytest
 
-from tools.course import autograde, key, leaks, release, sandbox, submissions
+from tools.course import autograde, incremental, key, leaks, release, sandbox, submissions
 from tools.nbtools import ROOT
 
 pytestmark = pytest.mark.grading
@@ -262,6 +263,53 @@ def test_a_rerun_with_nothing_new_keeps_every_grade(graded):
     before = {s: o.score for s, o in graded.out.items()}
     again = graded.grade(force=False)  # nothing changed: nothing regraded
     assert {s: o.score for s, o in again.items()} == before
+
+
+def _written(course: Path) -> dict[str, str]:
+    """sha256 of every file a grading run writes: the gradebook, grades.csv, the report,
+    the graded notebooks, the feedback and the completion markers."""
+    files = [course / "gradebook.db", course / "grades.csv", course / "autograde_report.csv"]
+    for top in ("autograded", "feedback", ".grading/done"):
+        files += sorted(p for p in (course / top).rglob("*") if p.is_file())
+    return {str(p.relative_to(course)): hashlib.sha256(p.read_bytes()).hexdigest() for p in files}
+
+
+def _nothing_new(graded) -> int | None:
+    """``make autograde``'s decision (tools/course/__main__.py): its exit status when
+    nothing is new, None when it goes on to grade."""
+    with mock.patch.dict(os.environ, graded.env):
+        return incremental.up_to_date([str(graded.course)])
+
+
+def test_a_second_run_changes_nothing(graded, capsys):
+    before = _written(graded.course)
+    status = _nothing_new(graded)
+    # decided without grading (the fixture has submissions that cannot be graded: 1)
+    assert status == (1 if graded.stem == "00_fixture" else 0)
+    assert _written(graded.course) == before
+    assert f"{len(graded.out)} submissions" in capsys.readouterr().out
+
+
+@pytest.mark.slow_on_notebooks
+def test_one_new_submission_costs_one(graded):
+    before = _written(graded.course)
+    a = graded.stem
+    wrong, test = submissions.one_wrong(graded.course, a)
+    submissions.submit(graded.course, "late", a, wrong)
+    assert _nothing_new(graded) is None  # something to grade
+    out = graded.grade()
+    graded.out["late"] = out["late"]
+    assert out["late"].score == out["late"].max_score - graded.tests[test]
+    after = _written(graded.course)
+    changed = {f for f in after if before.get(f) != after[f]}
+    # graded, its feedback and marker: "late" only; the gradebook, CSV and report updated
+    assert {f.split("/")[1] for f in changed if f.startswith(".grading/done/")} == {"late"}
+    for top in ("autograded", "feedback"):
+        assert {f.split("/")[1] for f in changed if f.startswith(top + "/")} == {"late"}
+    assert {"gradebook.db", "grades.csv", "autograde_report.csv"} <= changed
+    rows = {r["student_id"]: r for r in csv.DictReader(open(graded.course / "grades.csv"))}
+    assert float(rows["late"]["score"]) == out["late"].score
+    assert _nothing_new(graded) is not None  # and done again
 
 
 @pytest.mark.slow_on_notebooks

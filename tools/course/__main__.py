@@ -31,6 +31,11 @@ def main(argv: list[str]) -> int:
 
         return release(rest)
     if cmd == "autograde":
+        from .incremental import up_to_date
+
+        done = up_to_date(rest)  # nothing new: decided without importing nbgrader
+        if done is not None:
+            return done
         from .autograde import main as autograde
 
         return autograde(rest)

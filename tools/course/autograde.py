@@ -28,11 +28,6 @@ here deletes a grade; ``--force`` grades everything again.
 
 from __future__ import annotations
 
-import argparse
-import contextlib
-import csv
-import fcntl
-import hashlib
 import os
 import shutil
 import sys
@@ -40,55 +35,31 @@ import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import nbformat
 
 from course_lib.grader import sandbox, state
-from course_lib.grader.staging import StagingError, _bad_name, stage
+from course_lib.grader.staging import StagingError, stage
 
-from .release import course_dir, env_for, nbgrader
+from .incremental import (
+    REPORT,
+    Outcome,
+    bad_folder,
+    clean_leftovers,
+    course_dir,
+    fresh,
+    inputs_digest,
+    kernel_run_prefix,
+    locked,
+    parser,
+    print_outcomes,
+    submissions,
+    write_report,
+)
+from .release import env_for, nbgrader
 
-
-@dataclass
-class Outcome:
-    student: str
-    assignment: str
-    score: float | None = None
-    max_score: float | None = None
-    faults: list[str] = field(default_factory=list)
-    seconds: float = 0.0
-    not_graded: str = ""  # why it could not be graded at all (make autograde fails)
-    hash: str = ""  # of the submitted folder graded
-
-    def update(self, rec: dict) -> None:
-        """Take the score, faults and time of a grading record (a completion marker)."""
-        self.score, self.max_score = rec.get("score"), rec.get("max_score")
-        self.faults = list(rec.get("faults", []))
-        self.seconds = float(rec.get("seconds", 0.0))
-        self.not_graded = rec.get("not_graded", "")
-        self.hash = rec.get("hash", "")
-
-    def row(self) -> list[str]:
-        fmt = lambda x: "" if x is None else f"{x:g}"
-        return [
-            self.student,
-            self.assignment,
-            fmt(self.score),
-            fmt(self.max_score),
-            "; ".join(self.faults),
-            f"{self.seconds:.1f}",
-        ]
-
-
-def submissions(course: Path) -> list[tuple[str, str]]:
-    root = course / "submitted"
-    if not root.is_dir():
-        return []
-    return sorted(
-        (s.name, a.name) for s in root.iterdir() if s.is_dir() for a in s.iterdir() if a.is_dir()
-    )
+__all__ = ["Outcome", "autograde", "main", "readable", "stalled_cells", "write_report"]
 
 
 def readable(path: Path) -> str:
@@ -162,11 +133,6 @@ def _quiet() -> None:
     warnings.filterwarnings("ignore", category=SAWarning)
 
 
-def _kernel_run_prefix(course: Path) -> str:
-    tag = hashlib.sha256(str(course).encode()).hexdigest()[:8]
-    return f"course-kernel-{tag}-"
-
-
 def _init_worker(course: str, env: dict[str, str]) -> None:
     """One grading process: nbgrader imported once, its API configured from the course."""
     global _API
@@ -174,7 +140,7 @@ def _init_worker(course: str, env: dict[str, str]) -> None:
     os.environ.update(env)
     # this worker's kernel sockets (one kernel at a time), private to it; short (a Unix
     # socket path has 107 bytes at most), named by the course and this process
-    prefix = f"{_kernel_run_prefix(Path(course))}{os.getpid()}-"
+    prefix = f"{kernel_run_prefix(Path(course))}{os.getpid()}-"
     os.environ["COURSE_KERNEL_RUN"] = tempfile.mkdtemp(prefix=prefix)
     os.chdir(course)
     from nbgrader.apps import NbGraderAPI
@@ -251,14 +217,19 @@ def _precheck(course: Path, student: str, assignment: str) -> tuple[str, list[st
         shutil.rmtree(staged, ignore_errors=True)
 
 
-def _grade_one(student: str, assignment: str, digest: str, checksums: dict[str, str]) -> dict:
+def _grade_one(
+    student: str, assignment: str, digests: tuple[str, str], checksums: dict[str, str]
+) -> dict:
     """The whole pipeline of one submission, in a worker; returns its record (also
-    written as the completion marker when the grade is done)."""
+    written as the completion marker when the grade is done). ``digests``: the hash of
+    the submission's folder and the assignment's :func:`inputs_digest`."""
     course = Path.cwd()
     t0 = time.perf_counter()
     state.remove_marker(course, student, assignment)
     reason, dropped, submitted = _precheck(course, student, assignment)
-    rec: dict = {"hash": digest, "score": None, "max_score": None, "faults": [], "done": False}
+    digest, inputs = digests
+    rec: dict = {"hash": digest, "inputs": inputs, "score": None, "max_score": None,
+                 "faults": [], "done": False}  # fmt: skip
     if reason:
         rec["faults"] = [*dropped, reason + ": not graded, scores 0"]
         rec["not_graded"] = reason
@@ -314,66 +285,6 @@ def _add_student(course: Path, student: str) -> None:
         gb.update_or_create_student(student)
 
 
-REPORT_HEADER = ["student", "assignment", "score", "max_score", "faults", "seconds"]
-
-
-def write_report(path: Path, outcomes: list[Outcome]) -> None:
-    """Update the report: rows of these outcomes replaced, other rows kept."""
-    rows: dict[tuple[str, str], list[str]] = {}
-    if path.exists():
-        with open(path, newline="", encoding="utf-8") as fh:
-            for r in list(csv.reader(fh))[1:]:
-                if len(r) == len(REPORT_HEADER):
-                    rows[(r[0], r[1])] = r
-    for o in outcomes:
-        rows[(o.student, o.assignment)] = o.row()
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(REPORT_HEADER)
-        for k in sorted(rows):
-            w.writerow(rows[k])
-
-
-def _fresh(course: Path, student: str, assignment: str, digest: str) -> dict | None:
-    """The completion record of a submission graded as it is now, or None."""
-    rec = state.marker(course, student, assignment)
-    if not rec or rec.get("hash") != digest or not rec.get("done"):
-        return None
-    if rec.get("not_graded"):
-        return rec
-    graded = course / "autograded" / student / assignment / f"{assignment}.ipynb"
-    page = course / "feedback" / student / assignment / f"{assignment}.html"
-    return rec if graded.is_file() and page.is_file() else None
-
-
-@contextlib.contextmanager
-def _locked(course: Path):
-    """One grading run per course at a time (a second one would race the first)."""
-    folder = course / state.STATE
-    folder.mkdir(parents=True, exist_ok=True, mode=0o700)
-    with open(folder / "lock", "a+") as fh:
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise SystemExit(f"another grading run holds {folder / 'lock'}: wait for it") from None
-        yield
-
-
-def clean_leftovers(course: Path) -> list[str]:
-    """What a killed run left (we hold the lock: no run of this course is alive):
-    staging folders, half-written files, the kernel socket folders of its graders.
-    Every socket folder of this course goes, whatever its process: a killed run's
-    workers may still be exiting, or be zombies nobody has reaped yet, when the next
-    run starts (CI saw them kept, then reported by the run after). The sandbox leaves
-    no mount behind: bubblewrap's mounts live in the kernel's own namespace, which ends
-    with it (and the kernel dies with its grader)."""
-    out = state.clean_leftovers(course, all_runs=True)
-    for d in Path(tempfile.gettempdir()).glob(_kernel_run_prefix(course) + "*"):
-        shutil.rmtree(d, ignore_errors=True)
-        out.append(f"removed the kernel socket folder {d}")
-    return out
-
-
 def autograde(
     course: Path,
     jobs: int | None = None,
@@ -386,38 +297,39 @@ def autograde(
     _quiet()
     env = env_for(course)
     env["COURSE_SANDBOX"] = "bwrap" if sandboxed else "none"
-    with _locked(course):
+    with locked(course):
         for line in clean_leftovers(course):
             print(f"an interrupted grading run was cleaned up: {line}", file=sys.stderr)
         outcomes: dict[tuple[str, str], Outcome] = {}
         todo: list[tuple[str, str, str]] = []
         failed: list[Outcome] = []  # newly found not gradeable
+        inputs: dict[str, str] = {}  # assignment: inputs_digest
         for student, assignment in submissions(course):
             if students is not None and student not in students:
                 continue
             o = outcomes[(student, assignment)] = Outcome(student, assignment)
-            why = _bad_name(student) or _bad_name(assignment)
-            folder = course / "submitted" / student / assignment
-            if not why and (folder.is_symlink() or folder.parent.is_symlink()):
-                why = "the submission's folder is a link (not followed)"
+            why = bad_folder(course, student, assignment)
             if why:
                 o.score, o.faults = 0.0, [f"{why}: not graded, scores 0"]
                 o.not_graded = why
                 continue
+            if assignment not in inputs:
+                inputs[assignment] = inputs_digest(course, assignment)
             digest = state.folder_hash(course / "submitted" / student / assignment)
-            rec = None if force else _fresh(course, student, assignment, digest)
+            rec = None if force else fresh(course, student, assignment, digest, inputs[assignment])
             if rec is not None:
                 o.update(rec)
                 continue
             reason, dropped, _ = _precheck(course, student, assignment)
             if reason:  # no grader process for it; recorded, so not looked at again
-                o.update({"hash": digest, "faults": [*dropped, reason + ": not graded, scores 0"],
-                          "not_graded": reason, "done": True})  # fmt: skip
+                o.update({"hash": digest, "inputs": inputs[assignment], "done": True,
+                          "faults": [*dropped, reason + ": not graded, scores 0"],
+                          "not_graded": reason})  # fmt: skip
                 failed.append(o)
             else:
                 todo.append((student, assignment, digest))
         if todo:
-            _grade_all(course, todo, jobs, env, outcomes)
+            _grade_all(course, todo, jobs, env, outcomes, inputs)
         return _finish(course, outcomes, env, todo, failed)
 
 
@@ -427,6 +339,7 @@ def _grade_all(
     jobs: int | None,
     env: dict[str, str],
     outcomes: dict[tuple[str, str], Outcome],
+    inputs: dict[str, str],
 ) -> None:
     """The pipeline of the submissions ``todo`` in a pool of graders."""
     import multiprocessing
@@ -443,8 +356,8 @@ def _grade_all(
     hung = False
     try:
         futures = {
-            (s, a): (time.perf_counter(), pool.submit(_grade_one, s, a, h, checksums[a]))
-            for s, a, h in todo
+            (s, a): (time.perf_counter(), pool.submit(_grade_one, s, a, d, checksums[a]))
+            for s, a, d in ((s, a, (h, inputs[a])) for s, a, h in todo)
         }
         for sa, (t0, fut) in futures.items():
             try:
@@ -463,7 +376,7 @@ def _grade_all(
             for proc in list(getattr(pool, "_processes", {}).values()):
                 proc.kill()
         pool.shutdown(wait=not hung, cancel_futures=True)
-        prefix = _kernel_run_prefix(course)
+        prefix = kernel_run_prefix(course)
         for pid in pids:  # the graders' kernel socket folders: ours, and done with
             for d in Path(tempfile.gettempdir()).glob(f"{prefix}{pid}-*"):
                 shutil.rmtree(d, ignore_errors=True)
@@ -487,11 +400,12 @@ def _finish(
             o.faults.append(f"grading error: {type(exc).__name__}: {exc}")
             continue
         if o in failed:
-            rec = {"hash": o.hash, "score": 0.0, "max_score": o.max_score, "faults": o.faults,
-                   "not_graded": o.not_graded, "done": True, "seconds": o.seconds}  # fmt: skip
+            rec = {"hash": o.hash, "inputs": o.inputs, "score": 0.0, "max_score": o.max_score,
+                   "faults": o.faults, "not_graded": o.not_graded, "done": True,
+                   "seconds": o.seconds}  # fmt: skip
             state.write_marker(course, o.student, o.assignment, rec)
     ordered = [outcomes[k] for k in sorted(outcomes)]
-    write_report(course / "autograde_report.csv", ordered)
+    write_report(course / REPORT, ordered)
     csv_path, db = course / "grades.csv", course / "gradebook.db"
     stale = not csv_path.exists() or (db.exists() and db.stat().st_mtime > csv_path.stat().st_mtime)
     if todo or failed or stale:
@@ -502,16 +416,7 @@ def _finish(
 
 
 def main(argv: list[str]) -> int:
-    ap = argparse.ArgumentParser(prog="python -m tools.course autograde")
-    ap.add_argument("course_dir", nargs="?")
-    ap.add_argument("--jobs", type=int, default=None, help="submissions graded in parallel")
-    ap.add_argument("--force", action="store_true", help="grade again even if unchanged")
-    ap.add_argument(
-        "--no-sandbox",
-        action="store_true",
-        help="run student code without bubblewrap (only for trusted notebooks)",
-    )
-    a = ap.parse_args(argv)
+    a = parser().parse_args(argv)
     course = course_dir(a.course_dir)
     if not a.no_sandbox and sandbox.available() is None:
         print(
@@ -521,15 +426,4 @@ def main(argv: list[str]) -> int:
         )
         return 2
     outcomes = autograde(course, a.jobs, a.force, sandboxed=not a.no_sandbox)
-    for o in outcomes:
-        print(",".join(o.row()))
-    print(
-        f"{len(outcomes)} submissions; report {course / 'autograde_report.csv'}, "
-        f"grades {course / 'grades.csv'}, feedback {course / 'feedback'}"
-    )
-    failed = [o for o in outcomes if o.not_graded]
-    for o in failed:
-        print(f"NOT GRADED {o.student}/{o.assignment}: {o.not_graded}", file=sys.stderr)
-    if failed:
-        print(f"{len(failed)} submissions could not be graded (above)", file=sys.stderr)
-    return 1 if failed else 0
+    return print_outcomes(course, outcomes)
