@@ -1,23 +1,28 @@
-"""Autograding speed. Run: ``python -m benchmarks grading`` (not a test).
+"""Autograding speed. Run: ``python -m benchmarks grading [--n N]`` (not a test).
 
-1. One submission: its whole pipeline (staging, nbgrader autograde in the sandboxed
-   kernel, feedback, marker) against the notebook's own run time t_run (nbclient, same
-   kernel code, measured in the same benchmark run).
-2. N submissions of 05 on all cores (``autograde``, one grader process per core):
-   target (issue 20) at most 1.25 x the floor N x t_run / cores.
-3. Nothing new: the run again (target < 5 s); then one new submission among the N
-   graded ones: it should cost about one submission's pipeline (item 1).
+1. t_run: the instructor notebook's own run (nbconvert's ExecutePreprocessor, once, in
+   this benchmark run, on this machine's load).
+2. N submissions of 05 (perfect copies, every tenth with one wrong answer) graded on
+   all cores by ``make autograde``'s code (one grader process per core): the wall time
+   against the floor N x t_run / cores, target (issue 20) at most 1.25 x the floor.
+3. Nothing new: ``python -m tools.course autograde`` again, as ``make autograde`` runs
+   it (target < 5 s; it must change no file: hashes compared); then one new submission
+   among the N graded ones: it should cost about one submission's grading.
 
-``BENCH_GRADING_NOTEBOOK`` (default ``05_ship_steering``) and ``BENCH_GRADING_N``
-(default 100) change the notebook and the count. While the notebook does not follow
-the exercise conventions yet, the tests' fixture notebook is measured instead and the
-output says so (its run is short, so the ratio there is mostly kernel start-up).
+``--n`` (or ``BENCH_GRADING_N``; default 100) sets N, ``BENCH_GRADING_NOTEBOOK`` (default
+``05_ship_steering``) the notebook. The load average is printed before and after: the
+ratio means little on a loaded machine. A notebook that does not release is replaced by
+the tests' fixture notebook, and the output says so.
 """
 
 from __future__ import annotations
 
+import argparse
+import hashlib
 import os
 import shutil
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -31,69 +36,118 @@ from tools.nbtools import ROOT
 from .timing import report
 
 FIXTURE = ROOT / "tests" / "fixtures" / "course"
+WRONG_EVERY = 10  # one submission in ten has one wrong answer
 
 
 def _own_run(path: Path, env: dict[str, str]) -> float:
-    from nbclient import NotebookClient
+    """Wall time of one run of the notebook (t_run), in its own folder."""
+    from nbconvert.preprocessors import ExecutePreprocessor
 
     nb = nbformat.read(path, as_version=4)
     with mock.patch.dict(os.environ, env):
         t0 = time.perf_counter()
-        NotebookClient(nb, timeout=900, kernel_name="python3",
-                       resources={"metadata": {"path": str(path.parent)}}).execute()  # fmt: skip
+        ExecutePreprocessor(timeout=900, kernel_name="python3").preprocess(
+            nb, {"metadata": {"path": str(path.parent)}}
+        )
         return time.perf_counter() - t0
 
 
-def main() -> None:
+def _written(course: Path) -> str:
+    """One hash of every file a grading run writes."""
+    h = hashlib.sha256()
+    files = [course / "gradebook.db", course / "grades.csv", course / "autograde_report.csv"]
+    for top in ("autograded", "feedback", ".grading/done"):
+        files += sorted(p for p in (course / top).rglob("*") if p.is_file())
+    for f in files:
+        h.update(str(f.relative_to(course)).encode() + b"\0" + f.read_bytes())
+    return h.hexdigest()
+
+
+def _cli(course: Path, env: dict[str, str], sandboxed: bool) -> float:
+    """Wall time of ``python -m tools.course autograde COURSE`` (``make autograde``)."""
+    cmd = [sys.executable, "-m", "tools.course", "autograde", str(course)]
+    cmd += [] if sandboxed else ["--no-sandbox"]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, cwd=ROOT, env=release.env_for(course) | env, capture_output=True)
+    return time.perf_counter() - t0
+
+
+def _load() -> str:
+    return "load average " + ", ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def _course(tmp: Path, stem: str) -> tuple[Path, str, dict[str, str]]:
+    """The released course of ``stem`` (or of the fixture notebook), its stem, its env."""
+    course = tmp / "course"
+    path = ROOT / "notebooks" / f"{stem}.ipynb"
+    status = release.release(course, [path], 300, release.POINTS)
+    if status.get(stem) == "ok":
+        return course, stem, {}
+    print(f"{stem} does not release ({status.get(stem, '')[:120]}...):")
+    print("measuring the tests' fixture notebook instead")
+    stem, path = "00_fixture", FIXTURE / "00_fixture.ipynb"
+    student_key = tmp / "answers_check.json"
+    student_key.write_text(key.render(FIXTURE / "answers.toml", [path]))
+    env = {"COURSE_LIB_ANSWERS": str(FIXTURE / "answers.toml"), "COURSE_LIB_KEY": str(student_key)}
+    with mock.patch.dict(os.environ, env):
+        release.release(course, [path], 300, FIXTURE / "points.toml")
+    return course, stem, env
+
+
+def _points(course: Path, stem: str) -> dict[str, float]:
+    source = nbformat.read(submissions.paths(course, stem)[0], as_version=4)
+    return {
+        c.metadata.nbgrader["grade_id"]: c.metadata.nbgrader["points"]
+        for c in source.cells
+        if c.get("metadata", {}).get("nbgrader", {}).get("grade")
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks grading")
+    ap.add_argument("--n", type=int, default=int(os.environ.get("BENCH_GRADING_N", "100")))
+    a, _ = ap.parse_known_args(sys.argv[1:] if argv is None else argv)
+    n = a.n
     stem = os.environ.get("BENCH_GRADING_NOTEBOOK", "05_ship_steering")
-    n = int(os.environ.get("BENCH_GRADING_N", "100"))
+    (ROOT / "build").mkdir(exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix="bench-grading-", dir=ROOT / "build"))
+    print(f"before: {_load()}, {os.cpu_count()} cores", flush=True)
     try:
-        course = tmp / "course"
-        env: dict[str, str] = {}
+        course, stem, env = _course(tmp, stem)
         path = ROOT / "notebooks" / f"{stem}.ipynb"
-        points = release.POINTS
-        status = release.release(course, [path], 300, points)
-        if status.get(stem) != "ok":
-            print(f"{stem} does not release yet ({status.get(stem, '')[:120]}...):")
-            print("measuring the tests' fixture notebook instead")
-            stem, path, points = "00_fixture", FIXTURE / "00_fixture.ipynb", FIXTURE / "points.toml"
-            student_key = tmp / "answers_check.json"
-            student_key.write_text(key.render(FIXTURE / "answers.toml", [path]))
-            env = {"COURSE_LIB_ANSWERS": str(FIXTURE / "answers.toml"),
-                   "COURSE_LIB_KEY": str(student_key)}  # fmt: skip
-            with mock.patch.dict(os.environ, env):
-                release.release(course, [path], 300, points)
+        path = path if path.exists() else FIXTURE / f"{stem}.ipynb"
         sandboxed = sandbox.available() is not None
         own = _own_run(path, env)
-        report(f"{stem}: the notebook's own run (nbclient)", own)
+        report(f"{stem}: t_run, the notebook's own run (ExecutePreprocessor)", own)
         full = submissions.solved(course, stem)
-        submissions.submit(course, "s000", stem, full)
-        with mock.patch.dict(os.environ, env):
-            (one,) = autograde.autograde(course, jobs=1, force=True, sandboxed=sandboxed)
-        report(f"{stem}: autograde one submission (sandbox: {sandboxed})", one.seconds)
-        print(f"  ratio {one.seconds / own:.2f} x the notebook's own run (target <= 1.5)")
-        for i in range(1, n):
-            submissions.submit(course, f"s{i:03d}", stem, full)
+        wrong, wrong_test = submissions.one_wrong(course, stem)
+        lost = _points(course, stem)[wrong_test]
+        expected = {}
+        for i in range(n):
+            bad = i % WRONG_EVERY == WRONG_EVERY - 1
+            submissions.submit(course, f"s{i:03d}", stem, wrong if bad else full)
+            expected[f"s{i:03d}"] = lost if bad else 0.0
         cores = os.cpu_count() or 1
         with mock.patch.dict(os.environ, env):
             t0 = time.perf_counter()
-            out = autograde.autograde(course, force=True, sandboxed=sandboxed)
+            out = autograde.autograde(course, sandboxed=sandboxed)
             total = time.perf_counter() - t0
-        assert all(o.score == o.max_score for o in out), "a benchmark submission lost points"
+        got = {o.student: (o.max_score or 0) - (o.score or 0) for o in out}
+        assert got == expected, "a benchmark submission scored other than expected"
         floor = n * own / cores
         report(f"{stem}: {n} submissions on {cores} cores (feedback, export included)", total,
                target=1.25 * floor)  # fmt: skip
         print(f"  {total / floor:.2f} x the floor N t_run / cores = {floor:.1f} s (target 1.25)")
-        with mock.patch.dict(os.environ, env):
-            t0 = time.perf_counter()
-            autograde.autograde(course, sandboxed=sandboxed)
-            report(f"{stem}: nothing new among {n}", time.perf_counter() - t0, target=5.0)
-            submissions.submit(course, "s_new", stem, full)
-            t0 = time.perf_counter()
-            autograde.autograde(course, sandboxed=sandboxed)
-            report(f"{stem}: one new among {n}", time.perf_counter() - t0)
+        before = _written(course)
+        report(f"{stem}: make autograde, nothing new among {n}", _cli(course, env, sandboxed),
+               target=5.0)  # fmt: skip
+        print(f"  files written unchanged: {_written(course) == before}")
+        submissions.submit(course, "s_new", stem, full)
+        t_new = _cli(course, env, sandboxed)
+        report(f"{stem}: make autograde, one new among {n}", t_new)
+        print(f"  {t_new / own:.2f} x t_run (one submission's grading: staging, kernel, feedback)")
     finally:
+        print(f"after: {_load()}", flush=True)
         shutil.rmtree(tmp, ignore_errors=True)
 
 
