@@ -303,9 +303,9 @@ def test_one_new_submission_costs_one(graded):
     after = _written(graded.course)
     changed = {f for f in after if before.get(f) != after[f]}
     # graded, its feedback and marker: "late" only; the gradebook, CSV and report updated
-    assert {f.split("/")[1] for f in changed if f.startswith(".grading/done/")} == {"late"}
-    for top in ("autograded", "feedback"):
-        assert {f.split("/")[1] for f in changed if f.startswith(top + "/")} == {"late"}
+    for top in ("autograded", "feedback", ".grading/done"):
+        depth = len(Path(top).parts)  # the student's folder follows
+        assert {Path(f).parts[depth] for f in changed if f.startswith(top + "/")} == {"late"}
     assert {"gradebook.db", "grades.csv", "autograde_report.csv"} <= changed
     rows = {r["student_id"]: r for r in csv.DictReader(open(graded.course / "grades.csv"))}
     assert float(rows["late"]["score"]) == out["late"].score

@@ -205,3 +205,30 @@ def test_generated_config_names_no_path(tmp_path):
     assert "sys.path" not in text and "/work" not in text and "configure(c, HERE" in text
     spec = json.dumps(__import__("course_lib.grader.sandbox").grader.sandbox.kernelspec())
     assert "/" not in spec.replace("{connection_file}", "")
+
+
+def test_a_grade_is_fresh_only_for_the_same_folder_and_grading_inputs(tmp_path):
+    from tools.course import incremental
+
+    course = tmp_path
+    for part in ("source", "release"):
+        (course / part / "hw1").mkdir(parents=True)
+        (course / part / "hw1" / "hw1.ipynb").write_text(part)
+    (course / "grading").mkdir()
+    (course / "grading" / "trusted_key.json").write_text("{}")
+    for top, name in (("autograded", "hw1.ipynb"), ("feedback", "hw1.html")):
+        (course / top / "ann" / "hw1").mkdir(parents=True)
+        (course / top / "ann" / "hw1" / name).write_text("x")
+    inputs = incremental.inputs_digest(course, "hw1")
+    state.write_marker(course, "ann", "hw1", {"hash": "h1", "inputs": inputs, "done": True})
+    assert incremental.fresh(course, "ann", "hw1", "h1", inputs) is not None
+    assert incremental.fresh(course, "ann", "hw1", "h2", inputs) is None  # resubmitted
+    for changed in ("release/hw1/hw1.ipynb", "source/hw1/hw1.ipynb", "grading/trusted_key.json"):
+        (course / changed).write_text("changed")
+        assert incremental.inputs_digest(course, "hw1") != inputs, changed
+    assert (
+        incremental.fresh(course, "ann", "hw1", "h1", incremental.inputs_digest(course, "hw1"))
+        is None
+    )
+    (course / "feedback" / "ann" / "hw1" / "hw1.html").unlink()  # done means its feedback too
+    assert incremental.fresh(course, "ann", "hw1", "h1", inputs) is None
