@@ -108,19 +108,22 @@ def nav_html(prev: str | None, nxt: str | None, edition: str, stem: str = "") ->
     )
 
 
-PRINT_EX = 84  # the printed line (A4 less the margins) in MathJax ex at the page's font
+PRINT_EX = 76  # the printed line (A4 less the margins, a list's indent) in ex, for print_fit
 
 
 def print_fit(container: str) -> str:
-    """A display equation wider than the printed line (its SVG's width or, numbered, its
-    ``min-width``, in ex) gets ``--print-scale`` < 1: print shrinks it to fit (CSS)."""
+    """A display equation carries its width (its SVG's width or, numbered, its
+    ``min-width``, in ex) as ``--mjx-w``: print shrinks an equation wider than its block to
+    fit (CSS: ``100cqw / (W * 1ex)``, measured against the real line in the browser that
+    prints). Where that CSS is not supported, one wider than :data:`PRINT_EX` gets the
+    fixed ``--print-scale`` instead."""
     m = re.search(r'<svg[^>]*?(?:min-width:\s*([\d.]+)ex|width="([\d.]+)ex")', container)
     if not m:
         return container
     width = float(m.group(1) or m.group(2))
-    if width <= PRINT_EX:
-        return container
-    var = f"--print-scale: {PRINT_EX / width:.3f};"
+    var = f"--mjx-w: {width:.3f};"
+    if width > PRINT_EX:
+        var += f" --print-scale: {PRINT_EX / width:.3f};"
     head, sep, rest = container.partition(">")
     if 'style="' in head:
         head = head.replace('style="', f'style="{var} ', 1)

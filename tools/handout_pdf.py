@@ -16,6 +16,8 @@ CHROMIUM = "/usr/bin/chromium"
 # document outline (bookmarks) from the headings and tagged for assistive technology.
 PAPERS = {"A4": "", "Letter": ".letter"}  # paper -> suffix before ".pdf"
 PDF_MARGIN = {"top": "14mm", "bottom": "16mm", "left": "14mm", "right": "14mm"}
+# the printed line of each paper (its width less the side margins) in CSS px (96 per inch)
+LINE_PX = {"A4": int((210 - 28) / 25.4 * 96), "Letter": int((8.5 * 25.4 - 28) / 25.4 * 96)}
 CHROMIUM_FLAGS = [
     "--no-sandbox",
     "--headless=new",
@@ -100,6 +102,11 @@ def print_pdf(page, src: Path, title: str, edition: str) -> list[Path]:
     written = []
     for paper in PAPERS:
         pdf = pdf_path(src, paper)
+        # the page laid out for print at this paper's line, so that its script zooms the
+        # display equations wider than the line to fit (handoutFitMath)
+        page.set_viewport_size({"width": LINE_PX[paper], "height": 1000})
+        page.emulate_media(media="print")
+        page.evaluate("() => window.handoutFitMath && window.handoutFitMath()")
         page.pdf(
             path=str(pdf),
             format=paper,
@@ -112,6 +119,7 @@ def print_pdf(page, src: Path, title: str, edition: str) -> list[Path]:
             tagged=True,
         )
         written.append(pdf)
+    page.emulate_media(media="screen")
     return written
 
 

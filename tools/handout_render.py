@@ -290,6 +290,24 @@ HANG_TAG = re.compile(r"<(/?)([A-Za-z][\w-]*)[^>]*?(/?)>")
 PRE = re.compile(r"<pre([^>]*)>(.*?)</pre>", re.S)
 
 
+# a character after which a browser may break a line that has no space there
+BREAKS_AFTER = re.compile(r"[-\u2010\u2013/?!)\]}|%+]")
+TOKEN = re.compile(r"[^\s<>]+")
+
+
+def keep_tokens(line: str) -> str:
+    """A run of non-space characters of a ``<pre>`` line that a browser could break inside
+    (``1e-12:`` after its hyphen) in a ``<span class="nw">`` (CSS ``nowrap``): the line
+    wraps at its spaces only, never inside a number or a name."""
+
+    def wrap(m: re.Match) -> str:
+        tok = m.group(0)
+        return f'<span class="nw">{tok}</span>' if BREAKS_AFTER.search(tok[:-1]) else tok
+
+    parts = re.split(r"(<[^>]*>)", line)
+    return "".join(p if i % 2 else TOKEN.sub(wrap, p) for i, p in enumerate(parts))
+
+
 def hang_lines(inner: str) -> str:
     """Each line of a ``<pre>`` as its own block (``<span class="hl" style="--i:N">``, N its
     indentation in characters), so that a long line wraps with a hanging indent below its
@@ -310,6 +328,7 @@ def hang_lines(inner: str) -> str:
         suffix = "".join(f"</{name}>" for name, _ in reversed(stack))
         text = html.unescape(re.sub(r"<[^>]+>", "", line)).expandtabs(4)
         indent = len(text) - len(text.lstrip(" "))
+        line = keep_tokens(line)
         body = f"{prefix}{line}{suffix}" if text.strip() else f"{prefix}{line}{suffix} "
         out.append(f'<span class="hl" style="--i:{indent}">{body}</span>')
     return "".join(out)

@@ -13,6 +13,7 @@ Screenshots of every page, HTML and PDF, go to ``build/screenshots/``.
 
 from __future__ import annotations
 
+import html
 import re
 import shutil
 import subprocess
@@ -200,6 +201,8 @@ PAGE_REPORT = """() => {
   const figs = [...document.querySelectorAll('figure.handout-figure')].map(f => [
       f.id, (f.querySelector('.handout-fignum') || {}).textContent || '',
       (f.querySelector('img') || {alt: f.getAttribute('aria-label') || ''}).alt || '']);
+  const noted = [...document.querySelectorAll('.handout-note .handout-fignum')]
+      .map(e => e.textContent);
   const imgs = [...document.querySelectorAll('.jp-OutputArea img')]
       .filter(i => !i.closest('.handout-player') && !i.closest('.animation'))
       .filter(i => !i.closest('figure.handout-figure')).length;
@@ -207,7 +210,7 @@ PAGE_REPORT = """() => {
       .map(e => e.textContent).join('\\n');
   const links = [...document.querySelectorAll('a[href]')].map(a => a.getAttribute('href'));
   const ids = [...document.querySelectorAll('[id]')].map(e => e.id);
-  return {clipped: clipped.slice(0, 5), figs, unfigured: imgs, code, links, ids,
+  return {clipped: clipped.slice(0, 5), figs, noted, unfigured: imgs, code, links, ids,
           verified: document.querySelectorAll('details.handout-verified').length,
           notes: document.querySelectorAll('.handout-note').length,
           wide: document.documentElement.scrollWidth};
@@ -234,6 +237,13 @@ def page_problems(page, site: Path, name: str) -> list[str]:
         or not all(re.fullmatch(r"Figure \d+\.\d+\.", n) for n in numbers)
     ):
         out.append(f"figure numbers not 'Figure N.k.' in order: {numbers}")
+    # the figures this edition shows, and the notes standing for the student's, are
+    # numbered 1, 2, 3... with no gap (a note may stand for several: "Figure 5.3, 5.4.")
+    shown = sorted(
+        (int(k) for n in numbers + r["noted"] for k in re.findall(r"\d+\.(\d+)", n)),
+    )
+    if shown != list(range(1, len(shown) + 1)):
+        out.append(f"figure numbers with a gap or twice: {shown}")
     m = MARKERS.search(r["code"])
     if m:
         out.append(f"marker or tooling comment on the page: {m.group(0)!r}")
@@ -298,6 +308,19 @@ def broken_numbers(pdf_txt: str, page_txt: str) -> list[str]:
     return bad
 
 
+INLINE_TAGS = re.compile(r"</?(?:span|a|em|strong|code|b|i|sub|sup|mark|kbd)\b[^>]*>")
+
+
+def page_tokens_text(page_html: str) -> str:
+    """A page's text as a reader sees its words: inline tags (a highlighted code token's
+    ``<span>``, a link) join what they split, block tags separate (``(b * b + t) ** 2))``
+    is the token ``2))``, not ``2`` and ``))``)."""
+    src = re.sub(r"<(script|style|svg)\b.*?</\1>", " ", page_html, flags=re.S)
+    src = re.sub(r'<span class="hl"', " <span", src)  # a line of a <pre> (hang_lines)
+    src = INLINE_TAGS.sub("", src)
+    return html.unescape(re.sub(r"<[^>]+>", " ", src))
+
+
 def pdf_text(pdf: Path) -> str:
     return subprocess.run(
         [PDFTOTEXT, "-layout", str(pdf), "-"], capture_output=True, text=True, check=True
@@ -343,18 +366,7 @@ def check_pdf(pdf: Path, problems: list[str], paper=PAPERS[""]) -> list[str]:
 
 # Defects of the handouts found by these checks on the full build (issue 22, open), each
 # expected to fail until fixed (strict: a fix makes the test say so)
-_WIDE_MATH = "a display equation wider than the printed line (svg cut at the right margin)"
-KNOWN_DEFECTS = {
-    ("page", "02_hydrodynamic_coefficients.instructor.html"): _WIDE_MATH,
-    ("page", "02_hydrodynamic_coefficients.student.html"): _WIDE_MATH,
-    ("page", "03_submarine_pitch.instructor.html"): _WIDE_MATH,
-    ("page", "03_submarine_pitch.student.html"): _WIDE_MATH,
-    ("page", "05_ship_steering.instructor.html"): _WIDE_MATH,
-    ("page", "05_ship_steering.student.html"): _WIDE_MATH,
-    ("page", "08_formation_nyquist.instructor.html"): "figure 8.5 has no alt text",
-    ("pdf", "02_hydrodynamic_coefficients.instructor.html"): "an output line breaks at '2))'",
-    ("pdf", "03_submarine_pitch.instructor.html"): "an output line breaks at '12: True)'",
-}
+KNOWN_DEFECTS: dict[tuple[str, str], str] = {}
 
 
 def _pages(kind: str) -> list:
@@ -424,12 +436,7 @@ def test_pdf_pages_and_problems(site, shots, name):
         pytest.skip("chromium missing: make handouts skips the PDFs")
     probs = [p for p in handouts.problems_of(read(path)) if re.fullmatch(r"P\d+", p)]
     sections = [t for t, _ in handouts.sections_of(read(path))]
-    page_src = (site / name).read_text(encoding="utf-8")
-    page_src = re.sub(r"<(script|style|svg)\b.*?</\1>", " ", page_src, flags=re.S)
-    page_txt = re.sub(r"<[^>]+>", " ", page_src)
-    import html as _html
-
-    page_txt = _html.unescape(page_txt)
+    page_txt = page_tokens_text((site / name).read_text(encoding="utf-8"))
     bad = []
     for suffix, paper in PAPERS.items():
         pdf = site / name.replace(".html", f"{suffix}.pdf")
@@ -540,6 +547,14 @@ def test_formation_animation_plays_offline(browser, site, shots):
     ctx.close()
     assert not problems, problems
     assert first != later, "the animation did not advance after Play"
+
+
+def test_page_tokens_join_highlighted_code():
+    page = (
+        '<pre><span class="hl"><span class="mi">2</span><span class="p">))</span></span>'
+        '<span class="hl">x</span></pre><p>a</p><p>b</p>'
+    )
+    assert page_tokens_text(page).split() == ["2))", "x", "a", "b"]
 
 
 def test_broken_numbers_finds_a_number_split_across_lines():
