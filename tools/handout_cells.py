@@ -178,21 +178,31 @@ def has_image(out: dict) -> bool:
 
 
 def number_figures(nb: nbformat.NotebookNode, stem: str) -> int:
-    """Stamp every figure output of the (instructor) notebook with its number ``N.k``, and
-    each cell with the numbers of its figures, so that the student edition, made from it,
-    keeps the numbers. Returns the number of figures."""
+    """Number the figures this edition shows, ``N.1``, ``N.2``… in order: stamp every figure
+    output with its number and each cell with the numbers of its figures.
+
+    Called on the instructor notebook, then on the student edition made from it: there a
+    figure the edition drops leaves no gap, and a cell whose figures need the student's code
+    (no outputs, a ``handout.student_note`` standing for them) takes as many numbers as it
+    had figures, so the note reads "Figure N.k" for the figure the student will draw.
+    Returns the number of figures."""
     chapter, k = chapter_of(stem), 0
     for cell in nb.cells:
         if cell.cell_type != "code":
             continue
-        numbers = []
-        for out in cell.get("outputs", []):
-            if has_image(out) or _is_animation(out):
-                k += 1
-                out.setdefault("metadata", {})[FIGURE_META] = f"{chapter}.{k}"
-                numbers.append(f"{chapter}.{k}")
+        figs = [o for o in cell.get("outputs", []) if has_image(o) or _is_animation(o)]
+        had = len(cell.metadata.get(FIGURES_META, []))
+        stands_for = (
+            had if not cell.get("outputs") and handout_meta(cell).get("student_note") else 0
+        )
+        numbers = [f"{chapter}.{k + j + 1}" for j in range(len(figs) or stands_for)]
+        k += len(numbers)
+        for out, number in zip(figs, numbers, strict=False):
+            out.setdefault("metadata", {})[FIGURE_META] = number
         if numbers:
             cell.metadata[FIGURES_META] = numbers
+        else:
+            cell.metadata.pop(FIGURES_META, None)
     return k
 
 
@@ -309,6 +319,9 @@ def figures(nb: nbformat.NotebookNode, render_md, players: dict[int, str]) -> in
                 cap_html = ""
             if _is_animation(out):
                 body = _text(out["data"]["text/html"])
+                # the animation's frame is an <img> of its own: it gets the figure's alt text
+                alt_attr = f'<img alt="{html.escape(alt, quote=True)}" '
+                body = re.sub(r"<img (?![^>]*\balt=)", alt_attr.replace("\\", "\\\\"), body)
                 fid = "figure-" + number.replace(".", "-")
                 out["data"] = {
                     "text/html": f'<figure class="handout-figure" id="{fid}" aria-label='

@@ -108,6 +108,7 @@ def edition_notebook(nb: nbformat.NotebookNode, stem: str, edition: str, name: s
     sliders = _fake_sliders(nb)
     if edition == "student":
         nb = student_notebook(nb, name or stem)
+        hc.number_figures(nb, stem)  # as the handout build numbers the student edition
     prepare(nb, stem, edition, sliders, PageState())
     return nb
 

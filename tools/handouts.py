@@ -131,11 +131,13 @@ def write_notebook_pages(
     """Both editions of one executed notebook: render, typeset, navigate, write."""
     stem = path.stem
     nb = nbformat.from_dict(json.loads(json.dumps(nb)))
-    number_figures(nb, stem)  # before the student edition is made: both keep the numbers
+    number_figures(nb, stem)
+    student = student_notebook(nb, path.name)
+    number_figures(student, stem)  # the figures it shows and the notes standing for figures
     stems = [p.stem for p in paths]
     pages = [
         render(nb, stem, "instructor", sliders, stems),
-        render(student_notebook(nb, path.name), stem, "student", sliders, stems),
+        render(student, stem, "student", sliders, stems),
     ]
     # display equations of the markdown are numbered (N.k); LaTeX outputs are not
     exprs = [[(t, d, d and w == "markdown") for t, d, w in p.state.math] for p in pages]

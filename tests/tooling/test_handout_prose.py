@@ -189,6 +189,35 @@ def test_student_note_stands_in_for_the_missing_figure():
     assert "<figure" in instructor.cells[1].outputs[0]["data"]["text/html"]
 
 
+def test_each_edition_numbers_the_figures_it_shows_with_no_gap():
+    """Instructor: five figures 1-5. Student: the kept figure (1), none for the dropped
+    one, the note standing for the two figures of the solution cell (2, 3), the last (4)."""
+    from tools.handout_prose import edition_notebook as page
+
+    kept = _fig_cell("A given figure.")
+    kept.metadata["tags"] = ["student-output"]
+    dropped = _fig_cell("A figure of the solution, no note.")
+    solved = _fig_cell(note="Your code draws two figures.")
+    solved.outputs = solved.outputs * 2
+    last = _fig_cell("Another given figure.")
+    last.metadata["tags"] = ["student-output"]
+    nb = nbformat.v4.new_notebook(
+        cells=[new_markdown_cell("## 1. A (P1)"), kept, dropped, solved, last]
+    )
+
+    def numbers(edition: str) -> list[str]:
+        shown = page(nb, "05_x", edition)
+        found = []
+        for cell in shown.cells[1:]:
+            for out in cell.get("outputs", []):
+                text = out["data"]["text/html"]
+                found += re.findall(r'handout-fignum">Figure ([\d., ]+)\.</span>', text)
+        return found
+
+    assert numbers("instructor") == ["5.1", "5.2", "5.3", "5.4", "5.5"]
+    assert numbers("student") == ["5.1", "5.2, 5.3", "5.4"]
+
+
 @pytest.mark.parametrize(
     ("markdown", "tagged", "edition", "phrase"),
     [
