@@ -9,6 +9,7 @@ import re
 import nbformat
 
 from .handout_render import PROBLEM, SLOT, Page, PageState
+from .handout_search import SEARCH_CSS, SEARCH_HTML, SEARCH_JS
 
 
 # --- titles, leads, problems --------------------------------------------------------
@@ -90,7 +91,9 @@ def toc_html(state: PageState) -> str:
     )
 
 
-def nav_html(prev: str | None, nxt: str | None, edition: str, stem: str = "") -> str:
+def nav_html(
+    prev: str | None, nxt: str | None, edition: str, stem: str = "", search: bool = False
+) -> str:
     left = f'<a rel="prev" href="{prev}">&larr; previous</a>' if prev else "<span></span>"
     right = f'<a rel="next" href="{nxt}">next &rarr;</a>' if nxt else "<span></span>"
     other = "student" if edition == "instructor" else "instructor"
@@ -104,7 +107,8 @@ def nav_html(prev: str | None, nxt: str | None, edition: str, stem: str = "") ->
     return (
         f'<nav class="handout-nav" aria-label="handouts">{left}'
         f'<a href="index.html">all problem sets</a>{switch}'
-        f"<strong>{html.escape(edition.capitalize())} edition</strong>{right}</nav>"
+        f"<strong>{html.escape(edition.capitalize())} edition</strong>{right}"
+        f"{SEARCH_HTML if search else ''}</nav>"
     )
 
 
@@ -156,8 +160,10 @@ def finish(page: Page, typeset_page: dict, css: str, prev: str | None, nxt: str 
     if "<!--handout-toc-->" not in body:  # the first cell is not markdown: after the nav
         body = body.replace("<!--handout-nav-->", "<!--handout-nav--><!--handout-toc-->", 1)
     body = body.replace("<!--handout-toc-->", toc_html(page.state), 1)
-    body = body.replace("<!--handout-nav-->", nav)
-    body = body.replace("<!--handout-mathjax-css-->", f"<style>{css}</style>", 1)
+    top = nav_html(prev, nxt, page.edition, page.stem, search=True)
+    body = body.replace("<!--handout-nav-->", top, 1).replace("<!--handout-nav-->", nav)
+    body = body.replace("<!--handout-search-js-->", SEARCH_JS, 1)
+    body = body.replace("<!--handout-mathjax-css-->", f"<style>{css}{SEARCH_CSS}</style>", 1)
     body = body.replace("<!--handout-mathjax-defs-->", typeset_page["defs"], 1)
     return SLOT.sub(fill, body)
 
@@ -192,7 +198,8 @@ INDEX_CSS = """
         color: #1f1f1f; margin: 0; }
  main { max-width: var(--handout-width); margin: 0 auto; padding: 0 16px 2em; }
  .handout-nav { font-size: 14px; padding: 8px 16px; background: #eef3f8;
-                border-bottom: 1px solid #c8d3de; display: flex; gap: 1.5em; flex-wrap: wrap; }
+                border-bottom: 1px solid #c8d3de; display: flex; gap: 1.5em; flex-wrap: wrap;
+                align-items: center; justify-content: space-between; }
  h1 { font-size: 1.9em; margin: 0.6em 0 0.3em; }
  ol.problem-sets { list-style: none; padding: 0; margin: 1em 0; }
  ol.problem-sets li { border-top: 1px solid #dde3ea; padding: 10px 0; display: grid;
@@ -229,9 +236,9 @@ def index_page(rows: list[dict]) -> str:
 <html lang="en"><head><meta charset="utf-8">
 <meta name="viewport" content="width=device-width, initial-scale=1.0">
 <title>Maneuvering and control of marine vehicles - handouts</title>
-<style>{INDEX_CSS}</style></head>
+<style>{INDEX_CSS}{SEARCH_CSS}</style></head>
 <body>
-<nav class="handout-nav" aria-label="handouts"><strong>Handouts</strong></nav>
+<nav class="handout-nav" aria-label="handouts"><strong>Handouts</strong>{SEARCH_HTML}</nav>
 <main>
 <h1>Maneuvering and control of marine vehicles</h1>
 <p>Course workbook handouts. The <em>instructor</em> edition is the worked solution with
@@ -242,5 +249,6 @@ printing on A4 or Letter paper.</p>
 {body}
 </ol>
 </main>
+{SEARCH_JS}
 </body></html>
 """

@@ -382,6 +382,7 @@ class Page:
     html: str
     state: PageState
     players: int
+    search: list[dict] = field(default_factory=list)  # its sections (tools.handout_search)
 
     @property
     def name(self) -> str:

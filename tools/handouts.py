@@ -59,6 +59,8 @@ from .handout_render import (  # noqa: F401
     slider_players,
     typeset,
 )
+from .handout_search import sections as search_sections
+from .handout_search import write_index
 from .nbtools import BUILD, ROOT, notebooks, read
 from .student import student_notebook
 
@@ -149,7 +151,9 @@ def write_notebook_pages(
             errors += 1
         prev, nxt = neighbours(paths, stem, page.edition)
         target = out / page.name
-        target.write_text(finish(page, typeset_page, mj["css"], prev, nxt), encoding="utf-8")
+        text = finish(page, typeset_page, mj["css"], prev, nxt)
+        target.write_text(text, encoding="utf-8")
+        page.search = search_sections(text, page.name, page.title, page.edition)
         written.append(target)
     return pages, written, errors
 
@@ -199,6 +203,7 @@ def build(
     ensure_mathjax()
     printer = PdfPrinter() if pdf and Path(CHROMIUM).exists() else None
     rows: dict[Path, dict] = {}
+    found: dict[Path, list[dict]] = {}  # the search index's sections of each notebook
     written: list[Path] = []
     errors = n_math = n_players = 0
 
@@ -211,6 +216,7 @@ def build(
         n_math += sum(len(p.state.math) for p in pages)
         n_players += sum(p.players for p in pages)
         written.extend(files)
+        found[path] = [s for p in pages for s in p.search]
         rows[path] = index_row(path, nb)
         log(
             f"{path.stem}: executed in {seconds:.1f} s (or reused: tools.executed), "
@@ -236,6 +242,7 @@ def build(
         pdfs = printer.close() if printer is not None else []
     (out / "index.html").write_text(index_page([rows[p] for p in paths]), encoding="utf-8")
     written.append(out / "index.html")
+    written.append(write_index(out, [s for p in paths for s in found[p]]))
     log(
         f"{len(paths)} notebooks: {len(paths) * 2} pages, {n_math} math expressions "
         f"({errors} TeX errors), {n_players} slider players"

@@ -564,3 +564,45 @@ def test_broken_numbers_finds_a_number_split_across_lines():
         "0e+00,",
     ]
     assert broken_numbers("Nv = -0.00385 and\nx = 2.0000e+00, [[0.0498]]\n1. Steps", page) == []
+
+
+def test_search_and_sidebar_work_offline(browser, fixture_site, shots):
+    """The search box finds a word of the other notebook's page (and of this one) with no
+    network, links to its section; on a wide screen the contents stay beside the page
+    while it scrolls."""
+    out, src = fixture_site
+    converted, old = src
+    assert (out / "search-index.js").exists()
+    ctx, page, problems = open_offline(browser, (out / f"{converted.stem}.student.html").as_uri())
+    box = page.locator(".handout-search input")
+    box.fill("something display")  # both words in the old-style notebook's section only
+    hits = page.eval_on_selector_all(
+        ".handout-search-results a", "els => els.map(e => e.getAttribute('href'))"
+    )
+    page.screenshot(path=str(shots / "search.png"))
+    box.fill("margin delay")  # section 2 of this notebook, in both editions
+    local = page.eval_on_selector_all(
+        ".handout-search-results a", "els => els.map(e => e.getAttribute('href'))"
+    )
+    box.fill("zyzzyva")
+    none = page.inner_text(".handout-search-results")
+    page.set_viewport_size({"width": 1500, "height": 700})
+    page.evaluate("window.scrollTo(0, document.body.scrollHeight)")
+    toc = page.evaluate(
+        "() => { const t = document.querySelector('.handout-toc');"
+        " const r = t.getBoundingClientRect();"
+        " return [r.top, r.bottom, r.right, getComputedStyle(t).position]; }"
+    )
+    main_left = page.evaluate("document.querySelector('main').getBoundingClientRect().left")
+    page.screenshot(path=str(shots / "sidebar.png"))
+    page.set_viewport_size({"width": 400, "height": 800})
+    narrow = page.evaluate("document.documentElement.scrollWidth")
+    ctx.close()
+    assert not problems, problems
+    assert hits and all(h.startswith(f"{old.stem}.") for h in hits), hits
+    assert f"{converted.stem}.student.html#sec-2" not in local  # anchors are heading ids
+    assert any(h.startswith(f"{converted.stem}.student.html#") for h in local), local
+    assert any(h.startswith(f"{converted.stem}.instructor.html#") for h in local), local
+    assert "No section" in none
+    assert toc[3] == "fixed" and 0 <= toc[0] < 700 and toc[2] <= main_left + 1, (toc, main_left)
+    assert narrow <= 401, narrow

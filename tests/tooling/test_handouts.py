@@ -332,3 +332,22 @@ def test_a_reused_execution_takes_the_current_markdown_and_metadata():
     assert got.cells[0].source == "new text"
     assert got.cells[1].metadata["handout"] == {"caption": "A caption."}
     assert got.cells[1].outputs[0]["text"] == "1\n" and got.cells[1].execution_count == 1
+
+
+def test_search_index_cuts_a_page_at_its_headings():
+    from tools.handout_search import sections
+
+    page = (
+        '<html><body class="jp-Notebook"><nav class="handout-nav">all problem sets</nav>'
+        '<div class="jp-InputPrompt jp-InputArea-prompt">In&nbsp;[2]:</div><p>Lead text.</p>'
+        '<h2 id="sec-a">1. Steps<a class="anchor-link" href="#sec-a">¶</a></h2>'
+        "<p>The step &amp; its overshoot.</p><script>var hidden = 1;</script>"
+        '<h3 id="b">Notes</h3><pre>x = 1e-12</pre></body></html>'
+    )
+    found = sections(page, "05_x.student.html", "05 · Steering", "student")
+    assert [(s["a"], s["h"], s["x"]) for s in found] == [
+        ("", "05 · Steering", "Lead text."),
+        ("sec-a", "1. Steps", "1. Steps The step & its overshoot."),
+        ("b", "Notes", "Notes x = 1e-12"),
+    ]
+    assert {s["p"] for s in found} == {"05_x.student.html"}
