@@ -14,8 +14,10 @@ from pathlib import Path
 
 import nbformat
 from jinja2 import pass_context
-from nbconvert import HTMLExporter
+from nbconvert import HTMLExporter, TemplateExporter
+from nbconvert.filters.highlight import Highlight2HTML
 from nbconvert.filters.markdown_mistune import IPythonRenderer, MarkdownWithMath
+from nbconvert.filters.widgetsdatatypefilter import WidgetsDataTypeFilter
 
 from . import handout_cells as hc
 from .nbtools import ROOT
@@ -207,12 +209,40 @@ class HandoutRenderer(IPythonRenderer):
         return f"{anchors}<strong{attr}>{text}</strong>"
 
 
+FOCUSABLE = re.compile(
+    r'(<div class="(?:jp-Cell-inputWrapper|[^"]*\bjp-OutputArea-output\b)[^"]*")'
+)
+NO_ALT = re.compile(r"<img (?![^>]*\balt=)")
+
+
 class HandoutExporter(HTMLExporter):
     """One page: the markdown of every cell goes through :class:`HandoutRenderer`."""
 
     def __init__(self, state: PageState, **kw):
         super().__init__(**kw)
         self.state = state
+
+    def from_notebook_node(self, nb, resources=None, **kw):  # type: ignore[override]
+        """nbconvert's HTMLExporter without its BeautifulSoup pass over the finished page
+        (a parse and a re-serialisation of megabytes of base64 images, the larger part of
+        a page's rendering time): the two things it adds, a tabindex on each input and
+        output area and an alt on an image without one, are added here by pattern."""
+        lang = nb.metadata.get("language_info", {})
+        lexer = lang.get("pygments_lexer", lang.get("name", None))
+        self.register_filter(
+            "highlight_code",
+            self.filters.get("highlight_code", Highlight2HTML(pygments_lexer=lexer, parent=self)),
+        )
+        resources = self._init_resources(resources)
+        self.register_filter(
+            "filter_data_type",
+            WidgetsDataTypeFilter(
+                notebook_metadata=self._nb_metadata, parent=self, resources=resources
+            ),
+        )
+        body, resources = TemplateExporter.from_notebook_node(self, nb, resources, **kw)
+        body = FOCUSABLE.sub(r'\1 tabindex="0"', body)
+        return NO_ALT.sub('<img alt="" ', body), resources
 
     @pass_context
     def markdown2html(self, context, source):  # type: ignore[override]

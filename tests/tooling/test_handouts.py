@@ -301,6 +301,7 @@ def test_build_fixture_notebooks(tmp_path, monkeypatch):
     names = {p.name for p in written}
     assert names == {
         "index.html",
+        "search-index.js",
         *(f"{p.stem}.{ed}.html" for p in src for ed in ("instructor", "student")),
     }
     inst = (out / "91_lag_demo.instructor.html").read_text()
