@@ -14,8 +14,10 @@ from pathlib import Path
 
 import nbformat
 from jinja2 import pass_context
-from nbconvert import HTMLExporter
+from nbconvert import HTMLExporter, TemplateExporter
+from nbconvert.filters.highlight import Highlight2HTML
 from nbconvert.filters.markdown_mistune import IPythonRenderer, MarkdownWithMath
+from nbconvert.filters.widgetsdatatypefilter import WidgetsDataTypeFilter
 
 from . import handout_cells as hc
 from .nbtools import ROOT
@@ -207,12 +209,40 @@ class HandoutRenderer(IPythonRenderer):
         return f"{anchors}<strong{attr}>{text}</strong>"
 
 
+FOCUSABLE = re.compile(
+    r'(<div class="(?:jp-Cell-inputWrapper|[^"]*\bjp-OutputArea-output\b)[^"]*")'
+)
+NO_ALT = re.compile(r"<img (?![^>]*\balt=)")
+
+
 class HandoutExporter(HTMLExporter):
     """One page: the markdown of every cell goes through :class:`HandoutRenderer`."""
 
     def __init__(self, state: PageState, **kw):
         super().__init__(**kw)
         self.state = state
+
+    def from_notebook_node(self, nb, resources=None, **kw):  # type: ignore[override]
+        """nbconvert's HTMLExporter without its BeautifulSoup pass over the finished page
+        (a parse and a re-serialisation of megabytes of base64 images, the larger part of
+        a page's rendering time): the two things it adds, a tabindex on each input and
+        output area and an alt on an image without one, are added here by pattern."""
+        lang = nb.metadata.get("language_info", {})
+        lexer = lang.get("pygments_lexer", lang.get("name", None))
+        self.register_filter(
+            "highlight_code",
+            self.filters.get("highlight_code", Highlight2HTML(pygments_lexer=lexer, parent=self)),
+        )
+        resources = self._init_resources(resources)
+        self.register_filter(
+            "filter_data_type",
+            WidgetsDataTypeFilter(
+                notebook_metadata=self._nb_metadata, parent=self, resources=resources
+            ),
+        )
+        body, resources = TemplateExporter.from_notebook_node(self, nb, resources, **kw)
+        body = FOCUSABLE.sub(r'\1 tabindex="0"', body)
+        return NO_ALT.sub('<img alt="" ', body), resources
 
     @pass_context
     def markdown2html(self, context, source):  # type: ignore[override]
@@ -290,6 +320,24 @@ HANG_TAG = re.compile(r"<(/?)([A-Za-z][\w-]*)[^>]*?(/?)>")
 PRE = re.compile(r"<pre([^>]*)>(.*?)</pre>", re.S)
 
 
+# a character after which a browser may break a line that has no space there
+BREAKS_AFTER = re.compile(r"[-\u2010\u2013/?!)\]}|%+]")
+TOKEN = re.compile(r"[^\s<>]+")
+
+
+def keep_tokens(line: str) -> str:
+    """A run of non-space characters of a ``<pre>`` line that a browser could break inside
+    (``1e-12:`` after its hyphen) in a ``<span class="nw">`` (CSS ``nowrap``): the line
+    wraps at its spaces only, never inside a number or a name."""
+
+    def wrap(m: re.Match) -> str:
+        tok = m.group(0)
+        return f'<span class="nw">{tok}</span>' if BREAKS_AFTER.search(tok[:-1]) else tok
+
+    parts = re.split(r"(<[^>]*>)", line)
+    return "".join(p if i % 2 else TOKEN.sub(wrap, p) for i, p in enumerate(parts))
+
+
 def hang_lines(inner: str) -> str:
     """Each line of a ``<pre>`` as its own block (``<span class="hl" style="--i:N">``, N its
     indentation in characters), so that a long line wraps with a hanging indent below its
@@ -310,6 +358,7 @@ def hang_lines(inner: str) -> str:
         suffix = "".join(f"</{name}>" for name, _ in reversed(stack))
         text = html.unescape(re.sub(r"<[^>]+>", "", line)).expandtabs(4)
         indent = len(text) - len(text.lstrip(" "))
+        line = keep_tokens(line)
         body = f"{prefix}{line}{suffix}" if text.strip() else f"{prefix}{line}{suffix} "
         out.append(f'<span class="hl" style="--i:{indent}">{body}</span>')
     return "".join(out)
@@ -363,6 +412,7 @@ class Page:
     html: str
     state: PageState
     players: int
+    search: list[dict] = field(default_factory=list)  # its sections (tools.handout_search)
 
     @property
     def name(self) -> str:
