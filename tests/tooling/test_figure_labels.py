@@ -4,6 +4,8 @@ stored outputs hold a figure, the notebook functions it reaches and course_lib.p
 
 from __future__ import annotations
 
+import ast
+
 import nbformat
 import pytest
 from nbformat.v4 import new_code_cell, new_notebook, new_output
@@ -15,12 +17,7 @@ from tools.nbtools import notebooks, read
 # that names them: the notebook's owner fixes its labels (nb22: 01-03, 05-08; var25: 04),
 # the lead removes the entry when the test says XPASS.
 KNOWN = {
-    "02_hydrodynamic_coefficients.ipynb": "cell 59: x label's unit not at its end "
-    "('(1), > 0 destabilising')",
     "04_cables.ipynb": "cell 23: x label 't (s), crest at t = 0'",
-    "05_ship_steering.ipynb": "course_lib.plotting.LoopExplorer: 'Re s', 'Im s', 't', "
-    "'Re L', 'Im L' without units",
-    "07_lqr_lqg_ltr.ipynb": "cells 33, 43: 'nondimensional time' without '(1)'",
 }
 
 
@@ -98,7 +95,14 @@ def test_categories_and_pictures_need_no_unit():
     assert _lint(picture) == []
 
 
-def test_course_lib_plotting_is_read_through_its_imports():
+def test_course_lib_plotting_is_read_through_its_imports(monkeypatch):
+    # course_lib.plotting labels its axes with units today (checked through 05 and 06,
+    # which draw with it); a plotting class that does not is found when imported
+    fake = ast.parse(
+        "class LoopExplorer:\n    def __init__(self, G):\n"
+        "        fig, ax = plt.subplots()\n        ax.set_xlabel('Re L')\n"
+    ).body[0]
+    monkeypatch.setattr(fl, "plotting_functions", lambda: {"LoopExplorer": fake})
     imports = new_code_cell("from course_lib.plotting import LoopExplorer")
     use = _figure_cell('LoopExplorer(G)\nax.set(xlabel="t (s)", ylabel="y (m)")')
     found = _lint(imports, use)
