@@ -16,9 +16,7 @@ from tools.nbtools import notebooks, read
 # Notebooks with violations when the lint was written (2026-12-20), each a strict xfail
 # that names them: the notebook's owner fixes its labels (nb22: 01-03, 05-08; var25: 04),
 # the lead removes the entry when the test says XPASS.
-KNOWN = {
-    "04_cables.ipynb": "cell 23: x label 't (s), crest at t = 0'",
-}
+KNOWN: dict[str, str] = {}
 
 
 @pytest.mark.parametrize(
