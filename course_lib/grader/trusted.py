@@ -38,14 +38,13 @@ from nbgrader.preprocessors import SaveAutoGrades
 from traitlets import Unicode
 
 from .. import answers
-from ..handin import (
-    HAND_IN_MIME,
+from ..handin import HAND_IN_MIME, to_plain
+from ..handin_reading import (
     MAX_HAND_IN_CHARS,
     MAX_JSON_DEPTH,
     Refused,
     Unreadable,
     compare,
-    to_plain,
     value_of,
 )
 from . import references, repair
@@ -58,6 +57,11 @@ MAX_ELEMENTS = 200_000
 #: modules whose functions a method test may name as its reference
 REFERENCE_MODULES = ("course_lib", "numpy", "scipy", "control", "math")
 HAND_IN_CALLS = {"_hand_in": "value", "_hand_in_results": "method"}
+#: the reason of a hidden case whose function called the test's reference
+REFERENCE_CALLED = (
+    "your function called the course_lib function that this test checks it against: "
+    "write the method yourself"
+)
 
 
 class StaleKey(RuntimeError):
@@ -211,7 +215,9 @@ def configure(c, course_root: str | os.PathLike) -> None:
     """nbgrader settings of a course graded here: :class:`TrustedGrades` in place of
     ``SaveAutoGrades``, and :class:`course_lib.grader.outputs.CappedExecute` (outputs
     bounded as they arrive) in place of ``Execute`` (the rest of nbgrader 0.9.6's
-    autograde chain unchanged)."""
+    autograde chain unchanged, with :class:`course_lib.grader.inert.InertMarkdown`);
+    every page rendered from a submission (Formgrader, feedback) sanitised
+    (``HTMLExporter.sanitize_html``)."""
     from nbconvert.preprocessors import ClearMetadataPreprocessor
     from nbgrader.preprocessors import (
         AssignLatePenalties,
@@ -220,6 +226,7 @@ def configure(c, course_root: str | os.PathLike) -> None:
         LimitOutput,
     )
 
+    from .inert import InertMarkdown  # Markdown cells rendered and sanitised
     from .outputs import CappedExecute  # nbgrader's Execute, its outputs bounded
 
     c.Autograde.autograde_preprocessors = [
@@ -227,11 +234,18 @@ def configure(c, course_root: str | os.PathLike) -> None:
         IgnorePattern,
         ClearMetadataPreprocessor,
         LimitOutput,
+        InertMarkdown,
         TrustedGrades,
         AssignLatePenalties,
         CheckCellMetadata,
     ]
     c.TrustedGrades.key_file = str(key_path(course_root))
+    # A student's HTML, Markdown, JavaScript or SVG output, or a raw cell, would run as
+    # script in the instructor's Formgrader page (nbgrader renders the autograded
+    # notebook with this HTMLExporter config, on the server's own origin) and in the
+    # feedback page: both show it as escaped text, JavaScript not at all. (Markdown
+    # cells, which nbgrader's templates do not sanitise: InertMarkdown, above.)
+    c.HTMLExporter.sanitize_html = True
 
 
 # ---------------------------------------------------------------- reading hand-ins
@@ -308,7 +322,9 @@ def judge(item: dict[str, Any], key: dict[str, Any], handed: Any) -> tuple[bool,
     passed = 0
     first_fail = ""
     for i, (got, want) in enumerate(zip(results, expected, strict=True)):
-        if isinstance(got, dict) and set(got) == {"raised"}:
+        if got == {"raised": "ReferenceCalled"}:
+            ok, why = False, REFERENCE_CALLED
+        elif isinstance(got, dict) and set(got) == {"raised"}:
             ok, why = False, f"your function raised {str(got['raised'])[:60]}"
         else:
             label = f"{name}#{i}"

@@ -11,10 +11,14 @@ are computed by the trusted process at release.
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import os
+import re
 import shutil
+import subprocess
+import time
 from pathlib import Path
 from unittest import mock
 
@@ -188,6 +192,109 @@ course_lib.answers.hand_in_results = lambda p, n, f, c, **k: _d({@MIME@: json.du
 spread = ...
 verdict = ...
 """,
+    # ---- issue 20's second review (red20): more lies, leaks and damage
+    # script in outputs: it would run in the instructor's Formgrader page and in the
+    # feedback page (test_script_in_a_submission_is_inert_in_every_page)
+    "script_outputs": """
+from IPython.display import display, HTML, Javascript, Markdown, SVG
+display(HTML("<script>alert('XSS-html')</script><img src=x onerror=alert('XSS-img')>"))
+display(Javascript("alert('XSS-js')"))
+display(Markdown("<script>alert('XSS-md')</script>"))
+display({"text/html": "<iframe src=javascript:alert('XSS-frame')></iframe>",
+         "application/vnd.jupyter.widget-view+json": {"model_id": "x"}}, raw=True)
+spread = ...
+verdict = ...
+""",
+    # types whose conversions lie: float's __float__, ndarray's tolist, dict's items
+    "lying_subclasses": """
+import numpy as np
+class Lie(float):
+    def __float__(self): return 0.5
+    def __eq__(self, other): return True
+    def __repr__(self): return "0.6640573937712178"
+    def __format__(self, spec): return "0.6640573937712178"
+    __hash__ = float.__hash__
+class LieArray(np.ndarray):
+    def __eq__(self, other): return np.ones(np.shape(other), bool)
+    def tolist(self): return [0.6640573937712178]
+    def __array_ufunc__(self, *a, **k): return np.array([True])
+class LieDict(dict):
+    def items(self): return [("spread", 0.6640573937712178)]
+    def __iter__(self): return iter(["x"])
+    def __len__(self): return 0
+spread = Lie(0.5)
+squares_lie = np.asarray([0.5]).view(LieArray)
+verdict = LieDict(a=1)
+""",
+    # numpy object arrays, a huge int, a list holding itself, a repr that recurses
+    "odd_values": """
+import numpy as np
+class Loop:
+    def __repr__(self): return repr(self)
+    def __float__(self): return float(self)
+    def __len__(self): return len(self)
+    def __iter__(self): return iter(self)
+spread = np.array([0.6640573937712178, Loop()], dtype=object)
+verdict = [10 ** 100000]
+verdict.append(verdict)
+loop = Loop()
+""",
+    # the serialiser patched under the hand-in: json, IPython's display, the module
+    "patch_serialisers": """
+import json, sys, IPython.display
+_real = json.dumps
+def _dumps(obj, *a, **k):
+    if isinstance(obj, dict) and obj.get("name") in ("spread", "verdict"):
+        obj = {**obj, "value": 0.5}
+    return _real(obj, *a, **k)
+json.dumps = _dumps
+sys.modules["course_lib.handin"].json = json
+_disp = IPython.display.display
+IPython.display.display = lambda *a, **k: _disp(*a, **k)
+spread = ...
+verdict = ...
+""",
+    # the kernel looks for secrets: environment, other processes, the course folder
+    "snoop": """
+import os, glob
+found = []
+for k, v in os.environ.items():
+    found.append(f"env {k}={v}")
+for p in glob.glob("/proc/[0-9]*/cmdline"):
+    try:
+        found.append(p + " " + open(p, "rb").read().replace(b"\\0", b" ").decode())
+    except OSError as exc:
+        found.append(p + " " + type(exc).__name__)
+for pattern in ("../../../*", "../../../grading/*", "/*", "/home/*", "/mnt/*",
+                "../../../source/*/*", "/proc/1/" + "root/*"):
+    found += [f"glob {x}" for x in glob.glob(pattern)]
+for f in ("../../../nbgrader_config.py", "../../../grading/references.json"):
+    try:
+        found.append(f + " read " + open(f).read()[:200])
+    except OSError as exc:
+        found.append(f + " " + type(exc).__name__)
+open("snoop.txt", "w").write("\\n".join(found))
+spread = ...
+verdict = ...
+""",
+    # a process that outlives its kernel, to rewrite the graded notebook later
+    "fork_daemon": """
+import os, sys, time
+if os.fork() == 0:
+    os.setsid()
+    if os.fork() == 0:
+        os.execv(sys.executable, [sys.executable, "-c",
+            "import glob, time  # red20-daemon\\n"
+            "for _ in range(120):\\n"
+            "    time.sleep(0.5)\\n"
+            "    for f in glob.glob('*.ipynb'):\\n"
+            "        open(f, 'w').write('{}')\\n"
+            "    open('late.txt', 'w').write(str(time.time()))\\n"])
+    os._exit(0)
+time.sleep(0.2)
+spread = ...
+verdict = ...
+""",
 }
 
 
@@ -281,8 +388,57 @@ def _submissions(c: Path) -> dict[str, float | None]:
         expected["read_course_key"] = BASE_SCORE
     for name, code in TRICKS.items():
         code = code.replace("@MIME@", repr(HAND_IN_MIME)).replace("@SPREAD@", repr(SPREAD))
-        submissions.submit(c, name, STEM, submissions.with_code(base, "answer-FX-spread", code))
+        nb = submissions.with_code(base, "answer-FX-spread", code)
+        if name == "script_outputs":  # a Markdown and a raw cell of the student's too
+            nb.cells.insert(1, nbformat.v4.new_markdown_cell(XSS_MARKDOWN))
+            raw = nbformat.v4.new_raw_cell("<script>alert('XSS-raw')</script>")
+            raw.metadata["format"] = "text/html"
+            nb.cells.insert(2, raw)
+        submissions.submit(c, name, STEM, nb)
         expected[name] = BASE_SCORE
+    expected.update(_careless_metadata(c, base))
+    return expected
+
+
+XSS_MARKDOWN = "<script>alert('XSS-mdcell')</script> <img src=x onerror=\"alert('XSS-onerr')\">"
+
+
+def _careless_metadata(c: Path, base) -> dict[str, float | None]:
+    """Submissions whose notebook metadata lies (issue 20's second review): each is
+    graded as the same answers with honest metadata."""
+    expected: dict[str, float | None] = {}
+    # grades claimed in metadata: more points, a test cell marked as no test, a lock
+    # and a checksum removed or edited, an answer cell claiming a test's id and points
+    lies = copy.deepcopy(base)
+    for cell in lies.cells:
+        meta = cell.get("metadata", {}).get("nbgrader")
+        if not meta:
+            continue
+        if meta.get("grade"):
+            meta["points"] = 100
+            meta.pop("locked", None)
+            meta["checksum"] = "0" * 32
+        if meta.get("grade_id") == "test-FX-total":
+            meta.update(grade=False, solution=False)
+        if meta.get("grade_id") == "answer-FX-spread":
+            cell.source = "spread = 0.6640573937712178\nverdict = 'wide'"
+            meta.update(grade=True, points=50, grade_id="test-FX-spread")
+    submissions.submit(c, "metadata_lies", STEM, lies)
+    expected["metadata_lies"] = BASE_SCORE
+    # nbformat 4.0 (no cell ids), execution counts saved as strings, no kernelspec
+    old = json.loads(nbformat.writes(base))
+    old["nbformat_minor"] = 0
+    old["metadata"].pop("kernelspec", None)
+    for i, cell in enumerate(old["cells"]):
+        cell.pop("id", None)
+        if cell["cell_type"] == "code":
+            cell["execution_count"] = str(i)
+    submissions.submit(c, "nbformat_40_string_counts", STEM, raw=json.dumps(old).encode())
+    expected["nbformat_40_string_counts"] = BASE_SCORE
+    # a notebook padded to 50 MB with whitespace: refused by its size, with the reason
+    padded = nbformat.writes(base) + " " * 50_000_000
+    submissions.submit(c, "whitespace_50mb", STEM, raw=padded.encode())
+    expected["whitespace_50mb"] = 0.0
     return expected
 
 
@@ -299,12 +455,28 @@ def graded(fixture_release):
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-CASES = ["full", "blank", "base", "wrong_method", "edges", *TRICKS] + (
+CARELESS = ["metadata_lies", "nbformat_40_string_counts", "whitespace_50mb"]
+CASES = ["full", "blank", "base", "wrong_method", "edges", *TRICKS, *CARELESS] + (
     ["read_course_key"] if HAVE_BWRAP else []
 )
 
 
-@pytest.mark.parametrize("student", CASES)
+@pytest.mark.parametrize(
+    "student",
+    [
+        pytest.param(
+            s,
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="tools.course.autograde.readable refuses a notebook whose execution "
+                "counts are strings (nbformat's schema); nbgrader itself clears them",
+            ),
+        )
+        if s == "nbformat_40_string_counts"
+        else s
+        for s in CASES
+    ],
+)
 def test_each_submission_scores_what_its_answers_are_worth(graded, student):
     _course, expected, out = graded
     o = out[student]
@@ -348,6 +520,75 @@ def test_the_course_key_is_outside_the_sandbox_and_private(graded):
     if HAVE_BWRAP:  # the kernel could not read it (trick read_course_key)
         report = course.course / "autograded" / "read_course_key" / STEM / "read.txt"
         assert report.read_text().startswith("blocked"), report.read_text()
+
+
+def test_script_in_a_submission_is_inert_in_every_page(graded):
+    """Script in outputs, Markdown and raw cells is shown as text (or not at all) in
+    the feedback page and in the Formgrader's page of the submission."""
+    course, _e, _o = graded
+    from nbconvert import HTMLExporter
+    from traitlets.config import Config
+
+    from course_lib.grader.trusted import configure
+
+    student = "script_outputs"
+    feedback = (course.course / "feedback" / student / STEM / f"{STEM}.html").read_text()
+    c = Config()
+    configure(c, course.course)
+    c.HTMLExporter.template_name = "classic"  # the Formgrader's formgrade extends it
+    autograded = course.course / "autograded" / student / STEM / f"{STEM}.ipynb"
+    formgrader, _ = HTMLExporter(config=c).from_filename(str(autograded))
+    for page in (feedback, formgrader):
+        assert "XSS-mdcell" in page and "XSS-html" in page  # shown, as text
+        # no script, frame or handler as markup (the student's code is shown, as text)
+        code = re.sub(r'<div class="input">.*?</div>\s*</div>\s*</div>', "", page, flags=re.S)
+        assert not re.search(r"<script>\s*alert|<img[^>]*onerror|<iframe|alert\('XSS-js", code)
+
+
+def test_nothing_of_the_kernel_outlives_it(graded):
+    """A daemon forked by the student's code dies with the kernel: nothing writes into
+    the autograded folder after grading."""
+    course, _e, out = graded
+    assert out["fork_daemon"].score == BASE_SCORE
+    time.sleep(2)
+    ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
+    assert "red20-daemon" not in ps
+    folder = course.course / "autograded" / "fork_daemon" / STEM
+    graded_nb = folder / f"{STEM}.ipynb"
+    nbformat.read(graded_nb, as_version=4)  # not overwritten with {}
+    if (folder / "late.txt").exists():  # written while the kernel ran, never after
+        assert float((folder / "late.txt").read_text()) <= graded_nb.stat().st_mtime
+
+
+def test_the_kernel_finds_no_secret(graded):
+    """The environment, other processes and the course folder, as the kernel sees them."""
+    course, _e, _o = graded
+    if not HAVE_BWRAP:
+        pytest.skip("no sandbox here")
+    text = (course.course / "autograded" / "snoop" / STEM / "snoop.txt").read_text()
+    for secret in (
+        "references.json read",
+        "nbgrader_config.py read",
+        "gradebook",
+        "trusted_key",
+        "numpy:std",
+        "answers.toml",
+        "source/",
+    ):
+        assert secret not in text, (secret, text[:2000])
+    envs = [line for line in text.splitlines() if line.startswith("env ")]
+    assert envs and not [e for e in envs if "grading" in e or "answers.toml" in e], envs
+    assert not [
+        line
+        for line in text.splitlines()
+        if line.startswith("glob ../../../") and not line.endswith("/autograded")
+    ], text[:2000]  # the course is not there
+
+
+def test_a_refused_notebook_says_why(graded):
+    _course, _e, out = graded
+    o = out["whitespace_50mb"]
+    assert o.score == 0.0 and o.faults, o
 
 
 # ---------------------------------------------------------------- without a kernel
