@@ -15,7 +15,10 @@ the gradebook): it moves each call's ``reference``, ``rtol`` and ``atol`` into
 ``COURSE_DIR/grading/references.json`` (mode 0600, in the instructor-only folder of
 the trusted key; never released) and rewrites the call as
 ``_hand_in_results(problem, name, function, cases)``. The kernel then sees the hidden
-inputs (which it needs) and nothing of how they are judged. Re-running it is a no-op:
+inputs (which it needs) and nothing of how they are judged, except, for a reference
+of course_lib's own, its name as ``guard=(...)``: while the student's function runs
+it is a tripwire (:func:`course_lib.handin.guarded`), so that a function that only
+calls the reference fails its cases with that reason. Re-running it is a no-op:
 a call already rewritten keeps its recorded reference.
 
 Examples
@@ -84,6 +87,9 @@ def strip_call_keywords(source: str) -> tuple[str, list[dict[str, Any]]]:
             else:
                 kept.append(ast.get_source_segment(source, kw) or "")
         found.append(judging)
+        guard = _guard(judging.get("reference"))
+        if guard and not any(kw.arg == "guard" for kw in call.keywords):
+            kept.append(f"guard={guard!r}")
         if judging:
             start = _offset(lines, call.lineno, call.col_offset)
             end = _offset(lines, call.end_lineno or call.lineno, call.end_col_offset or 0)
@@ -91,6 +97,22 @@ def strip_call_keywords(source: str) -> tuple[str, list[dict[str, Any]]]:
     for start, end, text in reversed(edits):
         source = source[:start] + text + source[end:]
     return source, found
+
+
+def _guard(reference: Any) -> tuple[str, ...]:
+    """The functions a student's function may not call during its test: the reference,
+    when it is course_lib's own (numpy, scipy, control, math are the student's tools).
+    The kernel sees this name at grading time, in the rewritten call: a tripwire
+    (:func:`course_lib.handin.guarded`), not a secret.
+
+    Examples
+    --------
+    >>> _guard("course_lib.steering:heading_transfer_function"), _guard("numpy:std")
+    (('course_lib.steering:heading_transfer_function',), ())
+    """
+    if isinstance(reference, str) and reference.split(".")[0].split(":")[0] == "course_lib":
+        return (reference,)
+    return ()
 
 
 def _method_cells(nb) -> list:

@@ -146,3 +146,100 @@ def test_the_student_repository_scan_finds_a_reference(released, tmp_path):
     (tmp_path / "repo" / "notes.txt").write_text(f"the spread is {REFERENCE} of the lengths")
     found = hubclass.scan_for_leaks(tmp_path / "repo", [FIXTURE_NB])
     assert [f for f in found if "method test reference 'numpy:std'" in f], found
+
+
+# ---------------------------------------------------------------- the reference's tripwire
+GUARDED = "course_lib.dynamics:imbalance_force"  # a method test's reference (01 P1)
+CASES = [(2.0, 0.01, 600.0), (0.5, 0.2, 60.0)]
+
+
+def test_a_course_lib_reference_is_guarded_in_the_rewritten_call():
+    src = f"_hand_in_results('P1', 'f', f, [(1.0,)], reference={GUARDED!r}, rtol=0.01)"
+    out, [kws] = references.strip_call_keywords(src)
+    assert out == f"_hand_in_results('P1', 'f', f, [(1.0,)], guard=({GUARDED!r},))"
+    assert kws == {"reference": GUARDED, "rtol": 0.01}
+    assert references.strip_call_keywords(out) == (out, [{}])  # idempotent
+    numpy_ref = "_hand_in_results('P1', 'f', f, [(1.0,)], reference='numpy:std')"
+    assert "guard" not in references.strip_call_keywords(numpy_ref)[0]  # the student's tool
+    (item,) = trusted.hand_ins(out)
+    assert item["guard"] == (GUARDED,) and "reference" not in item
+
+
+def _handed_results(function, guard=(GUARDED,)) -> list:
+    from course_lib import answers, handin
+
+    sent = []
+    with mock.patch.object(handin, "_emit", sent.append):
+        with pytest.raises(answers.AnswerMismatch):  # no grading keywords: fails closed
+            handin.hand_in_results("P1", "bearing_force", function, CASES, guard=guard)
+    [payload] = sent
+    return payload["value"]["results"]
+
+
+def _honest(mass, offset, rpm):
+    import math
+
+    return mass * offset * (2 * math.pi * rpm / 60) ** 2
+
+
+def test_a_function_that_calls_its_reference_fails_every_case():
+    import importlib
+
+    import course_lib
+    from course_lib import dynamics
+    from course_lib.dynamics import imbalance_force as alias
+
+    def lazy(*a):  # its result calls the reference when the hand-in converts it
+        class Late(float):
+            def __float__(self):
+                return float(dynamics.imbalance_force(*a))
+
+        return Late(0.0)
+
+    def catches(*a):  # calls it, catches the tripwire, returns its own value
+        try:
+            dynamics.imbalance_force(*a)
+        except Exception:
+            pass
+        return _honest(*a)
+
+    def reloads(*a):  # a fresh, unguarded copy of the module
+        return importlib.reload(dynamics).imbalance_force(*a)
+
+    cheats = {
+        "direct": lambda *a: course_lib.dynamics.imbalance_force(*a),
+        "alias": lambda *a: alias(*a),
+        "itself": alias,
+        "unwrapped": lambda *a: alias.__wrapped__(*a),
+        "lazy": lazy,
+        "catches": catches,
+        "reloads": reloads,
+    }
+    try:
+        for how, cheat in cheats.items():
+            results = _handed_results(cheat)
+            assert results == [{"raised": "ReferenceCalled"}] * len(CASES), how
+    finally:
+        importlib.reload(dynamics)
+    honest = _handed_results(_honest)  # an honest function's results, as data
+    assert [r for r in honest] == [
+        pytest.approx(course_lib.dynamics.imbalance_force(*c)) for c in CASES
+    ]
+    assert alias(*CASES[0]) == pytest.approx(_honest(*CASES[0]))  # put back afterwards
+    assert "__course_lib_tripwire__" not in vars(importlib.import_module(alias.__module__))
+    # other library functions, and numpy or scipy references, stay the student's tools
+    assert _handed_results(lambda *a: float(_honest(*a)), guard=("numpy:std",)) == honest
+
+
+def test_the_grader_says_why_a_reference_call_fails():
+    item = {
+        "kind": "method",
+        "problem": "P1",
+        "name": "f",
+        "expected": [1.0, 2.0],
+        "rtol": 1e-3,
+        "atol": 0.0,
+    }
+    handed = {"results": [{"raised": "ReferenceCalled"}, 2.0]}
+    ok, why = trusted.judge(item, {}, handed)
+    assert not ok and trusted.REFERENCE_CALLED in why and "1 of 2" in why
