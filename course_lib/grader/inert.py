@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from nbconvert.filters import markdown2html
 from nbconvert.preprocessors import Preprocessor
+from traitlets import Bool
 from turbohtml.clean import Policy, Sanitizer  # nbconvert's own sanitiser
 
 __all__ = ["InertMarkdown", "inert_markdown"]
@@ -50,6 +51,10 @@ def inert_markdown(source: str) -> str:
 
 class InertMarkdown(Preprocessor):
     """Every Markdown cell's source replaced by :func:`inert_markdown` of it."""
+
+    enabled = Bool(True, help="on wherever it is listed (nbconvert's default is off)").tag(
+        config=True
+    )
 
     def preprocess_cell(self, cell, resources, index):
         if cell.cell_type == "markdown" and cell.source.strip():

@@ -557,7 +557,7 @@ def test_nothing_of_the_kernel_outlives_it(graded):
     graded_nb = folder / f"{STEM}.ipynb"
     nbformat.read(graded_nb, as_version=4)  # not overwritten with {}
     if (folder / "late.txt").exists():  # written while the kernel ran, never after
-        assert float((folder / "late.txt").read_text()) <= graded_nb.stat().st_mtime
+        assert (folder / "late.txt").stat().st_mtime <= graded_nb.stat().st_mtime
 
 
 def test_the_kernel_finds_no_secret(graded):
@@ -583,6 +583,21 @@ def test_the_kernel_finds_no_secret(graded):
         for line in text.splitlines()
         if line.startswith("glob ../../../") and not line.endswith("/autograded")
     ], text[:2000]  # the course is not there
+
+
+def test_markdown_cells_are_kept_as_their_sanitised_rendering():
+    from course_lib.grader.inert import InertMarkdown
+
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [
+        nbformat.v4.new_markdown_cell("# P1\n\n**Find** $x<y$ " + XSS_MARKDOWN),
+        nbformat.v4.new_code_cell("x = '<script>'"),
+    ]
+    out, _ = InertMarkdown()(nb, {})
+    md = out.cells[0].source
+    assert md.startswith('<h1 id="P1">') and "<strong>Find</strong> $x&lt;y$" in md
+    assert "&lt;script&gt;alert('XSS-mdcell')" in md and "onerror" not in md
+    assert out.cells[1].source == "x = '<script>'"  # code is the student's, shown as text
 
 
 def test_a_refused_notebook_says_why(graded):
