@@ -461,22 +461,7 @@ CASES = ["full", "blank", "base", "wrong_method", "edges", *TRICKS, *CARELESS] +
 )
 
 
-@pytest.mark.parametrize(
-    "student",
-    [
-        pytest.param(
-            s,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="tools.course.autograde.readable refuses a notebook whose execution "
-                "counts are strings (nbformat's schema); nbgrader itself clears them",
-            ),
-        )
-        if s == "nbformat_40_string_counts"
-        else s
-        for s in CASES
-    ],
-)
+@pytest.mark.parametrize("student", CASES)
 def test_each_submission_scores_what_its_answers_are_worth(graded, student):
     _course, expected, out = graded
     o = out[student]

@@ -70,6 +70,9 @@ def readable(path: Path) -> str:
         return f"{path.name} is empty"
     try:
         nb = nbformat.read(path, as_version=4)
+        for cell in nb.cells:  # what nbgrader clears before it executes: not the student's
+            if cell.get("cell_type") == "code":  # fault (old tools wrote string counts)
+                cell["execution_count"], cell["outputs"] = None, []
         nbformat.validate(nb)
     except Exception as exc:  # json errors, schema errors, binary junk
         return f"{path.name} is not a notebook ({type(exc).__name__}: {str(exc)[:120]})"
