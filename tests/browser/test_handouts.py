@@ -3,9 +3,9 @@ is all typeset (as many expressions on the page as in the edition's markdown), e
 slider player changes its image, the problem anchors exist, each page stays under the
 size budget, and each PDF has numbered pages naming its problems.
 
-Two sites are built once per session: the real notebooks (``tools.handouts.build``, the
-same code as ``make handouts``, reading each notebook's one execution of this test run,
-``tools.executed``, which strict nbval and the stored-outputs check read too) and the
+Two sites are built once per content (``tests/browser/conftest.py``): the real notebooks
+(``tools.handouts.build``, the same code as ``make handouts``, reading each notebook's one
+execution, ``tools.executed``, which strict nbval and the stored-outputs check read too) and the
 fixture notebooks of ``tests/handout_fixtures`` (converted to the handout conventions, with
 a slider; and one written the old way).
 Screenshots of every page, HTML and PDF, go to ``build/screenshots/``.
@@ -18,7 +18,6 @@ import shutil
 import subprocess
 from pathlib import Path
 
-import handout_fixtures  # tests/ is on sys.path (pytest's rootdir insertion)
 import pytest
 
 from tools import handouts
@@ -84,19 +83,7 @@ def expected_players(path: Path, edition: str) -> int:
     return n
 
 
-@pytest.fixture(scope="session")
-def site(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("handouts")
-    handouts.build(out)
-    return out
-
-
-@pytest.fixture(scope="session")
-def fixture_site(tmp_path_factory) -> tuple[Path, list[Path]]:
-    src = handout_fixtures.write(tmp_path_factory.mktemp("fixture_src"))
-    out = tmp_path_factory.mktemp("fixture_site")
-    handouts.build(out, src)
-    return out, src
+# the fixtures site and fixture_site: tests/browser/conftest.py (built once per content)
 
 
 def open_offline(browser, url: str, width: int = 1100):
