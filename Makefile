@@ -29,6 +29,10 @@ TEST_DIST := -n 2 --dist loadgroup --no-loadscope-reorder
 # Tests marked slow (an exhaustive or costly variant of a property that a cheaper test
 # checks in make test: README "Tests") run in make test-slow, not in make test.
 NOT_SLOW := -m "not slow"
+# Every pytest process of a test target (the main one, each xdist worker, a pytest a test
+# starts) loads tests/quick_imports.py first: it blocks rfc3987_syntax, an optional import
+# of jsonschema that costs 2 to 8 s of CPU per process (nbformat validates the same).
+PYTEST := PYTEST_ADDOPTS="-p tests.quick_imports $$PYTEST_ADDOPTS" $(BIN)/python -m pytest
 
 .PHONY: help venv test unit nbval lint handouts handouts-screenshots student lab regen bench metrics \
 	browser lock lock-check unit-pythons test-crash test-slow clean key release autograde lab-instructor hub hub-stop hub-test
@@ -65,20 +69,20 @@ venv: $(STAMP)
 # Static checks and the tests both run; either failing fails the target.
 test: $(STAMP)
 	@$(BIN)/python -m tools.lint; lint=$$?; \
-	$(BIN)/python -m pytest -q $(TEST_DIST) $(NOT_SLOW) --durations=10 --doctest-modules course_lib tests $(NBVAL_FLAGS) $(NOTEBOOKS); tests=$$?; \
+	$(PYTEST) -q $(TEST_DIST) $(NOT_SLOW) --durations=10 --doctest-modules course_lib tests $(NBVAL_FLAGS) $(NOTEBOOKS); tests=$$?; \
 	if [ $$lint -ne 0 ]; then echo "make test: static checks FAILED"; fi; \
 	exit $$(( lint || tests ))
 
 unit: $(STAMP)
-	$(BIN)/python -m pytest -q tests
+	$(PYTEST) -q tests
 
 # What make test leaves out (README "Tests"): every test marked slow, and the grading
 # crash tests at all five kill points (make test kills at two).
 test-slow: $(STAMP)
-	$(BIN)/python -m pytest -q $(TEST_DIST) -m slow --durations=10 tests
+	$(PYTEST) -q $(TEST_DIST) -m slow --durations=10 tests
 
 test-crash: $(STAMP)
-	$(BIN)/python -m pytest -q -p no:cacheprovider --durations=5 tests/tooling/test_grading_crash.py
+	$(PYTEST) -q -p no:cacheprovider --durations=5 tests/tooling/test_grading_crash.py
 
 # The unit tests and course_lib's doctests on each other supported Python this machine has
 # (python3.12, python3.13; skipped with a message when missing), each in a venv of its own
@@ -95,7 +99,7 @@ unit-pythons:
 	done
 
 nbval: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2 --dist loadscope $(NBVAL_FLAGS) $(NOTEBOOKS) \
+	$(PYTEST) -q -n 2 --dist loadscope $(NBVAL_FLAGS) $(NOTEBOOKS) \
 	  tests/tooling/test_stored_outputs.py
 
 lint: $(STAMP)
