@@ -181,3 +181,37 @@ def test_no_reuse_builds_in_every_session(tmp_path, monkeypatch):
             assert out.exists()
         assert not out.exists()
     assert len(calls) == 2
+
+
+@pytest.mark.parametrize(
+    "rel",
+    [
+        "course_lib/__init__.py",
+        "data/container_ship.toml",
+        "requirements-runtime.txt",
+        "tools/executed.py",
+        "tools/nbtools.py",
+    ],
+)
+def test_an_executions_key_changes_with_what_it_depends_on(tree, monkeypatch, rel):
+    """The executions kept in build/executed/ (tools.executed: shared by strict nbval, the
+    stored-outputs check, the handout build and grading; the pasted-solutions runs are its
+    ``pasted`` variant): course_lib, the data, the locks and the executing tools."""
+    from tools import executed
+    from tools.nbtools import read
+
+    monkeypatch.setattr(executed, "ROOT", tree)
+    nb = read(tree / first_notebook(tree))
+    keys = {v: executed.key(nb, v, False) for v in ("instructor", "pasted")}
+    assert keys["instructor"] != keys["pasted"]
+    f = tree / rel
+    before = f.read_bytes()
+    try:
+        f.write_bytes(append_comment(before))
+        assert all(executed.key(nb, v, False) != k for v, k in keys.items()), rel
+    finally:
+        f.write_bytes(before)
+    assert executed.key(nb, "pasted", False) == keys["pasted"]
+    code = next(c for c in nb.cells if c.cell_type == "code")
+    code.source += "\nx = 1"  # the program itself
+    assert executed.key(nb, "pasted", False) != keys["pasted"]
