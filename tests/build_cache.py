@@ -148,5 +148,7 @@ def handout_key(root: Path, sources: Iterable[str]) -> str:
 
     stamp = root / MATHJAX_STAMP
     installed = str(stamp.stat().st_mtime_ns) if stamp.exists() else "absent"
-    paths = (*sources, *execution_inputs(), *loaded_tools(), *HANDOUT_FILES)
+    # and, should a module be imported only while building, every handout module by name
+    named = [str(f.relative_to(root)) for f in (root / "tools").glob("handout*.py")]
+    paths = (*sources, *execution_inputs(), *loaded_tools(), *named, *HANDOUT_FILES)
     return digest(root, paths, [program(CHROMIUM), program("node"), f"mathjax {installed}"])

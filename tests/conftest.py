@@ -18,7 +18,9 @@ collect_ignore_glob = ["fixtures/*"]
 # others wait on its lock, then read it), so the handout build goes first and executes
 # two notebooks at a time while the other worker grades.
 LONGEST_FIRST = [
-    "tests/browser/test_handouts.py",  # the handout build (8 notebooks, PDFs) and 33 pages: ~250
+    # the handout build (8 notebooks, PDFs; none when build/test-handout-site/ has it) and
+    # 33 pages: ~250
+    "tests/browser/test_handouts.py",
     # the grading tests on the fixture course share its one release (tests/tooling/conftest.py:
     # the first to need it builds it, the other worker waits); estimates from 2026-12-20
     "grading-crash",  # two kill points, three grading runs each: ~230
