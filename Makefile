@@ -135,7 +135,7 @@ metrics: $(STAMP)
 
 browser: $(STAMP)
 	@command -v chromium >/dev/null && command -v pdftotext >/dev/null || (apt-get update -qq && apt-get install -y -qq chromium chromium-driver poppler-utils)
-	$(BIN)/python -m pytest -q tests/browser
+	$(PYTEST) -q tests/browser
 
 # Two pinned locks: runtime (students: Binder, a JupyterHub image) and dev (tests, lint,
 # handouts, grading), resolved from requirements-runtime.in and requirements-dev.in with
