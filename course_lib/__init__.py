@@ -60,12 +60,20 @@ _LAZY = {
 
 
 def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
+    """The six names above, and any submodule (``course_lib.answers.verify_method`` after
+    a bare ``import course_lib``, as the notebooks write it), imported on first use."""
+    import importlib
 
+    if name in _LAZY:
         value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
         globals()[name] = value
         return value
+    if not name.startswith("__"):
+        try:
+            return importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":
+                raise  # the submodule exists and failed to import: say why
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
