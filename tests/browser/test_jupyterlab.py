@@ -93,7 +93,10 @@ def test_tagged_equations_and_eqref_render(browser, tmp_path, shots):
 
     JupyterLab 4's MathJax numbers no display by itself (its TeX input has no ``tags``
     option and no setting), so an unnumbered ``\\label`` is cited as "(???)"; an explicit
-    ``\\tag{N.k}`` is drawn, and ``$\\eqref{...}$`` to it resolves in a later cell."""
+    ``\\tag{N.k}`` is drawn. An ``$\\eqref{...}$`` to a tag in another cell resolves only
+    if that cell was typeset first: the lab typesets cells as they come into view, and
+    make test saw "(5.2)" in one run and "(???)" in the next. So the notebooks cite no
+    equation across cells (CONTRIBUTING), and this test asserts only what holds always."""
     import nbformat
 
     nb = nbformat.v4.new_notebook()
@@ -119,4 +122,5 @@ def test_tagged_equations_and_eqref_render(browser, tmp_path, shots):
     assert len(texts) == 3
     assert "(" not in texts[0]  # no automatic number
     assert "(5.2)" in texts[1]  # the explicit tag
-    assert texts[2] == "see(5.2)and(???)"  # the tagged label resolves, the untagged does not
+    assert texts[2].endswith("and(???)")  # the untagged label never resolves
+    assert texts[2] in ("see(5.2)and(???)", "see(???)and(???)")  # the tagged: by typeset order
