@@ -120,10 +120,14 @@ def write_settings(venv_dir: Path = VENV) -> None:
 
 
 def _inputs_digest() -> str:
-    """What the environment is made from: the requirement files and the package's source."""
+    """What the environment is made from: the requirement files, the package's source,
+    its metadata (the README is the wheel's long description: a stale one kept a README
+    that the students' repository scan refused) and the settings written into it."""
     h = hashlib.sha256(hubenv.lock_digest(requirement_files(), HUB_PYTHON).encode())
     files = [
         ROOT / "pyproject.toml",
+        ROOT / "README.md",
+        ROOT / "tools" / "hubsettings.py",
         ROOT / "tools" / "course" / "feedback.py",
         ROOT / "tools" / "course" / "sandbox.py",
     ]

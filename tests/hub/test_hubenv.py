@@ -124,3 +124,22 @@ def test_an_environment_of_the_old_layout_is_replaced(build):
     (old / ".hub-installed").write_text(hubtool._inputs_digest() + "\n")
     hubtool.venv()
     assert old.is_symlink() and (old / hubenv.LOCKS_STAMP).is_file()
+
+
+@pytest.mark.parametrize("changed", ["README.md", "tools/hubsettings.py", "course_lib/cables.py"])
+def test_what_goes_into_the_wheel_or_the_settings_rebuilds_them(tmp_path, monkeypatch, changed):
+    """The wheel carries the README as its metadata (a stale one kept a README that the
+    students' repository scan refused) and tools/hubsettings writes the environment's
+    settings: a change to either makes the environment out of date."""
+    import shutil
+
+    root = tmp_path / "root"
+    for rel in ["pyproject.toml", "README.md", "tools/hubsettings.py", "course_lib/cables.py"]:
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(hubtool.ROOT / rel, root / rel)
+    monkeypatch.setattr(hubtool, "ROOT", root)
+    monkeypatch.setattr(hubtool, "requirement_files", lambda: [])
+    before = hubtool._inputs_digest()
+    with open(root / changed, "a") as fh:
+        fh.write("\n# changed\n")
+    assert hubtool._inputs_digest() != before
