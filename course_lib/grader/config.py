@@ -12,7 +12,9 @@ course_lib. Environment variables, read when nbgrader loads the config:
 ``COURSE_ID`` (default ``marine-control``, the hub's), ``NBGRADER_DB_URL`` (a server
 gradebook instead of ``gradebook.db``), ``NBGRADER_EXCHANGE``, ``COURSE_CELL_TIMEOUT``
 (s), ``COURSE_SANDBOX=none`` (trusted notebooks only: no bubblewrap),
-``COURSE_KERNEL_RUN`` (the folder of the kernels' Unix sockets).
+``COURSE_KERNEL_RUN`` (the folder of the kernels' Unix sockets). It sets
+``COURSE_SANDBOX_DATA`` (this course_lib's data folder, which each kernel's launcher
+binds: :mod:`course_lib.grader.sandbox`).
 """
 
 from __future__ import annotations
@@ -26,7 +28,8 @@ COURSE_ID = "marine-control"
 
 
 def _sandbox_kernel(c, root: Path) -> None:
-    from .sandbox import KERNEL_NAME, MPL_CACHE_ENV
+    from ..data import data_dir
+    from .sandbox import DATA_ENV, KERNEL_NAME, MPL_CACHE_ENV
 
     c.Execute.kernel_name = KERNEL_NAME
     jupyter = str(root / ".jupyter")
@@ -34,6 +37,7 @@ def _sandbox_kernel(c, root: Path) -> None:
     if jupyter not in paths:  # the course's kernelspec, found without a shell setting
         os.environ["JUPYTER_PATH"] = os.pathsep.join([jupyter, *filter(None, paths)])
     os.environ.setdefault(MPL_CACHE_ENV, str(root / ".jupyter" / "mplcache"))
+    os.environ[DATA_ENV] = str(data_dir().resolve())  # what each kernel's launcher binds
     # Unix sockets in a folder of their own (the sandbox has no network, not even
     # loopback); an absolute path, so nbgrader and the kernel agree on it.
     run = os.environ.get("COURSE_KERNEL_RUN") or str(root / ".run")

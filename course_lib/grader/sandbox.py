@@ -33,6 +33,11 @@ from pathlib import Path
 
 KERNEL_NAME = "course-sandbox"
 MPL_CACHE_ENV = "COURSE_MPL_CACHE"
+# The data folder whose given files the kernel reads (:func:`course_lib.data.data_dir`
+# of the grader, which :func:`course_lib.grader.config.configure` puts here): the
+# launcher of every kernel then imports neither course_lib.data nor numpy nor
+# matplotlib (0.7 s of CPU per kernel: a quarter of grading a small notebook).
+DATA_ENV = "COURSE_SANDBOX_DATA"
 # The kernel's private, writable scratch (its HOME and TMPDIR): a tmpfs at a path that
 # is no real folder on any machine, so no bound folder can lie below it.
 SCRATCH = "/sandbox-scratch"
@@ -73,6 +78,12 @@ def available() -> str | None:
     return exe if ok else None
 
 
+def _data_dir() -> Path:
+    from course_lib.data import data_dir  # numpy, through the argument checks
+
+    return data_dir()
+
+
 def _ro(path: Path) -> list[str]:
     p = str(path)
     return ["--ro-bind", p, p] if path.exists() else []
@@ -81,7 +92,6 @@ def _ro(path: Path) -> list[str]:
 def bwrap_argv(connection_file: str, cwd: str, bwrap: str = "bwrap") -> list[str]:
     """The full bwrap command line of one kernel."""
     import course_lib
-    from course_lib.data import data_dir
 
     conn = Path(connection_file).resolve()
     info = json.loads(conn.read_text())
@@ -104,17 +114,17 @@ def bwrap_argv(connection_file: str, cwd: str, bwrap: str = "bwrap") -> list[str
         SCRATCH,
     ]
     cache = os.environ.get(MPL_CACHE_ENV)
-    if cache:  # matplotlib's font list, read-only in the writable scratch
-        from matplotlib.font_manager import FontManager
-
-        name = f"fontlist-v{FontManager.__version__}.json"
-        if (Path(cache) / name).is_file():
-            argv += ["--ro-bind", str(Path(cache, name).resolve()), f"{SCRATCH}/{name}"]
+    if cache:  # matplotlib's font list, read-only in the writable scratch: every
+        # version's list the cache has (build_mpl_cache writes this matplotlib's; the
+        # kernel reads the one of its version, fontlist-v<FontManager.__version__>.json)
+        for f in sorted(Path(cache).glob("fontlist-v*.json")):
+            if f.is_file():
+                argv += ["--ro-bind", str(f.resolve()), f"{SCRATCH}/{f.name}"]
     argv += _ro(Path("/etc/fonts")) + _ro(Path("/etc/localtime"))
     for prefix in {Path(sys.base_prefix).resolve(), Path(sys.prefix)}:
         argv += _ro(prefix)
     argv += _ro(Path(course_lib.__file__).resolve().parent)
-    data = data_dir().resolve()
+    data = Path(os.environ.get(DATA_ENV) or _data_dir()).resolve()
     for f in sorted(data.iterdir()):
         if f.is_file() and f.name not in ("answers.toml", "points.toml"):
             argv += _ro(f)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 from types import SimpleNamespace
 
 import nbformat
@@ -232,3 +233,44 @@ def test_a_grade_is_fresh_only_for_the_same_folder_and_grading_inputs(tmp_path):
     )
     (course / "feedback" / "ann" / "hw1" / "hw1.html").unlink()  # done means its feedback too
     assert incremental.fresh(course, "ann", "hw1", "h1", inputs) is None
+
+
+def test_the_kernel_launcher_binds_the_graders_data_and_font_lists_without_numpy(tmp_path):
+    """Every grading kernel starts through ``python -m course_lib.grader.sandbox``: its
+    command line comes from the grader's environment (the data folder that
+    ``configure`` names, the font lists of the cache), so the launcher imports neither
+    numpy nor matplotlib (0.7 s of CPU per kernel); and the folder it binds is the
+    grader's ``data_dir()``, without the plain key and the points."""
+    import subprocess
+    import sys
+
+    from course_lib.data import data_dir
+    from course_lib.grader import sandbox
+
+    cache = tmp_path / "mplcache"
+    cache.mkdir()
+    for name in ("fontlist-v390.json", "fontlist-v330.json", "other.json"):
+        (cache / name).write_text("{}")
+    conn = tmp_path / "kernel.json"
+    conn.write_text(json.dumps({"transport": "ipc", "ip": str(tmp_path / "run" / "kernel")}))
+    code = (
+        "import json, sys\n"
+        "from course_lib.grader.sandbox import bwrap_argv\n"
+        f"argv = bwrap_argv({str(conn)!r}, {str(tmp_path)!r})\n"
+        "print(json.dumps([argv, sorted(m for m in ('numpy', 'matplotlib') if m in sys.modules)]))"
+    )
+    env = {**os.environ, sandbox.DATA_ENV: str(data_dir()), sandbox.MPL_CACHE_ENV: str(cache)}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    argv, heavy = json.loads(out.stdout)
+    assert heavy == []
+    binds = {argv[i + 1]: argv[i + 2] for i, a in enumerate(argv) if a == "--ro-bind"}
+    fonts = {k: v for k, v in binds.items() if "fontlist" in k}
+    assert fonts == {
+        str(cache / n): f"{sandbox.SCRATCH}/{n}"
+        for n in ("fontlist-v330.json", "fontlist-v390.json")
+    }
+    data = data_dir().resolve()
+    bound = {Path(k).name for k in binds if Path(k).parent == data}
+    given = {f.name for f in data.iterdir() if f.is_file()} - {"answers.toml", "points.toml"}
+    assert bound == given and "container_ship.toml" in bound
