@@ -4,11 +4,8 @@ from __future__ import annotations
 
 import sys
 
-# nbformat imports jsonschema, whose format checkers import rfc3987_syntax if it is
-# installed (jupyter_events pulls it in): building its grammar takes 3-10 s at import,
-# most of a no-change `make autograde`, for an "iri" format no notebook schema uses. A
-# None entry makes that optional import fail, which jsonschema expects and skips.
-sys.modules.setdefault("rfc3987_syntax", None)  # type: ignore[arg-type]
+# (rfc3987_syntax, a costly optional import of nbformat's jsonschema, is blocked by
+# tools/course/__init__.py, which this module's package imports first)
 
 USAGE = (
     "usage: python -m tools.course key | release [COURSE_DIR]"

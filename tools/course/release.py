@@ -57,8 +57,16 @@ def env_for(course: Path) -> dict[str, str]:
     return env
 
 
+# ``python -m nbgrader``, with rfc3987_syntax blocked as in tools/course/__init__.py (3 to
+# 10 s of CPU per nbgrader command otherwise: export, generate_assignment)
+NBGRADER_MAIN = (
+    "import sys; sys.modules.setdefault('rfc3987_syntax', None); "
+    "from nbgrader.apps.nbgraderapp import main; main()"
+)
+
+
 def nbgrader(course: Path, *args: str, env: dict | None = None, timeout: float | None = None):
-    cmd = [sys.executable, "-m", "nbgrader", *args]
+    cmd = [sys.executable, "-c", NBGRADER_MAIN, *args]
     return subprocess.run(
         cmd, cwd=course, env=env or env_for(course), capture_output=True, text=True, timeout=timeout
     )
