@@ -66,10 +66,14 @@ $(STAMP): requirements-runtime.txt requirements-dev.txt pyproject.toml
 
 venv: $(STAMP)
 
-# Static checks and the tests both run; either failing fails the target.
+# Static checks and the tests both run; either failing fails the target. The static
+# checks run beside the tests (their output printed after them): mypy from a cold cache
+# is 20-25 s of one core, which the tests' start-up (collection) leaves idle.
 test: $(STAMP)
-	@$(BIN)/python -m tools.lint; lint=$$?; \
+	@mkdir -p build; lintlog=$$(mktemp build/lint-XXXXXX.log); \
+	$(BIN)/python -m tools.lint >$$lintlog 2>&1 & lintpid=$$!; \
 	$(PYTEST) -q $(TEST_DIST) $(NOT_SLOW) --durations=10 --doctest-modules course_lib tests $(NBVAL_FLAGS) $(NOTEBOOKS); tests=$$?; \
+	wait $$lintpid; lint=$$?; cat $$lintlog; rm -f $$lintlog; \
 	if [ $$lint -ne 0 ]; then echo "make test: static checks FAILED"; fi; \
 	exit $$(( lint || tests ))
 
