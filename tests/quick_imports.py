@@ -8,8 +8,9 @@ installed (jupyter_events pulls it in): building its grammar costs 2 to 8 s of C
 process, for the ``iri`` and ``iri-reference`` formats that no notebook schema uses. A
 ``None`` entry in ``sys.modules`` makes that optional import fail, which jsonschema
 expects (``with suppress(ImportError)``) and skips; nbformat's validation is unchanged
-(``tests/tooling/test_quick_imports.py``). ``tools/course/__main__.py`` does the same for
-the grading runs. The notebook kernels never import it (checked: no jsonschema in a
+(``tests/tooling/test_quick_imports.py``). ``tools/course/__init__.py`` does the same for
+the grading runs (their spawned workers too) and ``tools.course.release.nbgrader`` for
+the nbgrader commands. The notebook kernels never import it (checked: no jsonschema in a
 kernel after importing course_lib, matplotlib and ipywidgets).
 """
 

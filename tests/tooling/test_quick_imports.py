@@ -53,3 +53,21 @@ def test_without_the_block_the_same_validation():
     refused, blocked, _, seconds = run("plain")
     assert refused == "True" and blocked == "False"
     print(f"nbformat import and validation, not blocked: {seconds} s of CPU")
+
+
+def test_grading_processes_block_it_too():
+    """The grading workers that autograde spawns import ``tools.course.autograde`` in a
+    fresh interpreter, and ``tools.course.release.nbgrader`` runs each nbgrader command
+    through ``NBGRADER_MAIN``: both block the grammar before nbformat loads jsonschema."""
+    from tools.course.release import NBGRADER_MAIN
+
+    probe = "import sys; print(sys.modules.get('rfc3987_syntax', 'absent') is None)"
+    worker = "import tools.course.autograde, nbformat.validator; " + probe
+    prefix, main = NBGRADER_MAIN.rsplit(";", 1)
+    assert main.strip() == "main()"  # nbgrader's own entry point, after the block
+    command = prefix + "; import nbformat.validator; " + probe
+    for code in (worker, command):
+        r = subprocess.run(
+            [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
+        )
+        assert r.stdout.split() == ["True"], (code, r.stdout, r.stderr)
