@@ -96,10 +96,15 @@ def nav_html(
 ) -> str:
     left = f'<a rel="prev" href="{prev}">&larr; previous</a>' if prev else "<span></span>"
     right = f'<a rel="next" href="{nxt}">next &rarr;</a>' if nxt else "<span></span>"
-    other = "student" if edition == "instructor" else "instructor"
+    # the instructor page links to the student site; a student page links nowhere outside
+    # its own site (tools.handouts.STUDENT_DIR): no way from it to a worked solution
+    other = (
+        f'<a class="other-edition" href="student/{stem}.student.html">student edition</a>'
+        if edition == "instructor"
+        else ""
+    )
     switch = (
-        f'<a class="other-edition" href="{stem}.{other}.html">{other} edition</a>'
-        f'<a class="pdf" href="{stem}.{edition}.pdf">PDF (A4)</a>'
+        f'{other}<a class="pdf" href="{stem}.{edition}.pdf">PDF (A4)</a>'
         f'<a class="pdf" href="{stem}.{edition}.letter.pdf">PDF (Letter)</a>'
         if stem
         else ""
@@ -177,7 +182,7 @@ def problem_links(row: dict) -> str:
     ``P22`` to the anchor ``#P22``, ``thesis §4`` to the first section naming it."""
     numbers = [p for p in row["problems"] if PROBLEM.fullmatch(p)]
     others = sorted((p for p in row["problems"] if not PROBLEM.fullmatch(p)), key=_natural)
-    links = [f'<a href="{row["instructor"]}#{p}">{html.escape(p)}</a>' for p in numbers]
+    links = [f'<a href="{row["page"]}#{p}">{html.escape(p)}</a>' for p in numbers]
     prefix = ""
     for item in others:
         target = row.get("sections", {}).get(item)
@@ -188,7 +193,7 @@ def problem_links(row: dict) -> str:
         elif m:
             prefix = m.group(1)
         text = html.escape(label)
-        links.append(f'<a href="{row["instructor"]}#{target}">{text}</a>' if target else text)
+        links.append(f'<a href="{row["page"]}#{target}">{text}</a>' if target else text)
     return ", ".join(links)
 
 
@@ -214,7 +219,19 @@ INDEX_CSS = """
 """
 
 
-def index_page(rows: list[dict]) -> str:
+INTRO = """<p>Course workbook handouts. The <em>instructor</em> edition is the worked solution
+with its checked answers; the <em>student</em> edition (the folder <code>student/</code>, a
+site of its own to hand out) is the problem sheet: the problems, the given code and
+figures, and a stub wherever a solution goes. Each page has PDFs for printing on A4 or
+Letter paper.</p>"""
+STUDENT_INTRO = """<p>Course workbook problem sheets: the problems, the given code and figures, and
+a stub wherever your solution goes. Each page has PDFs for printing on A4 or Letter
+paper.</p>"""
+
+
+def index_page(rows: list[dict], edition: str = "instructor") -> str:
+    """The index of one site: the instructor site lists both editions of each problem
+    set; the student site (``edition="student"``) its own pages only."""
     items = []
     for r in rows:
         title = re.sub(r"^\d+\s*·\s*", "", r["title"])  # the number is shown once
@@ -226,12 +243,13 @@ def index_page(rows: list[dict]) -> str:
         )
         items.append(
             f'<li><span class="num">{html.escape(r["stem"][:2])}</span><div>'
-            f'<a class="title" href="{r["instructor"]}">{html.escape(title)}</a>'
+            f'<a class="title" href="{r["page"]}">{html.escape(title)}</a>'
             f'<div class="summary">{html.escape(r["summary"])}</div>'
             f'<div class="problems"><span class="label">Problems:</span> {problem_links(r)}</div>'
             f'<div class="editions"><span class="label">Editions:</span> {eds}</div></div></li>'
         )
     body = "\n".join(items)
+    about = INTRO if edition == "instructor" else STUDENT_INTRO
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
 <meta name="viewport" content="width=device-width, initial-scale=1.0">
@@ -241,10 +259,7 @@ def index_page(rows: list[dict]) -> str:
 <nav class="handout-nav" aria-label="handouts"><strong>Handouts</strong>{SEARCH_HTML}</nav>
 <main>
 <h1>Maneuvering and control of marine vehicles</h1>
-<p>Course workbook handouts. The <em>instructor</em> edition is the worked solution with
-its checked answers; the <em>student</em> edition is the problem sheet: the problems, the
-given code and figures, and a stub wherever a solution goes. Each page has PDFs for
-printing on A4 or Letter paper.</p>
+{about}
 <ol class="problem-sets">
 {body}
 </ol>

@@ -128,14 +128,16 @@ def screenshots(site: Path, shots: Path) -> list[Path]:
     PDF page (pdftoppm), for a person to look at."""
     shots.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
-    htmls = sorted(site.glob("*.html"))
+    # the student site (student/) too; its index is shot as student.index
+    htmls = sorted(site.glob("*.html")) + sorted(site.glob("student/*.html"))
     if Path(CHROMIUM).exists():
         from concurrent.futures import ThreadPoolExecutor
 
         with ThreadPoolExecutor(max_workers=1) as pool:
             written += pool.submit(_html_shots, htmls, shots).result()
     pdftoppm = shutil.which("pdftoppm")
-    for pdf in sorted(site.glob("*.pdf")) if pdftoppm else []:
+    pdfs = sorted(site.glob("*.pdf")) + sorted(site.glob("student/*.pdf"))
+    for pdf in pdfs if pdftoppm else []:
         (shots / "pdf").mkdir(exist_ok=True)
         prefix = shots / "pdf" / pdf.stem
         subprocess.run([pdftoppm, "-r", "45", "-png", str(pdf), str(prefix)], check=True)
@@ -153,7 +155,12 @@ def _html_shots(htmls: list[Path], shots: Path) -> list[Path]:
             page = browser.new_page(viewport={"width": 1100, "height": 900})
             for src in htmls:
                 page.goto(src.as_uri(), wait_until="load")
-                top, full = shots / f"{src.stem}.png", shots / f"{src.stem}.full.png"
+                name = (
+                    "student.index"
+                    if src.parent.name == "student" and src.stem == "index"
+                    else src.stem
+                )
+                top, full = shots / f"{name}.png", shots / f"{name}.full.png"
                 page.screenshot(path=str(top))
                 page.screenshot(path=str(full), full_page=True)
                 written += [top, full]

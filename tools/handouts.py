@@ -27,6 +27,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -66,6 +67,16 @@ from .student import student_notebook
 
 OUT = BUILD / "handouts"
 EDITIONS = ("instructor", "student")
+# The student edition is a site of its own, ``build/handouts/student/``: its pages, PDFs,
+# index and search index, and nothing of the instructor edition (no worked solution,
+# hidden test or key value is reachable from a student page, its links or its search).
+# The instructor site (``build/handouts/``) links to it and searches both editions.
+STUDENT_DIR = "student"
+
+
+def edition_dir(out: Path, edition: str) -> Path:
+    """The folder of an edition's pages: ``out`` (instructor) or ``out/student``."""
+    return out / STUDENT_DIR if edition == "student" else out
 
 
 # --- 1. execution and slider frames (tools.executed) -----------------------------------
@@ -150,7 +161,7 @@ def write_notebook_pages(
             log(f"{page.name}: TeX error in {page.state.math[j][0]!r}: {msg}")
             errors += 1
         prev, nxt = neighbours(paths, stem, page.edition)
-        target = out / page.name
+        target = edition_dir(out, page.edition) / page.name
         text = finish(page, typeset_page, mj["css"], prev, nxt)
         target.write_text(text, encoding="utf-8")
         page.search = search_sections(text, page.name, page.title, page.edition)
@@ -169,18 +180,46 @@ def section_targets(nb: nbformat.NotebookNode) -> dict[str, str]:
     return found
 
 
-def index_row(path: Path, nb: nbformat.NotebookNode) -> dict:
+def index_row(path: Path, nb: nbformat.NotebookNode, editions=EDITIONS) -> dict:
+    """One problem set of an index page: the files of ``editions``, relative to the
+    folder of the first (the instructor site's index links into ``student/``)."""
     info = lead_of(nb, path.stem)
+    here = edition_dir(Path(), editions[0])
+    files = {ed: edition_dir(Path(), ed).relative_to(here) for ed in editions}
     return {
         "stem": path.stem,
         "title": info["title"],
         "summary": info["summary"],
         "problems": problems_of(nb),
-        **{ed: f"{path.stem}.{ed}.html" for ed in EDITIONS},
-        **{f"{ed}_pdf": f"{path.stem}.{ed}.pdf" for ed in EDITIONS},
-        **{f"{ed}_letter_pdf": f"{path.stem}.{ed}.letter.pdf" for ed in EDITIONS},
+        "page": f"{path.stem}.{editions[0]}.html",
+        **{ed: (files[ed] / f"{path.stem}.{ed}.html").as_posix() for ed in editions},
+        **{f"{ed}_pdf": (files[ed] / f"{path.stem}.{ed}.pdf").as_posix() for ed in editions},
+        **{
+            f"{ed}_letter_pdf": (files[ed] / f"{path.stem}.{ed}.letter.pdf").as_posix()
+            for ed in editions
+        },
         "sections": section_targets(nb),
     }
+
+
+def write_indexes(out: Path, paths, rows, student_rows, found) -> list[Path]:
+    """The index page and search index of each site: the instructor site's over both
+    editions (the student pages' entries under ``student/``), the student site's over
+    the student pages only."""
+    student = edition_dir(out, "student")
+    entries = [s for p in paths for s in found[p]]
+    mine = [s for s in entries if s["e"] == "student"]
+    both = [{**s, "p": f"{STUDENT_DIR}/{s['p']}"} if s["e"] == "student" else s for s in entries]
+    (out / "index.html").write_text(index_page([rows[p] for p in paths]), encoding="utf-8")
+    (student / "index.html").write_text(
+        index_page([student_rows[p] for p in paths], edition="student"), encoding="utf-8"
+    )
+    return [
+        out / "index.html",
+        write_index(out, both),
+        student / "index.html",
+        write_index(student, mine),
+    ]
 
 
 def build(
@@ -198,11 +237,16 @@ def build(
     """
     out = out.resolve()
     out.mkdir(parents=True, exist_ok=True)
+    stale = edition_dir(out, "student")
+    if stale.is_dir():  # a student site holds exactly what this build writes there
+        shutil.rmtree(stale)
+    stale.mkdir()
     paths = list(sources) if sources is not None else notebooks()
     t0 = time.perf_counter()
     ensure_mathjax()
     printer = PdfPrinter() if pdf and Path(CHROMIUM).exists() else None
     rows: dict[Path, dict] = {}
+    student_rows: dict[Path, dict] = {}
     found: dict[Path, list[dict]] = {}  # the search index's sections of each notebook
     written: list[Path] = []
     errors = n_math = n_players = 0
@@ -218,6 +262,7 @@ def build(
         written.extend(files)
         found[path] = [s for p in pages for s in p.search]
         rows[path] = index_row(path, nb)
+        student_rows[path] = index_row(path, nb, editions=("student",))
         log(
             f"{path.stem}: executed in {seconds:.1f} s (or reused: tools.executed), "
             f"{len(sliders)} sliders, both pages rendered and typeset in {t_render:.1f} s"
@@ -240,9 +285,7 @@ def build(
                     done(futures[fut], nbformat.reads(text, as_version=4), sliders, seconds)
     finally:
         pdfs = printer.close() if printer is not None else []
-    (out / "index.html").write_text(index_page([rows[p] for p in paths]), encoding="utf-8")
-    written.append(out / "index.html")
-    written.append(write_index(out, [s for p in paths for s in found[p]]))
+    written += write_indexes(out, paths, rows, student_rows, found)
     log(
         f"{len(paths)} notebooks: {len(paths) * 2} pages, {n_math} math expressions "
         f"({errors} TeX errors), {n_players} slider players"

@@ -34,7 +34,20 @@ MARKERS = re.compile(
     r"|No description has been provided"
 )
 EDITIONS = ("instructor", "student")
-PAGES = [f"{p.stem}.{ed}.html" for p in notebooks() for ed in EDITIONS]
+# each page's path in the site: the student edition is a site of its own, student/
+PAGES = [
+    f"{p.stem}.instructor.html" if ed == "instructor" else f"student/{p.stem}.student.html"
+    for p in notebooks()
+    for ed in EDITIONS
+]
+
+
+def split_name(name: str) -> tuple[str, str]:
+    """``student/05_x.student.html`` -> (``05_x``, ``student``)."""
+    stem, edition, _ = Path(name).name.split(".")
+    return stem, edition
+
+
 PDFTOTEXT = shutil.which("pdftotext")
 
 
@@ -238,14 +251,16 @@ def page_problems(page, site: Path, name: str) -> list[str]:
         if href.startswith(("http:", "https:", "mailto:")):
             continue
         target, _, frag = href.partition("#")
-        if target and not (site / target).exists():
+        if target and not (site / name).parent.joinpath(target).exists():
             out.append(f"link to a missing file: {href}")
         elif not target and frag and frag not in r["ids"]:
             out.append(f"link to a missing anchor: {href}")
-    stem, edition, _ = name.split(".")
-    other = "student" if edition == "instructor" else "instructor"
-    if f"{stem}.{other}.html" not in r["links"]:
-        out.append(f"no link to the {other} edition")
+    stem, edition = split_name(name)
+    if edition == "instructor" and f"student/{stem}.student.html" not in r["links"]:
+        out.append("no link to the student edition")
+    outside = [h for h in r["links"] if "instructor" in h or h.startswith(("..", "/"))]
+    if edition == "student" and outside:  # no way from a student page to a solution
+        out.append(f"links outside the student site: {outside}")
     return out
 
 
@@ -379,11 +394,19 @@ def test_index_lists_problems_and_summaries(browser, site, shots):
                 assert f"{path.stem}.instructor.html#{p}" in hrefs
         summary = handouts.lead_of(read(path), path.stem)["summary"]
         assert summary and summary[:40] in " ".join(text.split()), path.name
+    # the student site's index: its own pages, nothing of the instructor edition
+    ctx, page, problems = open_offline(browser, (site / "student" / "index.html").as_uri())
+    hrefs = page.eval_on_selector_all("a", "els => els.map(e => e.getAttribute('href'))")
+    page.screenshot(path=str(shots / "student.index.png"), full_page=True)
+    ctx.close()
+    assert not problems, problems
+    assert {Path(p).name for p in PAGES if p.startswith("student/")} <= set(hrefs)
+    assert not [h for h in hrefs if "instructor" in h or h.startswith(("..", "/"))], hrefs
 
 
 @pytest.mark.parametrize("name", _pages("page"))
 def test_page_offline_math_sliders_size(browser, site, shots, name):
-    stem, edition, _ = name.split(".")
+    stem, edition = split_name(name)
     path = next(p for p in notebooks() if p.stem == stem)
     ctx, page, problems = open_offline(browser, (site / name).as_uri())
     imgs = page.eval_on_selector_all(
@@ -394,8 +417,9 @@ def test_page_offline_math_sliders_size(browser, site, shots, name):
     n_players = page.locator(".handout-player").count()
     sliders = move_sliders(page)
     page.evaluate("window.scrollTo(0, 0)")
-    page.screenshot(path=str(shots / name.replace(".html", ".png")))
-    page.screenshot(path=str(shots / name.replace(".html", ".full.png")), full_page=True)
+    shot = Path(name).name
+    page.screenshot(path=str(shots / shot.replace(".html", ".png")))
+    page.screenshot(path=str(shots / shot.replace(".html", ".full.png")), full_page=True)
     cut = cut_off_in_print(page)
     apparatus = page_problems(page, site, name)
     narrow = narrow_problems(page)
@@ -417,7 +441,7 @@ def test_page_offline_math_sliders_size(browser, site, shots, name):
 def test_pdf_pages_and_problems(site, shots, name):
     """A4 and Letter, numbered pages naming the problems, bookmarks from the headings, no
     number or name broken across lines."""
-    stem, edition, _ = name.split(".")
+    stem, edition = split_name(name)
     path = next(p for p in notebooks() if p.stem == stem)
     if not Path(handouts.CHROMIUM).exists():
         pytest.skip("chromium missing: make handouts skips the PDFs")
@@ -512,7 +536,9 @@ def test_fixture_site(browser, fixture_site, shots):
     assert ["92_old_style.instructor.html", "notebook 92"] in book["xrefs"], book
     assert not check_pdf(out / name.replace(".html", ".pdf"), ["P90", "P91"])
     # the old-style notebook: no lead, no sections with problems, still a page with math
-    ctx, page, problems = open_offline(browser, (out / f"{old.stem}.student.html").as_uri())
+    ctx, page, problems = open_offline(
+        browser, (out / "student" / f"{old.stem}.student.html").as_uri()
+    )
     math = check_math(page, expected_math(old, "student"))
     ctx.close()
     assert not problems and not math, (problems, math)
@@ -560,7 +586,10 @@ def test_search_and_sidebar_work_offline(browser, fixture_site, shots):
     out, src = fixture_site
     converted, old = src
     assert (out / "search-index.js").exists()
-    ctx, page, problems = open_offline(browser, (out / f"{converted.stem}.student.html").as_uri())
+    student = out / "student"
+    ctx, page, problems = open_offline(
+        browser, (student / f"{converted.stem}.student.html").as_uri()
+    )
     box = page.locator(".handout-search input")
     box.fill("something display")  # both words in the old-style notebook's section only
     hits = page.eval_on_selector_all(
@@ -589,7 +618,8 @@ def test_search_and_sidebar_work_offline(browser, fixture_site, shots):
     assert hits and all(h.startswith(f"{old.stem}.") for h in hits), hits
     assert f"{converted.stem}.student.html#sec-2" not in local  # anchors are heading ids
     assert any(h.startswith(f"{converted.stem}.student.html#") for h in local), local
-    assert any(h.startswith(f"{converted.stem}.instructor.html#") for h in local), local
+    # the student site's search finds student pages only (the instructor site's, both)
+    assert not [h for h in hits + local if "instructor" in h], (hits, local)
     assert "No section" in none
     assert toc[3] == "fixed" and 0 <= toc[0] < 700 and toc[2] <= main_left + 1, (toc, main_left)
     assert narrow <= 401, narrow

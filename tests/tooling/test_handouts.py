@@ -288,24 +288,51 @@ def test_hang_lines_keeps_indentation_and_balances_tags():
 
 
 # --- a whole build of the fixtures, without PDFs --------------------------------------------
+SECRET_CODE = "k_gain = 0.93172 * 1.0  # zq-worked-solution"
+SECRET_TEST = "assert abs(k_gain - 0.93172) < 1e-9  # zq-hidden-test"
+SOLUTION_CELL = f"""### BEGIN SOLUTION
+{SECRET_CODE}
+### END SOLUTION
+### BEGIN HIDDEN TESTS
+{SECRET_TEST}
+### END HIDDEN TESTS"""
+
+
+def with_solution_code(src: list[Path]) -> list[str]:
+    """Give the first fixture notebook a solution region and a hidden test; returns the
+    solution-only texts (those and the solution-tagged Discussion cell's prose)."""
+    nb = nbformat.read(src[0], as_version=4)
+    nb.cells.insert(-1, new_code_cell(SOLUTION_CELL))
+    nbformat.write(nb, src[0])
+    discussion = handout_fixtures.DISCUSSION.splitlines()[-1]
+    return ["0.93172", "zq-worked-solution", "zq-hidden-test", discussion[:40], "Discussion"]
+
+
 @needs_node
 def test_build_fixture_notebooks(tmp_path, monkeypatch):
-    """Without chromium the HTML is still written and the log says the PDFs were skipped."""
+    """Without chromium the HTML is still written and the log says the PDFs were skipped.
+    The student edition is a site of its own (``student/``) holding nothing of the
+    instructor edition: no file of it, no link to it, and no solution-only text in any
+    of its files (pages, index, search index)."""
     monkeypatch.setattr(handouts, "CHROMIUM", str(tmp_path / "no-chromium"))
     src = handout_fixtures.write(tmp_path / "src")
+    secrets = with_solution_code(src)
     out = tmp_path / "out"
     lines: list[str] = []
     written = handouts.build(out, src, pdf=True, jobs=1, log=lines.append)
     assert any("PDFs SKIPPED" in line and "chromium" in line for line in lines), lines
-    assert not list(out.glob("*.pdf"))
-    names = {p.name for p in written}
+    assert not list(out.rglob("*.pdf"))
+    names = {p.relative_to(out).as_posix() for p in written}
     assert names == {
         "index.html",
         "search-index.js",
-        *(f"{p.stem}.{ed}.html" for p in src for ed in ("instructor", "student")),
+        "student/index.html",
+        "student/search-index.js",
+        *(f"{p.stem}.instructor.html" for p in src),
+        *(f"student/{p.stem}.student.html" for p in src),
     }
     inst = (out / "91_lag_demo.instructor.html").read_text()
-    stud = (out / "91_lag_demo.student.html").read_text()
+    stud = (out / "student" / "91_lag_demo.student.html").read_text()
     assert inst.count('class="handout-player"') == 1 and 'class="handout-player"' not in stud
     assert inst.count('class="handout-figure"') == 1 and "Figure 91.1." in inst
     assert "No description has been provided" not in inst
@@ -314,11 +341,31 @@ def test_build_fixture_notebooks(tmp_path, monkeypatch):
     assert 'id="MJX-SVG-global-cache"' in inst
     assert not re.search(r'(src|href)="(https?:)?//', inst), "a page links the network"
     assert 'rel="next" href="92_old_style.instructor.html"' in inst
-    assert "Discussion" not in stud  # the solution-tagged cell is not in the student edition
+    assert 'href="student/91_lag_demo.student.html"' in inst  # its other edition
+    assert 'rel="next" href="92_old_style.student.html"' in stud
     index = (out / "index.html").read_text()
     assert 'href="91_lag_demo.instructor.html#P90"' in index
     assert "A fixture for the handout tools" in index
-    assert "92_old_style.student.pdf" in index
+    assert 'href="student/92_old_style.student.pdf"' in index
+    # the instructor site searches both editions, the student pages under student/
+    both = (out / "search-index.js").read_text()
+    assert '"p":"student/91_lag_demo.student.html"' in both and "zq-worked-solution" in both
+    # the student site: every file, every byte
+    files = sorted(p for p in (out / "student").rglob("*") if p.is_file())
+    assert {p.name for p in files} == {
+        "index.html",
+        "search-index.js",
+        *(f"{p.stem}.student.html" for p in src),
+    }
+    assert 'href="91_lag_demo.student.html#P90"' in (out / "student" / "index.html").read_text()
+    for f in files:
+        text = f.read_text(encoding="utf-8")
+        found = [s for s in secrets if s in text]
+        assert not found, f"student/{f.name} holds solution-only text {found}"
+        links = re.findall(r'(?:href|src)="([^"#]*)', text)
+        outside = [u for u in links if "instructor" in u or u.startswith(("..", "/"))]
+        assert not outside, f"student/{f.name} links outside the student site: {outside}"
+    assert "NotImplementedError" in stud  # the solution cell is there, as a stub
 
 
 def test_a_reused_execution_takes_the_current_markdown_and_metadata():
