@@ -141,6 +141,24 @@ def print_fit(container: str) -> str:
     return head + sep + rest
 
 
+TAGGED = re.compile(r'id="(eq-[^"]+)".*?<mlabeledtr><mtd><mtext>\(([^()]*)\)</mtext>', re.S)
+
+
+def link_equations(body: str, math: list[str]) -> str:
+    """The written equation numbers of the prose ("equation (5.2)") as links to the
+    display equation tagged so on this page; a number no equation here has stays text."""
+    ids: dict[str, str] = {}
+    for out in math:
+        for eid, tag in TAGGED.findall(out):
+            ids.setdefault(tag, eid)
+
+    def one(m: re.Match) -> str:
+        eid = ids.get(m.group(1))
+        return f'<a class="xref" href="#{eid}">({m.group(1)})</a>' if eid else f"({m.group(1)})"
+
+    return re.sub(r'<a class="eqxref" data-tag="([^"]+)">\(\1\)</a>', one, body)
+
+
 def finish(page: Page, typeset_page: dict, css: str, prev: str | None, nxt: str | None) -> str:
     """Put the SVGs in the slots, the font cache, MathJax's CSS and the navigation in."""
     math = typeset_page["math"]
@@ -154,7 +172,7 @@ def finish(page: Page, typeset_page: dict, css: str, prev: str | None, nxt: str 
         out = math[i].replace("<mjx-container ", f'<mjx-container data-where="{where}" ', 1)
         return print_fit(out) if display else out
 
-    body = page.html
+    body = link_equations(page.html, [m for m in math if m])
     # a "section N" with no section N on this page is no link
     body = re.sub(
         r'<a class="xref" href="#(sec-\d+)">(.*?)</a>',

@@ -143,6 +143,23 @@ XREF = re.compile(
     r"(?!\.\d|\s+(?:of|in)\s+(?:the\s+)?(?:thesis|problem|source|paper|report|book|notebook))"
 )
 
+# "equation (5.2)", "equations (5.2) and (5.3)", "eq. (5.2)": the written numbers of
+# explicit tags (tools/equation_tags.py), links once the page's tags are known (finish)
+EQ_XREF = re.compile(
+    r"\b(?:[Ee]quations?|[Ee]qs?\.)\s+\(\d+\.\d+\)"
+    r"(?:(?:,\s*|,?\s+(?:and|or|to)\s+)\(\d+\.\d+\))*"
+)
+EQ_NUMBER = re.compile(r"\((\d+\.\d+)\)")
+
+
+def eq_xrefs(html_text: str) -> str:
+    """Each written equation number of :data:`EQ_XREF` as a placeholder link."""
+
+    def one(m: re.Match) -> str:
+        return EQ_NUMBER.sub(r'<a class="eqxref" data-tag="\1">(\1)</a>', m.group(0))
+
+    return EQ_XREF.sub(one, html_text)
+
 
 class HandoutRenderer(IPythonRenderer):
     """nbconvert's markdown renderer with math to MathJax slots, ids and problem anchors,
@@ -175,7 +192,7 @@ class HandoutRenderer(IPythonRenderer):
                 return f'<a class="xref" href="{page}">{m.group(0)}</a>' if page else m.group(0)
             return f'<a class="xref" href="#sec-{m.group("sec")}">{m.group(0)}</a>'
 
-        return XREF.sub(xref, out)
+        return eq_xrefs(XREF.sub(xref, out))
 
     def block_math(self, body: str) -> str:
         return self.state.slot(body, True)

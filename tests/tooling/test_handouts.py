@@ -5,6 +5,7 @@ and cases, the slider recording of course_lib.notebook and the player it feeds."
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 from pathlib import Path
@@ -399,3 +400,130 @@ def test_search_index_cuts_a_page_at_its_headings():
         ("b", "Notes", "Notes x = 1e-12"),
     ]
     assert {s["p"] for s in found} == {"05_x.student.html"}
+
+
+# --- equation numbers from one markup (tools/equation_tags.py) --------------------------
+EQ_CELLS = [
+    "# 93 · Equations\n\n**Problem P93.** Numbered displays.\n\n$$a = b$$\n\n"
+    "\\begin{equation}c = d \\label{eq:c}\\end{equation}",
+    "## 1. Refs (P93)\n\nBy \\eqref{eq:c} and $\\eqref{eq:c}$, and from equation $\\eqref{eq:c}$:\n"
+    "$$e = f \\notag$$\nthen\n$$\ng = h\n$$\nand \\ref{eq:c}.",
+]
+
+
+def page_tags(nb: nbformat.NotebookNode, stem: str) -> tuple[list[str], str]:
+    """The numbers the handout build draws on the instructor page, in order, and the
+    finished page (the build's own path: render, typeset, finish)."""
+    page = handouts.render(nb, stem, "instructor", [], [stem])
+    exprs = [(t, d, d and w == "markdown") for t, d, w in page.state.math]
+    mj = handouts.typeset([exprs], ["93"])
+    typeset_page = mj["pages"][0]
+    tags = [t for m in typeset_page["math"] if m and "display" in m for t in TAGS.findall(m)]
+    return tags, handouts.finish(page, typeset_page, mj["css"], None, None)
+
+
+TAGS = re.compile(r"<mlabeledtr><mtd><mtext>\(([^()]*)\)</mtext>")
+
+
+@needs_node
+def test_an_explicit_tag_keeps_its_number_and_the_count_goes_on_after_it():
+    """Before: ``$$x \\tag{5.2}$$`` then an untagged display drew (5.2)... (5.1) twice."""
+    exprs = [("a", True, True), ("b \\tag{5.2}", True, True), ("c", True, True)]
+    exprs += [("d \\tag{A}", True, True), ("e", True, True)]
+    math = handouts.typeset([exprs], ["5"])["pages"][0]["math"]
+    assert [TAGS.findall(m) for m in math] == [["5.1"], ["5.2"], ["5.3"], ["A"], ["5.4"]]
+
+
+@needs_node
+def test_equation_tags_writes_the_renderers_numbers_idempotently(tmp_path):
+    from tools import equation_tags
+
+    nb = nbformat.v4.new_notebook(cells=[new_markdown_cell(s) for s in EQ_CELLS])
+    before, _ = page_tags(nb, "93_eq")
+    assert before == ["93.1", "93.2", "93.3"]  # e = f \notag has none
+    new, edits = equation_tags.tag_notebook(nb, "93_eq")
+    assert edits == 4  # three tags, one cell's references
+    src = [c.source for c in new.cells]
+    assert "$$a = b \\tag{93.1}$$" in src[0]
+    assert "c = d \\label{eq:c} \\tag{93.2}\n\\end{equation}" in src[0]
+    assert "$$\ng = h \\tag{93.3}\n$$" in src[1] and "e = f \\notag$$" in src[1]
+    assert "By equation (93.2) and (93.2), and from equation (93.2):" in src[1]
+    assert "and 93.2." in src[1] and "ref{" not in src[1]
+    # the same numbers, drawn from the explicit tags, none twice; the prose links to them
+    after, page = page_tags(new, "93_eq")
+    assert after == before
+    assert page.count('<a class="xref" href="#eq-eq_c">(93.2)</a>') == 3
+    # idempotent: a second run changes nothing
+    again, edits = equation_tags.tag_notebook(new, "93_eq")
+    assert edits == 0 and [c.source for c in again.cells] == src
+    # the tool's command line on a copy: writes it, then --check finds nothing to do
+    path = tmp_path / "93_eq.ipynb"
+    nbformat.write(nb, path)
+    assert equation_tags.main([str(path)]) == 0
+    assert equation_tags.main(["--check", str(path)]) == 0
+    assert [c.source for c in nbformat.read(path, as_version=4).cells] == src
+
+
+JUPYTERLAB_LIKE = r"""
+// each cell typeset on its own, with JupyterLab's settings (no tags option: 'none')
+const { mathjax } = require('mathjax-full/js/mathjax.js');
+const { TeX } = require('mathjax-full/js/input/tex.js');
+const { SVG } = require('mathjax-full/js/output/svg.js');
+const { liteAdaptor } = require('mathjax-full/js/adaptors/liteAdaptor.js');
+const { RegisterHTMLHandler } = require('mathjax-full/js/handlers/html.js');
+const { AllPackages } = require('mathjax-full/js/input/tex/AllPackages.js');
+const { AssistiveMmlHandler } = require('mathjax-full/js/a11y/assistive-mml.js');
+const adaptor = liteAdaptor();
+AssistiveMmlHandler(RegisterHTMLHandler(adaptor));  // the MathML text beside the SVG
+const cells = JSON.parse(require('fs').readFileSync(0, 'utf8'));
+const out = cells.map((exprs) => {
+  const doc = mathjax.document('', {
+    InputJax: new TeX({ packages: AllPackages.filter((p) => p !== 'noerrors') }),
+    OutputJax: new SVG(),
+  });
+  return exprs.map(([t, d]) => adaptor.outerHTML(doc.convert(t, { display: d }))).join('');
+});
+process.stdout.write(JSON.stringify(out));
+"""
+
+
+@needs_node
+def test_tagged_notebook_shows_its_numbers_in_a_jupyterlab_like_mathjax(tmp_path):
+    """Cell by cell, as JupyterLab typesets: the numbers are drawn, no (???)."""
+    import subprocess
+
+    from tools import equation_tags
+    from tools.handout_render import PageState, ensure_mathjax
+
+    def cells_math(nb):
+        from nbconvert.filters.markdown_mistune import MarkdownWithMath
+
+        from tools.handout_render import HandoutRenderer
+
+        out = []
+        for c in nb.cells:
+            state = PageState()
+            MarkdownWithMath(renderer=HandoutRenderer(state, escape=False)).render(c.source)
+            out.append([[t, d] for t, d, _ in state.math])
+        return out
+
+    def lab(nb) -> list[str]:
+        script = tmp_path / "lab.js"
+        script.write_text(JUPYTERLAB_LIKE)
+        r = subprocess.run(
+            [str(NODE), str(script)],
+            input=json.dumps(cells_math(nb)),
+            capture_output=True,
+            text=True,
+            check=True,
+            env={**os.environ, "NODE_PATH": str(ensure_mathjax().parent / "node_modules")},
+        )
+        return json.loads(r.stdout)
+
+    nb = nbformat.v4.new_notebook(cells=[new_markdown_cell(s) for s in EQ_CELLS])
+    old = lab(nb)
+    assert "???" in old[1] and "93.1" not in old[0]  # the defect: what JupyterLab showed
+    new = lab(equation_tags.tag_notebook(nb, "93_eq")[0])
+    assert "???" not in "".join(new)
+    drawn = [t for cell in new for t in re.findall(r"<mtext>\((93\.\d)\)</mtext>", cell)]
+    assert drawn == ["93.1", "93.2", "93.3"]

@@ -3,7 +3,8 @@
 // stdin:  {"pages": [[[tex, display, numbered], ...], ...], "chapters": ["5", ...]}
 //         one list of expressions per page; a "numbered" display equation gets the tag
 //         (N.k), N the page's chapter ("chapters", default none) and k its order; \label
-//         and \eqref work across a page's expressions (a second pass when a page refers
+//         and \eqref work across a page's expressions; an explicit \tag{N.k} keeps its
+//         number and the automatic ones go on after it (a second pass when a page refers
 //         to a label before the equation that sets it).
 // stdout: {"css": "...", "pages": [{"math": [html, ...], "defs": "<svg ...>", "errors": [[i, msg], ...]}]}
 //
@@ -28,6 +29,15 @@ const SKIP = new Set(['noerrors', 'noundefined', 'autoload', 'require']);
 const OWN = /\\(tag|notag|nonumber)\b|\\begin\{(equation|align|gather|multline|flalign|alignat)\*?\}/;
 function numberedSource(src) {
   return OWN.test(src) ? src : `\\begin{equation}${src}\\end{equation}`;
+}
+
+// An explicit \tag{N.k} of this page's chapter N (the markup tools/equation_tags.py
+// writes, which JupyterLab shows too): the automatic numbers go on after k, so that an
+// untagged equation after it never repeats a number.
+function explicitNumber(src, chapter) {
+  const prefix = chapter ? `${chapter.replace(/\./g, '\\.')}\\.` : '';
+  const m = src.match(new RegExp(`\\\\tag\\{\\s*${prefix}(\\d+)\\s*\\}`));
+  return m ? Number(m[1]) : 0;
 }
 
 function main(request) {
@@ -55,9 +65,13 @@ function main(request) {
       { display: !!display, em: 16, ex: 8, containerWidth: 80 * 16 });
     tex.reset(0);
     const errors = [];
+    const tags = tex.parseOptions.tags;
     const math = exprs.map(([src, display, numbered], i) => {
       try {
-        return adaptor.outerHTML(convert(src, display, numbered));
+        const out = adaptor.outerHTML(convert(src, display, numbered));
+        const k = display && numbered ? explicitNumber(src, chapter) : 0;
+        if (k > tags.counter) tags.counter = tags.allCounter = k;
+        return out;
       } catch (err) {
         errors.push([i, String(err.message || err)]);
         return null;
