@@ -3,7 +3,10 @@ driven by Playwright (no browser download), offline."""
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import html
+import os
 import queue
 import shutil
 import subprocess
@@ -64,24 +67,83 @@ class PdfPrinter:
 
     def _run(self) -> None:
         try:
-            from playwright.sync_api import sync_playwright
-
-            with sync_playwright() as p:
-                browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_FLAGS)
-                try:
-                    ctx = browser.new_context()
-                    ctx.route("**/*", _offline_route)
-                    page = ctx.new_page()
-                    while (job := self.jobs.get()) is not None:
-                        t0 = time.perf_counter()
-                        self.written.extend(print_pdf(page, *job))
-                        self.seconds.append((job[0].stem, time.perf_counter() - t0))
-                finally:
-                    browser.close()
+            with contextlib.ExitStack() as stack:
+                page = None  # chromium starts at the first page the cache does not hold
+                while (job := self.jobs.get()) is not None:
+                    t0 = time.perf_counter()
+                    done = from_cache(*job)
+                    if done is None:
+                        if page is None:
+                            page = stack.enter_context(browser_page())
+                        done = print_pdf(page, *job)
+                        to_cache(job[0], done, *job[1:])
+                    self.written.extend(done)
+                    self.seconds.append((job[0].stem, time.perf_counter() - t0))
         except BaseException as exc:  # reported by close()
             self.error = exc
             while self.jobs.get() is not None:  # let close() finish
                 pass
+
+
+@contextlib.contextmanager
+def browser_page():
+    """A page of a fresh offline chromium (Playwright's sync API, in the calling thread)."""
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_FLAGS)
+        try:
+            ctx = browser.new_context()
+            ctx.route("**/*", _offline_route)
+            yield ctx.new_page()
+        finally:
+            browser.close()
+
+
+# --- the PDFs of a page unchanged since a build printed them ---------------------------
+# build/pdf-cache/<key>.pdf, the key a digest of the HTML, its title and edition, the
+# paper, this module's code and the chromium binary: a page whose HTML did not change
+# is not printed again (the notebooks nobody touched, the tests' second build).
+PDF_CACHE = Path(__file__).resolve().parents[1] / "build" / "pdf-cache"
+PDF_CACHE_DAYS = 14  # entries unused for longer are removed
+
+
+def cache_key(src: Path, title: str, edition: str, paper: str) -> str:
+    h = hashlib.sha256()
+    for part in (src.read_bytes(), title.encode(), edition.encode(), paper.encode()):
+        h.update(len(part).to_bytes(8, "little") + part)
+    h.update(Path(__file__).read_bytes())
+    binary = Path(CHROMIUM)
+    st = binary.stat() if binary.exists() else None
+    h.update(f"{CHROMIUM}:{st and st.st_size}:{st and st.st_mtime_ns}".encode())
+    return h.hexdigest()[:32]
+
+
+def from_cache(src: Path, title: str, edition: str) -> list[Path] | None:
+    """The PDFs of ``src`` copied from the cache, or None if it lacks one of them."""
+    entries = [PDF_CACHE / f"{cache_key(src, title, edition, paper)}.pdf" for paper in PAPERS]
+    if not all(e.exists() for e in entries):
+        return None
+    written = []
+    for entry, paper in zip(entries, PAPERS, strict=True):
+        shutil.copyfile(entry, pdf_path(src, paper))
+        entry.touch()
+        written.append(pdf_path(src, paper))
+    return written
+
+
+def to_cache(src: Path, pdfs: list[Path], title: str, edition: str) -> None:
+    PDF_CACHE.mkdir(parents=True, exist_ok=True)
+    for pdf, paper in zip(pdfs, PAPERS, strict=True):
+        entry = PDF_CACHE / f"{cache_key(src, title, edition, paper)}.pdf"
+        tmp = entry.with_suffix(f".{os.getpid()}.tmp")
+        shutil.copyfile(pdf, tmp)
+        tmp.replace(entry)  # whole or absent, with parallel builds
+    old = time.time() - PDF_CACHE_DAYS * 86400
+    for entry in PDF_CACHE.glob("*.pdf"):
+        with contextlib.suppress(OSError):
+            if entry.stat().st_mtime < old:
+                entry.unlink()
 
 
 def _offline_route(route) -> None:

@@ -4,11 +4,14 @@ with MathJax slots, problem anchors and the offline slider players; MathJax 3 un
 
 from __future__ import annotations
 
+import atexit
 import html
 import json
+import os
 import re
 import shutil
 import subprocess
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -64,25 +67,64 @@ def ensure_mathjax() -> Path:
     return MATHJAX / "tex2svg.js"
 
 
+class MathJaxServer:
+    """One node process (``tex2svg.js --lines``) typesetting every request of a build:
+    node's start and MathJax's TeX set-up once, not once per notebook. Restarted if it
+    died; closed at exit."""
+
+    def __init__(self) -> None:
+        self.proc: subprocess.Popen | None = None
+        self.owner = os.getpid()
+        self.lock = threading.Lock()
+        atexit.register(self.close)
+
+    def ask(self, request: str) -> dict:
+        with self.lock:
+            if self.owner != os.getpid():  # a forked worker: its own node, not the parent's
+                self.proc, self.owner = None, os.getpid()
+            if self.proc is None or self.proc.poll() is not None:
+                self.proc = subprocess.Popen(
+                    ["node", str(ensure_mathjax()), "--lines"],
+                    stdin=subprocess.PIPE,
+                    stdout=subprocess.PIPE,
+                    stderr=subprocess.PIPE,
+                    text=True,
+                    encoding="utf-8",
+                )
+            assert self.proc.stdin is not None and self.proc.stdout is not None
+            try:
+                self.proc.stdin.write(request + "\n")
+                self.proc.stdin.flush()
+                line = self.proc.stdout.readline()
+            except BrokenPipeError:
+                line = ""
+            if not line:
+                err = self.proc.stderr.read() if self.proc.stderr else ""
+                self.proc.wait()
+                self.proc = None
+                raise RuntimeError(f"MathJax (tools/mathjax/tex2svg.js) failed:\n{err}")
+            return json.loads(line)
+
+    def close(self) -> None:
+        if self.owner == os.getpid() and self.proc is not None and self.proc.poll() is None:
+            assert self.proc.stdin is not None
+            self.proc.stdin.close()
+            self.proc.wait(timeout=30)
+        self.proc = None
+
+
+MATHJAX_SERVER = MathJaxServer()
+
+
 def typeset(pages: list[list[tuple]], chapters: list[str] | None = None) -> dict:
     """TeX to SVG for every page at once: ``{"css", "pages": [{"math", "defs", "errors"}]}``.
 
     Each expression is ``(tex, display)`` or ``(tex, display, numbered)``: a numbered
-    display equation gets the tag ``(N.k)``, N the page's entry of ``chapters``."""
-    script = ensure_mathjax()
+    display equation gets the tag ``(N.k)``, N the page's entry of ``chapters``.
+    (:class:`MathJaxServer`: one node process for all the calls of a build.)"""
     exprs = [[[e[0], bool(e[1]), bool(e[2]) if len(e) > 2 else False] for e in p] for p in pages]
     request = json.dumps({"pages": exprs, "chapters": list(chapters or [])})
-    r = subprocess.run(
-        ["node", str(script)],
-        input=request,
-        capture_output=True,
-        text=True,
-        encoding="utf-8",
-        check=False,
-    )
-    if r.returncode != 0:
-        raise RuntimeError(f"MathJax (tools/mathjax/tex2svg.js) failed:\n{r.stderr}")
-    return json.loads(r.stdout)
+    return MATHJAX_SERVER.ask(request)
 
 
 # --- 2. rendering ------------------------------------------------------------------------

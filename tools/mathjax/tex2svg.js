@@ -6,6 +6,7 @@
 //         and \eqref work across a page's expressions; an explicit \tag{N.k} keeps its
 //         number and the automatic ones go on after it (a second pass when a page refers
 //         to a label before the equation that sets it).
+//         (with --lines: one request per line, one answer per line, one process for a build)
 // stdout: {"css": "...", "pages": [{"math": [html, ...], "defs": "<svg ...>", "errors": [[i, msg], ...]}]}
 //
 // MathJax 3 (mathjax-full, the version JupyterLab 4 uses) with every TeX package, so
@@ -40,10 +41,13 @@ function explicitNumber(src, chapter) {
   return m ? Number(m[1]) : 0;
 }
 
-function main(request) {
+// The TeX and SVG jax are made once per process: a --lines server typesets every page of
+// a build with one set-up (the package configuration is most of a small request's time).
+let chapter = '';
+let jax = null;
+function setup() {
   const adaptor = liteAdaptor();
   AssistiveMmlHandler(RegisterHTMLHandler(adaptor));
-  let chapter = '';
   const tex = new TeX({
     packages: AllPackages.filter((p) => !SKIP.has(p)),
     formatError: (jax, err) => { throw err; },
@@ -56,6 +60,12 @@ function main(request) {
   const svg = new SVG({ fontCache: 'global' });
   const html = mathjax.document('', { InputJax: tex, OutputJax: svg });
   const css = adaptor.textContent(svg.styleSheet(html));
+  return { adaptor, tex, svg, html, css };
+}
+
+function main(request) {
+  jax = jax || setup();
+  const { adaptor, tex, svg, html, css } = jax;
   const chapters = request.chapters || [];
   const pages = request.pages.map((exprs, p) => {
     svg.fontCache.clearCache();
@@ -94,9 +104,17 @@ function main(request) {
   return { css, pages };
 }
 
-let input = '';
-process.stdin.setEncoding('utf8');
-process.stdin.on('data', (chunk) => { input += chunk; });
-process.stdin.on('end', () => {
-  process.stdout.write(JSON.stringify(main(JSON.parse(input))));
-});
+if (process.argv.includes('--lines')) {
+  // one request per line in, one answer per line out, until stdin closes
+  const lines = require('readline').createInterface({ input: process.stdin, terminal: false });
+  lines.on('line', (line) => {
+    if (line.trim()) process.stdout.write(JSON.stringify(main(JSON.parse(line))) + '\n');
+  });
+} else {
+  let input = '';
+  process.stdin.setEncoding('utf8');
+  process.stdin.on('data', (chunk) => { input += chunk; });
+  process.stdin.on('end', () => {
+    process.stdout.write(JSON.stringify(main(JSON.parse(input))));
+  });
+}
