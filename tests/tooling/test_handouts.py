@@ -527,3 +527,40 @@ def test_tagged_notebook_shows_its_numbers_in_a_jupyterlab_like_mathjax(tmp_path
     assert "???" not in "".join(new)
     drawn = [t for cell in new for t in re.findall(r"<mtext>\((93\.\d)\)</mtext>", cell)]
     assert drawn == ["93.1", "93.2", "93.3"]
+
+
+# --- speed: one node for the build's math, PDFs of an unchanged page reused ----------------
+@needs_node
+def test_one_node_process_typesets_every_request_and_restarts_if_it_died():
+    from tools.handout_render import MATHJAX_SERVER
+
+    first = handouts.typeset([[("x^2", False)]])
+    pid = MATHJAX_SERVER.proc.pid
+    again = handouts.typeset([[("x^2", False)], [("y = 1", True, True)]], ["", "4"])
+    assert MATHJAX_SERVER.proc.pid == pid  # the same process
+    assert again["pages"][0]["math"] == first["pages"][0]["math"]
+    assert TAGS.findall(again["pages"][1]["math"][0]) == ["4.1"]  # a page's count restarts
+    MATHJAX_SERVER.proc.kill()
+    MATHJAX_SERVER.proc.wait()
+    assert handouts.typeset([[("x^2", False)]]) == first  # a new node took over
+    assert MATHJAX_SERVER.proc.pid != pid
+
+
+def test_pdfs_of_an_unchanged_page_come_from_the_cache(tmp_path, monkeypatch):
+    from tools import handout_pdf
+
+    monkeypatch.setattr(handout_pdf, "PDF_CACHE", tmp_path / "cache")
+    page = tmp_path / "05_x.student.html"
+    page.write_text("<p>one</p>")
+    assert handout_pdf.from_cache(page, "05", "Student") is None
+    printed = [handout_pdf.pdf_path(page, paper) for paper in handout_pdf.PAPERS]
+    for pdf, body in zip(printed, (b"%PDF A4", b"%PDF Letter"), strict=True):
+        pdf.write_bytes(body)
+    handout_pdf.to_cache(page, printed, "05", "Student")
+    for pdf in printed:
+        pdf.unlink()
+    assert handout_pdf.from_cache(page, "05", "Student") == printed
+    assert [p.read_bytes() for p in printed] == [b"%PDF A4", b"%PDF Letter"]
+    assert handout_pdf.from_cache(page, "05", "Instructor") is None  # another footer
+    page.write_text("<p>two</p>")
+    assert handout_pdf.from_cache(page, "05", "Student") is None  # the page changed
