@@ -5,6 +5,7 @@ and cases, the slider recording of course_lib.notebook and the player it feeds."
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 from pathlib import Path
@@ -288,24 +289,51 @@ def test_hang_lines_keeps_indentation_and_balances_tags():
 
 
 # --- a whole build of the fixtures, without PDFs --------------------------------------------
+SECRET_CODE = "k_gain = 0.93172 * 1.0  # zq-worked-solution"
+SECRET_TEST = "assert abs(k_gain - 0.93172) < 1e-9  # zq-hidden-test"
+SOLUTION_CELL = f"""### BEGIN SOLUTION
+{SECRET_CODE}
+### END SOLUTION
+### BEGIN HIDDEN TESTS
+{SECRET_TEST}
+### END HIDDEN TESTS"""
+
+
+def with_solution_code(src: list[Path]) -> list[str]:
+    """Give the first fixture notebook a solution region and a hidden test; returns the
+    solution-only texts (those and the solution-tagged Discussion cell's prose)."""
+    nb = nbformat.read(src[0], as_version=4)
+    nb.cells.insert(-1, new_code_cell(SOLUTION_CELL))
+    nbformat.write(nb, src[0])
+    discussion = handout_fixtures.DISCUSSION.splitlines()[-1]
+    return ["0.93172", "zq-worked-solution", "zq-hidden-test", discussion[:40], "Discussion"]
+
+
 @needs_node
 def test_build_fixture_notebooks(tmp_path, monkeypatch):
-    """Without chromium the HTML is still written and the log says the PDFs were skipped."""
+    """Without chromium the HTML is still written and the log says the PDFs were skipped.
+    The student edition is a site of its own (``student/``) holding nothing of the
+    instructor edition: no file of it, no link to it, and no solution-only text in any
+    of its files (pages, index, search index)."""
     monkeypatch.setattr(handouts, "CHROMIUM", str(tmp_path / "no-chromium"))
     src = handout_fixtures.write(tmp_path / "src")
+    secrets = with_solution_code(src)
     out = tmp_path / "out"
     lines: list[str] = []
     written = handouts.build(out, src, pdf=True, jobs=1, log=lines.append)
     assert any("PDFs SKIPPED" in line and "chromium" in line for line in lines), lines
-    assert not list(out.glob("*.pdf"))
-    names = {p.name for p in written}
+    assert not list(out.rglob("*.pdf"))
+    names = {p.relative_to(out).as_posix() for p in written}
     assert names == {
         "index.html",
         "search-index.js",
-        *(f"{p.stem}.{ed}.html" for p in src for ed in ("instructor", "student")),
+        "student/index.html",
+        "student/search-index.js",
+        *(f"{p.stem}.instructor.html" for p in src),
+        *(f"student/{p.stem}.student.html" for p in src),
     }
     inst = (out / "91_lag_demo.instructor.html").read_text()
-    stud = (out / "91_lag_demo.student.html").read_text()
+    stud = (out / "student" / "91_lag_demo.student.html").read_text()
     assert inst.count('class="handout-player"') == 1 and 'class="handout-player"' not in stud
     assert inst.count('class="handout-figure"') == 1 and "Figure 91.1." in inst
     assert "No description has been provided" not in inst
@@ -314,11 +342,31 @@ def test_build_fixture_notebooks(tmp_path, monkeypatch):
     assert 'id="MJX-SVG-global-cache"' in inst
     assert not re.search(r'(src|href)="(https?:)?//', inst), "a page links the network"
     assert 'rel="next" href="92_old_style.instructor.html"' in inst
-    assert "Discussion" not in stud  # the solution-tagged cell is not in the student edition
+    assert 'href="student/91_lag_demo.student.html"' in inst  # its other edition
+    assert 'rel="next" href="92_old_style.student.html"' in stud
     index = (out / "index.html").read_text()
     assert 'href="91_lag_demo.instructor.html#P90"' in index
     assert "A fixture for the handout tools" in index
-    assert "92_old_style.student.pdf" in index
+    assert 'href="student/92_old_style.student.pdf"' in index
+    # the instructor site searches both editions, the student pages under student/
+    both = (out / "search-index.js").read_text()
+    assert '"p":"student/91_lag_demo.student.html"' in both and "zq-worked-solution" in both
+    # the student site: every file, every byte
+    files = sorted(p for p in (out / "student").rglob("*") if p.is_file())
+    assert {p.name for p in files} == {
+        "index.html",
+        "search-index.js",
+        *(f"{p.stem}.student.html" for p in src),
+    }
+    assert 'href="91_lag_demo.student.html#P90"' in (out / "student" / "index.html").read_text()
+    for f in files:
+        text = f.read_text(encoding="utf-8")
+        found = [s for s in secrets if s in text]
+        assert not found, f"student/{f.name} holds solution-only text {found}"
+        links = re.findall(r'(?:href|src)="([^"#]*)', text)
+        outside = [u for u in links if "instructor" in u or u.startswith(("..", "/"))]
+        assert not outside, f"student/{f.name} links outside the student site: {outside}"
+    assert "NotImplementedError" in stud  # the solution cell is there, as a stub
 
 
 def test_a_reused_execution_takes_the_current_markdown_and_metadata():
@@ -352,3 +400,167 @@ def test_search_index_cuts_a_page_at_its_headings():
         ("b", "Notes", "Notes x = 1e-12"),
     ]
     assert {s["p"] for s in found} == {"05_x.student.html"}
+
+
+# --- equation numbers from one markup (tools/equation_tags.py) --------------------------
+EQ_CELLS = [
+    "# 93 · Equations\n\n**Problem P93.** Numbered displays.\n\n$$a = b$$\n\n"
+    "\\begin{equation}c = d \\label{eq:c}\\end{equation}",
+    "## 1. Refs (P93)\n\nBy \\eqref{eq:c} and $\\eqref{eq:c}$, and from equation $\\eqref{eq:c}$:\n"
+    "$$e = f \\notag$$\nthen\n$$\ng = h\n$$\nand \\ref{eq:c}.",
+]
+
+
+def page_tags(nb: nbformat.NotebookNode, stem: str) -> tuple[list[str], str]:
+    """The numbers the handout build draws on the instructor page, in order, and the
+    finished page (the build's own path: render, typeset, finish)."""
+    page = handouts.render(nb, stem, "instructor", [], [stem])
+    exprs = [(t, d, d and w == "markdown") for t, d, w in page.state.math]
+    mj = handouts.typeset([exprs], ["93"])
+    typeset_page = mj["pages"][0]
+    tags = [t for m in typeset_page["math"] if m and "display" in m for t in TAGS.findall(m)]
+    return tags, handouts.finish(page, typeset_page, mj["css"], None, None)
+
+
+TAGS = re.compile(r"<mlabeledtr><mtd><mtext>\(([^()]*)\)</mtext>")
+
+
+@needs_node
+def test_an_explicit_tag_keeps_its_number_and_the_count_goes_on_after_it():
+    """Before: ``$$x \\tag{5.2}$$`` then an untagged display drew (5.2)... (5.1) twice."""
+    exprs = [("a", True, True), ("b \\tag{5.2}", True, True), ("c", True, True)]
+    exprs += [("d \\tag{A}", True, True), ("e", True, True)]
+    math = handouts.typeset([exprs], ["5"])["pages"][0]["math"]
+    assert [TAGS.findall(m) for m in math] == [["5.1"], ["5.2"], ["5.3"], ["A"], ["5.4"]]
+
+
+@needs_node
+def test_equation_tags_writes_the_renderers_numbers_idempotently(tmp_path):
+    from tools import equation_tags
+
+    nb = nbformat.v4.new_notebook(cells=[new_markdown_cell(s) for s in EQ_CELLS])
+    before, _ = page_tags(nb, "93_eq")
+    assert before == ["93.1", "93.2", "93.3"]  # e = f \notag has none
+    new, edits = equation_tags.tag_notebook(nb, "93_eq")
+    assert edits == 4  # three tags, one cell's references
+    src = [c.source for c in new.cells]
+    assert "$$a = b \\tag{93.1}$$" in src[0]
+    assert "c = d \\label{eq:c} \\tag{93.2}\n\\end{equation}" in src[0]
+    assert "$$\ng = h \\tag{93.3}\n$$" in src[1] and "e = f \\notag$$" in src[1]
+    assert "By equation (93.2) and (93.2), and from equation (93.2):" in src[1]
+    assert "and 93.2." in src[1] and "ref{" not in src[1]
+    # the same numbers, drawn from the explicit tags, none twice; the prose links to them
+    after, page = page_tags(new, "93_eq")
+    assert after == before
+    assert page.count('<a class="xref" href="#eq-eq_c">(93.2)</a>') == 3
+    # idempotent: a second run changes nothing
+    again, edits = equation_tags.tag_notebook(new, "93_eq")
+    assert edits == 0 and [c.source for c in again.cells] == src
+    # the tool's command line on a copy: writes it, then --check finds nothing to do
+    path = tmp_path / "93_eq.ipynb"
+    nbformat.write(nb, path)
+    assert equation_tags.main([str(path)]) == 0
+    assert equation_tags.main(["--check", str(path)]) == 0
+    assert [c.source for c in nbformat.read(path, as_version=4).cells] == src
+
+
+JUPYTERLAB_LIKE = r"""
+// each cell typeset on its own, with JupyterLab's settings (no tags option: 'none')
+const { mathjax } = require('mathjax-full/js/mathjax.js');
+const { TeX } = require('mathjax-full/js/input/tex.js');
+const { SVG } = require('mathjax-full/js/output/svg.js');
+const { liteAdaptor } = require('mathjax-full/js/adaptors/liteAdaptor.js');
+const { RegisterHTMLHandler } = require('mathjax-full/js/handlers/html.js');
+const { AllPackages } = require('mathjax-full/js/input/tex/AllPackages.js');
+const { AssistiveMmlHandler } = require('mathjax-full/js/a11y/assistive-mml.js');
+const adaptor = liteAdaptor();
+AssistiveMmlHandler(RegisterHTMLHandler(adaptor));  // the MathML text beside the SVG
+const cells = JSON.parse(require('fs').readFileSync(0, 'utf8'));
+const out = cells.map((exprs) => {
+  const doc = mathjax.document('', {
+    InputJax: new TeX({ packages: AllPackages.filter((p) => p !== 'noerrors') }),
+    OutputJax: new SVG(),
+  });
+  return exprs.map(([t, d]) => adaptor.outerHTML(doc.convert(t, { display: d }))).join('');
+});
+process.stdout.write(JSON.stringify(out));
+"""
+
+
+@needs_node
+def test_tagged_notebook_shows_its_numbers_in_a_jupyterlab_like_mathjax(tmp_path):
+    """Cell by cell, as JupyterLab typesets: the numbers are drawn, no (???)."""
+    import subprocess
+
+    from tools import equation_tags
+    from tools.handout_render import PageState, ensure_mathjax
+
+    def cells_math(nb):
+        from nbconvert.filters.markdown_mistune import MarkdownWithMath
+
+        from tools.handout_render import HandoutRenderer
+
+        out = []
+        for c in nb.cells:
+            state = PageState()
+            MarkdownWithMath(renderer=HandoutRenderer(state, escape=False)).render(c.source)
+            out.append([[t, d] for t, d, _ in state.math])
+        return out
+
+    def lab(nb) -> list[str]:
+        script = tmp_path / "lab.js"
+        script.write_text(JUPYTERLAB_LIKE)
+        r = subprocess.run(
+            [str(NODE), str(script)],
+            input=json.dumps(cells_math(nb)),
+            capture_output=True,
+            text=True,
+            check=True,
+            env={**os.environ, "NODE_PATH": str(ensure_mathjax().parent / "node_modules")},
+        )
+        return json.loads(r.stdout)
+
+    nb = nbformat.v4.new_notebook(cells=[new_markdown_cell(s) for s in EQ_CELLS])
+    old = lab(nb)
+    assert "???" in old[1] and "93.1" not in old[0]  # the defect: what JupyterLab showed
+    new = lab(equation_tags.tag_notebook(nb, "93_eq")[0])
+    assert "???" not in "".join(new)
+    drawn = [t for cell in new for t in re.findall(r"<mtext>\((93\.\d)\)</mtext>", cell)]
+    assert drawn == ["93.1", "93.2", "93.3"]
+
+
+# --- speed: one node for the build's math, PDFs of an unchanged page reused ----------------
+@needs_node
+def test_one_node_process_typesets_every_request_and_restarts_if_it_died():
+    from tools.handout_render import MATHJAX_SERVER
+
+    first = handouts.typeset([[("x^2", False)]])
+    pid = MATHJAX_SERVER.proc.pid
+    again = handouts.typeset([[("x^2", False)], [("y = 1", True, True)]], ["", "4"])
+    assert MATHJAX_SERVER.proc.pid == pid  # the same process
+    assert again["pages"][0]["math"] == first["pages"][0]["math"]
+    assert TAGS.findall(again["pages"][1]["math"][0]) == ["4.1"]  # a page's count restarts
+    MATHJAX_SERVER.proc.kill()
+    MATHJAX_SERVER.proc.wait()
+    assert handouts.typeset([[("x^2", False)]]) == first  # a new node took over
+    assert MATHJAX_SERVER.proc.pid != pid
+
+
+def test_pdfs_of_an_unchanged_page_come_from_the_cache(tmp_path, monkeypatch):
+    from tools import handout_pdf
+
+    monkeypatch.setattr(handout_pdf, "PDF_CACHE", tmp_path / "cache")
+    page = tmp_path / "05_x.student.html"
+    page.write_text("<p>one</p>")
+    assert handout_pdf.from_cache(page, "05", "Student") is None
+    printed = [handout_pdf.pdf_path(page, paper) for paper in handout_pdf.PAPERS]
+    for pdf, body in zip(printed, (b"%PDF A4", b"%PDF Letter"), strict=True):
+        pdf.write_bytes(body)
+    handout_pdf.to_cache(page, printed, "05", "Student")
+    for pdf in printed:
+        pdf.unlink()
+    assert handout_pdf.from_cache(page, "05", "Student") == printed
+    assert [p.read_bytes() for p in printed] == [b"%PDF A4", b"%PDF Letter"]
+    assert handout_pdf.from_cache(page, "05", "Instructor") is None  # another footer
+    page.write_text("<p>two</p>")
+    assert handout_pdf.from_cache(page, "05", "Student") is None  # the page changed

@@ -3,8 +3,10 @@
 // stdin:  {"pages": [[[tex, display, numbered], ...], ...], "chapters": ["5", ...]}
 //         one list of expressions per page; a "numbered" display equation gets the tag
 //         (N.k), N the page's chapter ("chapters", default none) and k its order; \label
-//         and \eqref work across a page's expressions (a second pass when a page refers
+//         and \eqref work across a page's expressions; an explicit \tag{N.k} keeps its
+//         number and the automatic ones go on after it (a second pass when a page refers
 //         to a label before the equation that sets it).
+//         (with --lines: one request per line, one answer per line, one process for a build)
 // stdout: {"css": "...", "pages": [{"math": [html, ...], "defs": "<svg ...>", "errors": [[i, msg], ...]}]}
 //
 // MathJax 3 (mathjax-full, the version JupyterLab 4 uses) with every TeX package, so
@@ -30,10 +32,22 @@ function numberedSource(src) {
   return OWN.test(src) ? src : `\\begin{equation}${src}\\end{equation}`;
 }
 
-function main(request) {
+// An explicit \tag{N.k} of this page's chapter N (the markup tools/equation_tags.py
+// writes, which JupyterLab shows too): the automatic numbers go on after k, so that an
+// untagged equation after it never repeats a number.
+function explicitNumber(src, chapter) {
+  const prefix = chapter ? `${chapter.replace(/\./g, '\\.')}\\.` : '';
+  const m = src.match(new RegExp(`\\\\tag\\{\\s*${prefix}(\\d+)\\s*\\}`));
+  return m ? Number(m[1]) : 0;
+}
+
+// The TeX and SVG jax are made once per process: a --lines server typesets every page of
+// a build with one set-up (the package configuration is most of a small request's time).
+let chapter = '';
+let jax = null;
+function setup() {
   const adaptor = liteAdaptor();
   AssistiveMmlHandler(RegisterHTMLHandler(adaptor));
-  let chapter = '';
   const tex = new TeX({
     packages: AllPackages.filter((p) => !SKIP.has(p)),
     formatError: (jax, err) => { throw err; },
@@ -46,6 +60,12 @@ function main(request) {
   const svg = new SVG({ fontCache: 'global' });
   const html = mathjax.document('', { InputJax: tex, OutputJax: svg });
   const css = adaptor.textContent(svg.styleSheet(html));
+  return { adaptor, tex, svg, html, css };
+}
+
+function main(request) {
+  jax = jax || setup();
+  const { adaptor, tex, svg, html, css } = jax;
   const chapters = request.chapters || [];
   const pages = request.pages.map((exprs, p) => {
     svg.fontCache.clearCache();
@@ -55,9 +75,13 @@ function main(request) {
       { display: !!display, em: 16, ex: 8, containerWidth: 80 * 16 });
     tex.reset(0);
     const errors = [];
+    const tags = tex.parseOptions.tags;
     const math = exprs.map(([src, display, numbered], i) => {
       try {
-        return adaptor.outerHTML(convert(src, display, numbered));
+        const out = adaptor.outerHTML(convert(src, display, numbered));
+        const k = display && numbered ? explicitNumber(src, chapter) : 0;
+        if (k > tags.counter) tags.counter = tags.allCounter = k;
+        return out;
       } catch (err) {
         errors.push([i, String(err.message || err)]);
         return null;
@@ -80,9 +104,17 @@ function main(request) {
   return { css, pages };
 }
 
-let input = '';
-process.stdin.setEncoding('utf8');
-process.stdin.on('data', (chunk) => { input += chunk; });
-process.stdin.on('end', () => {
-  process.stdout.write(JSON.stringify(main(JSON.parse(input))));
-});
+if (process.argv.includes('--lines')) {
+  // one request per line in, one answer per line out, until stdin closes
+  const lines = require('readline').createInterface({ input: process.stdin, terminal: false });
+  lines.on('line', (line) => {
+    if (line.trim()) process.stdout.write(JSON.stringify(main(JSON.parse(line))) + '\n');
+  });
+} else {
+  let input = '';
+  process.stdin.setEncoding('utf8');
+  process.stdin.on('data', (chunk) => { input += chunk; });
+  process.stdin.on('end', () => {
+    process.stdout.write(JSON.stringify(main(JSON.parse(input))));
+  });
+}
