@@ -3,7 +3,7 @@
 With ``COURSE_LIB_VARIANT`` naming a variant file that holds the variant's given data and
 its key (computed by ``tools/variants/cables.py``), the notebook reads the variant's data
 and every ``course_lib.verify`` compares against that key: every verify cell, hidden
-second-way block and assert of the notebook must pass. Two variants here; twenty in the
+second-way block and assert of the notebook must pass. One variant here; twenty in the
 slow test.
 """
 
@@ -53,12 +53,12 @@ def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     assert re.search(rf"P20\.length\s+{length:.4g} m", text), "cell 1 prints the variant's data"
 
 
-@pytest.mark.parametrize("i", [1, 2])
+@pytest.mark.parametrize("i", [1])
 def test_the_instructor_notebook_passes_every_verify_under_a_variant(i, tmp_path, monkeypatch):
     _run_under(i, tmp_path, monkeypatch)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("i", range(3, 23))
+@pytest.mark.parametrize("i", range(2, 22))
 def test_the_instructor_notebook_under_20_more_variants(i, tmp_path, monkeypatch):
     _run_under(i, tmp_path, monkeypatch)
