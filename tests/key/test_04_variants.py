@@ -23,6 +23,8 @@ from tools.variants import student_variant
 
 NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "04_cables.ipynb"
 SECRET = b"tests/key/test_04_variants.py"
+# answers.toml holds these entries to 9-10 significant digits (w is off by 1.05e-9)
+RTOL_STORED = 1e-8
 VERIFIED = re.compile(r"^verified \[(P2[01])\] (\w+) = ", re.M)
 
 
@@ -62,3 +64,31 @@ def test_the_instructor_notebook_passes_every_verify_under_a_variant(i, tmp_path
 @pytest.mark.parametrize("i", range(2, 22))
 def test_the_instructor_notebook_under_20_more_variants(i, tmp_path, monkeypatch):
     _run_under(i, tmp_path, monkeypatch)
+
+
+def test_the_key_of_variant_zero_is_every_p20_p21_entry_of_answers_toml():
+    from course_lib.answers import entry_rule, load_key
+    from course_lib.data import load_data
+    from tools.variants import cables
+
+    key, stored = cables.key(load_data("cable")), load_key()
+    for problem in ("P20", "P21"):
+        assert set(key[problem]) == set(stored[problem]), problem  # every entry, no other
+        for name, raw in stored[problem].items():
+            want = expected(problem, name)
+            rtol, atol = entry_rule(raw)
+            if isinstance(want, bool):
+                assert key[problem][name] is want, name
+            else:
+                np.testing.assert_allclose(
+                    key[problem][name], want, rtol=min(rtol, RTOL_STORED), atol=atol, err_msg=name
+                )
+
+
+def test_sampling_200_draws_reports_the_rejection_rate_of_every_claim():
+    from tools.variants import cables, sample
+
+    result = sample("04_cables", 200)
+    assert set(result["per_claim"]) == set(cables.CLAIMS)
+    assert result["rejected"] < 0.3 * 200, result  # the declared ranges keep most draws
+    print({"rejected": result["rejected"] / 200, **result["per_claim"]})
