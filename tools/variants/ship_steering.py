@@ -24,6 +24,7 @@ Examples
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
 import warnings
@@ -109,6 +110,12 @@ def critical_gain(A: np.ndarray, B: np.ndarray, zero_pair: tuple[float, float]) 
 def key_p22(tables: dict[str, Any]) -> dict[str, Any]:
     """The ``[P22]`` key: the factors of ``r'/delta``, the heading plant, critical gains."""
     A, B = printed_model(tables)
+    return copy.deepcopy(_key_p22(tuple(A.ravel()), tuple(B.ravel())))
+
+
+@functools.lru_cache(maxsize=16)  # the printed model does not vary: computed once
+def _key_p22(A_flat: tuple[float, ...], B_flat: tuple[float, ...]) -> dict[str, Any]:
+    A, B = np.reshape(A_flat, (2, 2)), np.reshape(B_flat, (2, 1))
     f = steering.rate_transfer_factors(A, B)
     Ah, _ = heading_state_space(A, B)
     eig = np.sort(np.linalg.eigvals(A).real)
@@ -130,23 +137,11 @@ def _sector(tables: dict[str, Any]) -> tuple[float, float, float]:
     return pilot["wn_min"], pilot["wn_max"], pilot["zeta_min"]
 
 
-def design_gain(tables: dict[str, Any]) -> tuple[float, float, float]:
-    """``(kp_lo, kp_hi, kp)``: the sector's gain interval and the gain farthest inside."""
-    A, B = printed_model(tables)
-    pilot = values(tables["autopilot"])
-    flat = (tuple(A.ravel()), tuple(B.ravel()))
-    design = _design(*flat, pilot["tau_d"], pilot["tau_i"], _sector(tables))
-    if design is None:
-        raise ValueError(f"no gain meets the sector with tau_d, tau_i = {pilot['tau_d']}, "
-                         f"{pilot['tau_i']}")  # fmt: skip
-    return design
-
-
-@functools.lru_cache(maxsize=256)  # a few dozen (tau_d, tau_i) pairs: sampling is cheap
 def _design(
     A: tuple[float, ...], B: tuple[float, ...], td: float, ti: float, sector: tuple
 ) -> tuple[float, float, float] | None:
-    """The design of :func:`design_gain`, or ``None`` (cached too) if no gain meets it."""
+    """``(kp_lo, kp_hi, kp)``: the sector's gain interval and the gain farthest inside
+    it, or ``None`` if no gain meets the sector."""
     P = steering.heading_transfer_function(np.reshape(A, (2, 2)), np.reshape(B, (2, 1)))
     try:
         with warnings.catch_warnings():
@@ -187,38 +182,21 @@ def key_p26(tables: dict[str, Any]) -> dict[str, Any]:
     loopshaping controller, its PID equivalent and the real-time gains."""
     A, B = printed_model(tables)
     pilot, ship = values(tables["autopilot"]), values(tables["ship"])
-    td, ti, wc = pilot["tau_d"], pilot["tau_i"], pilot["wc"]
     A_c, B_c = steering.sway_yaw_matrices(**values(tables["coefficients"]))
+    built = {"A_from_coefficients": np.asarray(A_c).tolist(),
+             "B_from_coefficients": np.ravel(B_c).tolist()}  # fmt: skip
     try:
-        lo, hi, kp = design_gain(tables)
+        loop = pid_loop_key(tables)
     except ValueError:  # no gain meets the sector
-        return {**_NO_DESIGN, "A_from_coefficients": np.asarray(A_c).tolist(),
-                "B_from_coefficients": np.ravel(B_c).tolist()}  # fmt: skip
-    Acl, Bcl, Ccl = pid_closed_loop(A, B, kp, td, ti)
-    slow = np.sort_complex(steering.slow_poles(np.linalg.eigvals(Acl), 3))
-    x0 = np.zeros(4)
-    x0[:3] = (heading_state_space(A, B)[1] * kp * td).ravel()  # the derivative's impulse
-    overshoot, settling = step_overshoot_and_settling(Acl, Bcl, Ccl, x0)
-    loop = steering.heading_transfer_function(A, B) * steering.pid_controller(kp, td, ti)
-    gm, pm, _, _, wgc, _ = ct.stability_margins(loop)
+        return {**_NO_DESIGN, **built}
     f = steering.rate_transfer_factors(A, B)
-    k_equiv = wc / (f.K * f.z1)  # C = k_equiv (s + p1)(s + p2) / s
+    k_equiv = pilot["wc"] / (f.K * f.z1)  # C = k_equiv (s + p1)(s + p2) / s
     kp_equiv = k_equiv * (f.p1 + f.p2)
+    kp, td, ti = loop["kp"], pilot["tau_d"], pilot["tau_i"]
     gains = steering.dimensional_pid_gains(kp, td, ti, ship["L"], ship["U"])
     return {
-        "A_from_coefficients": np.asarray(A_c).tolist(),
-        "B_from_coefficients": np.ravel(B_c).tolist(),
-        "kp_min_sector": lo,
-        "kp_max_sector": hi,
-        "kp": kp,
-        "slow_poles": {"re": slow.real.tolist(), "im": slow.imag.tolist()},
-        "slow_in_sector": bool(steering.sector_check(slow, _sector(tables))[0]),
-        "pid_overshoot_percent": overshoot,
-        "pid_settling_time": settling,
-        "nyquist_encirclements": int(np.sum(np.linalg.eigvals(Acl).real > 0)),  # Z - P, P = 0
-        "gain_margin": float(gm),
-        "phase_margin_deg": float(pm),
-        "crossover_frequency": float(wgc),
+        **built,
+        **loop,
         "loopshaping_C_zeros": np.sort(np.linalg.eigvals(A).real).tolist(),
         "loopshaping_C_poles": [float(-f.z1)],
         "loopshaping_phase_margin_deg": 90.0,  # L = wc/s: -90 deg at every frequency
@@ -229,6 +207,51 @@ def key_p26(tables: dict[str, Any]) -> dict[str, Any]:
         ],
         "dimensional_gains": [gains["Kp"], gains["Ki"], gains["Kd"]],
     }
+
+
+def pid_loop_key(tables: dict[str, Any]) -> dict[str, Any]:
+    """The entries of P26.1-P26.3: the gain interval, the design gain, its slow poles,
+    its step and its loop's Nyquist count and margins (ValueError if no gain meets the
+    sector). They depend only on the plant, the PID times and the sector: cached."""
+    A, B = printed_model(tables)
+    pilot = values(tables["autopilot"])
+    flat = (tuple(A.ravel()), tuple(B.ravel()))
+    loop = _pid_loop(*flat, pilot["tau_d"], pilot["tau_i"], _sector(tables))
+    if loop is None:
+        raise ValueError(f"no gain meets the sector with tau_d, tau_i = {pilot['tau_d']}, "
+                         f"{pilot['tau_i']}")  # fmt: skip
+    return copy.deepcopy(dict(loop))
+
+
+@functools.lru_cache(maxsize=256)  # a few dozen (tau_d, tau_i) pairs: sampling is cheap
+def _pid_loop(
+    A_flat: tuple[float, ...], B_flat: tuple[float, ...], td: float, ti: float, sector: tuple
+) -> tuple[tuple[str, Any], ...] | None:
+    A, B = np.reshape(A_flat, (2, 2)), np.reshape(B_flat, (2, 1))
+    design = _design(A_flat, B_flat, td, ti, sector)
+    if design is None:
+        return None
+    lo, hi, kp = design
+    Acl, Bcl, Ccl = pid_closed_loop(A, B, kp, td, ti)
+    slow = np.sort_complex(steering.slow_poles(np.linalg.eigvals(Acl), 3))
+    x0 = np.zeros(4)
+    x0[:3] = (heading_state_space(A, B)[1] * kp * td).ravel()  # the derivative's impulse
+    overshoot, settling = step_overshoot_and_settling(Acl, Bcl, Ccl, x0)
+    loop = steering.heading_transfer_function(A, B) * steering.pid_controller(kp, td, ti)
+    gm, pm, _, _, wgc, _ = ct.stability_margins(loop)
+    return tuple({
+        "kp_min_sector": lo,
+        "kp_max_sector": hi,
+        "kp": kp,
+        "slow_poles": {"re": slow.real.tolist(), "im": slow.imag.tolist()},
+        "slow_in_sector": bool(steering.sector_check(slow, sector)[0]),
+        "pid_overshoot_percent": overshoot,
+        "pid_settling_time": settling,
+        "nyquist_encirclements": int(np.sum(np.linalg.eigvals(Acl).real > 0)),  # Z - P, P = 0
+        "gain_margin": float(gm),
+        "phase_margin_deg": float(pm),
+        "crossover_frequency": float(wgc),
+    }.items())  # fmt: skip
 
 
 def quasi_static_trial(curve: steering.SpiralCurve) -> tuple[np.ndarray, np.ndarray]:
