@@ -1,0 +1,102 @@
+"""The instructor notebook 05_ship_steering run under random valid variants (issue 25).
+
+With ``COURSE_LIB_VARIANT`` naming a variant file that holds the variant's given data and
+its key (computed by ``tools/variants/ship_steering.py``), the notebook reads the
+variant's data and every ``course_lib.verify`` compares against that key: every verify
+cell, hidden second-way block and assert of the notebook must pass. One variant here;
+twenty in the slow test. Two cheap tests: the key of variant 0 is ``answers.toml``, and
+the sampler reports each claim's rejection rate.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import nbformat
+import numpy as np
+import pytest
+
+from course_lib.answers import entry_rule, expected, load_key
+from course_lib.data import load_data
+from course_lib.variants import ENV, write_variant_file
+from tools import nbtools
+from tools.variants import sample, ship_steering, student_variant
+
+NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "05_ship_steering.ipynb"
+SECRET = b"tests/key/test_05_variants.py"
+PROBLEMS = ("P12", "P22", "P26")
+VERIFIED = re.compile(r"^verified \[(P12|P22|P26)\] (\w+) = ", re.M)
+
+
+def _verify_calls(nb: nbformat.NotebookNode) -> list[tuple[str, str]]:
+    calls = []
+    for cell in nb.cells:
+        if cell.cell_type == "code":
+            calls += re.findall(r'course_lib\.verify\(\s*"(P\d+)",\s*"(\w+)"', cell.source)
+    return calls
+
+
+def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    variant = student_variant(SECRET, "05_ship_steering", f"student-{i:02d}")
+    # the variant really differs from the printed problem, where the key would refuse it
+    gains = variant.key["P26"]["dimensional_gains"]
+    assert not np.allclose(gains, expected("P26", "dimensional_gains"), rtol=1e-3)
+    path = write_variant_file(tmp_path / f"variant-{i}.json", variant, with_key=True)
+    monkeypatch.setenv(ENV, str(path))
+    nb = nbtools.read(NOTEBOOK)
+    run = nbtools.execute(nb, NOTEBOOK.parent, name=f"05_ship_steering variant {i}", retries=0)
+    text = "\n".join(
+        out.get("text", "")
+        for cell in run.cells
+        if cell.cell_type == "code"
+        for out in cell.outputs
+    )
+    assert sorted(VERIFIED.findall(text)) == sorted(_verify_calls(nb))  # every verify passed
+    ship = variant.data["container_ship"]["ship"]
+    assert f"ship: L = {ship['L']:g} m, U = {ship['U']:g} m/s" in text, "cell 1 prints the data"
+
+
+@pytest.mark.parametrize("i", [1])
+def test_the_instructor_notebook_passes_every_verify_under_a_variant(i, tmp_path, monkeypatch):
+    _run_under(i, tmp_path, monkeypatch)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("i", range(2, 22))
+def test_the_instructor_notebook_under_20_more_variants(i, tmp_path, monkeypatch):
+    _run_under(i, tmp_path, monkeypatch)
+
+
+def test_the_key_of_variant_zero_is_every_p12_p22_p26_entry_of_answers_toml():
+    key, stored = ship_steering.key(load_data("container_ship")), load_key()
+    for problem in PROBLEMS:
+        assert set(key[problem]) == set(stored[problem]), problem  # every entry, no other
+        for name, raw in stored[problem].items():
+            want = expected(problem, name)
+            rtol, atol = entry_rule(raw)
+            got = key[problem][name]
+            if isinstance(got, dict):  # a complex entry
+                got = np.asarray(got["re"]) + 1j * np.asarray(got["im"])
+            if isinstance(want, bool):
+                assert got is want, name
+            else:  # rtol 1e-9, or the entry's own rule (a sampled step response: 1 %)
+                rule = rtol if rtol > 1e-3 else 1e-9
+                np.testing.assert_allclose(got, want, rtol=rule, atol=atol, err_msg=name)
+
+
+def test_sampling_200_draws_reports_the_rejection_rate_of_every_claim():
+    result = sample("05_ship_steering", 200)
+    assert set(result["per_claim"]) == set(ship_steering.CLAIMS)
+    assert result["rejected"] < 0.3 * 200, result  # the declared ranges keep most draws
+    print({"rejected": result["rejected"] / 200, **result["per_claim"]})
+
+
+def test_a_variant_without_a_design_is_rejected_not_an_error():
+    """tau_d = 1.6 puts no gain in the sector: the key says so and the claims reject it."""
+    tables = load_data("container_ship")
+    tables["autopilot"]["tau_d"]["value"] = 1.6
+    k = ship_steering.key(tables)
+    assert np.isnan(k["P26"]["kp"]) and k["P26"]["slow_in_sector"] is False
+    failed = ship_steering.failed_claims(tables, k)
+    assert "the sector is met over a band of gains" in failed
