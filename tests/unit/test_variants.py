@@ -83,7 +83,7 @@ def test_draws_lie_on_the_declared_grid_and_cover_the_range():
     [
         (dict(secret=b""), ValueError, "secret"),
         (dict(secret="text"), TypeError, "secret"),
-        (dict(assignment="05_ship_steering"), ValueError, "assignment"),
+        (dict(assignment="99_no_such_notebook"), ValueError, "assignment"),
         (dict(student=""), ValueError, "student"),
         (dict(attempt=-1), ValueError, "attempt"),
     ],
