@@ -40,7 +40,7 @@ from course_lib.variants import (
     write_variant_file,
 )
 
-from . import cables
+from . import cables, dynamics
 
 __all__ = [
     "MODULES",
@@ -58,6 +58,7 @@ __all__ = [
 
 #: The instructor-side module (``key``, ``CLAIMS``, ``failed_claims``) of each assignment.
 MODULES: dict[str, ModuleType] = {cables.STEM: cables}
+MODULES[dynamics.STEM] = dynamics
 MAX_ATTEMPTS = 1000
 
 
