@@ -24,7 +24,6 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-import control as ct
 import numpy as np
 from scipy.linalg import expm
 
@@ -221,16 +220,19 @@ def _light_and_heavy_damping(t: dict[str, Any], k: dict[str, Any]) -> bool:
 
 def _sampled_peaks_within_rule(t: dict[str, Any], k: dict[str, Any]) -> bool:
     """P10.4-P10.5: the sampled step peaks (the notebook's 10 ms grid over 8 s, and
-    python-control's step_info on 1 ms over 20 s) meet the 0.2 % rule of the key."""
+    python-control's step_info on 1 ms over 20 s) meet the 0.2 % rule of the key;
+    tests/key/test_01_variants.py checks this against step_info itself."""
     p10 = values(t["P10"])
     m, b, kk = p10["m"], p10["b_under"], p10["k"]
     os_key, tp_key = k["P10"]["step_overshoot"], k["P10"]["step_peak_time"]
     sampled = dyn.second_order_step(T10, m, b, kk).max() * kk - 1
-    info = ct.step_info(ct.tf([1.0], [m, b, kk]), T=T_INFO)
+    # what python-control's step_info reads off its exact samples: the largest sample
+    # and its time (the closed-form step at the same samples; step_info itself costs 0.8 s)
+    fine = dyn.second_order_step(T_INFO, m, b, kk)
     return (
         abs(sampled - os_key) <= SAMPLED_RTOL * os_key
-        and abs(info["Overshoot"] / 100 - os_key) <= SAMPLED_RTOL * os_key
-        and abs(info["PeakTime"] - tp_key) <= SAMPLED_RTOL * tp_key
+        and abs(fine.max() * kk - 1 - os_key) <= SAMPLED_RTOL * os_key
+        and abs(T_INFO[np.argmax(fine)] - tp_key) <= SAMPLED_RTOL * tp_key
     )
 
 

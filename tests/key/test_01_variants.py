@@ -1,0 +1,144 @@
+"""Notebook 01_dynamics_fundamentals under per-student variants (issue 25).
+
+The key of any variant comes from ``tools/variants/dynamics.py``; here (cheap) it equals
+``data/answers.toml`` for variant 0, every claim of the notebook's prose can fail, and the
+sampler reports the rejection rate of each claim. Then (one execution in make test, twenty
+more marked slow) the instructor notebook runs under a variant file that holds the
+variant's given data and its key (``COURSE_LIB_VARIANT``): every verify cell, hidden
+second-way block and assert must pass against that key, and cell 1 prints the variant's
+given data.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import control as ct
+import nbformat
+import numpy as np
+import pytest
+
+from course_lib.answers import _decode, entry_rule, expected, load_key
+from course_lib.data import load_data, values
+from course_lib.variants import ENV, write_variant_file
+from tools import nbtools
+from tools.variants import dynamics, sample, student_variant
+
+STEM = dynamics.STEM
+NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / f"{STEM}.ipynb"
+SECRET = b"tests/key/test_01_variants.py"
+PROBLEMS = ("P1", "P2", "P6", "P10", "P67")
+VERIFIED = re.compile(r"^verified \[(P\d+)\] (\w+) = ", re.M)
+
+
+def _tables(**changes: dict[str, float]) -> dict:
+    """``load_data("dynamics_problems")`` with some values changed: ``P10={"m": 2.0}``."""
+    tables = load_data("dynamics_problems")
+    out = {t: {n: dict(e) for n, e in entries.items()} for t, entries in tables.items()}
+    for table, names in changes.items():
+        for name, value in names.items():
+            out[table][name]["value"] = value
+    return out
+
+
+def test_the_key_of_variant_0_is_answers_toml():
+    key, printed = dynamics.key(load_data("dynamics_problems")), load_key()
+    assert set(key) == set(PROBLEMS)
+    for problem in PROBLEMS:
+        assert set(key[problem]) == set(printed[problem]), problem
+        for name, value in key[problem].items():
+            want, got = _decode(printed[problem][name]), _decode(value)
+            if isinstance(want, str) or np.asarray(want).dtype == bool:
+                assert got == want, (problem, name)
+                continue
+            rtol, atol = entry_rule(printed[problem][name])
+            np.testing.assert_allclose(
+                got, want, rtol=min(rtol, 1e-9), atol=atol, err_msg=f"[{problem}] {name}"
+            )
+    assert dynamics.failed_claims(load_data("dynamics_problems"), key) == []
+
+
+@pytest.mark.parametrize(
+    ("changes", "claim"),
+    [
+        ({"P1": {"rpm": 1000.0}}, "the imbalance force is many weights, balance to micrometres"),
+        ({"P2": {"psi_max": 1.2}}, "the track is made good mostly northward"),
+        ({"P2": {"t_hold_end": 190.0}}, "the track is made good mostly northward"),
+        ({"P6": {"tail_arm": 2.0}}, "the vane is stable and oscillatory, ahead it diverges"),
+        ({"P6": {"B_abs": 5.0}}, "the four sign cases are the four regimes"),
+        ({"P6": {"B_abs": 0.5}}, "the four sign cases are the four regimes"),
+        ({"P10": {"b_under": 3.0}}, "b_under is light, b_over heavy damping"),
+        ({"P10": {"b_over": 5.0}}, "b_under is light, b_over heavy damping"),
+        ({"P10": {"m": 2.0, "k": 2.0}}, "b_under is light, b_over heavy damping"),
+        (
+            {"P10": {"m": 2.0, "k": 0.1, "b_under": 0.2}},
+            "the sampled step peaks meet the 0.2 % rule",
+        ),
+        ({"P67": {"f_x": -2.0}}, "nose down a few degrees, braking passes the check"),
+        ({"P67": {"f_x": -0.1}}, "nose down a few degrees, braking passes the check"),
+    ],
+)
+def test_every_claim_can_fail(changes, claim):
+    tables = _tables(**changes)
+    assert claim in dynamics.failed_claims(tables, dynamics.key(tables))
+
+
+def test_the_peak_claim_reads_what_step_info_reads():
+    """The claim's closed-form samples stand in for python-control's step_info (0.8 s a
+    draw): the same largest sample and peak time, for variant 0 and a drawn variant."""
+    for tables in (load_data("dynamics_problems"), _tables(P10={"m": 1.7, "k": 2.5})):
+        p10 = values(tables["P10"])
+        m, b, k = p10["m"], p10["b_under"], p10["k"]
+        info = ct.step_info(ct.tf([1.0], [m, b, k]), T=dynamics.T_INFO)
+        fine = dynamics.dyn.second_order_step(dynamics.T_INFO, m, b, k)
+        assert info["PeakTime"] == pytest.approx(dynamics.T_INFO[np.argmax(fine)], abs=1e-9)
+        assert info["Overshoot"] / 100 == pytest.approx(fine.max() * k - 1, rel=1e-6)
+
+
+def test_sampling_200_draws_reports_the_rejection_rate_of_every_claim():
+    result = sample(STEM, 200)
+    assert set(result["per_claim"]) == set(dynamics.CLAIMS) and result["n"] == 200
+    assert result["rejected"] <= sum(result["per_claim"].values())
+    assert result["rejected"] < 0.15 * 200, result  # the ranges keep the claims, mostly
+
+
+def _verify_calls(nb: nbformat.NotebookNode) -> list[tuple[str, str]]:
+    calls = []
+    for cell in nb.cells:
+        if cell.cell_type == "code":
+            calls += re.findall(r'course_lib\.verify\(\s*"(P\d+)",\s*"(\w+)"', cell.source)
+    return calls
+
+
+def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    variant = student_variant(SECRET, STEM, f"student-{i:02d}")
+    # the variant really differs from the printed problem, where the key would refuse it
+    differs = [
+        not np.isclose(variant.key[p][n], expected(p, n), rtol=1e-3)
+        for p, n in (("P1", "F_bearing"), ("P2", "X_total"), ("P6", "zeta_vane"))
+    ]
+    assert any(differs)
+    path = write_variant_file(tmp_path / f"variant-{i}.json", variant, with_key=True)
+    monkeypatch.setenv(ENV, str(path))
+    nb = nbtools.read(NOTEBOOK)
+    run = nbtools.execute(nb, NOTEBOOK.parent, name=f"{STEM} variant {i}", retries=0)
+    text = "\n".join(
+        out.get("text", "")
+        for cell in run.cells
+        if cell.cell_type == "code"
+        for out in cell.outputs
+    )
+    assert sorted(VERIFIED.findall(text)) == sorted(_verify_calls(nb))  # every verify passed
+    speed = variant.data["dynamics_problems"]["P2"]["speed"]
+    assert re.search(rf"P2\.speed\s+{speed:.4g} m/s", text), "cell 1 prints the variant's data"
+
+
+def test_the_instructor_notebook_passes_every_verify_under_a_variant(tmp_path, monkeypatch):
+    _run_under(1, tmp_path, monkeypatch)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("i", range(2, 22))
+def test_the_instructor_notebook_under_20_more_variants(i, tmp_path, monkeypatch):
+    _run_under(i, tmp_path, monkeypatch)
