@@ -76,6 +76,7 @@ __all__ = [
 #: The data files whose declared quantities make an assignment's variant.
 ASSIGNMENT_DATA: dict[str, tuple[str, ...]] = {"04_cables": ("cable",)}
 ASSIGNMENT_DATA["01_dynamics_fundamentals"] = ("dynamics_problems",)
+ASSIGNMENT_DATA["02_hydrodynamic_coefficients"] = ("hydro_problems",)
 
 ENV = "COURSE_LIB_VARIANT"  # path of the active variant file (given data, optional key)
 

@@ -40,7 +40,7 @@ from course_lib.variants import (
     write_variant_file,
 )
 
-from . import cables, dynamics
+from . import cables, dynamics, hydro
 
 __all__ = [
     "MODULES",
@@ -59,6 +59,7 @@ __all__ = [
 #: The instructor-side module (``key``, ``CLAIMS``, ``failed_claims``) of each assignment.
 MODULES: dict[str, ModuleType] = {cables.STEM: cables}
 MODULES[dynamics.STEM] = dynamics
+MODULES[hydro.STEM] = hydro
 MAX_ATTEMPTS = 1000
 
 
