@@ -75,6 +75,8 @@ __all__ = [
 
 #: The data files whose declared quantities make an assignment's variant.
 ASSIGNMENT_DATA: dict[str, tuple[str, ...]] = {
+    "01_dynamics_fundamentals": ("dynamics_problems",),
+    "02_hydrodynamic_coefficients": ("hydro_problems",),
     "04_cables": ("cable",),
     "05_ship_steering": ("container_ship",),
 }

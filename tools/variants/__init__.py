@@ -40,7 +40,7 @@ from course_lib.variants import (
     write_variant_file,
 )
 
-from . import cables, ship_steering
+from . import cables, dynamics, hydro, ship_steering
 
 __all__ = [
     "MODULES",
@@ -57,7 +57,9 @@ __all__ = [
 ]
 
 #: The instructor-side module (``key``, ``CLAIMS``, ``failed_claims``) of each assignment.
-MODULES: dict[str, ModuleType] = {cables.STEM: cables, ship_steering.STEM: ship_steering}
+MODULES: dict[str, ModuleType] = {
+    m.STEM: m for m in (dynamics, hydro, cables, ship_steering)
+}
 MAX_ATTEMPTS = 1000
 
 
