@@ -1,0 +1,145 @@
+"""Notebook 03_submarine_pitch under per-student variants (issue 25).
+
+The key functions of ``tools/variants/submarine.py`` reproduce every ``[P11]``, ``[P13]``
+and ``[P23]`` entry of ``data/answers.toml`` for the printed data (variant 0), and the
+notebook's claims hold there and fail where the prose would be wrong. With
+``COURSE_LIB_VARIANT`` naming a variant file that holds a variant's given data (the
+DSRV's ``U`` and ``L``) and its key, the instructor notebook reads the variant's data and
+every ``course_lib.verify`` compares against that key: every verify cell, hidden
+second-way block and assert must pass. One variant here; twenty in the slow test.
+"""
+
+from __future__ import annotations
+
+import copy
+import functools
+import re
+from pathlib import Path
+
+import nbformat
+import numpy as np
+import pytest
+
+from course_lib.answers import entry_rule, expected, load_key
+from course_lib.data import load_data
+from course_lib.variants import ENV, write_variant_file
+from tools import nbtools
+from tools.variants import student_variant
+from tools.variants.submarine import CLAIMS, failed_claims, key
+
+NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "03_submarine_pitch.ipynb"
+SECRET = b"tests/key/test_03_variants.py"
+PROBLEMS = ("P11", "P13", "P23")
+VERIFIED = re.compile(r"^verified \[(P11|P13|P23)\] (\w+) = ", re.M)
+# numerical integrations of a switching system: the key's LSODA run against the
+# notebook's RK45 run that made answers.toml (both about 1e-8 apart; the notebook's rule
+# for them is rtol 1e-3)
+INTEGRATED = {"saturated_depth_amplitude_sweep": 1e-6, "limit_cycle_period_g1": 1e-6}
+
+
+@functools.cache
+def key_zero() -> dict:
+    return key(load_data("dsrv"))
+
+
+def test_the_key_functions_reproduce_answers_toml_for_variant_0():
+    """tools/variants/submarine.key on the printed data gives every entry, to 1e-9 (the
+    two integrated entries to 1e-6; a recovered amplitude is 0 in both, within 1e-6)."""
+    computed, raw = key_zero(), load_key()
+    for problem in PROBLEMS:
+        assert set(computed[problem]) == set(raw[problem]), problem
+        for name, value in computed[problem].items():
+            want = expected(problem, name)
+            if isinstance(want, bool | int) and not isinstance(want, float):
+                assert value == want and type(value) is type(want), name
+                continue
+            if isinstance(value, dict):  # complex, as the key stores it
+                value = np.asarray(value["re"]) + 1j * np.asarray(value["im"])
+            _, atol = entry_rule(raw[problem][name])
+            rtol = INTEGRATED.get(name, 1e-9)
+            np.testing.assert_allclose(
+                value, want, rtol=rtol, atol=max(atol, 1e-6 if name in INTEGRATED else 0.0),
+                err_msg=f"[{problem}] {name}",
+            )  # fmt: skip
+
+
+def test_every_claim_holds_for_variant_0_and_each_can_fail():
+    """The printed problem keeps every claim; each claim refuses data or a key that would
+    make its sentence of the prose false."""
+    tables, k = load_data("dsrv"), key_zero()
+    assert failed_claims(tables, k) == []
+
+    def with_(fn):
+        t, kk = copy.deepcopy(tables), copy.deepcopy(k)
+        fn(t, kk)
+        return set(failed_claims(t, kk))
+
+    def slow(t, kk):  # far below the reversal speed: no longer 'just below'
+        t["operating_point"]["U"]["value"] = 1.4
+
+    def no_pair(t, kk):  # two real modes instead of the oscillatory pair
+        kk["P23"]["eig_open_loop"]["im"] = [0.0, 0.0, 0.0, 0.0]
+
+    def short(t, kk):  # a 5 m vehicle: its own modes are as fast as the requested poles
+        t["operating_point"]["L"]["value"] = 5.0
+
+    def modest_fins(t, kk):
+        kk["P23"]["peak_fin_g1"] = 2 * np.deg2rad(25.0)
+
+    def recovers(t, kk):
+        kk["P23"]["saturated_depth_amplitude_sweep"][8] = 0.0
+
+    def no_limit(t, kk):
+        kk["P23"]["g_fin_limit"] = float("nan")
+
+    broken = {
+        slow: "just below the reversal speed: nose down, yet it rises",
+        no_pair: "an oscillatory pair, a real heave mode and the depth integrator",
+        short: "the requested poles are faster than the vehicle's modes",
+        modest_fins: "plane angles far beyond range at g = 1 (MSS's L much less)",
+        recovers: "a limit cycle at g >= 1, recovery below",
+        no_limit: "settling ~ 1/g, fin demand ~ g^4, the 25 deg limit inside (0.1, 1)",
+    }
+    assert set(broken.values()) == set(CLAIMS)
+    for fn, claim in broken.items():
+        assert claim in with_(fn), claim
+
+
+def _verify_calls(nb: nbformat.NotebookNode) -> list[tuple[str, str]]:
+    calls = []
+    for cell in nb.cells:
+        if cell.cell_type == "code":
+            calls += re.findall(r'course_lib\.verify\(\s*"(P\d\d)",\s*"(\w+)"', cell.source)
+    return calls
+
+
+def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    variant = student_variant(SECRET, "03_submarine_pitch", f"student-{i:02d}")
+    # the variant really differs from the printed problem, where the key would refuse it
+    assert not np.allclose(
+        variant.key["P23"]["K_dimensional"], expected("P23", "K_dimensional"), rtol=1e-3
+    )
+    path = write_variant_file(tmp_path / f"variant-{i}.json", variant, with_key=True)
+    monkeypatch.setenv(ENV, str(path))
+    nb = nbtools.read(NOTEBOOK)
+    run = nbtools.execute(nb, NOTEBOOK.parent, name=f"03_submarine_pitch variant {i}", retries=0)
+    text = "\n".join(
+        out.get("text", "")
+        for cell in run.cells
+        if cell.cell_type == "code"
+        for out in cell.outputs
+    )
+    assert sorted(VERIFIED.findall(text)) == sorted(_verify_calls(nb))  # every verify passed
+    op = variant.data["dsrv"]["operating_point"]
+    shown = f"DSRV: U = {op['U']:.4g} m/s, L = {op['L']:.4g} m"
+    assert shown in text, "cell 1 prints the variant's data"
+
+
+def test_the_instructor_notebook_passes_every_verify_under_a_variant(tmp_path, monkeypatch):
+    _run_under(1, tmp_path, monkeypatch)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("i", range(2, 22))
+def test_the_instructor_notebook_under_20_more_variants(i, tmp_path, monkeypatch):
+    _run_under(i, tmp_path, monkeypatch)
