@@ -143,3 +143,101 @@ def test_the_instructor_notebook_passes_every_verify_under_a_variant(tmp_path, m
 @pytest.mark.parametrize("i", range(2, 22))
 def test_the_instructor_notebook_under_20_more_variants(i, tmp_path, monkeypatch):
     _run_under(i, tmp_path, monkeypatch)
+
+
+# --- the key of a random valid variant, a second way (not course_lib.submarine) -------------
+
+
+def _second_way_model(variant) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """The dimensional DSRV of the variant, as MSS DSRV.m writes it: the explicit inverse
+    of the 2 x 2 mass matrix, then x = diag(U, U/L, 1, L) x', t = t' L/U."""
+    tables = load_data("dsrv")
+    c = {n: e["value"] for n, e in tables["coefficients"].items()}
+    op = variant.data["dsrv"]["operating_point"]
+    U, L = op["U"], op["L"]
+    Mth = c["M_theta_U2"] / U**2
+    m11, m12, m21, m22 = c["m"] - c["Z_wdot"], -c["Z_qdot"], -c["M_wdot"], c["I_y"] - c["M_qdot"]
+    det = m11 * m22 - m12 * m21
+    zrow = np.array([c["Z_w"], c["Z_q"] + c["m"], 0.0, 0.0])
+    mrow = np.array([c["M_w"], c["M_q"], Mth, 0.0])
+    A = np.zeros((4, 4))
+    A[0], A[1] = (m22 * zrow - m12 * mrow) / det, (-m21 * zrow + m11 * mrow) / det
+    A[2, 1], A[3, 0], A[3, 2] = 1.0, -1.0, 1.0
+    B = np.array(
+        [m22 * c["Z_delta"] - m12 * c["M_delta"], -m21 * c["Z_delta"] + m11 * c["M_delta"]]
+    )
+    B = np.concatenate([B / det, [0.0, 0.0]])
+    s = np.array([U, U / L, 1.0, L])
+    return (U / L) * A * s[:, None] / s[None, :], (U / L) * B * s, U, L
+
+
+def _ackermann(A, B, poles):
+    n = A.shape[0]
+    ctrb = np.column_stack([np.linalg.matrix_power(A, i) @ B for i in range(n)])
+    phi = sum(c * np.linalg.matrix_power(A, n - i) for i, c in enumerate(np.real(np.poly(poles))))
+    return np.linalg.solve(ctrb.T, np.eye(n)[-1]) @ phi
+
+
+@functools.cache
+def _variant(i: int):
+    return student_variant(SECRET, "03_submarine_pitch", f"second-way-{i}")
+
+
+def test_a_variants_key_by_a_second_way():
+    """Gain by Ackermann on MSS's explicit model, steady climb by the steady state of the
+    nondimensional equations, peak fin and settling by a DOP853 run at 1e-12."""
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import brentq
+
+    from tools.variants.submarine import POLES_BASE, X0
+
+    variant = _variant(1)
+    k = variant.key["P23"]
+    Ad, Bd, U, L = _second_way_model(variant)
+    K = _ackermann(Ad, Bd, POLES_BASE)
+    np.testing.assert_allclose(K, k["K_dimensional"], rtol=1e-6)
+    ss = np.linalg.solve(Ad[:3, :3], -Bd[:3])  # w, q, theta per rad of plane
+    np.testing.assert_allclose([ss[0], ss[2], U * ss[2] - ss[0]],
+                               [k["step_steady_w"], k["step_steady_theta"], k["step_climb_rate"]],
+                               rtol=1e-9)  # fmt: skip
+    Acl = Ad - np.outer(Bd, K)
+    sol = solve_ivp(lambda _t, x: Acl @ x, (0, 40.0), X0, method="DOP853", rtol=1e-12,
+                    atol=1e-14, dense_output=True)  # fmt: skip
+    t = np.linspace(0, 40.0, 200001)
+    x = sol.sol(t)
+    np.testing.assert_allclose(np.max(np.abs(K @ x)), k["peak_fin_g1"], rtol=1e-3)
+    z, band = np.abs(x[3]), 0.02 * np.abs(x[3]).max()
+    i = int(np.nonzero(z > band)[0][-1])
+    t_s = brentq(lambda tt: abs(sol.sol(tt)[3]) - band, t[i], t[i + 1], xtol=1e-12)
+    np.testing.assert_allclose(t_s, k["settling_time_g1"], rtol=1e-3)
+
+
+@pytest.mark.slow
+def test_a_variants_saturated_planes_by_the_notebooks_integrator_and_a_later_window():
+    """The limit cycle at g = 1 by RK45 (max step 0.5 s) over 600 s, and its period from
+    the upward crossings of z after 700 s of a 900 s run; recovery at g = 0.7."""
+    from scipy.integrate import solve_ivp
+
+    from tools.variants.submarine import POLES_BASE, X0
+
+    variant = _variant(1)
+    k = variant.key["P23"]
+    Ad, Bd, _, _ = _second_way_model(variant)
+    lim = np.deg2rad(25.0)
+    for g, amp in ((1.0, k["saturated_depth_amplitude_sweep"][8]),
+                   (0.7, k["saturated_depth_amplitude_sweep"][7])):  # fmt: skip
+        K = _ackermann(Ad, Bd, g * POLES_BASE)
+
+        def up(_t, x):
+            return x[3]
+
+        up.direction = 1.0
+        sol = solve_ivp(lambda _t, x, K=K: Ad @ x + Bd * min(max(-(K @ x), -lim), lim),
+                        (0, 900.0), X0, rtol=1e-9, atol=1e-12, max_step=0.5,
+                        dense_output=True, events=up)  # fmt: skip
+        tail = sol.sol(np.linspace(500.0, 600.0, 20001))[3]
+        np.testing.assert_allclose(np.max(np.abs(tail)), amp, rtol=1e-3, atol=1e-6)
+        if g == 1.0:
+            ups = sol.t_events[0][sol.t_events[0] > 700.0]
+            np.testing.assert_allclose(np.mean(np.diff(ups)), k["limit_cycle_period_g1"],
+                                       rtol=1e-3)  # fmt: skip
