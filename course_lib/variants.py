@@ -77,6 +77,7 @@ __all__ = [
 ASSIGNMENT_DATA: dict[str, tuple[str, ...]] = {
     "01_dynamics_fundamentals": ("dynamics_problems",),
     "02_hydrodynamic_coefficients": ("hydro_problems",),
+    "03_submarine_pitch": ("dsrv",),
     "04_cables": ("cable",),
     "05_ship_steering": ("container_ship",),
 }
