@@ -119,7 +119,7 @@ def bwrap_argv(connection_file: str, cwd: str, bwrap: str = "bwrap") -> list[str
         if f.is_file() and f.name not in ("answers.toml", "points.toml"):
             argv += _ro(f)
     extra_env = {}
-    for var in ("COURSE_LIB_KEY",):  # another student key (the tests)
+    for var in ("COURSE_LIB_KEY", "COURSE_LIB_VARIANT"):  # a student key; a variant file
         if os.environ.get(var):
             target = Path(os.environ[var]).resolve()
             argv += _ro(target)
