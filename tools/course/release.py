@@ -6,6 +6,8 @@
       nbgrader_config.py     generated: calls course_lib.grader.config.configure
       source/<stem>/<stem>.ipynb + .jupyter/   (mode 0700: grading cannot read them)
       release/<stem>/<stem>.ipynb              what students receive
+      variants/<student>/<stem>.variant.json   a student's given data + hashed key (0600)
+      grading/                                 trusted key, references, variant keys (0700)
       gradebook.db                             grades: never deleted by any target
       submitted/ autograded/ feedback/         never touched by the release
 
@@ -117,8 +119,28 @@ def release(
     from course_lib.grader import trusted
 
     trusted.install_key(course)  # the plain key and the method tests' references
+    release_variants(course, [s for s, status in results.items() if status == "ok"], paths)
     protect(course)
     return results
+
+
+def release_variants(
+    course: Path, stems: list[str], paths: list[Path] | None = None
+) -> dict[str, list[str]]:
+    """Per-student variants (issue 25) of every released assignment that has them, for
+    every student of the gradebook (:func:`tools.variants.release_course`); returns
+    {assignment: students new or changed}. A student added to the roster later gets
+    theirs on the next release (or ``python -m tools.variants release``)."""
+    from tools import variants
+
+    students = variants.roster(course)
+    by_stem = {p.stem: p for p in paths or []}
+    done = {}
+    for stem in stems:
+        if stem in variants.MODULES:
+            nbs = [by_stem[stem]] if stem in by_stem else None
+            done[stem] = variants.release_course(course, stem, students, nbs)
+    return done
 
 
 def main(argv: list[str]) -> int:

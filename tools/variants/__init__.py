@@ -8,7 +8,13 @@ package (not in the wheel) computes their keys and checks the notebooks' claims:
 * :func:`sample` - the rejection rate of each claim over many draws;
 * :func:`release_files` - each roster student's variant file (given data, hashed key);
 * :func:`course_secret` - the course secret in ``COURSE_DIR/grading/variant_secret``
-  (made with mode 0600 on first use).
+  (made with mode 0600 on first use);
+* :func:`release_course` - at release, for every roster student: the variant file to
+  deliver (``COURSE_DIR/variants/<student>/<assignment>.variant.json``: given data,
+  hashed key) and the instructor's variant key
+  (``COURSE_DIR/grading/variants/<assignment>/<student>.json``: the plain key with its
+  rules, which the trusted grader reads with the installed course_lib alone);
+* :func:`class_table` - student, attempt and given data of every released variant.
 
 Examples
 --------
@@ -33,6 +39,7 @@ from course_lib.answers import expected, load_key
 from course_lib.data import load_data
 from course_lib.variants import (
     ASSIGNMENT_DATA,
+    SUFFIX,
     Variant,
     active_variant,
     draw,
@@ -45,7 +52,12 @@ from . import cables
 __all__ = [
     "MODULES",
     "check_key_of",
+    "class_table",
+    "delivery_path",
+    "plain_key_of",
+    "release_course",
     "release_files",
+    "roster",
     "course_secret",
     "data_of",
     "expected",
@@ -80,13 +92,22 @@ def failed(variant: Variant) -> list[str]:
     return module.failed_claims(tables, variant.key or module.key(tables))
 
 
-def check_key_of(variant: Variant) -> dict[str, dict[str, Any]]:
-    """The variant's student key: its key hashed as ``make key`` hashes ``answers.toml``."""
+def plain_key_of(variant: Variant) -> dict[str, dict[str, Any]]:
+    """The variant's key with each entry's acceptance rule from ``answers.toml``."""
+    return {p: {n: _with_rule(p, n, v) for n, v in t.items()} for p, t in variant.key.items()}
+
+
+def check_key_of(
+    variant: Variant, notebooks: list[Path] | None = None
+) -> dict[str, dict[str, Any]]:
+    """The variant's student key: its key hashed as ``make key`` hashes ``answers.toml``
+    (the ``atol`` of the verify calls of ``notebooks``, default the assignment's)."""
     from tools.course.key import student_key, verify_atols
 
-    notebook = Path(__file__).resolve().parents[2] / "notebooks" / f"{variant.assignment}.ipynb"
-    plain = {p: {n: _with_rule(p, n, v) for n, v in t.items()} for p, t in variant.key.items()}
-    return student_key(plain, verify_atols([notebook]))["entries"]
+    if notebooks is None:
+        own = Path(__file__).resolve().parents[2] / "notebooks" / f"{variant.assignment}.ipynb"
+        notebooks = [own] if own.is_file() else []
+    return student_key(plain_key_of(variant), verify_atols(notebooks))["entries"]
 
 
 def _with_rule(problem: str, name: str, value: Any) -> Any:
@@ -107,8 +128,94 @@ def release_files(
         folder = Path(out) / student
         folder.mkdir(mode=0o700, parents=True, exist_ok=True)
         variant = replace(variant, check_key=check_key_of(variant))
-        written.append(write_variant_file(folder / f"{assignment}.variant.json", variant))
+        written.append(write_variant_file(folder / f"{assignment}{SUFFIX}", variant))
     return written
+
+
+def delivery_path(course_dir: str | os.PathLike[str], assignment: str, student: str) -> Path:
+    """``COURSE_DIR/variants/<student>/<assignment>.variant.json``: the file to deliver."""
+    return Path(course_dir) / "variants" / student / f"{assignment}{SUFFIX}"
+
+
+def _write_if_changed(path: Path, write) -> bool:
+    """``write(tmp)`` then replace ``path`` unless the content is the same; changed?"""
+    tmp = path.with_name(f".{path.name}.tmp")
+    write(tmp)
+    if path.is_file() and path.read_bytes() == tmp.read_bytes():
+        tmp.unlink()
+        return False
+    tmp.replace(path)
+    return True
+
+
+def release_course(
+    course_dir: str | os.PathLike[str],
+    assignment: str,
+    students: list[str],
+    notebooks: list[Path] | None = None,
+) -> list[str]:
+    """Write each student's variant file and variant key (see the module docstring);
+    returns the students whose files are new or changed. Deterministic (the course
+    secret): a release run again changes nothing; a student new on the roster gets
+    theirs. A changed variant key makes that student's grade due again (their
+    completion marker is removed)."""
+    from course_lib.grader import state, trusted
+
+    course = Path(course_dir)
+    secret = course_secret(course)
+    changed = []
+    for student in students:
+        variant = student_variant(secret, assignment, student)
+        variant = replace(variant, check_key=check_key_of(variant, notebooks))
+        record = {
+            "assignment": assignment,
+            "student": student,
+            "attempt": variant.attempt,
+            "data": variant.data,
+            "check_key": variant.check_key,
+            "entries": trusted.variant_entries(plain_key_of(variant), variant.check_key),
+        }
+        key_file = trusted.variant_key_path(course, assignment, student)
+        before = key_file.read_bytes() if key_file.is_file() else None
+        trusted.write_variant_key(course, record)
+        out = delivery_path(course, assignment, student)
+        for folder in (out.parent.parent, out.parent):
+            folder.mkdir(mode=0o700, exist_ok=True)
+        given = replace(variant, key={})  # given data and hashed key only
+        delivered = _write_if_changed(out, lambda tmp, v=given: write_variant_file(tmp, v))
+        if before != key_file.read_bytes():
+            state.remove_marker(course, student, assignment)
+        if delivered or before != key_file.read_bytes():
+            changed.append(student)
+    return changed
+
+
+def roster(course_dir: str | os.PathLike[str]) -> list[str]:
+    """The course's students: those of its gradebook (nbgrader's roster: ``nbgrader db
+    student add``, the hub's ``roster``), sorted; [] without a gradebook."""
+    from nbgrader.api import Gradebook
+
+    course = Path(course_dir)
+    url = os.environ.get("NBGRADER_DB_URL") or f"sqlite:///{course / 'gradebook.db'}"
+    if url.startswith("sqlite:///") and not Path(url[len("sqlite:///") :]).is_file():
+        return []
+    with Gradebook(url) as gb:
+        return sorted(s.id for s in gb.students)
+
+
+def class_table(course_dir: str | os.PathLike[str], assignment: str) -> list[dict[str, Any]]:
+    """``{student, attempt, given}`` of every variant released for ``assignment``."""
+    from course_lib.grader import trusted
+
+    folder = trusted.variant_key_path(course_dir, assignment, "x").parent
+    rows = []
+    for path in sorted(folder.glob("*.json")):
+        record = trusted.read_variant_key(course_dir, assignment, path.stem)
+        if record is not None:
+            given = trusted.given_lines(record["data"])
+            row = {"student": record["student"], "attempt": record["attempt"], "given": given}
+            rows.append(row)
+    return rows
 
 
 def student_variant(secret: bytes, assignment: str, student: str) -> Variant:

@@ -3,8 +3,15 @@
 * ``sample 04_cables --n 200``: the rejection rate of each of the notebook's claims;
 * ``show 04_cables --student ann [--course-dir build/course]``: the student's given data
   and key, from the course secret (``COURSE_DIR/grading/variant_secret``, made on first use);
-* ``release 04_cables --students ann,bob --out DIR``: each student's variant file
-  ``DIR/<student>/04_cables.variant.json`` (given data and hashed key, no plain key).
+* ``release 04_cables [--students ann,bob] [--course-dir build/course]``: each roster
+  student's (the gradebook's, or ``--students``) variant file to deliver,
+  ``COURSE_DIR/variants/<student>/04_cables.variant.json`` (given data and hashed key,
+  no plain key), and their variant key for grading,
+  ``COURSE_DIR/grading/variants/04_cables/<student>.json`` (``make release`` does the
+  same for every assignment with variants); with ``--out DIR`` only the variant files,
+  as ``DIR/<student>/04_cables.variant.json``;
+* ``table 04_cables [--course-dir build/course]``: the class table (student, attempt,
+  given data) of the released variants.
 """
 
 from __future__ import annotations
@@ -13,7 +20,16 @@ import argparse
 import json
 import sys
 
-from . import MODULES, course_secret, release_files, sample, student_variant
+from . import (
+    MODULES,
+    class_table,
+    course_secret,
+    release_course,
+    release_files,
+    roster,
+    sample,
+    student_variant,
+)
 
 
 def _sample(args: argparse.Namespace) -> int:
@@ -34,9 +50,29 @@ def _show(args: argparse.Namespace) -> int:
 
 
 def _release(args: argparse.Namespace) -> int:
-    secret = course_secret(args.course_dir)
-    for path in release_files(secret, args.assignment, args.students.split(","), args.out):
-        print(f"wrote {path}")
+    students = args.students.split(",") if args.students else roster(args.course_dir)
+    if not students:
+        print(f"no students: the gradebook of {args.course_dir} has none (--students)")
+        return 1
+    if args.out:
+        secret = course_secret(args.course_dir)
+        for path in release_files(secret, args.assignment, students, args.out):
+            print(f"wrote {path}")
+        return 0
+    changed = release_course(args.course_dir, args.assignment, students)
+    print(f"{args.assignment}: {len(students)} students, {len(changed)} new or changed "
+          f"variants ({', '.join(changed) or 'none'})")  # fmt: skip
+    return 0
+
+
+def _table(args: argparse.Namespace) -> int:
+    rows = class_table(args.course_dir, args.assignment)
+    if not rows:
+        print(f"{args.assignment}: no variants released in {args.course_dir}")
+        return 1
+    print("student\tattempt\tgiven data")
+    for row in rows:
+        print(f"{row['student']}\t{row['attempt']}\t{'; '.join(row['given'])}")
     return 0
 
 
@@ -54,10 +90,14 @@ def main(argv: list[str] | None = None) -> int:
     v.set_defaults(run=_show)
     r = sub.add_parser("release", help="each student's variant file: given data, hashed key")
     r.add_argument("assignment", choices=sorted(MODULES))
-    r.add_argument("--students", required=True, help="comma-separated student ids")
+    r.add_argument("--students", help="comma-separated student ids (default: the gradebook's)")
     r.add_argument("--course-dir", default="build/course")
-    r.add_argument("--out", required=True)
+    r.add_argument("--out", help="only the variant files, into this folder")
     r.set_defaults(run=_release)
+    t = sub.add_parser("table", help="the class table: student, attempt, given data")
+    t.add_argument("assignment", choices=sorted(MODULES))
+    t.add_argument("--course-dir", default="build/course")
+    t.set_defaults(run=_table)
     args = parser.parse_args(argv)
     return int(args.run(args))
 
