@@ -67,6 +67,7 @@ __all__ = [
     "deactivate",
     "declarations",
     "draw",
+    "find",
     "from_file",
     "read_variant_file",
     "variant_zero",
@@ -76,7 +77,11 @@ __all__ = [
 #: The data files whose declared quantities make an assignment's variant.
 ASSIGNMENT_DATA: dict[str, tuple[str, ...]] = {"04_cables": ("cable",)}
 
-ENV = "COURSE_LIB_VARIANT"  # path of the active variant file (given data, optional key)
+ENV = "COURSE_LIB_VARIANT"  # a variant file, or a folder of <assignment>.variant.json
+#: where a released notebook finds its student's variant with no setup (the hub's
+#: release puts each student's files there, in their home, mode 0600)
+DEFAULT_FOLDER = Path("~/.course_lib/variants")
+SUFFIX = ".variant.json"
 
 
 @dataclass(frozen=True)
@@ -309,7 +314,7 @@ def activate(variant: Variant) -> None:
 
 
 def deactivate() -> None:
-    """Back to variant 0 (or to the file named by ``COURSE_LIB_VARIANT``, if set)."""
+    """Back to variant 0 (or to the variant :func:`find` finds, if any)."""
     _ACTIVE[0] = None
 
 
@@ -324,17 +329,65 @@ def active_variant(variant: Variant) -> Iterator[Variant]:
         _ACTIVE[0] = before
 
 
-def active() -> Variant | None:
-    """The active variant: the one activated, else the file ``COURSE_LIB_VARIANT`` names."""
+def active(data_file: str | None = None) -> Variant | None:
+    """The active variant: the one activated, else the one found (:func:`find`)."""
     if _ACTIVE[0] is not None:
         return _ACTIVE[0]
-    path = os.environ.get(ENV)
-    return read_variant_file(path) if path else None
+    return find(data_file)
+
+
+def _assignment_here() -> str | None:
+    """The notebook's assignment: the folder it runs in (nbgrader's ``<assignment>/``,
+    fetched or graded), else the notebook named by the server (``JPY_SESSION_NAME``)."""
+    for name in (Path.cwd().name, Path(os.environ.get("JPY_SESSION_NAME", "")).stem):
+        if name in ASSIGNMENT_DATA:
+            return name
+    return None
+
+
+@checked(data_file=Instance(types=(str, type(None)), hint="a data file stem, e.g. 'cable'"))
+def find(data_file: str | None = None) -> Variant | None:
+    """The student's variant, found with no setup (None: variant 0).
+
+    ``COURSE_LIB_VARIANT`` names a variant file, or a folder of
+    ``<assignment>.variant.json`` files; unset, the folder is ``~/.course_lib/variants/``
+    (where the hub's release puts each student's files); set but empty: variant 0. In a
+    folder, the file of the notebook's assignment (:func:`_assignment_here`), else the
+    only file whose data include ``data_file``.
+
+    Raises
+    ------
+    ValueError
+        If the file found is not a readable variant file, or (on the hub) is not the
+        hub user's own.
+    """
+    setting = os.environ.get(ENV)
+    if setting == "":
+        return None
+    path = Path(setting).expanduser() if setting else DEFAULT_FOLDER.expanduser()
+    if path.is_dir():
+        here = _assignment_here()
+        files = sorted(path.glob(f"*{SUFFIX}"))
+        mine = [f for f in files if f.name == f"{here}{SUFFIX}"] if here else []
+        if not mine and data_file is not None:
+            mine = [
+                f for f in files if data_file in ASSIGNMENT_DATA.get(f.name[: -len(SUFFIX)], ())
+            ]
+        if len(mine) != 1:
+            return None
+        path = mine[0]
+    elif not setting:
+        return None
+    variant = read_variant_file(path)
+    user = os.environ.get("JUPYTERHUB_USER")
+    if user and variant.student and user != variant.student:
+        raise ValueError(f"variant file {path} is {variant.student!r}'s, not {user!r}'s")
+    return variant
 
 
 def apply(name: str, tables: dict[str, Any]) -> dict[str, Any]:
     """``tables`` of ``data/<name>.toml`` with the active variant's values (a copy if any)."""
-    variant = active()
+    variant = active(name)
     if variant is None or name not in variant.data:
         return tables
     out = copy.deepcopy(tables)

@@ -15,6 +15,11 @@ the Formgrader's server alike, so both grade the same way. Installed, nbgrader's
   name and rename it into place (:func:`state.write_atomic`): a link that the
   student's code left at that name is replaced, never written through, and a killed
   run leaves no half-written result.
+* ``Autograde`` gives the grading kernel the student's variant (issue 25):
+  ``COURSE_LIB_VARIANT`` names a copy of their given data and hashed key written under
+  ``.grading/staging/`` from the instructor's variant key (never a file of the
+  submission; the sandbox binds it read-only), removed after grading; empty when the
+  student has no variant (variant 0).
 * ``GenerateFeedback`` stages the autograded folder again, exports only the notebooks
   the gradebook knows, and copies no other file: a feedback folder holds the HTML
   pages and nothing else.
@@ -183,6 +188,12 @@ def _start(key: str):
             staged = getattr(self, "_course_staged", None)
             if staged:
                 shutil.rmtree(os.path.join(self.coursedir.root, staged), ignore_errors=True)
+            for folder in getattr(self, "_course_variant_dirs", []):
+                shutil.rmtree(folder, ignore_errors=True)
+            self._course_variant_dirs = []
+            from ..variants import ENV
+
+            os.environ.pop(ENV, None)
             if key.startswith("Autograde"):
                 _prune_autograded(self)
 
@@ -206,10 +217,32 @@ def _set_permissions(self, assignment_id: str, student_id: str) -> None:
     _ORIG["Autograde.set_permissions"](self, assignment_id, student_id)
 
 
+def _stage_variant(self, resources) -> None:
+    """The student's variant for the grading kernel: ``COURSE_LIB_VARIANT`` names a
+    copy written here, under ``.grading/`` (given data and hashed key, from the
+    instructor's variant key; never a file of the submission), which the sandbox binds
+    read-only. No variant for them: the variable is empty, and the kernel computes
+    variant 0 (:func:`course_lib.grader.trusted.student_key` says so in the feedback)."""
+    from ..variants import ENV
+    from .trusted import has_variants, staged_variant
+
+    root = Path(self.coursedir.root)
+    nbg = resources["nbgrader"]
+    if not has_variants(root, nbg["assignment"]):
+        os.environ.pop(ENV, None)
+        return
+    folder = state.staging_folder(root)
+    self._course_variant_dirs = [*getattr(self, "_course_variant_dirs", []), folder]
+    path = staged_variant(root, nbg["assignment"], nbg["student"], folder)
+    os.environ[ENV] = str(path) if path is not None else ""
+
+
 def _init_single(key: str):
     def init_single_notebook_resources(self, notebook_filename):
         resources = _ORIG[key](self, notebook_filename)
         if not getattr(self, "_sanitizing", True):
+            if key.startswith("Autograde"):
+                _stage_variant(self, resources)
             kill_point("kernel", resources["nbgrader"]["student"])
         return resources
 

@@ -52,6 +52,9 @@ from . import references, repair
 KEY_FOLDER = "grading"
 KEY_NAME = "trusted_key.json"
 FORMAT = "course_lib trusted key 1"
+#: ``COURSE_DIR/grading/variants/<assignment>/<student>.json``: a student's variant key
+VARIANTS = "variants"
+VARIANT_FORMAT = "course_lib variant key 1"
 MAX_DEPTH = MAX_JSON_DEPTH
 MAX_ELEMENTS = 200_000
 #: modules whose functions a method test may name as its reference
@@ -209,6 +212,121 @@ def install_key(
         json.dump(key, fh, sort_keys=True)
     tmp.replace(target)
     return target
+
+
+# ---------------------------------------------------------------- per-student variants
+
+
+def variant_key_path(course_root: str | os.PathLike, assignment: str, student: str) -> Path:
+    """``COURSE_DIR/grading/variants/<assignment>/<student>.json`` (instructor only)."""
+    return Path(course_root) / KEY_FOLDER / VARIANTS / assignment / f"{student}.json"
+
+
+def has_variants(course_root: str | os.PathLike, assignment: str) -> bool:
+    """Whether the release wrote per-student variants of ``assignment``."""
+    return (Path(course_root) / KEY_FOLDER / VARIANTS / assignment).is_dir()
+
+
+def variant_entries(variant_key: dict[str, Any], check_key: dict[str, Any]) -> dict[str, Any]:
+    """The trusted key's entries (``{problem: {name: {value, floor, rtol}}}``) of a
+    variant's plain key, checked against its student key (raises StaleKey if they
+    disagree): the rules of ``check()`` and of the grade are one."""
+    return _entry_rules(variant_key, check_key)
+
+
+def write_variant_key(course_root: str | os.PathLike, record: dict[str, Any]) -> Path:
+    """Write one student's variant key (mode 0600, atomic; ``record`` holds
+    ``assignment, student, attempt, data, check_key, entries``); returns its path."""
+    target = variant_key_path(course_root, record["assignment"], record["student"])
+    for folder in (target.parent.parent.parent, target.parent.parent, target.parent):
+        folder.mkdir(mode=0o700, exist_ok=True)
+        folder.chmod(0o700)
+    tmp = target.with_suffix(".tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        json.dump({"format": VARIANT_FORMAT, **record}, fh, sort_keys=True, indent=1)
+    tmp.replace(target)
+    return target
+
+
+def read_variant_key(course_root: str | os.PathLike, assignment: str, student: str):
+    """The student's variant key (a dict), or None when the release wrote none for them."""
+    path = variant_key_path(course_root, assignment, student)
+    if not path.is_file():
+        return None
+    record = json.loads(path.read_text(encoding="utf-8"))
+    if record.get("format") != VARIANT_FORMAT or record.get("student") != student:
+        raise ValueError(f"{path} is not {student!r}'s {VARIANT_FORMAT!r} file")
+    return record
+
+
+def given_lines(data: dict[str, Any]) -> list[str]:
+    """``file table.name = value`` for every given quantity of a variant, in order."""
+    return [
+        f"{file} {table}.{name} = {value:g}"
+        if isinstance(value, int | float) and not isinstance(value, bool)
+        else f"{file} {table}.{name} = {value!r}"
+        for file, tables in data.items()
+        for table, names in tables.items()
+        for name, value in names.items()
+    ]
+
+
+def student_key(key: dict[str, Any], course_root, assignment: str, student: str):
+    """(the key to grade ``student`` by, the variant's record or None, a note or '').
+
+    With a variant key for them, its entries replace the course key's (the
+    variant-independent entries and the method tests are the course's); an assignment
+    with variants but none for this student is graded on variant 0, with a note."""
+    if not has_variants(course_root, assignment):
+        return key, None, ""
+    record = read_variant_key(course_root, assignment, student)
+    if record is None:
+        note = (
+            f"no variant of {assignment} for {student} (not on the roster when the variants "
+            "were released): graded on variant 0, the printed problem"
+        )
+        return key, None, note
+    entries = {p: dict(t) for p, t in key.get("entries", {}).items()}
+    for problem, table in record["entries"].items():
+        entries.setdefault(problem, {}).update(table)
+    note = f"graded on the variant of {student} (attempt {record['attempt']}): " + "; ".join(
+        given_lines(record["data"])
+    )
+    return {**key, "entries": entries}, record, note
+
+
+def variant_cell(student: str, assignment: str, record, note: str):
+    """The first cell of an autograded notebook (the Formgrader and the feedback show
+    it): whose variant was graded, and its given data."""
+    from .feedback import _escape
+
+    if record is None:
+        text = f"**Variant of {_escape(student)}: none.** {_escape(note)}."
+    else:
+        rows = "\n".join(f"- {_escape(line)}" for line in given_lines(record["data"]))
+        text = (
+            f"**Variant of {_escape(student)}: attempt {int(record['attempt'])}** of "
+            f"{_escape(assignment)}, graded against this variant's key. Given data:\n\n{rows}"
+        )
+    meta = {"course_lib": {"variant": {"student": student, "attempt": record and record["attempt"],
+                                        "data": record and record["data"]}}}  # fmt: skip
+    return nbformat.v4.new_markdown_cell(text, metadata=meta)
+
+
+def staged_variant(course_root: str | os.PathLike, assignment: str, student: str, folder: Path):
+    """Write the student's variant file (given data and hashed key, no plain key) into
+    ``folder`` for the grading kernel; its path, or None (no variant: variant 0)."""
+    from ..variants import Variant, write_variant_file
+
+    record = read_variant_key(course_root, assignment, student)
+    if record is None:
+        return None
+    folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    variant = Variant(
+        assignment, student, int(record["attempt"]), record["data"], {}, record["check_key"]
+    )
+    return write_variant_file(folder / f"{assignment}.variant.json", variant)
 
 
 def configure(c, course_root: str | os.PathLike) -> None:
@@ -416,6 +534,14 @@ class TrustedGrades(SaveAutoGrades):
         with open(self.key_file, encoding="utf-8") as fh:
             self._key = json.load(fh)
         assignment = resources["nbgrader"]["assignment"]
+        student = resources["nbgrader"]["student"]
+        root = Path(self.key_file).parent.parent
+        self._key, record, note = student_key(self._key, root, assignment, student)
+        if note:  # the gradebook's record of the variant: the first cell, and the notes
+            nb.cells.insert(0, variant_cell(student, assignment, record, note))
+            from . import state
+
+            state.add_notes(root, student, assignment, [note])
         self._tests = self._key.get("tests", {}).get(assignment, {})
         self._first = set(repair.first_copies(nb.cells).values())
         return super().preprocess(nb, resources)
