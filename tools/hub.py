@@ -9,6 +9,7 @@ Subcommands (run as root: the hub starts each user's server as that system user)
     python -m tools.hub roster CLASS.csv [--reset-passwords]    # a class in one command
     python -m tools.hub remove NAME                              # delete that user and home
     python -m tools.hub course NAME [NOTEBOOK ...]  # nbgrader source notebooks for instructor NAME
+    python -m tools.hub variants --instructor NAME [ASSIGNMENT ...]  # each student's variant
     python -m tools.hub grade ASSIGNMENT --instructor NAME [-j 2]   # "Autograde all"
     python -m tools.hub student-repo OUT [--release DIR]        # release + wheel, no source
     python -m tools.hub link --repo URL --host https://hub...   # an nbgitpuller link
@@ -305,7 +306,80 @@ def course(instructor: str, notebooks: list[Path]) -> list[Path]:
     trusted.install_key(home / "course")
     subprocess.run(["chown", "-R", f"{instructor}:{instructor}", str(home / "course")], check=True)
     (home / "course" / "source").chmod(0o700)
+    from tools.variants import MODULES
+
+    with_variants = [p.stem for p in notebooks if p.stem in MODULES]
+    if with_variants:  # every student of the group now; `variants` again for later ones
+        variants(instructor, with_variants)
     return made
+
+
+VARIANT_FOLDER = (".course_lib", "variants")  # course_lib.variants.DEFAULT_FOLDER
+
+
+def _open_dir(name: str, dir_fd: int, uid: int, gid: int) -> int:
+    """The folder ``name`` in ``dir_fd`` (made, 0700, owned by uid:gid), opened without
+    following a link: a student's link there is refused, never written through."""
+    try:
+        os.mkdir(name, 0o700, dir_fd=dir_fd)
+    except FileExistsError:
+        pass
+    fd = os.open(name, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW, dir_fd=dir_fd)
+    os.fchown(fd, uid, gid)
+    os.fchmod(fd, 0o700)
+    return fd
+
+
+def deliver_variant(student: str, source: Path) -> Path:
+    """Copy a variant file into the student's home, as
+    ``~/.course_lib/variants/<assignment>.variant.json``: owned by the student, mode 0600,
+    in folders of mode 0700. Written as root through folder descriptors that follow no
+    link, to a temporary name renamed into place (a link the student left at the name is
+    replaced, never followed)."""
+    entry = pwd.getpwnam(student)
+    uid, gid = entry.pw_uid, entry.pw_gid
+    fd = os.open(entry.pw_dir, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW)
+    try:
+        for part in VARIANT_FOLDER:
+            inner = _open_dir(part, fd, uid, gid)
+            os.close(fd)
+            fd = inner
+        tmp = f".{source.name}.{os.getpid()}.tmp"
+        out = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600, dir_fd=fd)
+        with os.fdopen(out, "wb") as fh:
+            fh.write(source.read_bytes())
+            os.fchown(fh.fileno(), uid, gid)
+            os.fchmod(fh.fileno(), 0o600)
+        os.rename(tmp, source.name, src_dir_fd=fd, dst_dir_fd=fd)
+    finally:
+        os.close(fd)
+    return Path(entry.pw_dir, *VARIANT_FOLDER, source.name)
+
+
+def variants(instructor: str, assignments: list[str] | None = None) -> dict[str, list[str]]:
+    """Per-student variants on the hub (issue 25): for every assignment with variants
+    (``assignments``, default all of ``tools.variants.MODULES`` whose source is in the
+    instructor's course) and every member of the students' group, the variant key into
+    the instructor's ``~/course/grading/variants/`` and the student's variant file into
+    their home (:func:`deliver_variant`), where the released notebook finds it with no
+    setup (``course_lib.variants.find``). Run it again for students added later;
+    returns {assignment: students delivered}."""
+    from tools import variants as tv
+
+    home = Path(pwd.getpwnam(instructor).pw_dir)
+    course = home / "course"
+    students = sorted(grp.getgrnam(STUDENTS).gr_mem)
+    stems = assignments or [s for s in sorted(tv.MODULES) if (course / "source" / s).is_dir()]
+    done: dict[str, list[str]] = {}
+    for stem in stems:
+        nb = ROOT / "notebooks" / f"{stem}.ipynb"
+        tv.release_course(course, stem, students, [nb] if nb.is_file() else None)
+        done[stem] = []
+        for student in students:
+            deliver_variant(student, tv.delivery_path(course, stem, student))
+            done[stem].append(student)
+    subprocess.run(["chown", "-R", f"{instructor}:{instructor}", str(course)], check=True)
+    return done
 
 
 def exchange() -> list[str]:
@@ -412,6 +486,9 @@ def main(argv: list[str]) -> int:
     co = sub.add_parser("course")
     co.add_argument("name")
     co.add_argument("notebooks", nargs="*", type=Path)
+    va = sub.add_parser("variants", help="each student's variant into their home (issue 25)")
+    va.add_argument("assignments", nargs="*")
+    va.add_argument("--instructor", required=True)
     u = sub.add_parser("user", help="one account; its password from stdin or generated")
     u.add_argument("name")
     u.add_argument("--password-stdin", action="store_true", help="read the password from stdin")
@@ -470,6 +547,9 @@ def _dispatch(a: argparse.Namespace) -> int:
         print(hubclass.student_repo(a.release, a.out, wheel, sols))
     elif a.cmd == "remove":
         remove(a.name)
+    elif a.cmd == "variants":
+        for stem, students in variants(a.instructor, a.assignments or None).items():
+            print(f"{stem}: variants delivered to {len(students)} students")
     elif a.cmd == "course":
         for made in course(a.name, a.notebooks or sorted((ROOT / "notebooks").glob("*.ipynb"))):
             print(made)
