@@ -86,8 +86,8 @@ def _checks(source: str) -> list[tuple[str, str, str]]:
 
 def _worked(course: Path, record: dict) -> tuple[dict, dict[str, set]]:
     """The solved notebook with every variant-dependent answer typed in (this variant's
-    key values, as a student who worked them out by hand); and, per test cell, the
-    (problem, name) pairs it checks."""
+    key values, as a student who worked them out by hand: the numbers, booleans); and,
+    per test cell, the (problem, name) pairs typed in that it checks."""
     nb = submissions.solved(course, A)
     answer, tests = None, {}
     for cell in nb.cells:
@@ -98,9 +98,9 @@ def _worked(course: Path, record: dict) -> tuple[dict, dict[str, set]]:
             tests[meta["grade_id"]] = set()
             for problem, name, var in _checks(cell.source):
                 entry = record["entries"].get(problem, {}).get(name)
-                tests[meta["grade_id"]].add((problem, name))
                 if entry is not None and isinstance(entry["value"], bool | int | float):
                     answer.source += f"\n{var} = {entry['value']!r}  # worked by hand"
+                    tests[meta["grade_id"]].add((problem, name))
     return nb, tests
 
 
