@@ -133,11 +133,12 @@ def release_variants(
     theirs on the next release (or ``python -m tools.variants release``)."""
     from tools import variants
 
-    students = variants.roster(course)
+    stems = [s for s in stems if s in variants.MODULES]
+    students = variants.roster(course) if stems else []
     by_stem = {p.stem: p for p in paths or []}
     done = {}
     for stem in stems:
-        if stem in variants.MODULES:
+        if students:
             nbs = [by_stem[stem]] if stem in by_stem else None
             done[stem] = variants.release_course(course, stem, students, nbs)
     return done

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import os
 import secrets
+import sys
 from dataclasses import replace
 from pathlib import Path
 from types import ModuleType
@@ -199,8 +200,14 @@ def roster(course_dir: str | os.PathLike[str]) -> list[str]:
     url = os.environ.get("NBGRADER_DB_URL") or f"sqlite:///{course / 'gradebook.db'}"
     if url.startswith("sqlite:///") and not Path(url[len("sqlite:///") :]).is_file():
         return []
-    with Gradebook(url) as gb:
-        return sorted(s.id for s in gb.students)
+    bindir = str(Path(sys.executable).parent)  # nbgrader's gradebook may run alembic
+    path = os.environ.get("PATH", "")
+    os.environ["PATH"] = bindir + os.pathsep + path
+    try:
+        with Gradebook(url) as gb:
+            return sorted(s.id for s in gb.students)
+    finally:
+        os.environ["PATH"] = path
 
 
 def class_table(course_dir: str | os.PathLike[str], assignment: str) -> list[dict[str, Any]]:
