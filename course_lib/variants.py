@@ -74,7 +74,10 @@ __all__ = [
 ]
 
 #: The data files whose declared quantities make an assignment's variant.
-ASSIGNMENT_DATA: dict[str, tuple[str, ...]] = {"04_cables": ("cable",)}
+ASSIGNMENT_DATA: dict[str, tuple[str, ...]] = {
+    "04_cables": ("cable",),
+    "06_nyquist_stability": ("lqg_problems",),
+}
 
 ENV = "COURSE_LIB_VARIANT"  # path of the active variant file (given data, optional key)
 

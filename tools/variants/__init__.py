@@ -40,7 +40,7 @@ from course_lib.variants import (
     write_variant_file,
 )
 
-from . import cables
+from . import cables, nyquist
 
 __all__ = [
     "MODULES",
@@ -57,7 +57,10 @@ __all__ = [
 ]
 
 #: The instructor-side module (``key``, ``CLAIMS``, ``failed_claims``) of each assignment.
-MODULES: dict[str, ModuleType] = {cables.STEM: cables}
+MODULES: dict[str, ModuleType] = {
+    cables.STEM: cables,
+    nyquist.STEM: nyquist,
+}
 MAX_ATTEMPTS = 1000
 
 
