@@ -32,7 +32,7 @@ from course_lib.data import values
 from course_lib.pendulum import pendulum_on_cart
 
 STEM = "06_nyquist_stability"
-W_SWEEP = np.logspace(-4, 3, 200001)  # rad per unit time, for crossings and quadrants
+W_SWEEP = np.logspace(-4, 3, 14001)  # rad per unit time, for crossings and quadrants
 
 
 def loop_polynomials(tables: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
@@ -56,9 +56,8 @@ def _closed_loop_roots(num: np.ndarray, den: np.ndarray, k: float = 1.0) -> np.n
 
 def _clockwise_encirclements(num: np.ndarray, den: np.ndarray, k: float = 1.0) -> int:
     """Clockwise encirclements of -1 by k L along the D-contour (argument principle)."""
-    radius = 1e4
-    w = np.linspace(-radius, radius, 400001)
-    arc = radius * np.exp(1j * np.linspace(np.pi / 2, -np.pi / 2, 2001))
+    w = np.concatenate([-W_SWEEP[::-1], [0.0], W_SWEEP])  # no open-loop pole on the axis
+    arc = W_SWEEP[-1] * np.exp(1j * np.linspace(np.pi / 2, -np.pi / 2, 201))
     phase = np.unwrap(np.angle(1.0 + _loop(num, den, np.concatenate([1j * w, arc]), k)))
     return -round((phase[-1] - phase[0]) / (2 * np.pi))
 
