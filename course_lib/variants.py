@@ -77,6 +77,7 @@ __all__ = [
 ASSIGNMENT_DATA: dict[str, tuple[str, ...]] = {
     "04_cables": ("cable",),
     "06_nyquist_stability": ("lqg_problems",),
+    "07_lqr_lqg_ltr": ("lqg_problems",),
 }
 
 ENV = "COURSE_LIB_VARIANT"  # path of the active variant file (given data, optional key)

@@ -40,7 +40,7 @@ from course_lib.variants import (
     write_variant_file,
 )
 
-from . import cables, nyquist
+from . import cables, lqg_ltr, nyquist
 
 __all__ = [
     "MODULES",
@@ -60,6 +60,7 @@ __all__ = [
 MODULES: dict[str, ModuleType] = {
     cables.STEM: cables,
     nyquist.STEM: nyquist,
+    lqg_ltr.STEM: lqg_ltr,
 }
 MAX_ATTEMPTS = 1000
 
