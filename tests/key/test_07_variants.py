@@ -35,9 +35,10 @@ SECRET = b"tests/key/test_07_variants.py"
 PROBLEMS = ("P31", "P32", "P33", "P34")
 VERIFIED = re.compile(r"^verified \[(P3[1-4])\] (\w+) = ", re.M)
 # LQR and LTR at rho = 1e-10 solve a Riccati equation of condition about 1e10: control.lqr
-# (answers.toml) and course_lib.lqg.lqr_gain (the key) agree to 1e-6 there, the tolerance
-# of the notebook's own hidden tests; every other entry agrees to 1e-9
-RTOL = {"K_substitute": 1e-6, "ltr_max_error": 1e-6}
+# (answers.toml) and course_lib.lqg.lqr_gain (the key) differ there by round-off of a few
+# 1e-6 (the sway gain; the notebook prints these gains to 6 digits for that reason, and
+# verify's rule is 1e-3); every other entry agrees to 1e-9
+RTOL = {"K_substitute": 1e-5, "ltr_max_error": 1e-5}
 
 
 @pytest.fixture(scope="module")
@@ -91,7 +92,7 @@ def test_a_variants_key_agrees_with_python_control():
         k["P34"]["poles_substitute"], np.sort(plant.poles().real), atol=1e-12
     )
     K = np.vstack([control.lqr(A, B, C.T @ C, r)[0] for r in RHO_SHOW])
-    np.testing.assert_allclose(k["P34"]["K_substitute"], K, rtol=1e-6)
+    np.testing.assert_allclose(k["P34"]["K_substitute"], K, rtol=RTOL["K_substitute"])
 
 
 def _verify_calls(nb: nbformat.NotebookNode) -> list[tuple[str, str]]:
