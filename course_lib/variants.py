@@ -81,6 +81,8 @@ ASSIGNMENT_DATA: dict[str, tuple[str, ...]] = {
     "03_submarine_pitch": ("dsrv",),
     "04_cables": ("cable",),
     "05_ship_steering": ("container_ship",),
+    "06_nyquist_stability": ("lqg_problems",),
+    "07_lqr_lqg_ltr": ("lqg_problems",),
 }
 
 ENV = "COURSE_LIB_VARIANT"  # a variant file, or a folder of <assignment>.variant.json

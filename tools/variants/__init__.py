@@ -48,7 +48,7 @@ from course_lib.variants import (
     write_variant_file,
 )
 
-from . import cables, dynamics, hydro, ship_steering, submarine
+from . import cables, dynamics, hydro, lqg_ltr, nyquist, ship_steering, submarine
 
 __all__ = [
     "MODULES",
@@ -71,7 +71,7 @@ __all__ = [
 
 #: The instructor-side module (``key``, ``CLAIMS``, ``failed_claims``) of each assignment.
 MODULES: dict[str, ModuleType] = {
-    m.STEM: m for m in (dynamics, hydro, submarine, cables, ship_steering)
+    m.STEM: m for m in (dynamics, hydro, submarine, cables, ship_steering, nyquist, lqg_ltr)
 }
 MAX_ATTEMPTS = 1000
 
