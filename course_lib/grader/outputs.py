@@ -11,22 +11,52 @@ shows; one error output (its text cut) is still kept after it, so the report can
 that the cell raised. The grade is unaffected: it comes from the hand-ins only
 (:mod:`course_lib.grader.trusted`), and the hand-in limit
 (:data:`course_lib.handin.MAX_HAND_IN_CHARS`) fits within a cell's limit.
+
+The flood is also stopped at its source, so that the grading process's memory stays
+bounded and the next cells' outputs are not lost behind it (a kernel that outruns
+nbclient fills ZMQ's queues, which then drop messages):
+
+- once a cell is cut, the kernel is interrupted (as on a timeout); if the cell has not
+  ended :data:`GRACE_SECONDS` later (the code ignores ``SIGINT`` or catches
+  ``KeyboardInterrupt``), the kernel is stopped, the cell gets an ``OutputLimit`` error
+  and every later cell a ``CellNotRun`` one, each with its reason (the feedback and the
+  report's faults show them). A cell that timed out and is still busy
+  :data:`GRACE_SECONDS` after nbclient's own interrupt is stopped the same way (its
+  outputs left as they are, for ``tools.course.autograde.stalled_cells``).
+
+Not bounded here: one message that already holds hundreds of MB (a single large write
+that the kernel flushes at once) is received whole before it can be cut (about 3 times
+its size in this process); ZMQ's ``MAXMSGSIZE`` would refuse it, but the connection it
+drops loses the next cells' messages too, so a bound on it belongs to the sandbox (the
+kernel's memory).
 """
 
 from __future__ import annotations
 
+import asyncio
 from typing import Any
 
+from nbclient.exceptions import DeadKernelError
+from nbclient.util import ensure_async
 from nbformat import v4
 from nbgrader.preprocessors import Execute
 
 from ..handin import MAX_HAND_IN_CHARS
 
-__all__ = ["CappedExecute", "MAX_CELL_CHARS", "MAX_NOTEBOOK_CHARS", "MAX_OUTPUTS", "NOTE"]
+__all__ = [
+    "CappedExecute",
+    "GRACE_SECONDS",
+    "MAX_CELL_CHARS",
+    "MAX_NOTEBOOK_CHARS",
+    "MAX_OUTPUTS",
+    "NOTE",
+]
 
 MAX_OUTPUTS = 100
 MAX_CELL_CHARS = 2 * MAX_HAND_IN_CHARS
 MAX_NOTEBOOK_CHARS = 16_000_000
+#: how long a cut cell may go on after its interrupt before the kernel is stopped (s)
+GRACE_SECONDS = 10.0  # more than nbclient's iopub_timeout (4 s) after the reply
 #: the start of the note that replaces a cell's excess output
 NOTE = "[grading] output cut here"
 _ERROR_CHARS = 4000
@@ -65,9 +95,127 @@ class CappedExecute(Execute):
         nb_id = id(getattr(self, "nb", None))
         state = getattr(self, "_cap_state", None)
         if state is None or state["nb"] != nb_id:
-            state = {"nb": nb_id, "total": 0, "cells": {}}
+            state = {"nb": nb_id, "total": 0, "cells": {}, "stopped": None, "current": None}
             self._cap_state = state
         return state
+
+    # ------------------------------------------------------------ the kernel's side
+
+    async def async_execute_cell(self, cell, cell_index, execution_count=None, store_history=True):
+        state = self._counts()
+        if state["stopped"] is not None:  # the kernel was stopped in an earlier cell
+            if cell.cell_type == "code":
+                cell.outputs = [_error("CellNotRun", state["stopped"])]
+            return cell
+        current = {"index": cell_index, "cell": cell, "done": asyncio.Event(), "stop": None}
+        state["current"] = current
+        try:
+            result = await super().async_execute_cell(
+                cell, cell_index, execution_count=execution_count, store_history=store_history
+            )
+        except DeadKernelError:
+            if current["stop"] is None:
+                raise  # the kernel died of itself: nbgrader reports it
+            result = cell  # stopped by _stop_flood
+        finally:
+            if current["stop"] is not None:
+                await current["stop"]  # the cell ended, or the kernel was stopped
+            state["current"] = None
+        if state["cells"].get(cell_index, {}).get("capped") and state["stopped"] is None:
+            await self._drain()  # the next cell's messages must not queue behind the flood
+        if state["stopped"] is not None and state["cells"].get(cell_index, {}).get("capped"):
+            cell.outputs.append(_error("OutputLimit", state["stopped"]))
+        return result
+
+    async def _async_poll_for_reply(self, msg_id, cell, timeout, poll_output, *tasks):
+        msg = await super()._async_poll_for_reply(msg_id, cell, timeout, poll_output, *tasks)
+        current = self._counts()["current"]
+        if current is None:
+            return msg
+        if "header" in msg:  # the kernel's reply, not a timeout's
+            current["done"].set()
+        elif poll_output.cancelled() and current["stop"] is None:
+            # timed out, and not idle iopub_timeout after nbclient's interrupt: the code
+            # ignores it, or the kernel lost the request (the cell's outputs are left
+            # as they are: autograde.stalled_cells grades such a cell once more)
+            current["stop"] = asyncio.ensure_future(self._stop_deaf(msg_id))
+        return msg
+
+    async def _drain(self) -> None:
+        """Read (and drop) what the flood left queued on IOPub, until a kernel_info
+        request's idle comes through: then the queues are empty and nothing the next
+        cell sends is dropped at ZMQ's high-water mark (its idle may itself be dropped
+        while they are full: asked again)."""
+        assert self.kc is not None
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + 6 * GRACE_SECONDS
+        while loop.time() < deadline:
+            msg_id = self.kc.kernel_info()
+            while True:
+                try:
+                    msg = await ensure_async(self.kc.iopub_channel.get_msg(timeout=2))
+                except Exception:  # queue.Empty: that idle was dropped; ask again
+                    break
+                content = msg.get("content") or {}
+                if (
+                    msg["parent_header"].get("msg_id") == msg_id
+                    and content.get("execution_state") == "idle"
+                ):
+                    return
+        self.log.warning("IOPub still flooded %s s after the cut", 6 * GRACE_SECONDS)
+
+    async def _stop_deaf(self, msg_id: str) -> None:
+        """Stop the kernel unless it replies to ``msg_id`` within :data:`GRACE_SECONDS`."""
+        assert self.kc is not None and self.km is not None
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + GRACE_SECONDS
+        while (left := deadline - loop.time()) > 0:
+            try:
+                reply = await ensure_async(self.kc.shell_channel.get_msg(timeout=left))
+            except Exception:  # queue.Empty: no reply in time
+                break
+            if reply["parent_header"].get("msg_id") == msg_id:
+                return  # it ended after all
+        self._counts()["stopped"] = (
+            f"{NOTE}: the cell timed out and went on {GRACE_SECONDS:g} s after its "
+            "interrupt; the kernel was stopped and the cells after it were not run"
+        )
+        self.log.warning("the kernel ignored its interrupt: stopped")
+        await ensure_async(self.km.shutdown_kernel(now=True))
+
+    def _cut(self, outs, cell_index: int, chars: int, count: int) -> None:
+        """Cut the cell's output here (one note) and stop the kernel's flood."""
+        state = self._counts()
+        cell = state["cells"].setdefault(cell_index, {"chars": 0, "capped": False, "errors": 0})
+        if cell["capped"]:
+            return
+        cell["capped"] = True
+        outs.append(note(chars, count))
+        current = state["current"]
+        try:
+            asyncio.get_running_loop()
+        except RuntimeError:
+            return  # not executing (a unit test of the cut)
+        if current is not None and current["index"] == cell_index and current["stop"] is None:
+            # (done when the kernel replies: the cell ended; the IOPub idle may be lost)
+            current["stop"] = asyncio.ensure_future(self._stop_flood(current["done"]))
+
+    async def _stop_flood(self, done: asyncio.Event) -> None:
+        """Interrupt the kernel; stop it if the cell has not ended :data:`GRACE_SECONDS`
+        later."""
+        assert self.km is not None
+        await ensure_async(self.km.interrupt_kernel())
+        try:
+            await asyncio.wait_for(done.wait(), GRACE_SECONDS)
+        except TimeoutError:
+            self._counts()["stopped"] = (
+                f"{NOTE}: the cell went on printing {GRACE_SECONDS:g} s after its interrupt; "
+                "the kernel was stopped and the cells after it were not run"
+            )
+            self.log.warning("the kernel ignored its interrupt: stopped")
+            await ensure_async(self.km.shutdown_kernel(now=True))
+
+    # ------------------------------------------------------------ nbclient's side
 
     def output(self, outs, msg, display_id, cell_index):
         state = self._counts()
@@ -86,8 +234,7 @@ class CappedExecute(Execute):
             or state["total"] + size > MAX_NOTEBOOK_CHARS
         )
         if over:
-            cell["capped"] = True
-            outs.append(note(cell["chars"] + size, len(outs) + 1))
+            self._cut(outs, cell_index, cell["chars"] + size, len(outs) + 1)
             return None
         cell["chars"] += size
         state["total"] += size
@@ -101,6 +248,10 @@ class CappedExecute(Execute):
         if _size(msg.get("content") or {}) > MAX_CELL_CHARS:
             return  # an update as large as a cell's whole allowance is dropped
         super()._update_display_id(display_id, msg)
+
+
+def _error(ename: str, why: str) -> Any:
+    return v4.new_output("error", ename=ename, evalue=why, traceback=[f"{ename}: {why}"])
 
 
 def _merges(outs, msg) -> bool:
