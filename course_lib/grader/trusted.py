@@ -171,6 +171,9 @@ def _tests(course_root: Path) -> dict[str, dict[str, list[dict[str, Any]]]]:
                     item.update(_judging(refs, path.parent.name, meta["grade_id"], item))
                     function = _reference(item["reference"])
                     item["expected"] = [to_plain(_call(function, c)) for c in item["cases"]]
+                    # as plain data too: a case may hold a complex number (03's poles),
+                    # which json cannot write (the cases are read from the cell, not here)
+                    item["cases"] = [to_plain(c) for c in item["cases"]]
             out.setdefault(path.parent.name, {})[meta["grade_id"]] = items
     return out
 
