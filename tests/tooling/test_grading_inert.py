@@ -27,7 +27,7 @@ HOSTILE_IMAGES = [
     ("\\\\tracker.example/p.gif", "remote URL"),
     ("/\\tracker.example/p.gif", "remote URL"),
     ("ftp://tracker.example/p.gif", "remote URL"),
-    ("file:///home/instructor/gradebook.db", "file URL"),
+    ("file:///srv/course/gradebook.db", "file URL"),
     ("javascript:alert(1)", "script URL"),
     ("JaVaScRiPt:alert(1)", "script URL"),
     ("vbscript:msgbox(1)", "script URL"),
