@@ -21,7 +21,10 @@ from tools.nbtools import ROOT
 
 #: what this grading found not to hold yet (sec20's report; non-strict until fixed)
 NOT_YET = {
-    "02_hydrodynamic_coefficients": "a perfect submission scored 64/89 with no fault",
+    "02_hydrodynamic_coefficients": "a perfect submission scores 64/89 with no fault: P19's "
+    "method tests fin_derivatives, jorgensen_derivatives, hoerner_derivatives say '0 of 3 "
+    "hidden cases match (hidden case 1: part 1)' though the solution's values equal "
+    "course_lib.hydro's (which returns a NamedTuple, the solution a tuple)",
     "03_submarine_pitch": "release: a method test's case holds a complex number, which the "
     "trusted key (json) could not write (fixed in trusted._tests, not yet re-run here)",
 }
