@@ -25,8 +25,8 @@ NOT_YET = {
     "method tests fin_derivatives, jorgensen_derivatives, hoerner_derivatives say '0 of 3 "
     "hidden cases match (hidden case 1: part 1)' though the solution's values equal "
     "course_lib.hydro's (which returns a NamedTuple, the solution a tuple)",
-    "03_submarine_pitch": "release: a method test's case holds a complex number, which the "
-    "trusted key (json) could not write (fixed in trusted._tests, not yet re-run here)",
+    "03_submarine_pitch": "the unchanged release scores 2/52 (a perfect submission 52/52; "
+    "the release itself failed before trusted._tests wrote the cases as plain data)",
 }
 STEMS = [
     pytest.param(stem, marks=[pytest.mark.xfail(strict=False, reason=NOT_YET[stem])])
