@@ -220,6 +220,9 @@ def _record(value: Any, conv: Any) -> Any:
     return {
         "record": type(value).__name__[:60],
         "fields": {str(k): conv(v, 2) for k, v in items},
+        # the fields' order, which a key written with sorted keys loses: a record is
+        # compared in this order against a plain tuple (``-> (Z_w, M_w, Z_q, M_q)``)
+        "order": [str(k) for k, _ in items],
     }
 
 

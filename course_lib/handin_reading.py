@@ -221,7 +221,11 @@ def _record_of(obj: dict[str, Any]) -> Record | Unreadable:
     fields = obj.get("fields")
     if not isinstance(fields, dict) or len(fields) > MAX_FIELDS:
         return Unreadable("a record without its fields")
-    return Record(str(obj.get("record", ""))[:60], {str(k): value_of(v) for k, v in fields.items()})
+    order = obj.get("order", list(fields))
+    if not (isinstance(order, list) and sorted(map(str, order)) == sorted(map(str, fields))):
+        return Unreadable("a record whose field order does not name its fields")
+    values = {str(k): value_of(v) for k, v in fields.items()}
+    return Record(str(obj.get("record", ""))[:60], {str(k): values[str(k)] for k in order})
 
 
 _NONFINITE = {"inf": math.inf, "-inf": -math.inf}
@@ -261,7 +265,7 @@ def value_of(obj: Any) -> Any:
         return _flat(obj)
     if keys == {"list"} and isinstance(obj["list"], list):
         return [value_of(v) for v in obj["list"]]
-    if keys == {"record", "fields"}:
+    if keys in ({"record", "fields"}, {"record", "fields", "order"}):
         return _record_of(obj)
     if keys == {"tf"} and isinstance(obj["tf"], dict):
         return _tf_of(obj["tf"])

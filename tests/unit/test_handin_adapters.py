@@ -327,3 +327,22 @@ def test_the_instructors_source_is_checked_against_the_side_file(tmp_path, monke
     monkeypatch.chdir(tmp_path / "elsewhere" / "a")
     with pytest.raises(AnswerMismatch, match="the course's grader compares"):
         h.hand_in_results("FX", "spread_of", np.std, cases)
+
+
+def test_a_record_keeps_its_field_order_through_a_key_written_with_sorted_keys():
+    """The trusted key is JSON with sorted keys: a named-tuple reference (02's
+    ``FinDerivatives(Z_w, M_w, Z_q, M_q)``) must still match a plain tuple in field order,
+    and a shuffled tuple must not (it scored 0 of 3 hidden cases before the order was kept)."""
+    from course_lib.hydro import fin_derivatives
+
+    ref = fin_derivatives(0.8, 3.1, -7.2, 4.0, 1025.0)
+    stored = json.loads(json.dumps(to_plain(ref), sort_keys=True))
+    want = value_of(stored)
+    assert list(want.fields) == ["Z_w", "M_w", "Z_q", "M_q"]
+    as_tuple = value_of(json.loads(json.dumps(to_plain(tuple(ref)), sort_keys=True)))
+    assert compare("P19", "fin_derivatives#0", as_tuple, want, 1e-12, 1e-3) == (True, "")
+    shuffled = value_of(to_plain((ref.M_q, ref.M_w, ref.Z_q, ref.Z_w)))
+    assert not compare("P19", "fin_derivatives#0", shuffled, want, 1e-12, 1e-3)[0]
+    # an order that does not name the fields is no record
+    bad = {**stored, "order": ["Z_w", "Z_w", "Z_q", "M_q"]}
+    assert "field order" in value_of(bad).why
