@@ -15,21 +15,17 @@ import re
 from pathlib import Path
 
 import control as ct
-import nbformat
 import numpy as np
 import pytest
+from variant_runs import run_under  # tests/key/ is on sys.path (pytest's rootdir insertion)
 
 from course_lib.answers import _decode, entry_rule, expected, load_key
 from course_lib.data import load_data, values
-from course_lib.variants import ENV, write_variant_file
-from tools import nbtools
 from tools.variants import dynamics, sample, student_variant
 
 STEM = dynamics.STEM
-NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / f"{STEM}.ipynb"
 SECRET = b"tests/key/test_01_variants.py"
 PROBLEMS = ("P1", "P2", "P6", "P10", "P67")
-VERIFIED = re.compile(r"^verified \[(P\d+)\] (\w+) = ", re.M)
 
 
 def _tables(**changes: dict[str, float]) -> dict:
@@ -103,14 +99,6 @@ def test_sampling_200_draws_reports_the_rejection_rate_of_every_claim():
     assert result["rejected"] < 0.15 * 200, result  # the ranges keep the claims, mostly
 
 
-def _verify_calls(nb: nbformat.NotebookNode) -> list[tuple[str, str]]:
-    calls = []
-    for cell in nb.cells:
-        if cell.cell_type == "code":
-            calls += re.findall(r'course_lib\.verify\(\s*"(P\d+)",\s*"(\w+)"', cell.source)
-    return calls
-
-
 def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     variant = student_variant(SECRET, STEM, f"student-{i:02d}")
     # the variant really differs from the printed problem, where the key would refuse it
@@ -119,17 +107,7 @@ def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
         for p, n in (("P1", "F_bearing"), ("P2", "X_total"), ("P6", "zeta_vane"))
     ]
     assert any(differs)
-    path = write_variant_file(tmp_path / f"variant-{i}.json", variant, with_key=True)
-    monkeypatch.setenv(ENV, str(path))
-    nb = nbtools.read(NOTEBOOK)
-    run = nbtools.execute(nb, NOTEBOOK.parent, name=f"{STEM} variant {i}", retries=0)
-    text = "\n".join(
-        out.get("text", "")
-        for cell in run.cells
-        if cell.cell_type == "code"
-        for out in cell.outputs
-    )
-    assert sorted(VERIFIED.findall(text)) == sorted(_verify_calls(nb))  # every verify passed
+    text = run_under(variant, tmp_path, monkeypatch)
     speed = variant.data["dynamics_problems"]["P2"]["speed"]
     assert re.search(rf"P2\.speed\s+{speed:.4g} m/s", text), "cell 1 prints the variant's data"
 

@@ -13,24 +13,19 @@ from __future__ import annotations
 
 import copy
 import functools
-import re
 from pathlib import Path
 
-import nbformat
 import numpy as np
 import pytest
+from variant_runs import run_under  # tests/key/ is on sys.path (pytest's rootdir insertion)
 
 from course_lib.answers import entry_rule, expected, load_key
 from course_lib.data import load_data
-from course_lib.variants import ENV, write_variant_file
-from tools import nbtools
 from tools.variants import student_variant
 from tools.variants.submarine import CLAIMS, failed_claims, key
 
-NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "03_submarine_pitch.ipynb"
 SECRET = b"tests/key/test_03_variants.py"
 PROBLEMS = ("P11", "P13", "P23")
-VERIFIED = re.compile(r"^verified \[(P11|P13|P23)\] (\w+) = ", re.M)
 # numerical integrations of a switching system: the key's LSODA run against the
 # notebook's RK45 run that made answers.toml (both about 1e-8 apart; the notebook's rule
 # for them is rtol 1e-3)
@@ -105,31 +100,13 @@ def test_every_claim_holds_for_variant_0_and_each_can_fail():
         assert claim in with_(fn), claim
 
 
-def _verify_calls(nb: nbformat.NotebookNode) -> list[tuple[str, str]]:
-    calls = []
-    for cell in nb.cells:
-        if cell.cell_type == "code":
-            calls += re.findall(r'course_lib\.verify\(\s*"(P\d\d)",\s*"(\w+)"', cell.source)
-    return calls
-
-
 def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     variant = student_variant(SECRET, "03_submarine_pitch", f"student-{i:02d}")
     # the variant really differs from the printed problem, where the key would refuse it
     assert not np.allclose(
         variant.key["P23"]["K_dimensional"], expected("P23", "K_dimensional"), rtol=1e-3
     )
-    path = write_variant_file(tmp_path / f"variant-{i}.json", variant, with_key=True)
-    monkeypatch.setenv(ENV, str(path))
-    nb = nbtools.read(NOTEBOOK)
-    run = nbtools.execute(nb, NOTEBOOK.parent, name=f"03_submarine_pitch variant {i}", retries=0)
-    text = "\n".join(
-        out.get("text", "")
-        for cell in run.cells
-        if cell.cell_type == "code"
-        for out in cell.outputs
-    )
-    assert sorted(VERIFIED.findall(text)) == sorted(_verify_calls(nb))  # every verify passed
+    text = run_under(variant, tmp_path, monkeypatch)
     op = variant.data["dsrv"]["operating_point"]
     shown = f"DSRV: U = {op['U']:.4g} m/s, L = {op['L']:.4g} m"
     assert shown in text, "cell 1 prints the variant's data"

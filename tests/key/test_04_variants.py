@@ -12,45 +12,23 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-import nbformat
 import numpy as np
 import pytest
+from variant_runs import run_under  # tests/key/ is on sys.path (pytest's rootdir insertion)
 
 from course_lib.answers import expected
-from course_lib.variants import ENV, write_variant_file
-from tools import nbtools
 from tools.variants import student_variant
 
-NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "04_cables.ipynb"
 SECRET = b"tests/key/test_04_variants.py"
 # answers.toml holds these entries to 9-10 significant digits (w is off by 1.05e-9)
 RTOL_STORED = 1e-8
-VERIFIED = re.compile(r"^verified \[(P2[01])\] (\w+) = ", re.M)
-
-
-def _verify_calls(nb: nbformat.NotebookNode) -> list[tuple[str, str]]:
-    calls = []
-    for cell in nb.cells:
-        if cell.cell_type == "code":
-            calls += re.findall(r'course_lib\.verify\(\s*"(P2[01])",\s*"(\w+)"', cell.source)
-    return calls
 
 
 def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     variant = student_variant(SECRET, "04_cables", f"student-{i:02d}")
     # the variant really differs from the printed problem, where the key would refuse it
     assert not np.isclose(variant.key["P20"]["T_dyn_top"], expected("P20", "T_dyn_top"), rtol=1e-3)
-    path = write_variant_file(tmp_path / f"variant-{i}.json", variant, with_key=True)
-    monkeypatch.setenv(ENV, str(path))
-    nb = nbtools.read(NOTEBOOK)
-    run = nbtools.execute(nb, NOTEBOOK.parent, name=f"04_cables variant {i}", retries=0)
-    text = "\n".join(
-        out.get("text", "")
-        for cell in run.cells
-        if cell.cell_type == "code"
-        for out in cell.outputs
-    )
-    assert sorted(VERIFIED.findall(text)) == sorted(_verify_calls(nb))  # every verify passed
+    text = run_under(variant, tmp_path, monkeypatch)
     length = variant.data["cable"]["P20"]["length"]
     assert re.search(rf"P20\.length\s+{length:.4g} m", text), "cell 1 prints the variant's data"
 

@@ -10,31 +10,18 @@ the sampler reports each claim's rejection rate.
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
-import nbformat
 import numpy as np
 import pytest
+from variant_runs import run_under  # tests/key/ is on sys.path (pytest's rootdir insertion)
 
 from course_lib.answers import entry_rule, expected, load_key
 from course_lib.data import load_data
-from course_lib.variants import ENV, write_variant_file
-from tools import nbtools
 from tools.variants import sample, ship_steering, student_variant
 
-NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "05_ship_steering.ipynb"
 SECRET = b"tests/key/test_05_variants.py"
 PROBLEMS = ("P12", "P22", "P26")
-VERIFIED = re.compile(r"^verified \[(P12|P22|P26)\] (\w+) = ", re.M)
-
-
-def _verify_calls(nb: nbformat.NotebookNode) -> list[tuple[str, str]]:
-    calls = []
-    for cell in nb.cells:
-        if cell.cell_type == "code":
-            calls += re.findall(r'course_lib\.verify\(\s*"(P\d+)",\s*"(\w+)"', cell.source)
-    return calls
 
 
 def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -42,17 +29,7 @@ def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     # the variant really differs from the printed problem, where the key would refuse it
     gains = variant.key["P26"]["dimensional_gains"]
     assert not np.allclose(gains, expected("P26", "dimensional_gains"), rtol=1e-3)
-    path = write_variant_file(tmp_path / f"variant-{i}.json", variant, with_key=True)
-    monkeypatch.setenv(ENV, str(path))
-    nb = nbtools.read(NOTEBOOK)
-    run = nbtools.execute(nb, NOTEBOOK.parent, name=f"05_ship_steering variant {i}", retries=0)
-    text = "\n".join(
-        out.get("text", "")
-        for cell in run.cells
-        if cell.cell_type == "code"
-        for out in cell.outputs
-    )
-    assert sorted(VERIFIED.findall(text)) == sorted(_verify_calls(nb))  # every verify passed
+    text = run_under(variant, tmp_path, monkeypatch)
     ship = variant.data["container_ship"]["ship"]
     assert f"ship: L = {ship['L']:g} m, U = {ship['U']:g} m/s" in text, "cell 1 prints the data"
 

@@ -16,21 +16,17 @@ import re
 from pathlib import Path
 
 import control
-import nbformat
 import numpy as np
 import pytest
+from variant_runs import run_under  # tests/key/ is on sys.path (pytest's rootdir insertion)
 
 from course_lib.answers import _decode, expected, load_key
 from course_lib.data import load_data
-from course_lib.variants import ENV, write_variant_file
-from tools import nbtools
 from tools.variants import data_of, sample, student_variant
 from tools.variants.nyquist import CLAIMS, failed_claims, key, loop_polynomials
 
 STEM = "06_nyquist_stability"
-NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / f"{STEM}.ipynb"
 SECRET = b"tests/key/test_06_variants.py"
-VERIFIED = re.compile(r"^verified \[(P25)\] (\w+) = ", re.M)
 
 
 def test_the_key_functions_reproduce_answers_toml_for_variant_0():
@@ -73,31 +69,13 @@ def test_a_variants_key_agrees_with_python_control(i):
     assert complex(loop(1j * w)) == pytest.approx(_decode(k["L_2p2"]), rel=1e-12)
 
 
-def _verify_calls(nb: nbformat.NotebookNode) -> list[tuple[str, str]]:
-    calls = []
-    for cell in nb.cells:
-        if cell.cell_type == "code":
-            calls += re.findall(r'course_lib\.verify\(\s*"(P25)",\s*"(\w+)"', cell.source)
-    return calls
-
-
 def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     variant = student_variant(SECRET, STEM, f"student-{i:02d}")
     # the variant really differs from the printed problem, where the key would refuse it
     assert not np.isclose(
         variant.key["P25"]["phase_margin_deg"], expected("P25", "phase_margin_deg"), rtol=1e-3
     ) or not np.isclose(_decode(variant.key["P25"]["L_2p2"]), expected("P25", "L_2p2"), rtol=1e-3)
-    path = write_variant_file(tmp_path / f"variant-{i}.json", variant, with_key=True)
-    monkeypatch.setenv(ENV, str(path))
-    nb = nbtools.read(NOTEBOOK)
-    run = nbtools.execute(nb, NOTEBOOK.parent, name=f"{STEM} variant {i}", retries=0)
-    text = "\n".join(
-        out.get("text", "")
-        for cell in run.cells
-        if cell.cell_type == "code"
-        for out in cell.outputs
-    )
-    assert sorted(VERIFIED.findall(text)) == sorted(_verify_calls(nb))  # every verify passed
+    text = run_under(variant, tmp_path, monkeypatch)
     gain = variant.data["lqg_problems"]["P25"]["controller_gain"]
     assert re.search(rf"P25\.controller_gain\s+{gain!r} ", text), "cell 3 prints the given data"
 

@@ -18,22 +18,18 @@ import re
 from pathlib import Path
 
 import control
-import nbformat
 import numpy as np
 import pytest
+from variant_runs import run_under  # tests/key/ is on sys.path (pytest's rootdir insertion)
 
 from course_lib.answers import expected, load_key
 from course_lib.data import load_data
-from course_lib.variants import ENV, write_variant_file
-from tools import nbtools
 from tools.variants import data_of, sample, student_variant
 from tools.variants.lqg_ltr import CLAIMS, RHO_SHOW, failed_claims, key, plant_p34
 
 STEM = "07_lqr_lqg_ltr"
-NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / f"{STEM}.ipynb"
 SECRET = b"tests/key/test_07_variants.py"
 PROBLEMS = ("P31", "P32", "P33", "P34")
-VERIFIED = re.compile(r"^verified \[(P3[1-4])\] (\w+) = ", re.M)
 # LQR and LTR at rho = 1e-10 solve a Riccati equation of condition about 1e10: control.lqr
 # (answers.toml) and course_lib.lqg.lqr_gain (the key) differ there by round-off of a few
 # 1e-6 (the sway gain; the notebook prints these gains to 6 digits for that reason, and
@@ -95,27 +91,9 @@ def test_a_variants_key_agrees_with_python_control():
     np.testing.assert_allclose(k["P34"]["K_substitute"], K, rtol=RTOL["K_substitute"])
 
 
-def _verify_calls(nb: nbformat.NotebookNode) -> list[tuple[str, str]]:
-    calls = []
-    for cell in nb.cells:
-        if cell.cell_type == "code":
-            calls += re.findall(r'course_lib\.verify\(\s*"(P3[1-4])",\s*"(\w+)"', cell.source)
-    return calls
-
-
 def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     variant = student_variant(SECRET, STEM, f"student-{i:02d}")
-    path = write_variant_file(tmp_path / f"variant-{i}.json", variant, with_key=True)
-    monkeypatch.setenv(ENV, str(path))
-    nb = nbtools.read(NOTEBOOK)
-    run = nbtools.execute(nb, NOTEBOOK.parent, name=f"{STEM} variant {i}", retries=0)
-    text = "\n".join(
-        out.get("text", "")
-        for cell in run.cells
-        if cell.cell_type == "code"
-        for out in cell.outputs
-    )
-    assert sorted(VERIFIED.findall(text)) == sorted(_verify_calls(nb))  # every verify passed
+    text = run_under(variant, tmp_path, monkeypatch)
     v2 = variant.data["lqg_problems"]["P34"]["V2"]
     assert re.search(rf"P34\.V2\s+{v2:.4g} ", text), "the first cell prints the given data"
 

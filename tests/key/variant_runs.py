@@ -1,0 +1,48 @@
+"""An instructor notebook executed under a variant, as the tests/key/test_NN_variants.py use it.
+
+With ``COURSE_LIB_VARIANT`` naming a file that holds the variant's given data and its key
+(computed by ``tools/variants/<topic>.py``), the notebook reads the variant's data and
+every ``course_lib.verify`` compares against that key: each verify call of the notebook
+must print its "verified" line, and every hidden second-way block and assert must pass.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import nbformat
+import pytest
+
+from course_lib.variants import ENV, Variant, write_variant_file
+from tools import nbtools
+
+NOTEBOOKS = Path(__file__).resolve().parents[2] / "notebooks"
+VERIFIED = re.compile(r"^verified \[([^\]\s]+)\] (\w+) = ", re.M)
+CALL = re.compile(r'course_lib\.verify\(\s*"([^"\s]+)",\s*"(\w+)"')
+
+
+def verify_calls(nb: nbformat.NotebookNode) -> list[tuple[str, str]]:
+    """The ``(problem, name)`` of every ``course_lib.verify`` call in the notebook's code."""
+    return [pair for c in nb.cells if c.cell_type == "code" for pair in CALL.findall(c.source)]
+
+
+def run_under(variant: Variant, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Execute ``variant``'s instructor notebook under it; its text outputs, joined.
+
+    Fails unless every verify call of the notebook passed (printed its line).
+    """
+    path = write_variant_file(tmp_path / f"{variant.student}.json", variant, with_key=True)
+    monkeypatch.setenv(ENV, str(path))
+    notebook = NOTEBOOKS / f"{variant.assignment}.ipynb"
+    nb = nbtools.read(notebook)
+    name = f"{variant.assignment} variant of {variant.student}"
+    run = nbtools.execute(nb, notebook.parent, name=name, retries=0)
+    text = "\n".join(
+        out.get("text", "")
+        for cell in run.cells
+        if cell.cell_type == "code"
+        for out in cell.outputs
+    )
+    assert sorted(VERIFIED.findall(text)) == sorted(verify_calls(nb))  # every verify passed
+    return text
