@@ -721,3 +721,18 @@ course_lib.answers.verify_method("FX", "f", f, cases=[(1.0,), (2.0,)], reference
     assert item["cases"] == [(1.0,), (2.0,)] and item["reference"] == "numpy:abs"
     with pytest.raises(cells.ConventionError, match="literal"):
         cells.exercise(cell.replace("[(1.0,), (2.0,)]", "CASES"))
+
+
+@pytest.mark.parametrize("value", ["bool(flag)", "not flag", "flag == True", "flag is not None"])
+def test_a_graded_verify_hands_in_the_answer_not_a_bool_made_from_it(value):
+    """03's release verified ``bool(statically_unstable)``: the unset stub (``...``) became
+    True, and the unchanged release scored 2 of 52 points on the two True keys. The
+    release refuses such a verify; the plain answer is accepted."""
+    from tools.course import cells
+
+    cell = "flag = ...  # bool\n### BEGIN SOLUTION\nflag = True\n### END SOLUTION\n"
+    with pytest.raises(cells.ConventionError, match="answer itself"):
+        cells.exercise(cell + f'course_lib.verify("P1", "flag", {value})')
+    assert [
+        g.name for g in cells.exercise(cell + 'course_lib.verify("P1", "flag", flag)').graded
+    ] == ["flag"]

@@ -105,7 +105,33 @@ def verify_labels(node: ast.stmt, where: str) -> tuple[str, str]:
         raise ConventionError(f"{where}: verify needs literal problem and name strings") from exc
     if not isinstance(problem, str) or not isinstance(name, str):
         raise ConventionError(f"{where}: verify needs literal problem and name strings")
+    value = call.args[2] if len(call.args) > 2 else kw.get("value")
+    if _makes_a_bool(value):
+        raise ConventionError(
+            f"{where}: verify [{problem}] {name} must hand in the answer itself, not "
+            f"{ast.unparse(value)}: an unset answer (...) would become a valid bool"
+        )
     return problem, name
+
+
+def _makes_a_bool(node: ast.expr | None) -> bool:
+    """``bool(x)``, ``not x`` or ``x == c`` (``!=``, ``is``, ``is not``) of a bare answer ``x``:
+    each turns an unset ``x = ...`` into a bool (``bool(...)`` is True), so a blank
+    submission would match a key. An expression that fails on ``...`` (``x < 0``,
+    ``bool(np.all(x))``) is fine: the unset answer raises and scores nothing."""
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "bool":
+        return len(node.args) == 1 and _bare(node.args[0])
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.Not):
+        return _bare(node.operand)
+    if isinstance(node, ast.Compare):
+        equality = all(isinstance(op, ast.Eq | ast.NotEq | ast.Is | ast.IsNot) for op in node.ops)
+        return equality and any(_bare(x) for x in (node.left, *node.comparators))
+    return False
+
+
+def _bare(node: ast.expr) -> bool:
+    """A name, attribute or item: what may hold a student's unset answer (``...``)."""
+    return isinstance(node, ast.Name | ast.Attribute | ast.Subscript)
 
 
 def check_markers(source: str, where: str) -> None:
