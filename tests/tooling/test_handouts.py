@@ -464,7 +464,6 @@ def test_equation_tags_writes_the_renderers_numbers_idempotently(tmp_path):
     assert [c.source for c in nbformat.read(path, as_version=4).cells] == src
 
 
-
 def test_every_notebook_carries_its_equation_numbers():
     """Each numbered display equation of the notebooks has its explicit ``\\tag`` (so JupyterLab
     shows the handout's number): ``python -m tools.equation_tags`` has nothing left to do.
@@ -472,6 +471,7 @@ def test_every_notebook_carries_its_equation_numbers():
     from tools import equation_tags
 
     assert equation_tags.main(["--check"]) == 0, "run: python -m tools.equation_tags"
+
 
 JUPYTERLAB_LIKE = r"""
 // each cell typeset on its own, with JupyterLab's settings (no tags option: 'none')
