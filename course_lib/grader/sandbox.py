@@ -43,6 +43,9 @@ DATA_ENV = "COURSE_SANDBOX_DATA"
 SCRATCH = "/sandbox-scratch"
 # The system the kernel sees: /usr read-only, with the usual top-level links into it
 # (the availability probe and every kernel use the same).
+#: where the student's staged variant is bound in the sandbox
+VARIANT_MOUNT = "/run/course-lib-variant"
+
 SYSTEM = ["--ro-bind", "/usr", "/usr"] + [
     arg for d in ("bin", "sbin", "lib", "lib64") for arg in ("--symlink", f"usr/{d}", f"/{d}")
 ]
@@ -129,11 +132,17 @@ def bwrap_argv(connection_file: str, cwd: str, bwrap: str = "bwrap") -> list[str
         if f.is_file() and f.name not in ("answers.toml", "points.toml"):
             argv += _ro(f)
     extra_env = {}
-    for var in ("COURSE_LIB_KEY", "COURSE_LIB_VARIANT"):  # a student key; a variant file
-        if os.environ.get(var):
-            target = Path(os.environ[var]).resolve()
-            argv += _ro(target)
-            extra_env[var] = str(target)
+    if os.environ.get("COURSE_LIB_KEY"):  # the student key
+        target = Path(os.environ["COURSE_LIB_KEY"]).resolve()
+        argv += _ro(target)
+        extra_env["COURSE_LIB_KEY"] = str(target)
+    if os.environ.get("COURSE_LIB_VARIANT"):  # the student's staged variant (file or folder)
+        # at a path of its own in the sandbox: bound where it is staged, it would show the
+        # course folder's grading folders to the kernel (as mount points)
+        target = Path(os.environ["COURSE_LIB_VARIANT"]).resolve()
+        inside = f"{VARIANT_MOUNT}/{target.name}"
+        argv += ["--ro-bind", str(target), inside] if target.exists() else []
+        extra_env["COURSE_LIB_VARIANT"] = inside
     argv += ["--ro-bind", str(conn), str(conn)]
     if info.get("transport") == "ipc":
         sock_dir = Path(info["ip"]).resolve().parent
