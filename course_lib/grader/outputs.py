@@ -271,7 +271,7 @@ def _in_event_loop() -> bool:
     """Whether an asyncio event loop runs here (the executor's, during a grading run)."""
     try:
         asyncio.get_running_loop()
-    except RuntimeError as no_loop:  # named: the wheel's leak scan refuses the bare
-        del no_loop  # 'except RuntimeError:' line, which is a line of 08's solutions
+    except RuntimeError as no_loop:  # named: the bare form is a line of 08's solutions,
+        del no_loop  # which the wheel's leak scan refuses
         return False
     return True
