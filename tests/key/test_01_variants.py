@@ -17,9 +17,12 @@ from pathlib import Path
 import control as ct
 import numpy as np
 import pytest
-from variant_runs import run_under  # tests/key/ is on sys.path (pytest's rootdir insertion)
+from variant_runs import (  # tests/key/ is on sys.path (pytest's rootdir insertion)
+    assert_key_is_answers_toml,
+    run_under,
+)
 
-from course_lib.answers import _decode, entry_rule, expected, load_key
+from course_lib.answers import expected
 from course_lib.data import load_data, values
 from tools.variants import dynamics, sample, student_variant
 
@@ -39,19 +42,8 @@ def _tables(**changes: dict[str, float]) -> dict:
 
 
 def test_the_key_of_variant_0_is_answers_toml():
-    key, printed = dynamics.key(load_data("dynamics_problems")), load_key()
-    assert set(key) == set(PROBLEMS)
-    for problem in PROBLEMS:
-        assert set(key[problem]) == set(printed[problem]), problem
-        for name, value in key[problem].items():
-            want, got = _decode(printed[problem][name]), _decode(value)
-            if isinstance(want, str) or np.asarray(want).dtype == bool:
-                assert got == want, (problem, name)
-                continue
-            rtol, atol = entry_rule(printed[problem][name])
-            np.testing.assert_allclose(
-                got, want, rtol=min(rtol, 1e-9), atol=atol, err_msg=f"[{problem}] {name}"
-            )
+    key = dynamics.key(load_data("dynamics_problems"))
+    assert_key_is_answers_toml(key, PROBLEMS)
     assert dynamics.failed_claims(load_data("dynamics_problems"), key) == []
 
 

@@ -16,9 +16,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from variant_runs import run_under  # tests/key/ is on sys.path (pytest's rootdir insertion)
+from variant_runs import (  # tests/key/ is on sys.path (pytest's rootdir insertion)
+    assert_key_is_answers_toml,
+    run_under,
+)
 
-from course_lib.answers import _decode, entry_rule, expected, load_key
+from course_lib.answers import expected
 from course_lib.data import load_data
 from tools.variants import hydro, sample, student_variant
 
@@ -38,19 +41,8 @@ def _tables(**changes: dict[str, float]) -> dict:
 
 
 def test_the_key_of_variant_0_is_answers_toml():
-    key, printed = hydro.key(load_data("hydro_problems")), load_key()
-    assert set(key) == set(PROBLEMS)
-    for problem in PROBLEMS:
-        assert set(key[problem]) == set(printed[problem]), problem
-        for name, value in key[problem].items():
-            want, got = _decode(printed[problem][name]), _decode(value)
-            if isinstance(want, str) or np.asarray(want).dtype == bool:
-                assert got == want, (problem, name)
-                continue
-            rtol, atol = entry_rule(printed[problem][name])
-            np.testing.assert_allclose(
-                got, want, rtol=min(rtol, 1e-9), atol=atol, err_msg=f"[{problem}] {name}"
-            )
+    key = hydro.key(load_data("hydro_problems"))
+    assert_key_is_answers_toml(key, PROBLEMS)
     assert hydro.failed_claims(load_data("hydro_problems"), key) == []
 
 

@@ -46,3 +46,26 @@ def run_under(variant: Variant, tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     )
     assert sorted(VERIFIED.findall(text)) == sorted(verify_calls(nb))  # every verify passed
     return text
+
+
+def assert_key_is_answers_toml(key: dict, problems: tuple[str, ...], rtol: float = 1e-9) -> None:
+    """``key`` (a key module's, for variant 0) holds exactly ``problems`` and equals each of
+    their entries of ``data/answers.toml``: bools and strings exactly, numbers at ``rtol``
+    (or the entry's own looser rule) and its atol."""
+    import numpy as np
+
+    from course_lib.answers import _decode, entry_rule, load_key
+
+    printed = load_key()
+    assert set(key) == set(problems)
+    for problem in problems:
+        assert set(key[problem]) == set(printed[problem]), problem
+        for name, value in key[problem].items():
+            want, got = _decode(printed[problem][name]), _decode(value)
+            if isinstance(want, str) or np.asarray(want).dtype == bool:
+                assert got == want, (problem, name)
+                continue
+            entry_rtol, atol = entry_rule(printed[problem][name])
+            np.testing.assert_allclose(
+                got, want, rtol=min(entry_rtol, rtol), atol=atol, err_msg=f"[{problem}] {name}"
+            )
