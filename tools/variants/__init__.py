@@ -77,10 +77,32 @@ MAX_ATTEMPTS = 1000
 
 
 def data_of(variant: Variant) -> dict[str, Any]:
-    """The data tables the notebook reads under ``variant`` (one assignment, one file now)."""
-    (file,) = ASSIGNMENT_DATA[variant.assignment]
+    """The data tables the notebook reads under ``variant``: the tables of every data file
+    of its assignment (:data:`course_lib.variants.ASSIGNMENT_DATA`), in one dict.
+
+    Raises
+    ------
+    ValueError
+        If two data files of the assignment have a table of the same name (the key
+        functions name tables, not files).
+
+    Examples
+    --------
+    >>> sorted(data_of(variant_zero("04_cables")))
+    ['P20', 'P21', 'assumed', 'cable']
+    """
+    tables: dict[str, Any] = {}
     with active_variant(replace(variant, key={})):
-        return load_data(file)
+        for file in ASSIGNMENT_DATA[variant.assignment]:
+            own = load_data(file)
+            both = sorted(set(tables) & set(own))
+            if both:
+                raise ValueError(
+                    f"{variant.assignment}: data file {file!r} repeats the tables {both} "
+                    f"of {list(ASSIGNMENT_DATA[variant.assignment])}"
+                )
+            tables.update(own)
+    return tables
 
 
 def key_of(variant: Variant) -> dict[str, dict[str, Any]]:
