@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import json
 import stat
+from unittest import mock
 
+import pytest
+
+from course_lib import variants
+from course_lib.data import load_data
+from tools import variants as tv
 from tools.variants import __main__ as cli
 from tools.variants import course_secret, failed, release_files, student_variant
 
@@ -35,7 +41,6 @@ def test_sample_reports_the_rejection_rate_of_every_claim(capsys):
 
 
 def test_a_students_release_file_self_checks_their_variant_and_leaks_no_key(tmp_path, capsys):
-    from course_lib import variants
     from course_lib.answers import check, expected
     from tools.course import leaks
 
@@ -58,3 +63,20 @@ def test_a_students_release_file_self_checks_their_variant_and_leaks_no_key(tmp_
         variants.deactivate()
     assert (ok, printed, n_ok) == (True, False, True)
     assert "Correct" in capsys.readouterr().out
+
+
+def test_data_of_reads_every_data_file_of_the_assignment():
+    """An assignment of two data files (08: formation_thesis and kelly_vehicle) gets the
+    tables of both, each under the variant's values."""
+    with mock.patch.dict(variants.ASSIGNMENT_DATA, {"04_cables": ("cable", "dsrv")}):
+        v = variants.draw(b"two files", "04_cables", "ann")
+        tables = tv.data_of(v)
+    assert set(load_data("cable")) | set(load_data("dsrv")) == set(tables)
+    assert tables["P20"]["length"]["value"] == v.data["cable"]["P20"]["length"]
+    assert tables["operating_point"]["U"]["value"] == v.data["dsrv"]["operating_point"]["U"]
+
+
+def test_data_of_refuses_two_files_with_a_table_of_the_same_name():
+    with mock.patch.dict(variants.ASSIGNMENT_DATA, {"04_cables": ("cable", "cable")}):
+        with pytest.raises(ValueError, match=r"repeats the tables \['P20'"):
+            tv.data_of(variants.variant_zero("04_cables"))
