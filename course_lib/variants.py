@@ -69,6 +69,7 @@ __all__ = [
     "draw",
     "find",
     "from_file",
+    "given_lines",
     "read_variant_file",
     "variant_zero",
     "write_variant_file",
@@ -404,6 +405,33 @@ def apply(name: str, tables: dict[str, Any]) -> dict[str, Any]:
             out[table][key]["value"] = value
             out[table][key]["source"] = f"variant of {variant.student or 'the course'}"
     return out
+
+
+def _quantity(value: Any, unit: str) -> str:
+    """``4540 m``: a value (``:g``) and its unit (none for a pure number, unit ``1``)."""
+    number = isinstance(value, int | float) and not isinstance(value, bool)
+    text = f"{value:g}" if number else str(value)
+    return text if unit in ("", "1") else f"{text} {unit}"
+
+
+def given_lines(data: dict[str, dict[str, dict[str, Any]]]) -> list[str]:
+    """``table.name = value unit`` of every given quantity of a variant's ``data``, as the
+    notebook names it (``P20.length``), with its unit from the data file; in order.
+
+    Examples
+    --------
+    >>> given_lines({"cable": {"P20": {"length": 4540.0}, "P21": {"length": 4540.0}}})
+    ['P20.length = 4540 m', 'P21.length = 4540 m']
+    """
+    lines = []
+    for file, tables in data.items():
+        raw = _raw(file)
+        for table, names in tables.items():
+            for name, value in names.items():
+                entry = raw.get(table, {}).get(name)
+                unit = str(entry.get("unit", "")) if isinstance(entry, dict) else ""
+                lines.append(f"{table}.{name} = {_quantity(value, unit)}")
+    return lines
 
 
 # --- variant files ---------------------------------------------------------------------------

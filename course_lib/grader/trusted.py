@@ -47,6 +47,7 @@ from ..handin_reading import (
     compare,
     value_of,
 )
+from ..variants import given_lines  # the variant cell's and the note's lines
 from . import references, repair
 
 KEY_FOLDER = "grading"
@@ -261,18 +262,6 @@ def read_variant_key(course_root: str | os.PathLike, assignment: str, student: s
     if record.get("format") != VARIANT_FORMAT or record.get("student") != student:
         raise ValueError(f"{path} is not {student!r}'s {VARIANT_FORMAT!r} file")
     return record
-
-
-def given_lines(data: dict[str, Any]) -> list[str]:
-    """``file table.name = value`` for every given quantity of a variant, in order."""
-    return [
-        f"{file} {table}.{name} = {value:g}"
-        if isinstance(value, int | float) and not isinstance(value, bool)
-        else f"{file} {table}.{name} = {value!r}"
-        for file, tables in data.items()
-        for table, names in tables.items()
-        for name, value in names.items()
-    ]
 
 
 def student_key(key: dict[str, Any], course_root, assignment: str, student: str):

@@ -183,7 +183,7 @@ def test_feedback_report_and_autograded_notebook_name_the_variant(graded):
         cell = _graded_nb(graded.course, student).cells[0]
         assert cell.cell_type == "markdown" and f"Variant of {student}: attempt" in cell.source
         assert cell.metadata["course_lib"]["variant"]["data"] == record["data"]
-        given = f"cable P20.length = {_length(record):g}"
+        given = f"P20.length = {_length(record):g} m"  # as the notebook names it, with its unit
         assert given in cell.source
         page = _feedback(graded.course, student)
         assert f"Variant of {student}: attempt {record['attempt']}" in page and given in page
@@ -218,7 +218,8 @@ def test_class_table_and_a_student_added_later(graded, capsys):
     out = capsys.readouterr().out
     for student in ROSTER:
         record = graded.records[student]
-        assert f"{student}\t{record['attempt']}\tcable P20.heave_amplitude" in out
+        assert f"{student}\t{record['attempt']}\tP20.heave_amplitude = " in out
+        assert f"P20.length = {_length(record):g} m" in out
     before = {s: tv.delivery_path(graded.course, STEM, s).read_bytes() for s in ROSTER}
     _add_students(graded.course, ["fay"])
     with mock.patch.dict(os.environ, {"COURSE_LIB_ANSWERS": str(PLAIN)}):

@@ -24,13 +24,35 @@ def test_the_course_secret_is_made_once_private_and_kept(tmp_path):
 
 
 def test_show_prints_a_students_valid_variant_and_key_reproducibly(tmp_path, capsys):
-    assert cli.main(["show", "04_cables", "--student", "ann", "--course-dir", str(tmp_path)]) == 0
+    argv = ["show", "04_cables", "--student", "ann", "--course-dir", str(tmp_path)]
+    assert cli.main([*argv, "--json"]) == 0
     shown = json.loads(capsys.readouterr().out)
     variant = student_variant(course_secret(tmp_path), "04_cables", "ann")
     assert shown["given"] == variant.data and shown["key"] == variant.key
     assert failed(variant) == [] and shown["key"]["P20"]["unloads"] is True
     other = student_variant(course_secret(tmp_path), "04_cables", "bob")
     assert other.data != variant.data
+    assert cli.main(argv) == 0  # for reading: each value with its unit, as the notebook names it
+    lines = capsys.readouterr().out.splitlines()
+    length = variant.data["cable"]["P20"]["length"]
+    assert f"  P20.length = {length:g} m" in lines
+    angle = variant.data["cable"]["P21"]["angle_limit_from_vertical"]
+    assert f"  P21.angle_limit_from_vertical = {angle:g} deg" in lines
+    assert f"  [P20] T_dyn_top = {variant.key['P20']['T_dyn_top']:g}" in lines
+
+
+def test_the_variant_cell_shows_each_value_with_its_unit():
+    """The Formgrader's first cell (and the feedback, the report's note): ``P20.length =
+    4540 m``, the name as the notebook prints it, the unit of data/cable.toml."""
+    from course_lib.grader import trusted
+
+    data = {"cable": {"P20": {"length": 4540.0}, "P21": {"normal_drag_coefficient": 1.4}}}
+    record = {"attempt": 2, "data": data}
+    cell = trusted.variant_cell("ann", "04_cables", record, "")
+    assert "- P20.length = 4540 m\n" in cell.source
+    # markdown-escaped underscores; unit 1: a plain number
+    assert cell.source.endswith(r"- P21.normal\_drag\_coefficient = 1.4")
+    assert trusted.given_lines(data) == variants.given_lines(data)
 
 
 def test_sample_reports_the_rejection_rate_of_every_claim(capsys):

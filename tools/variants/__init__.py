@@ -44,6 +44,7 @@ from course_lib.variants import (
     Variant,
     active_variant,
     draw,
+    given_lines,
     variant_zero,
     write_variant_file,
 )
@@ -63,6 +64,8 @@ __all__ = [
     "data_of",
     "expected",
     "failed",
+    "given_lines",
+    "key_lines",
     "key_of",
     "sample",
     "student_variant",
@@ -108,6 +111,32 @@ def data_of(variant: Variant) -> dict[str, Any]:
 def key_of(variant: Variant) -> dict[str, dict[str, Any]]:
     """The key of ``variant``, computed by its assignment's key functions."""
     return MODULES[variant.assignment].key(data_of(variant))
+
+
+def key_lines(key: dict[str, dict[str, Any]]) -> list[str]:
+    """``[P20] T_dyn_top = 132331`` for every entry of a variant's key (numbers ``:g``;
+    ``answers.toml`` gives a key entry's unit in a comment only, so none is shown).
+
+    Examples
+    --------
+    >>> key_lines({"P20": {"T_dyn_top": 132331.2, "unloads": True, "w": [1.5, 2.0]}})
+    ['[P20] T_dyn_top = 132331', '[P20] unloads = True', '[P20] w = [1.5, 2]']
+    >>> key_lines({"P23": {"eig": {"re": [-1.5, 0.0], "im": [2.0, 0.0]}}})
+    ['[P23] eig = [-1.5+2j, 0+0j]']
+    """
+
+    def text(value: Any) -> str:
+        if isinstance(value, dict) and set(value) == {"re", "im"}:  # complex, as answers.toml
+            return text([complex(r, i) for r, i in zip(value["re"], value["im"], strict=True)])
+        if isinstance(value, complex):
+            return f"{value:g}"
+        if isinstance(value, bool) or not isinstance(value, int | float | list | tuple):
+            return str(value)
+        if isinstance(value, list | tuple):
+            return "[" + ", ".join(text(v) for v in value) + "]"
+        return f"{value:g}"
+
+    return [f"[{p}] {n} = {text(v)}" for p, table in key.items() for n, v in table.items()]
 
 
 def failed(variant: Variant) -> list[str]:

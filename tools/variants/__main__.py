@@ -1,8 +1,9 @@
 """``python -m tools.variants``: sample an assignment's variants, show a student's.
 
 * ``sample 04_cables --n 200``: the rejection rate of each of the notebook's claims;
-* ``show 04_cables --student ann [--course-dir build/course]``: the student's given data
-  and key, from the course secret (``COURSE_DIR/grading/variant_secret``, made on first use);
+* ``show 04_cables --student ann [--course-dir build/course] [--json]``: the student's
+  given data (``P20.length = 4540 m``, with the data file's units) and key, from the course
+  secret (``COURSE_DIR/grading/variant_secret``, made on first use);
 * ``release 04_cables [--students ann,bob] [--course-dir build/course]``: each roster
   student's (the gradebook's, or ``--students``) variant file to deliver,
   ``COURSE_DIR/variants/<student>/04_cables.variant.json`` (given data and hashed key,
@@ -11,7 +12,7 @@
   same for every assignment with variants); with ``--out DIR`` only the variant files,
   as ``DIR/<student>/04_cables.variant.json``;
 * ``table 04_cables [--course-dir build/course]``: the class table (student, attempt,
-  given data) of the released variants.
+  given data with units) of the released variants.
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ from . import (
     MODULES,
     class_table,
     course_secret,
+    given_lines,
+    key_lines,
     release_course,
     release_files,
     roster,
@@ -44,8 +47,17 @@ def _sample(args: argparse.Namespace) -> int:
 
 def _show(args: argparse.Namespace) -> int:
     variant = student_variant(course_secret(args.course_dir), args.assignment, args.student)
-    print(json.dumps({"student": variant.student, "attempt": variant.attempt,
-                      "given": variant.data, "key": variant.key}, indent=1))  # fmt: skip
+    if args.json:
+        print(json.dumps({"student": variant.student, "attempt": variant.attempt,
+                          "given": variant.data, "key": variant.key}, indent=1))  # fmt: skip
+        return 0
+    print(f"{args.assignment}: variant of {variant.student}, attempt {variant.attempt}")
+    print("given data:")
+    for line in given_lines(variant.data):
+        print(f"  {line}")
+    print("key:")
+    for line in key_lines(variant.key):
+        print(f"  {line}")
     return 0
 
 
@@ -87,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     v.add_argument("assignment", choices=sorted(MODULES))
     v.add_argument("--student", required=True)
     v.add_argument("--course-dir", default="build/course")
+    v.add_argument("--json", action="store_true", help="as JSON (values without units)")
     v.set_defaults(run=_show)
     r = sub.add_parser("release", help="each student's variant file: given data, hashed key")
     r.add_argument("assignment", choices=sorted(MODULES))
