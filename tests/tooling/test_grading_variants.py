@@ -33,7 +33,7 @@ from course_lib import variants
 from course_lib.data import values
 from course_lib.grader import state, trusted
 from tools import variants as tv
-from tools.course import autograde, key, leaks, release, sandbox, submissions
+from tools.course import autograde, incremental, key, leaks, release, sandbox, submissions
 from tools.nbtools import ROOT
 from tools.variants import __main__ as tv_main
 
@@ -226,10 +226,66 @@ def test_class_table_and_a_student_added_later(graded, capsys):
         done = release.release_variants(graded.course, [STEM], [NB])
     # eve is on the roster now (graded once): she gets hers, and her grade is due again
     assert done == {STEM: ["eve", "fay"]}  # the others' files are unchanged
-    assert state.marker(graded.course, "eve", STEM) is None
-    assert state.marker(graded.course, "ann", STEM) is not None
+    assert _fresh(graded.course, "eve") is None
+    assert _fresh(graded.course, "ann") is not None
     assert before == {s: tv.delivery_path(graded.course, STEM, s).read_bytes() for s in ROSTER}
     assert trusted.read_variant_key(graded.course, STEM, "fay")["student"] == "fay"
+
+
+def _fresh(course: Path, student: str, assignment: str = STEM):
+    """The submission's completion record if its grade is up to date, else None."""
+    digest = state.folder_hash(course / "submitted" / student / assignment)
+    inputs = incremental.inputs_digest(course, assignment)
+    mine = incremental.submission_inputs(course, student, assignment, inputs)
+    return incremental.fresh(course, student, assignment, digest, mine)
+
+
+def _toy_course(root: Path, students: list[str]) -> Path:
+    """A course folder with one graded, exported, up-to-date submission per student and
+    a variant key for each (no nbgrader run: only the files make autograde looks at)."""
+    course = root / "course"
+    for part in ("source", "release"):
+        (course / part / "hw1").mkdir(parents=True)
+        (course / part / "hw1" / "hw1.ipynb").write_text(part)
+    (course / "nbgrader_config.py").write_text("")
+    (course / "grading").mkdir()
+    (course / "grading" / "trusted_key.json").write_text("{}")
+    for student in students:
+        (course / "submitted" / student / "hw1").mkdir(parents=True)
+        (course / "submitted" / student / "hw1" / "hw1.ipynb").write_text(student)
+        for top, name in (("autograded", "hw1.ipynb"), ("feedback", "hw1.html")):
+            (course / top / student / "hw1").mkdir(parents=True)
+            (course / top / student / "hw1" / name).write_text("x")
+        record = {"assignment": "hw1", "student": student, "attempt": 0, "data": {},
+                  "check_key": {}, "entries": {}}  # fmt: skip
+        trusted.write_variant_key(course, record)
+    for student in students:
+        digest = state.folder_hash(course / "submitted" / student / "hw1")
+        base = incremental.inputs_digest(course, "hw1")
+        inputs = incremental.submission_inputs(course, student, "hw1", base)
+        rec = {"hash": digest, "inputs": inputs, "done": True, "score": 1.0, "max_score": 1.0}
+        state.write_marker(course, student, "hw1", rec)
+    (course / "grades.csv").write_text("")
+    return course
+
+
+def test_a_changed_variant_key_regrades_that_student_only(tmp_path, monkeypatch):
+    """The student's variant key is an input of their submission: a release that
+    changes it (another attempt, another key) makes that grade due, nobody else's."""
+    course = _toy_course(tmp_path, ["ann", "bob", "cat"])
+    assert incremental.done_outcomes(course) is not None  # all up to date
+    record = trusted.read_variant_key(course, "hw1", "bob")
+    trusted.write_variant_key(course, {**record, "attempt": 1})
+    assert incremental.done_outcomes(course) is None
+    assert [s for s in ("ann", "bob", "cat") if _fresh(course, s, "hw1") is None] == ["bob"]
+    graded = []  # what make autograde would grade (the graders themselves not run)
+    monkeypatch.setattr(autograde, "_precheck", lambda c, s, a: ("", [], None))
+    monkeypatch.setattr(
+        autograde, "_grade_all", lambda c, todo, *args: graded.extend(s for s, _, _ in todo)
+    )
+    monkeypatch.setattr(autograde, "_finish", lambda *args: [])
+    autograde.autograde(course, jobs=1, sandboxed=False)
+    assert graded == ["bob"]
 
 
 # ------------------------------------------------- finding the variant with no setup (cheap)

@@ -1,9 +1,10 @@
 """What ``make autograde`` decides before grading anything, with cheap imports only.
 
 A submission is done when its completion marker (:mod:`course_lib.grader.state`) names
-the hash of its folder as it is now *and* the digest of the assignment's grading inputs
-(:func:`inputs_digest`: the source notebook with its hidden tests, the release, the
-trusted key and references, the course's ``nbgrader_config.py``), and its graded
+the hash of its folder as it is now *and* the digest of its grading inputs
+(:func:`submission_inputs`: the assignment's, :func:`inputs_digest`, i.e. the source
+notebook with its hidden tests, the release, the trusted key and references, the
+course's ``nbgrader_config.py``; and the student's own variant key), and its graded
 notebook and feedback page exist. :func:`up_to_date` answers a ``make autograde`` in
 which every submission is done without importing nbgrader, nbformat, numpy or
 matplotlib (those imports cost seconds of CPU a process): it takes the course's lock,
@@ -117,21 +118,47 @@ def write_report(path: Path, outcomes: list[Outcome]) -> None:
             w.writerow(rows[k])
 
 
+#: ``COURSE_DIR/grading/variants/``: the per-student variant keys, each an input of its
+#: own student's submissions only (:func:`submission_inputs`), not of the assignment's
+VARIANT_KEYS = Path("grading") / "variants"
+
+
+def _hash_part(h, course: Path, part: Path) -> None:
+    """Name and content of ``part`` (a file, a folder, or nothing) into ``h``."""
+    h.update(str(part.relative_to(course)).encode() + b"\0")
+    if part.is_dir():
+        h.update(state.folder_hash(part).encode())
+    elif part.is_file():
+        h.update(hashlib.sha256(part.read_bytes()).hexdigest().encode())
+
+
 def inputs_digest(course: Path, assignment: str) -> str:
     """SHA-256 of what an assignment is graded against: a change to any of them (a new
-    release, another key or reference) makes every submission of it due again."""
+    release, another key or reference) makes every submission of it due again. The
+    per-student variant keys (``grading/variants/``) are not in it: each is an input of
+    its student's submission only (:func:`submission_inputs`)."""
     h = hashlib.sha256()
-    for part in (
-        course / "source" / assignment,
-        course / "release" / assignment,
-        course / "grading",
-        course / "nbgrader_config.py",
-    ):
-        h.update(str(part.relative_to(course)).encode() + b"\0")
-        if part.is_dir():
-            h.update(state.folder_hash(part).encode())
-        elif part.is_file():
-            h.update(hashlib.sha256(part.read_bytes()).hexdigest().encode())
+    for part in (course / "source" / assignment, course / "release" / assignment):
+        _hash_part(h, course, part)
+    grading = course / "grading"
+    if grading.is_dir():
+        for part in sorted(grading.iterdir()):
+            if part != course / VARIANT_KEYS:
+                _hash_part(h, course, part)
+    _hash_part(h, course, course / "nbgrader_config.py")
+    return h.hexdigest()
+
+
+def submission_inputs(course: Path, student: str, assignment: str, digest: str) -> str:
+    """What one submission is graded against: the assignment's :func:`inputs_digest`
+    (``digest``) and the student's variant key (``grading/variants/<assignment>/
+    <student>.json``, or that the assignment has variants but none for them, or none
+    at all). A release that changes one student's variant makes that grade due only."""
+    h = hashlib.sha256(digest.encode() + b"\0")
+    folder = course / VARIANT_KEYS / assignment
+    if folder.is_dir() and not _bad_name(student):
+        h.update(b"variants\0")
+        _hash_part(h, course, folder / f"{student}.json")
     return h.hexdigest()
 
 
@@ -219,7 +246,8 @@ def done_outcomes(course: Path) -> list[Outcome] | None:
         if assignment not in inputs:
             inputs[assignment] = inputs_digest(course, assignment)
         digest = state.folder_hash(course / "submitted" / student / assignment)
-        rec = fresh(course, student, assignment, digest, inputs[assignment])
+        mine = submission_inputs(course, student, assignment, inputs[assignment])
+        rec = fresh(course, student, assignment, digest, mine)
         if rec is None:
             return None
         o = Outcome(student, assignment)

@@ -211,9 +211,10 @@ def release_course(
     """Write each student's variant file and variant key (see the module docstring);
     returns the students whose files are new or changed. Deterministic (the course
     secret): a release run again changes nothing; a student new on the roster gets
-    theirs. A changed variant key makes that student's grade due again (their
-    completion marker is removed)."""
-    from course_lib.grader import state, trusted
+    theirs. A changed variant key makes that student's grade due again, and theirs
+    only: it is an input of their submission
+    (:func:`tools.course.incremental.submission_inputs`)."""
+    from course_lib.grader import trusted
 
     course = Path(course_dir)
     secret = course_secret(course)
@@ -237,8 +238,6 @@ def release_course(
             folder.mkdir(mode=0o700, exist_ok=True)
         given = replace(variant, key={})  # given data and hashed key only
         delivered = _write_if_changed(out, lambda tmp, v=given: write_variant_file(tmp, v))
-        if before != key_file.read_bytes():
-            state.remove_marker(course, student, assignment)
         if delivered or before != key_file.read_bytes():
             changed.append(student)
     return changed
