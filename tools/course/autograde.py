@@ -54,6 +54,7 @@ from .incremental import (
     locked,
     parser,
     print_outcomes,
+    submission_inputs,
     submissions,
     write_report,
 )
@@ -225,7 +226,7 @@ def _grade_one(
 ) -> dict:
     """The whole pipeline of one submission, in a worker; returns its record (also
     written as the completion marker when the grade is done). ``digests``: the hash of
-    the submission's folder and the assignment's :func:`inputs_digest`."""
+    the submission's folder and its :func:`submission_inputs`."""
     course = Path.cwd()
     t0 = time.perf_counter()
     state.remove_marker(course, student, assignment)
@@ -319,13 +320,14 @@ def autograde(
             if assignment not in inputs:
                 inputs[assignment] = inputs_digest(course, assignment)
             digest = state.folder_hash(course / "submitted" / student / assignment)
-            rec = None if force else fresh(course, student, assignment, digest, inputs[assignment])
+            mine = submission_inputs(course, student, assignment, inputs[assignment])
+            rec = None if force else fresh(course, student, assignment, digest, mine)
             if rec is not None:
                 o.update(rec)
                 continue
             reason, dropped, _ = _precheck(course, student, assignment)
             if reason:  # no grader process for it; recorded, so not looked at again
-                o.update({"hash": digest, "inputs": inputs[assignment], "done": True,
+                o.update({"hash": digest, "inputs": mine, "done": True,
                           "faults": [*dropped, reason + ": not graded, scores 0"],
                           "not_graded": reason})  # fmt: skip
                 failed.append(o)
@@ -360,7 +362,9 @@ def _grade_all(
     try:
         futures = {
             (s, a): (time.perf_counter(), pool.submit(_grade_one, s, a, d, checksums[a]))
-            for s, a, d in ((s, a, (h, inputs[a])) for s, a, h in todo)
+            for s, a, d in (
+                (s, a, (h, submission_inputs(course, s, a, inputs[a]))) for s, a, h in todo
+            )
         }
         for sa, (t0, fut) in futures.items():
             try:
