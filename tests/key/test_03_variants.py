@@ -17,9 +17,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from variant_runs import run_under  # tests/key/ is on sys.path (pytest's rootdir insertion)
+from variant_runs import (  # tests/key/ is on sys.path (pytest's rootdir insertion)
+    assert_key_is_answers_toml,
+    run_under,
+)
 
-from course_lib.answers import entry_rule, expected, load_key
+from course_lib.answers import expected
 from course_lib.data import load_data
 from tools.variants import student_variant
 from tools.variants.submarine import CLAIMS, failed_claims, key
@@ -40,22 +43,8 @@ def key_zero() -> dict:
 def test_the_key_functions_reproduce_answers_toml_for_variant_0():
     """tools/variants/submarine.key on the printed data gives every entry, to 1e-9 (the
     two integrated entries to 1e-6; a recovered amplitude is 0 in both, within 1e-6)."""
-    computed, raw = key_zero(), load_key()
-    for problem in PROBLEMS:
-        assert set(computed[problem]) == set(raw[problem]), problem
-        for name, value in computed[problem].items():
-            want = expected(problem, name)
-            if isinstance(want, bool | int) and not isinstance(want, float):
-                assert value == want and type(value) is type(want), name
-                continue
-            if isinstance(value, dict):  # complex, as the key stores it
-                value = np.asarray(value["re"]) + 1j * np.asarray(value["im"])
-            _, atol = entry_rule(raw[problem][name])
-            rtol = INTEGRATED.get(name, 1e-9)
-            np.testing.assert_allclose(
-                value, want, rtol=rtol, atol=max(atol, 1e-6 if name in INTEGRATED else 0.0),
-                err_msg=f"[{problem}] {name}",
-            )  # fmt: skip
+    looser = dict.fromkeys(INTEGRATED, (1e-6, 1e-6))
+    assert_key_is_answers_toml(key_zero(), PROBLEMS, looser=looser)
 
 
 def test_every_claim_holds_for_variant_0_and_each_can_fail():

@@ -14,7 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from variant_runs import run_under  # tests/key/ is on sys.path (pytest's rootdir insertion)
+from variant_runs import (  # tests/key/ is on sys.path (pytest's rootdir insertion)
+    assert_key_is_answers_toml,
+    run_under,
+)
 
 from course_lib.answers import expected
 from tools.variants import student_variant
@@ -45,22 +48,10 @@ def test_the_instructor_notebook_under_20_more_variants(i, tmp_path, monkeypatch
 
 
 def test_the_key_of_variant_zero_is_every_p20_p21_entry_of_answers_toml():
-    from course_lib.answers import entry_rule, load_key
     from course_lib.data import load_data
     from tools.variants import cables
 
-    key, stored = cables.key(load_data("cable")), load_key()
-    for problem in ("P20", "P21"):
-        assert set(key[problem]) == set(stored[problem]), problem  # every entry, no other
-        for name, raw in stored[problem].items():
-            want = expected(problem, name)
-            rtol, atol = entry_rule(raw)
-            if isinstance(want, bool):
-                assert key[problem][name] is want, name
-            else:
-                np.testing.assert_allclose(
-                    key[problem][name], want, rtol=min(rtol, RTOL_STORED), atol=atol, err_msg=name
-                )
+    assert_key_is_answers_toml(cables.key(load_data("cable")), ("P20", "P21"), RTOL_STORED)
 
 
 def test_sampling_200_draws_reports_the_rejection_rate_of_every_claim():

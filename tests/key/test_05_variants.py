@@ -14,7 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from variant_runs import run_under  # tests/key/ is on sys.path (pytest's rootdir insertion)
+from variant_runs import (  # tests/key/ is on sys.path (pytest's rootdir insertion)
+    assert_key_is_answers_toml,
+    run_under,
+)
 
 from course_lib.answers import entry_rule, expected, load_key
 from course_lib.data import load_data
@@ -46,20 +49,11 @@ def test_the_instructor_notebook_under_20_more_variants(i, tmp_path, monkeypatch
 
 
 def test_the_key_of_variant_zero_is_every_p12_p22_p26_entry_of_answers_toml():
-    key, stored = ship_steering.key(load_data("container_ship")), load_key()
-    for problem in PROBLEMS:
-        assert set(key[problem]) == set(stored[problem]), problem  # every entry, no other
-        for name, raw in stored[problem].items():
-            want = expected(problem, name)
-            rtol, atol = entry_rule(raw)
-            got = key[problem][name]
-            if isinstance(got, dict):  # a complex entry
-                got = np.asarray(got["re"]) + 1j * np.asarray(got["im"])
-            if isinstance(want, bool):
-                assert got is want, name
-            else:  # rtol 1e-9, or the entry's own rule (a sampled step response: 1 %)
-                rule = rtol if rtol > 1e-3 else 1e-9
-                np.testing.assert_allclose(got, want, rtol=rule, atol=atol, err_msg=name)
+    # a sampled step response's overshoot and settling time: their entries' own rule, 1 %
+    stored = load_key()["P26"]
+    looser = {n: entry_rule(stored[n]) for n in ("pid_overshoot_percent", "pid_settling_time")}
+    key = ship_steering.key(load_data("container_ship"))
+    assert_key_is_answers_toml(key, PROBLEMS, looser=looser)
 
 
 def test_sampling_200_draws_reports_the_rejection_rate_of_every_claim():

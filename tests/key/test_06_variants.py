@@ -18,9 +18,12 @@ from pathlib import Path
 import control
 import numpy as np
 import pytest
-from variant_runs import run_under  # tests/key/ is on sys.path (pytest's rootdir insertion)
+from variant_runs import (  # tests/key/ is on sys.path (pytest's rootdir insertion)
+    assert_key_is_answers_toml,
+    run_under,
+)
 
-from course_lib.answers import _decode, expected, load_key
+from course_lib.answers import _decode, expected
 from course_lib.data import load_data
 from tools.variants import data_of, sample, student_variant
 from tools.variants.nyquist import CLAIMS, failed_claims, key, loop_polynomials
@@ -30,15 +33,7 @@ SECRET = b"tests/key/test_06_variants.py"
 
 
 def test_the_key_functions_reproduce_answers_toml_for_variant_0():
-    computed = key(load_data("lqg_problems"))
-    assert set(computed) == {"P25"}
-    assert set(computed["P25"]) == set(load_key()["P25"])
-    for name, value in computed["P25"].items():
-        want, got = expected("P25", name), _decode(value)
-        if isinstance(want, bool | int):
-            assert got == want and type(got) is type(want), name
-        else:
-            np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12, err_msg=name)
+    assert_key_is_answers_toml(key(load_data("lqg_problems")), ("P25",))
 
 
 def test_every_claim_holds_for_variant_0_and_the_sampler_reports_each_claim(capsys):

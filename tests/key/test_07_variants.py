@@ -20,9 +20,12 @@ from pathlib import Path
 import control
 import numpy as np
 import pytest
-from variant_runs import run_under  # tests/key/ is on sys.path (pytest's rootdir insertion)
+from variant_runs import (  # tests/key/ is on sys.path (pytest's rootdir insertion)
+    assert_key_is_answers_toml,
+    run_under,
+)
 
-from course_lib.answers import expected, load_key
+from course_lib.answers import expected
 from course_lib.data import load_data
 from tools.variants import data_of, sample, student_variant
 from tools.variants.lqg_ltr import CLAIMS, RHO_SHOW, failed_claims, key, plant_p34
@@ -43,16 +46,8 @@ def key0():
 
 
 def test_the_key_functions_reproduce_answers_toml_for_variant_0(key0):
-    assert set(key0) == set(PROBLEMS)
-    for problem in PROBLEMS:
-        assert set(key0[problem]) == set(load_key()[problem])
-        for name, value in key0[problem].items():
-            want = expected(problem, name)
-            if isinstance(want, bool | int):
-                assert value == want and type(value) is type(want), name
-            else:
-                rtol = RTOL.get(name, 1e-9)
-                np.testing.assert_allclose(value, want, rtol=rtol, atol=1e-12, err_msg=name)
+    looser = {name: (rtol, 1e-12) for name, rtol in RTOL.items()}
+    assert_key_is_answers_toml(key0, PROBLEMS, looser=looser)
 
 
 def test_every_claim_holds_for_variant_0_and_the_sampler_reports_each_claim(key0):

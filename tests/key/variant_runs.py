@@ -48,10 +48,18 @@ def run_under(variant: Variant, tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     return text
 
 
-def assert_key_is_answers_toml(key: dict, problems: tuple[str, ...], rtol: float = 1e-9) -> None:
+def assert_key_is_answers_toml(
+    key: dict,
+    problems: tuple[str, ...],
+    rtol: float = 1e-9,
+    looser: dict[str, tuple[float, float]] | None = None,
+) -> None:
     """``key`` (a key module's, for variant 0) holds exactly ``problems`` and equals each of
-    their entries of ``data/answers.toml``: bools and strings exactly, numbers at ``rtol``
-    (or the entry's own looser rule) and its atol."""
+    their entries of ``data/answers.toml``: bools, ints and strings exactly and of the same
+    type, numbers (complex as the key stores them) at ``rtol`` (or the entry's own tighter
+    rule) and the entry's atol; ``looser[name] = (rtol, atol)`` for the entries that a key
+    computes another way than the notebook did (an integrator, a Riccati solver), said
+    where it is given."""
     import numpy as np
 
     from course_lib.answers import _decode, entry_rule, load_key
@@ -62,10 +70,16 @@ def assert_key_is_answers_toml(key: dict, problems: tuple[str, ...], rtol: float
         assert set(key[problem]) == set(printed[problem]), problem
         for name, value in key[problem].items():
             want, got = _decode(printed[problem][name]), _decode(value)
-            if isinstance(want, str) or np.asarray(want).dtype == bool:
-                assert got == want, (problem, name)
+            if isinstance(want, str | bool | int) and not isinstance(want, float):
+                assert got == want and type(got) is type(want), (problem, name, got)
+                continue
+            if np.asarray(want).dtype == bool:
+                assert np.array_equal(got, want), (problem, name)
                 continue
             entry_rtol, atol = entry_rule(printed[problem][name])
+            rule = (min(entry_rtol, rtol), atol)
+            if looser and name in looser:
+                rule = looser[name]
             np.testing.assert_allclose(
-                got, want, rtol=min(entry_rtol, rtol), atol=atol, err_msg=f"[{problem}] {name}"
+                got, want, rtol=rule[0], atol=rule[1], err_msg=f"[{problem}] {name}"
             )
