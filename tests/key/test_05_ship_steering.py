@@ -16,6 +16,7 @@ from scipy.integrate import solve_ivp
 from course_lib import steering
 from course_lib.answers import expected
 from course_lib.data import load_data, values
+from tools.variants.ship_steering import hurwitz_min  # the key's Hurwitz test
 
 SHIP = load_data("container_ship")
 COEF = values(SHIP["coefficients"])
@@ -118,19 +119,6 @@ def test_P22_heading_poles_and_zero_of_the_three_state_realisation():
     Nx = np.block([[np.eye(3), np.zeros((3, 1))], [np.zeros((1, 4))]])
     z = sla.eigvals(Mx, Nx)
     close(expected("P22", "heading_zeros"), z[np.isfinite(z)].real, rtol=1e-9)
-
-
-def hurwitz_min(poly):
-    """Smallest leading principal minor of the Hurwitz matrix (all > 0 <=> stable)."""
-    a = np.asarray(poly, float) / poly[0]
-    n = len(a) - 1
-    H = np.zeros((n, n))
-    for i in range(n):
-        for j in range(n):
-            k = 2 * (j + 1) - (i + 1)
-            if 0 <= k <= n:
-                H[i, j] = a[k]
-    return min(np.linalg.det(H[:m, :m]) for m in range(1, n + 1))
 
 
 def char_poly(zero_pair, k):

@@ -77,8 +77,15 @@ def pid_closed_loop(A: np.ndarray, B: np.ndarray, kp: float, tau_d: float, tau_i
     return Acl, Bcl, np.array([[0.0, 0.0, 1.0, 0.0]])
 
 
-def hurwitz_stable(poly: np.ndarray) -> bool:
-    """All leading principal minors of the Hurwitz matrix positive (a stable polynomial)."""
+def hurwitz_min(poly: np.ndarray) -> float:
+    """The smallest leading principal minor of the Hurwitz matrix of ``poly`` (highest
+    power first): all minors are positive, this one too, iff ``poly`` is stable.
+
+    Examples
+    --------
+    >>> hurwitz_min([1.0, 3.0, 3.0, 1.0]) > 0, hurwitz_min([1.0, 1.0, 1.0, 2.0]) > 0
+    (True, False)
+    """
     a = np.asarray(poly, float) / poly[0]
     n = len(a) - 1
     H = np.zeros((n, n))
@@ -87,7 +94,12 @@ def hurwitz_stable(poly: np.ndarray) -> bool:
             k = 2 * (j + 1) - (i + 1)
             if 0 <= k <= n:
                 H[i, j] = a[k]
-    return min(np.linalg.det(H[:m, :m]) for m in range(1, n + 1)) > 0
+    return float(min(np.linalg.det(H[:m, :m]) for m in range(1, n + 1)))
+
+
+def hurwitz_stable(poly: np.ndarray) -> bool:
+    """All leading principal minors of the Hurwitz matrix positive (a stable polynomial)."""
+    return hurwitz_min(poly) > 0
 
 
 def critical_gain(A: np.ndarray, B: np.ndarray, zero_pair: tuple[float, float]) -> float:
