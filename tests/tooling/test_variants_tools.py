@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import doctest
+import importlib
 import json
+import pkgutil
 import stat
 from unittest import mock
 
@@ -102,3 +105,18 @@ def test_data_of_refuses_two_files_with_a_table_of_the_same_name():
     with mock.patch.dict(variants.ASSIGNMENT_DATA, {"04_cables": ("cable", "cable")}):
         with pytest.raises(ValueError, match=r"repeats the tables \['P20'"):
             tv.data_of(variants.variant_zero("04_cables"))
+
+
+VARIANT_MODULES = ["tools.variants"] + [
+    f"tools.variants.{m.name}" for m in pkgutil.iter_modules(tv.__path__) if m.name != "__main__"
+]
+
+
+@pytest.mark.parametrize("name", VARIANT_MODULES)
+def test_the_examples_of_every_tools_variants_module_run(name):
+    """The numpydoc examples of tools/variants (make test's --doctest-modules reads
+    course_lib and tests only): each module has some, and all pass."""
+    module = importlib.import_module(name)
+    flags = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
+    result = doctest.testmod(module, optionflags=flags, verbose=False)
+    assert result.attempted > 0 and result.failed == 0, result

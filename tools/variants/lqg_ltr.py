@@ -12,12 +12,13 @@ notebook's prose that depend on the data, each a check of the data and the key.
 
 Examples
 --------
+The Kalman filter of P33 (tests/key/test_07_variants.py checks every entry of the key of
+variant 0 against ``answers.toml``, and every claim; :func:`key_p34` sweeps the LTR
+weights, seconds, so the examples show P33):
+
 >>> from course_lib.data import load_data
->>> k = key(load_data("lqg_problems"))
->>> [round(h, 4) for h in k["P33"]["H"]], k["P34"]["ltr_error_decreasing"]
-([101.005, 14.213], True)
->>> failed_claims(load_data("lqg_problems"), k)
-[]
+>>> [round(h, 4) for h in key_p33(load_data("lqg_problems"))["H"]]
+[101.005, 14.213]
 """
 
 from __future__ import annotations

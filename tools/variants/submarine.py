@@ -13,18 +13,16 @@ a check of the data and the key. Not in the student wheel: a student who could c
 Examples
 --------
 The key of variant 0 is ``data/answers.toml`` (tests/key/test_03_variants.py checks
-every entry):
+every entry, and every claim; :func:`key_p23` integrates the saturated loop, tens of
+seconds, so the examples show the closed forms):
 
 >>> from course_lib.answers import expected
 >>> from course_lib.data import load_data
->>> k = key(load_data("dsrv"))
->>> [bool(np.allclose(k[p][n], expected(p, n), rtol=1e-9))
-...  for p, n in (("P13", "BG"), ("P23", "K_dimensional"), ("P23", "g_fin_limit"))]
-[True, True, True]
->>> round(k["P23"]["reversal_speed"], 4), k["P23"]["pitch_heave_modes_stable"]
-(2.2259, True)
->>> failed_claims(load_data("dsrv"), k)
-[]
+>>> k13 = key_p13(load_data("dsrv"))
+>>> [bool(np.allclose(k13[n], expected("P13", n), rtol=1e-9)) for n in ("BG", "Mw_critical")]
+[True, True]
+>>> k13["surge_decouples"], key_p11()["statically_unstable"]
+(True, True)
 """
 
 from __future__ import annotations
