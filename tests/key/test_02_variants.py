@@ -18,7 +18,9 @@ import numpy as np
 import pytest
 from variant_runs import (  # tests/key/ is on sys.path (pytest's rootdir insertion)
     assert_key_is_answers_toml,
+    notebook_tests,
     run_under,
+    tables_with,
 )
 
 from course_lib.answers import expected
@@ -31,13 +33,7 @@ PROBLEMS = ("P8", "P14", "P15", "P17", "P19")
 
 
 def _tables(**changes: dict[str, float]) -> dict:
-    """``load_data("hydro_problems")`` with some values changed: ``P14={"U": 3.0}``."""
-    tables = load_data("hydro_problems")
-    out = {t: {n: dict(e) for n, e in entries.items()} for t, entries in tables.items()}
-    for table, names in changes.items():
-        for name, value in names.items():
-            out[table][name]["value"] = value
-    return out
+    return tables_with("hydro_problems", **changes)
 
 
 def test_the_key_of_variant_0_is_answers_toml():
@@ -91,11 +87,7 @@ def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     assert re.search(rf"P15\.U\s+{speed:.4g} m/s", text), "cell 1 prints the variant's data"
 
 
-def test_the_instructor_notebook_passes_every_verify_under_a_variant(tmp_path, monkeypatch):
-    _run_under(1, tmp_path, monkeypatch)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("i", range(2, 22))
-def test_the_instructor_notebook_under_20_more_variants(i, tmp_path, monkeypatch):
-    _run_under(i, tmp_path, monkeypatch)
+(
+    test_the_instructor_notebook_passes_every_verify_under_a_variant,
+    test_the_instructor_notebook_under_20_more_variants,
+) = notebook_tests(_run_under)

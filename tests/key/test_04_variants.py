@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from variant_runs import (  # tests/key/ is on sys.path (pytest's rootdir insertion)
     assert_key_is_answers_toml,
+    notebook_tests,
     run_under,
 )
 
@@ -36,15 +37,10 @@ def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     assert re.search(rf"P20\.length\s+{length:.4g} m", text), "cell 1 prints the variant's data"
 
 
-@pytest.mark.parametrize("i", [1])
-def test_the_instructor_notebook_passes_every_verify_under_a_variant(i, tmp_path, monkeypatch):
-    _run_under(i, tmp_path, monkeypatch)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("i", range(2, 22))
-def test_the_instructor_notebook_under_20_more_variants(i, tmp_path, monkeypatch):
-    _run_under(i, tmp_path, monkeypatch)
+(
+    test_the_instructor_notebook_passes_every_verify_under_a_variant,
+    test_the_instructor_notebook_under_20_more_variants,
+) = notebook_tests(_run_under)
 
 
 def test_the_key_of_variant_zero_is_every_p20_p21_entry_of_answers_toml():

@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 from variant_runs import (  # tests/key/ is on sys.path (pytest's rootdir insertion)
     assert_key_is_answers_toml,
+    notebook_tests,
     run_under,
 )
 
@@ -93,11 +94,7 @@ def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     assert re.search(rf"P34\.V2\s+{v2:.4g} ", text), "the first cell prints the given data"
 
 
-def test_the_instructor_notebook_passes_every_verify_under_a_variant(tmp_path, monkeypatch):
-    _run_under(1, tmp_path, monkeypatch)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("i", range(2, 22))
-def test_the_instructor_notebook_under_20_more_variants(i, tmp_path, monkeypatch):
-    _run_under(i, tmp_path, monkeypatch)
+(
+    test_the_instructor_notebook_passes_every_verify_under_a_variant,
+    test_the_instructor_notebook_under_20_more_variants,
+) = notebook_tests(_run_under)

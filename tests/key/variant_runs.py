@@ -9,6 +9,7 @@ must print its "verified" line, and every hidden second-way block and assert mus
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from pathlib import Path
 
 import nbformat
@@ -48,6 +49,18 @@ def run_under(variant: Variant, tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     return text
 
 
+def tables_with(name: str, **changes: dict[str, float]) -> dict:
+    """``load_data(name)`` with some values changed (a copy): ``P10={"m": 2.0}``."""
+    from course_lib.data import load_data
+
+    tables = load_data(name)
+    out = {t: {n: dict(e) for n, e in entries.items()} for t, entries in tables.items()}
+    for table, names in changes.items():
+        for name_, value in names.items():
+            out[table][name_]["value"] = value
+    return out
+
+
 def assert_key_is_answers_toml(
     key: dict,
     problems: tuple[str, ...],
@@ -83,3 +96,27 @@ def assert_key_is_answers_toml(
             np.testing.assert_allclose(
                 got, want, rtol=rule[0], atol=rule[1], err_msg=f"[{problem}] {name}"
             )
+
+
+def notebook_tests(run_student: Callable[[int, Path, pytest.MonkeyPatch], None]):
+    """The two notebook tests of every ``test_NN_variants.py``, for
+    ``run_student(i, tmp_path, monkeypatch)`` (the notebook under student ``i``'s variant):
+    student 1 in make test, students 2 to 21 marked slow (make test-slow). Assign them to
+    their names in the test module::
+
+        (test_the_instructor_notebook_passes_every_verify_under_a_variant,
+         test_the_instructor_notebook_under_20_more_variants) = notebook_tests(_run_under)
+    """
+
+    def test_the_instructor_notebook_passes_every_verify_under_a_variant(tmp_path, monkeypatch):
+        run_student(1, tmp_path, monkeypatch)
+
+    @pytest.mark.slow
+    @pytest.mark.parametrize("i", range(2, 22))
+    def test_the_instructor_notebook_under_20_more_variants(i, tmp_path, monkeypatch):
+        run_student(i, tmp_path, monkeypatch)
+
+    return (
+        test_the_instructor_notebook_passes_every_verify_under_a_variant,
+        test_the_instructor_notebook_under_20_more_variants,
+    )
