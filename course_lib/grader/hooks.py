@@ -15,11 +15,13 @@ the Formgrader's server alike, so both grade the same way. Installed, nbgrader's
   name and rename it into place (:func:`state.write_atomic`): a link that the
   student's code left at that name is replaced, never written through, and a killed
   run leaves no half-written result.
-* ``Autograde`` gives the grading kernel the student's variant (issue 25):
-  ``COURSE_LIB_VARIANT`` names a copy of their given data and hashed key written under
-  ``.grading/staging/`` from the instructor's variant key (never a file of the
-  submission; the sandbox binds it read-only), removed after grading; empty when the
-  student has no variant (variant 0).
+* ``Autograde`` gives the grading kernel the student's variant (issue 25): a copy of
+  their given data and hashed key, staged per submission under ``.grading/staging/``
+  from the instructor's variant key (never a file of the submission; the sandbox binds
+  it read-only), removed after grading. The notebook's resources name it, and that
+  kernel's own environment gets ``COURSE_LIB_VARIANT`` at its launch (empty: no
+  variant, variant 0); the grading process's environment is never changed, so two
+  submissions graded at once in one process (the Formgrader's) cannot mix variants.
 * ``GenerateFeedback`` stages the autograded folder again, exports only the notebooks
   the gradebook knows, and copies no other file: a feedback folder holds the HTML
   pages and nothing else.
@@ -191,9 +193,6 @@ def _start(key: str):
             for folder in getattr(self, "_course_variant_dirs", []):
                 shutil.rmtree(folder, ignore_errors=True)
             self._course_variant_dirs = []
-            from ..variants import ENV
-
-            os.environ.pop(ENV, None)
             if key.startswith("Autograde"):
                 _prune_autograded(self)
 
@@ -217,24 +216,41 @@ def _set_permissions(self, assignment_id: str, student_id: str) -> None:
     _ORIG["Autograde.set_permissions"](self, assignment_id, student_id)
 
 
+#: the key of a notebook's resources that names its staged variant file ("" for none)
+VARIANT_RESOURCE = "course_lib_variant"
+
+
 def _stage_variant(self, resources) -> None:
-    """The student's variant for the grading kernel: ``COURSE_LIB_VARIANT`` names a
-    copy written here, under ``.grading/`` (given data and hashed key, from the
-    instructor's variant key; never a file of the submission), which the sandbox binds
-    read-only. No variant for them: the variable is empty, and the kernel computes
-    variant 0 (:func:`course_lib.grader.trusted.student_key` says so in the feedback)."""
-    from ..variants import ENV
+    """The student's variant for the grading kernel: a copy written here, under
+    ``.grading/`` (given data and hashed key, from the instructor's variant key; never a
+    file of the submission), which the sandbox binds read-only, named in this notebook's
+    resources (:data:`VARIANT_RESOURCE`) for :func:`_setup_kernel`. No variant for them:
+    "", and the kernel computes variant 0 (:func:`course_lib.grader.trusted.student_key`
+    says so in the feedback)."""
     from .trusted import has_variants, staged_variant
 
     root = Path(self.coursedir.root)
     nbg = resources["nbgrader"]
+    resources[VARIANT_RESOURCE] = ""
     if not has_variants(root, nbg["assignment"]):
-        os.environ.pop(ENV, None)
         return
     folder = state.staging_folder(root)
     self._course_variant_dirs = [*getattr(self, "_course_variant_dirs", []), folder]
     path = staged_variant(root, nbg["assignment"], nbg["student"], folder)
-    os.environ[ENV] = str(path) if path is not None else ""
+    resources[VARIANT_RESOURCE] = str(path) if path is not None else ""
+
+
+def _setup_kernel(self, **kwargs):
+    """nbgrader's ``Execute.setup_kernel``, its kernel launched with the variant of the
+    notebook being executed in its own environment (``COURSE_LIB_VARIANT``, from the
+    resources :func:`_stage_variant` filled; nbconvert passes the environment of each
+    kernel the same way, for ``JPY_SESSION_NAME``)."""
+    from ..variants import ENV
+
+    variant = (getattr(self, "resources", None) or {}).get(VARIANT_RESOURCE)
+    if variant is not None:
+        kwargs["env"] = {**kwargs.get("env", os.environ), ENV: variant}
+    return _ORIG["Execute.setup_kernel"](self, **kwargs)
 
 
 def _init_single(key: str):
@@ -281,6 +297,7 @@ def install() -> None:
     if _INSTALLED:
         return
     from nbgrader.converters import Autograde, GenerateFeedback
+    from nbgrader.preprocessors import Execute
 
     for cls in (Autograde, GenerateFeedback):
         n = cls.__name__
@@ -289,6 +306,8 @@ def install() -> None:
         _ORIG[f"{n}.init_single_notebook_resources"] = cls.init_single_notebook_resources
         cls.start = _start(f"{n}.start")  # type: ignore[method-assign]
         cls.write_single_notebook = _write_single_notebook  # type: ignore[method-assign]
+    _ORIG["Execute.setup_kernel"] = Execute.setup_kernel
+    Execute.setup_kernel = _setup_kernel  # type: ignore[method-assign]
     _ORIG["Autograde.set_permissions"] = Autograde.set_permissions
     Autograde.set_permissions = _set_permissions  # type: ignore[method-assign]
     Autograde.init_notebooks = _autograde_init_notebooks  # type: ignore[method-assign]

@@ -17,6 +17,7 @@ Plus the lookups of ``course_lib.variants.find`` (cheap, no grading).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
@@ -232,6 +233,112 @@ def test_class_table_and_a_student_added_later(graded, capsys):
     assert trusted.read_variant_key(graded.course, STEM, "fay")["student"] == "fay"
 
 
+# Two submissions graded at once in one process: each kernel must compute with its own
+# student's variant, and the process's environment (the Formgrader's server's, whose
+# other kernels inherit it) stays as it was. The barrier holds both until each has staged
+# its variant, so both kernels start after both were staged (a variant passed by the
+# process's environment would then reach both kernels as the last one staged).
+# nbgrader 0.9.6 itself is not thread-safe here (its utils.setenv sets and deletes
+# NBGRADER_EXECUTION in os.environ around each autograde): the script replaces it with a
+# tolerant copy; its Formgrader handler grades one submission at a time.
+CONCURRENT = """
+import contextlib, os, sys, threading, time
+from pathlib import Path
+from nbgrader import utils
+from nbgrader.apps import NbGraderAPI
+from nbgrader.coursedir import CourseDirectory
+from traitlets.config.loader import PyFileConfigLoader
+from course_lib.grader import trusted
+
+course, assignment, students = Path(sys.argv[1]), sys.argv[2], sys.argv[3:]
+barrier = threading.Barrier(len(students))
+staged = trusted.staged_variant
+
+def staged_then_wait(*args, **kwargs):
+    path = staged(*args, **kwargs)
+    barrier.wait(120)
+    return path
+
+trusted.staged_variant = staged_then_wait
+
+
+@contextlib.contextmanager
+def setenv(**values):  # nbgrader's own deletes a key that the other thread deleted
+    old = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            os.environ.pop(k, None) if v is None else os.environ.__setitem__(k, v)
+
+
+utils.setenv = setenv
+apis = {}
+for s in students:  # config (and the hooks) loaded once per API, before any thread
+    cfg = PyFileConfigLoader("nbgrader_config.py", path=str(course)).load_config()
+    # each its own kernel socket folder: two kernels started at once in one process
+    # would pick the same free ipc "port" (make autograde has one kernel per process)
+    run = Path(cfg.KernelManager.ip).parent / s
+    run.mkdir(mode=0o700, parents=True, exist_ok=True)
+    cfg.KernelManager.ip = str(run / "kernel")
+    apis[s] = NbGraderAPI(CourseDirectory(config=cfg), config=cfg)
+before = dict(os.environ)  # after the config, which sets the kernels' data and fonts
+failed = []
+
+def grade(s):
+    for attempt in range(4):
+        r = apis[s].autograde(assignment, s, force=True, create=True)
+        log = (r.get("log") or "") + (r.get("error") or "")
+        if r.get("success") or "database is locked" not in log:
+            break
+        time.sleep(1 + attempt)
+    if not r.get("success"):
+        failed.append((s, log[-2000:]))
+
+threads = [threading.Thread(target=grade, args=(s,)) for s in students]
+for t in threads:
+    t.start()
+for t in threads:
+    t.join()
+changed = sorted(k for k in set(before) | set(os.environ) if before.get(k) != os.environ.get(k))
+print(failed, changed)
+sys.exit(1 if failed or changed else 0)
+"""
+
+
+def test_two_submissions_graded_at_once_in_one_process_keep_their_variants(graded):
+    """The Formgrader's case: two autograde calls of one process at the same time. Each
+    kernel sees its own student's variant (named in that kernel's launch), not the
+    other's; the grading process's own environment is left as it was."""
+    import subprocess
+    import sys
+
+    course, students = graded.course, ["ann", "cat"]
+    env = {**os.environ, **release.env_for(course)}
+    env["COURSE_SANDBOX"] = "bwrap" if HAVE_BWRAP else "none"
+    env.pop(variants.ENV, None)
+    r = subprocess.run(
+        [sys.executable, "-c", CONCURRENT, str(course), STEM, *students],
+        cwd=course, env=env, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    for student in students:
+        setup = _graded_nb(course, student).cells[2]
+        text = "".join(o.get("text", "") for o in setup.outputs)
+        assert f"L = {_length(graded.records[student]):.0f} m" in text, (student, text)
+    with contextlib.closing(_gradebook(course)) as gb:
+        scores = {s: gb.find_submission(STEM, s).score for s in students}
+    assert scores == {"ann": 3.0, "cat": 3.0}
+    assert list((course / ".grading").rglob("*.variant.json")) == []
+
+
+def _gradebook(course: Path):
+    from nbgrader.api import Gradebook
+
+    return Gradebook(f"sqlite:///{course / 'gradebook.db'}")
+
+
 def _fresh(course: Path, student: str, assignment: str = STEM):
     """The submission's completion record if its grade is up to date, else None."""
     digest = state.folder_hash(course / "submitted" / student / assignment)
@@ -286,6 +393,30 @@ def test_a_changed_variant_key_regrades_that_student_only(tmp_path, monkeypatch)
     monkeypatch.setattr(autograde, "_finish", lambda *args: [])
     autograde.autograde(course, jobs=1, sandboxed=False)
     assert graded == ["bob"]
+
+
+def test_the_variant_is_staged_per_notebook_and_named_in_its_kernels_launch(tmp_path, monkeypatch):
+    """Cheap, no kernel: each notebook's resources name its own student's staged file, and
+    the kernel's launch gets it in that kernel's environment; the process's is unchanged."""
+    from course_lib.grader import hooks
+
+    course = _toy_course(tmp_path, ["ann", "bob"])
+    monkeypatch.setenv(variants.ENV, "/the/instructor/own.variant.json")
+    grader = types.SimpleNamespace(coursedir=types.SimpleNamespace(root=str(course)))
+    resources = {s: {"nbgrader": {"assignment": "hw1", "student": s}} for s in ("ann", "bob")}
+    resources["eve"] = {"nbgrader": {"assignment": "hw1", "student": "eve"}}  # no variant
+    for r in resources.values():
+        hooks._stage_variant(grader, r)
+    launched = []
+    monkeypatch.setitem(hooks._ORIG, "Execute.setup_kernel", lambda self, **kw: launched.append(kw))
+    for s in ("ann", "bob", "eve"):
+        hooks._setup_kernel(types.SimpleNamespace(resources=resources[s]), env={"X": s})
+    seen = [kw["env"][variants.ENV] for kw in launched]
+    assert [json.loads(Path(p).read_text())["student"] for p in seen[:2]] == ["ann", "bob"]
+    assert seen[2] == "" and [kw["env"]["X"] for kw in launched] == ["ann", "bob", "eve"]
+    assert os.environ[variants.ENV] == "/the/instructor/own.variant.json"
+    for folder in grader._course_variant_dirs:
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 # ------------------------------------------------- finding the variant with no setup (cheap)
