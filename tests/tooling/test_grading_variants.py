@@ -235,9 +235,9 @@ def test_class_table_and_a_student_added_later(graded, capsys):
 
 # Two submissions graded at once in one process: each kernel must compute with its own
 # student's variant, and the process's environment (the Formgrader's server's, whose
-# other kernels inherit it) stays as it was. The barrier holds both until each has staged
-# its variant, so both kernels start after both were staged (a variant passed by the
-# process's environment would then reach both kernels as the last one staged).
+# other kernels inherit it) stays as it was. The barrier holds both notebooks at the start
+# of their execution, after both were staged and before either kernel starts (a variant
+# passed by the process's environment then reaches both kernels as the last one staged).
 # nbgrader 0.9.6 itself is not thread-safe here (its utils.setenv sets and deletes
 # NBGRADER_EXECUTION in os.environ around each autograde): the script replaces it with a
 # tolerant copy; its Formgrader handler grades one submission at a time.
@@ -247,30 +247,40 @@ from pathlib import Path
 from nbgrader import utils
 from nbgrader.apps import NbGraderAPI
 from nbgrader.coursedir import CourseDirectory
+from nbgrader.preprocessors import Execute
 from traitlets.config.loader import PyFileConfigLoader
-from course_lib.grader import trusted
 
 course, assignment, students = Path(sys.argv[1]), sys.argv[2], sys.argv[3:]
 barrier = threading.Barrier(len(students))
-staged = trusted.staged_variant
+execute = Execute.preprocess
 
-def staged_then_wait(*args, **kwargs):
-    path = staged(*args, **kwargs)
+def wait_then_execute(self, *args, **kwargs):  # both staged, neither kernel started
     barrier.wait(120)
-    return path
+    return execute(self, *args, **kwargs)
 
-trusted.staged_variant = staged_then_wait
+Execute.preprocess = wait_then_execute
+
+
+lock, depth, saved = threading.Lock(), {}, {}
 
 
 @contextlib.contextmanager
 def setenv(**values):  # nbgrader's own deletes a key that the other thread deleted
-    old = {k: os.environ.get(k) for k in values}
-    os.environ.update(values)
+    with lock:  # set by the first of the overlapping calls, restored by the last
+        for k, v in values.items():
+            if not depth.get(k):
+                saved[k] = os.environ.get(k)
+            depth[k] = depth.get(k, 0) + 1
+            os.environ[k] = v
     try:
         yield
     finally:
-        for k, v in old.items():
-            os.environ.pop(k, None) if v is None else os.environ.__setitem__(k, v)
+        with lock:
+            for k in values:
+                depth[k] -= 1
+                if not depth[k]:
+                    old = saved.pop(k)
+                    os.environ.pop(k, None) if old is None else os.environ.__setitem__(k, old)
 
 
 utils.setenv = setenv
