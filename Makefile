@@ -15,6 +15,13 @@ NOTEBOOKS := $(sort $(wildcard notebooks/*.ipynb))
 export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
+# Bytecode is cached (in __pycache__/, ignored by git) even where the environment says
+# PYTHONDONTWRITEBYTECODE: otherwise every process of a run compiles course_lib, tools and
+# the tests from source, and pytest rewrites every test module's asserts again. Measured
+# (issue 28): collecting make test's tests took 19.1 s of CPU per pytest process without
+# the cache and 11.1 s with it, and make test has three (the controller and two workers),
+# besides every kernel and grading process that imports course_lib.
+unexport PYTHONDONTWRITEBYTECODE
 SHELL := /bin/bash
 # Each notebook runs in its own process; two workers on a two-core machine. A cell has
 # 120 s (tools/nbtools.py; the slowest, 08 cell 23, takes 18-37 s): a kernel that loses
