@@ -20,10 +20,11 @@ the folder), one grader process:
 Several submissions are graded in parallel (``--jobs``, default: the number of cores).
 Then ``COURSE_DIR/autograde_report.csv`` (score, maximum, faults and notes: cells that
 raised or timed out, test cells edited or deleted, files dropped, cells repaired) and,
-when anything changed, ``nbgrader export --to COURSE_DIR/grades.csv``. A run first
-removes what a killed run left (staging folders, half-written files, kernel socket
-folders) and says so; two runs on one course at once are refused (a lock). Nothing
-here deletes a grade; ``--force`` grades everything again.
+when anything changed, ``COURSE_DIR/grades.csv`` (nbgrader's CSV export, in this
+process: :func:`export_grades`). A run first removes what a killed run left (staging
+folders, half-written files, kernel socket folders) and says so; two runs on one course
+at once are refused (a lock). Nothing here deletes a grade; ``--force`` grades everything
+again.
 """
 
 from __future__ import annotations
@@ -57,7 +58,7 @@ from .incremental import (
     submissions,
     write_report,
 )
-from .release import env_for, nbgrader
+from .release import env_for
 
 __all__ = ["Outcome", "autograde", "main", "readable", "stalled_cells", "write_report"]
 
@@ -333,7 +334,7 @@ def autograde(
                 todo.append((student, assignment, digest))
         if todo:
             _grade_all(course, todo, jobs, env, outcomes, inputs)
-        return _finish(course, outcomes, env, todo, failed)
+        return _finish(course, outcomes, todo, failed)
 
 
 def _grade_all(
@@ -388,7 +389,6 @@ def _grade_all(
 def _finish(
     course: Path,
     outcomes: dict[tuple[str, str], Outcome],
-    env: dict[str, str],
     todo: list[tuple[str, str, str]],
     failed: list[Outcome],
 ) -> list[Outcome]:
@@ -412,10 +412,27 @@ def _finish(
     csv_path, db = course / "grades.csv", course / "gradebook.db"
     stale = not csv_path.exists() or (db.exists() and db.stat().st_mtime > csv_path.stat().st_mtime)
     if todo or failed or stale:
-        r = nbgrader(course, "export", "--to", str(csv_path), env=env)
-        if r.returncode != 0:
-            print(f"export failed:\n{r.stderr[-2000:]}", file=sys.stderr)
+        try:
+            export_grades(course, csv_path)
+        except Exception as exc:  # the grades stay in the gradebook; the next run exports
+            print(f"export failed: {type(exc).__name__}: {exc}", file=sys.stderr)
     return ordered
+
+
+def export_grades(course: Path, csv_path: Path) -> None:
+    """``nbgrader export --to csv_path`` in this process: the course's configuration
+    (its gradebook and course id, ``nbgrader_config.py``) and nbgrader's own
+    ``CsvExportPlugin``, the exporter that command runs, without the 2 s of CPU of
+    starting nbgrader in a process of its own after every grading run."""
+    from nbgrader.api import Gradebook
+    from nbgrader.coursedir import CourseDirectory
+    from nbgrader.plugins import CsvExportPlugin
+    from traitlets.config.loader import PyFileConfigLoader
+
+    cfg = PyFileConfigLoader("nbgrader_config.py", path=str(course)).load_config()
+    coursedir = CourseDirectory(config=cfg, root=str(course))
+    with Gradebook(coursedir.db_url, coursedir.course_id) as gb:
+        CsvExportPlugin(config=cfg, to=str(csv_path)).export(gb)
 
 
 def main(argv: list[str]) -> int:
