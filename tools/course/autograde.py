@@ -141,6 +141,7 @@ def _init_worker(course: str, env: dict[str, str]) -> None:
     """One grading process: nbgrader imported once, its API configured from the course."""
     global _API
     _quiet()
+    os.environ.clear()  # this run's environment, not the one the fork server started in
     os.environ.update(env)
     # this worker's kernel sockets (one kernel at a time), private to it; short (a Unix
     # socket path has 107 bytes at most), named by the course and this process
@@ -349,7 +350,12 @@ def _grade_all(
     import multiprocessing
 
     workers = max(1, min(jobs or os.cpu_count() or 2, len(todo)))
-    ctx = multiprocessing.get_context("spawn")
+    # The graders fork from one server process that imported nbgrader once (1.6 s of CPU
+    # per grading process otherwise); it serves every later run of this process too (a
+    # test worker's many runs). A fresh process, not a fork of this one (its threads,
+    # its state): each grader then takes this run's environment whole (_init_worker).
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(["tools.course.autograde", "nbgrader.apps"])
     checksums = {a: _test_checksums(course, a) for a in sorted({a for _, a, _ in todo})}
     # a watchdog above nbgrader's per-cell limit: a submission whose grading hangs
     # (a kernel that never answers) is reported, and the others are still graded
