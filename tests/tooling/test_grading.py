@@ -231,6 +231,12 @@ def test_grades_csv_and_feedback(graded):
     assert set(scores) == set(graded.out)
     for student, o in graded.out.items():
         assert scores[student] == o.score, student
+    # written in the grading run's process (autograde.export_grades): what nbgrader's
+    # own command writes from the same gradebook
+    theirs = graded.course.parent / "nbgrader-export.csv"
+    r = release.nbgrader(graded.course, "export", "--to", str(theirs))
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (graded.course / "grades.csv").read_text() == theirs.read_text()
     wrong = _feedback(graded, "wrong")
     assert "check failed" in wrong and "BEGIN HIDDEN TESTS" not in wrong
     assert "_require" not in wrong
