@@ -21,10 +21,6 @@ from tools.nbtools import ROOT
 
 #: what this grading found not to hold yet (sec20's report; non-strict until fixed)
 NOT_YET = {
-    "02_hydrodynamic_coefficients": "a perfect submission scores 64/89 with no fault: P19's "
-    "method tests fin_derivatives, jorgensen_derivatives, hoerner_derivatives say '0 of 3 "
-    "hidden cases match (hidden case 1: part 1)' though the solution's values equal "
-    "course_lib.hydro's (which returns a NamedTuple, the solution a tuple)",
     "03_submarine_pitch": "the unchanged release scores 2/52 (a perfect submission 52/52; "
     "the release itself failed before trusted._tests wrote the cases as plain data)",
 }
