@@ -20,10 +20,7 @@ from tools.course import autograde, release, sandbox, submissions
 from tools.nbtools import ROOT
 
 #: what this grading found not to hold yet (sec20's report; non-strict until fixed)
-NOT_YET = {
-    "03_submarine_pitch": "the unchanged release scores 2/52 (a perfect submission 52/52; "
-    "the release itself failed before trusted._tests wrote the cases as plain data)",
-}
+NOT_YET: dict[str, str] = {}
 STEMS = [
     pytest.param(stem, marks=[pytest.mark.xfail(strict=False, reason=NOT_YET[stem])])
     if stem in NOT_YET
