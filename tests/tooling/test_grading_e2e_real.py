@@ -1,9 +1,9 @@
-"""The real notebooks that ``make test`` does not grade (it grades 05 and the fixture,
-tests/tooling/test_grading.py), each graded once end to end through the real pipeline
-(``make release``'s release, the sandboxed autograde, the trusted grader, feedback): a
-perfect submission scores full marks, the unchanged release 0, and a submission with
-one graded value spoiled (tools.course.submissions.one_wrong) loses exactly that test's
-points. Several minutes a notebook: ``slow`` (make test-slow)."""
+"""Each real notebook graded once end to end through the real pipeline (``make
+release``'s release, the sandboxed autograde, the trusted grader, feedback): a perfect
+submission scores full marks, the unchanged release 0, and a submission with one graded
+value spoiled (tools.course.submissions.one_wrong) loses exactly that test's points.
+(``make test`` grades 05 and 08 in part, tests/tooling/test_grading.py, and the
+fixture.) Several minutes a notebook: ``slow`` (make test-slow)."""
 
 from __future__ import annotations
 
@@ -29,7 +29,11 @@ STEMS = [
         "01_dynamics_fundamentals",
         "02_hydrodynamic_coefficients",
         "03_submarine_pitch",
+        "04_cables",
+        "05_ship_steering",
+        "06_nyquist_stability",
         "07_lqr_lqg_ltr",
+        "08_formation_nyquist",
     )
 ]
 pytestmark = [pytest.mark.grading, pytest.mark.grading_notebooks, pytest.mark.slow]
