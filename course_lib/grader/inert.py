@@ -24,14 +24,14 @@ are never kept; a link keeps its ``href`` only for ``http``, ``https``, ``mailto
 
 Examples
 --------
->>> inert_markdown("**x** <script>alert(1)</script>")
+>>> sanitize_html(markdown2html("**x** <script>alert(1)</script>"))
 '<p><strong>x</strong> &lt;script&gt;alert(1)&lt;/script&gt;</p>'
->>> inert_markdown('<img src=x onerror="alert(1)"> [a](javascript:alert(2))')
+>>> sanitize_html(markdown2html('<img src=x onerror="alert(1)"> [a](javascript:alert(2))'))
 '<p><img src="x"> <a>a</a></p>'
->>> inert_markdown("![seen](https://tracker.example/p.gif?student=7)")
+>>> sanitize_html(markdown2html("![seen](https://tracker.example/p.gif?student=7)"))
 '<p>[image removed: remote URL]</p>'
 >>> inert_markdown("![plot](figures/bode.png)")
-'<p><img src="figures/bode.png" alt="plot"></p>'
+'<div class="inert-markdown"><p><img src="figures/bode.png" alt="plot"></p></div>'
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ from urllib.parse import unquote
 
 import turbohtml
 from nbconvert.filters import markdown2html
+from nbconvert.filters.markdown_mistune import IPythonRenderer, MarkdownWithMath
 from nbconvert.preprocessors import Preprocessor
 from traitlets import Bool
 from turbohtml.clean import Policy, Sanitizer  # nbconvert's own sanitiser
@@ -75,7 +76,39 @@ _SCHEME_REASONS = {
     "javascript": "script URL",
     "vbscript": "script URL",
     "data": "data URL that is not an image",
+    "attachment": "attachment missing, not an image, or over 2 MB",
 }
+#: the largest attachment shown in a page (characters of base64); a larger one is a note
+MAX_ATTACHMENT_CHARS = 2_000_000
+
+
+class _Renderer(IPythonRenderer):
+    """nbconvert's renderer, with the cell's attachments: each shown as a ``data:`` image
+    (then checked as any image is) if it is at most :data:`MAX_ATTACHMENT_CHARS`; a
+    missing or larger one is left as its ``attachment:`` address, which the sanitiser
+    replaces by a note (nbconvert would raise on a missing one: the whole submission
+    would not be graded)."""
+
+    def _embed_image_or_attachment(self, src: str) -> str:
+        name = src.removeprefix("attachment:")
+        if name != src:
+            data = self.attachments.get(name)
+            if not isinstance(data, dict) or sum(len(str(v)) for v in data.values()) > (
+                MAX_ATTACHMENT_CHARS
+            ):
+                return src
+        try:
+            return str(super()._embed_image_or_attachment(src))
+        except Exception:  # nbconvert's InvalidNotebook, or a malformed attachment
+            return src
+
+
+def _markdown2html(source: str, attachments: dict | None) -> str:
+    """nbconvert's ``markdown2html`` (mistune), with the cell's attachments."""
+    if not attachments:
+        return markdown2html(source)
+    renderer = _Renderer(escape=False, attachments=dict(attachments))
+    return MarkdownWithMath(renderer=renderer).render(source)
 
 
 def _address(url: str) -> str:
@@ -149,9 +182,32 @@ def sanitize_html(html: str) -> str:
     return _SANITIZER.sanitize_node(root).inner_html.strip()
 
 
-def inert_markdown(source: str) -> str:
-    """A Markdown cell's source as sanitised HTML (which Markdown keeps as it is)."""
-    return sanitize_html(markdown2html(source))
+#: the element that holds a rendered cell (a CommonMark HTML block of "type 6")
+WRAPPER = '<div class="inert-markdown">'
+
+
+def inert_markdown(source: str, attachments: dict | None = None) -> str:
+    """A Markdown cell's source as sanitised HTML, in a form that a second Markdown pass
+    leaves as it is.
+
+    nbgrader's pages render the cell once more (``cell.source | markdown2html``). HTML
+    is kept as it is by Markdown only up to a blank line: after one (in a code block,
+    say), the rest would be read as Markdown again, and text that was shown as text
+    (``![t](https://tracker.example/p.gif)``, ``[x](javascript:...)``) would become an
+    image that loads and a live link. So the HTML is one ``<div>`` with no line break
+    in it: a line break is written ``&#10;``, which the browser reads as the same
+    character (in a ``<pre>`` too).
+
+    Examples
+    --------
+    >>> html = inert_markdown("```\\na\\n\\n![t](https://t.example/p.gif)\\n```")
+    >>> html
+    '<div class="inert-markdown"><pre><code>a&#10;&#10;![t](https://t.example/p.gif)&#10;</code></pre></div>'
+    >>> markdown2html(html).strip() == html  # nbgrader's second pass changes nothing
+    True
+    """
+    html = sanitize_html(_markdown2html(source, attachments))
+    return WRAPPER + html.replace("\r", "").replace("\n", "&#10;") + "</div>"
 
 
 class InertMarkdown(Preprocessor):
@@ -163,5 +219,5 @@ class InertMarkdown(Preprocessor):
 
     def preprocess_cell(self, cell, resources, index):
         if cell.cell_type == "markdown" and cell.source.strip():
-            cell.source = inert_markdown(cell.source)
+            cell.source = inert_markdown(cell.source, cell.get("attachments"))
         return cell, resources

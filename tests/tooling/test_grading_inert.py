@@ -121,3 +121,62 @@ def test_the_feedback_and_formgrader_pages_fetch_nothing_remote(tmp_path):
         body = page[page.index("<body") :]  # the template's own head loads its assets
         assert not [t for t in _tags(body) if re.search("tracker|file:", t)], template
         assert "[image removed: remote URL]" in body and "[image removed: file URL]" in body
+
+
+# text shown as text (in a code block, after a blank line) that a second Markdown pass
+# would make an image that loads, a live script link and raw HTML
+SECOND_PASS = (
+    "# P1 Title\n\n**Find** $x<y$, $a_1 * b_2$ and\n\n$$\\frac{a}{b} \\tag{1.2}$$\n\n"
+    "| a | b |\n|---|---|\n| 1 | 2 |\n\n"
+    "```\nfirst\n\n![t](https://tracker.example/p.gif) [x](javascript:alert(1))\n\n"
+    "    <img src=x onerror=alert(2)>\n```\n"
+)
+
+
+def test_the_formgrader_renders_the_markdown_once_and_inert(tmp_path):
+    """nbgrader's formgrade (and feedback) templates render a Markdown cell's source
+    (InertMarkdown's HTML) with ``markdown2html`` again and no sanitiser: the page shows
+    the Markdown rendered (heading, emphasis, table, math for MathJax), not escaped
+    tags, and the second pass makes nothing of the text in the code block. (The
+    feedback page of a graded submission: test_grading_hostile_more.py.)"""
+    from nbgrader.server_extensions.formgrader import handlers
+
+    from course_lib.grader.inert import InertMarkdown
+
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_markdown_cell(SECOND_PASS)])
+    nb, _ = InertMarkdown()(nb, {})
+    c = Config()
+    configure(c, tmp_path)
+    c.HTMLExporter.template_name = "formgrade"  # as the Formgrader's handler renders
+    c.HTMLExporter.extra_template_basedirs = [handlers.template_path]
+    resources = {"assignment_id": "a", "notebook_id": "n", "submission_id": "s", "index": 0,
+                 "total": 1, "base_url": "/", "student": "s", "last_name": "L",
+                 "first_name": "F", "notebook_path": "/n.ipynb"}  # fmt: skip
+    page, _ = HTMLExporter(config=c).from_notebook_node(nb, resources=resources)
+    assert_rendered_once(page)
+
+
+def assert_rendered_once(page: str) -> None:
+    """:data:`SECOND_PASS` in ``page``: rendered, and nothing of its code block live."""
+    cell = page[page.index('<div class="inert-markdown">') :]
+    assert re.search(r'<h1 id="P1-Title">P1 Title', cell)  # rendered, not &lt;h1
+    assert "<strong>Find</strong> $x&lt;y$, $a_1 * b_2$" in cell and "<td>2</td>" in cell
+    assert "\\frac{a}{b} \\tag{1.2}" in cell and "&lt;h1" not in cell and "&lt;p&gt;" not in cell
+    tags = _tags(cell)
+    assert not [t for t in tags if re.search("tracker|javascript|onerror", t)], tags
+    assert "![t](https://tracker.example/p.gif)" in cell  # shown as the text it was
+
+
+def test_attachments_are_shown_bounded_or_noted_and_a_missing_one_does_not_raise():
+    """A pasted image (a cell attachment) is shown as a ``data:`` image; one that is
+    missing, not an image or over 2 MB is a note (nbconvert raises on a missing one,
+    which failed the whole submission's grading)."""
+    attachments = {"a.png": {"image/png": PNG.split(",", 1)[1]},
+                   "big.png": {"image/png": "A" * 3_000_000},
+                   "page.html": {"text/html": "<script>alert(1)</script>"}}  # fmt: skip
+    md = " ".join(f"![{n}](attachment:{n})" for n in [*attachments, "missing.png"])
+    out = inert_markdown(md, attachments)
+    assert out.count(f'<img src="{PNG}"') == 1
+    assert out.count("[image removed: attachment") == 2 and len(out) < 10_000
+    assert out.count("[image removed: data URL that is not an image]") == 1  # the HTML one
+    assert "<script" not in out
