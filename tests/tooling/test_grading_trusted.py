@@ -571,7 +571,7 @@ def test_the_kernel_finds_no_secret(graded):
 
 
 def test_markdown_cells_are_kept_as_their_sanitised_rendering():
-    from course_lib.grader.inert import InertMarkdown
+    from course_lib.grader.inert import WRAPPER, InertMarkdown
 
     nb = nbformat.v4.new_notebook()
     nb.cells = [
@@ -580,7 +580,7 @@ def test_markdown_cells_are_kept_as_their_sanitised_rendering():
     ]
     out, _ = InertMarkdown()(nb, {})
     md = out.cells[0].source
-    assert md.startswith('<h1 id="P1">') and "<strong>Find</strong> $x&lt;y$" in md
+    assert md.startswith(WRAPPER + '<h1 id="P1">') and "<strong>Find</strong> $x&lt;y$" in md
     assert "&lt;script&gt;alert('XSS-mdcell')" in md and "onerror" not in md
     assert out.cells[1].source == "x = '<script>'"  # code is the student's, shown as text
 
