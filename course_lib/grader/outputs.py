@@ -24,11 +24,14 @@ nbclient fills ZMQ's queues, which then drop messages):
   :data:`GRACE_SECONDS` after nbclient's own interrupt is stopped the same way (its
   outputs left as they are, for ``tools.course.autograde.stalled_cells``).
 
-Not bounded here: one message that already holds hundreds of MB (a single large write
-that the kernel flushes at once) is received whole before it can be cut (about 3 times
-its size in this process); ZMQ's ``MAXMSGSIZE`` would refuse it, but the connection it
-drops loses the next cells' messages too, so a bound on it belongs to the sandbox (the
-kernel's memory).
+One message that already holds hundreds of MB (a single large write that the kernel
+flushes at once) would be received whole before it could be cut (about 3 times its size
+in this process): the sandbox bounds it at its source, the kernel's memory
+(:func:`course_lib.grader.sandbox.memory_mb`), where such a print fails (the kernel's
+IOPub thread runs out of memory, logs it, and goes on). A ``MemoryError`` a cell raises
+says that it is the grading kernel's memory; a kernel that dies (killed, or out of
+memory outside Python) has its cell get a ``KernelDied`` error and every later cell a
+``CellNotRun`` one, and the notebook is graded on what was handed in before.
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ import asyncio
 from typing import Any
 
 from nbclient.exceptions import DeadKernelError
-from nbclient.util import ensure_async
+from nbclient.util import ensure_async, run_sync
 from nbformat import v4
 from nbgrader.preprocessors import Execute
 
@@ -114,9 +117,12 @@ class CappedExecute(Execute):
                 cell, cell_index, execution_count=execution_count, store_history=store_history
             )
         except DeadKernelError:
-            if current["stop"] is None:
-                raise  # the kernel died of itself: nbgrader reports it
-            result = cell  # stopped by _stop_flood
+            result = cell
+            if current["stop"] is None:  # it died of itself (out of memory, killed)
+                state["stopped"] = self._died_reason()
+                # (autograde.py grades once more on these words in the log)
+                self.log.warning("Kernel died in cell %s: %s", cell_index, state["stopped"])
+                cell.outputs.append(_error("KernelDied", state["stopped"]))
         finally:
             if current["stop"] is not None:
                 await current["stop"]  # the cell ended, or the kernel was stopped
@@ -126,6 +132,22 @@ class CappedExecute(Execute):
         if state["stopped"] is not None and state["cells"].get(cell_index, {}).get("capped"):
             cell.outputs.append(_error("OutputLimit", state["stopped"]))
         return result
+
+    # nbclient binds its own coroutine here (``execute_cell = run_sync(async_execute_cell)``),
+    # which nbconvert's ``preprocess_cell`` calls: without this line, the method above
+    # would never run at grading
+    execute_cell = run_sync(async_execute_cell)
+
+    def _memory_mb(self) -> int | None:
+        """The kernel's memory limit, when it is the grading sandbox's."""
+        from .sandbox import KERNEL_NAME, memory_mb
+
+        return memory_mb() if self.kernel_name == KERNEL_NAME else None
+
+    def _died_reason(self) -> str:
+        mb = self._memory_mb()
+        limit = f" (it may have run out of its {mb} MB of memory)" if mb else ""
+        return f"the kernel died in this cell{limit}; the cells after it were not run"
 
     async def _async_poll_for_reply(self, msg_id, cell, timeout, poll_output, *tasks):
         msg = await super()._async_poll_for_reply(msg_id, cell, timeout, poll_output, *tasks)
@@ -220,6 +242,11 @@ class CappedExecute(Execute):
         cell = state["cells"].setdefault(cell_index, {"chars": 0, "capped": False, "errors": 0})
         content = msg.get("content") or {}
         size = _size(content)
+        if msg.get("msg_type") == "error" and content.get("ename") == "MemoryError":
+            mb = self._memory_mb()
+            if mb:  # say which memory: the grading kernel's, not the student's machine's
+                why = f"the grading kernel ran out of its {mb} MB of memory"
+                msg = {**msg, "content": {**content, "evalue": f"{content.get('evalue')} ({why})"}}
         if cell["capped"]:
             if msg.get("msg_type") == "error" and cell["errors"] == 0:
                 cell["errors"] += 1

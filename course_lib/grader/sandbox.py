@@ -17,7 +17,14 @@ It execs ``bwrap`` with, inside the sandbox:
   ``autograded/<student>/<assignment>/``) and a private ``/tmp``;
 * no network (``--unshare-net``: the kernel talks to nbgrader over Unix sockets,
   ``KernelManager.transport = "ipc"``), no other process, no capability
-  (``--cap-drop ALL``), a clean environment, and it dies with its parent.
+  (``--cap-drop ALL``), a clean environment, and it dies with its parent;
+* at most :func:`memory_mb` MB of address space (``RLIMIT_AS``, set by the launcher
+  before it execs bwrap, and inherited by the kernel): a cell that builds hundreds of
+  MB fails with ``MemoryError`` (a print of one such string fails in the kernel, so the
+  message never reaches nbgrader, whose memory it would triple), and the grading goes on.
+  glibc's malloc keeps at most two arenas (``MALLOC_ARENA_MAX=2``): with one 64 MB
+  arena a thread, an idle kernel with numpy, scipy, control and matplotlib reserves
+  about 1 GB of address space, with two about 480 MB.
 
 Nothing else of the file system exists in there: not the instructor's source
 notebooks, not the gradebook, not the repository.
@@ -45,6 +52,15 @@ SCRATCH = "/sandbox-scratch"
 # (the availability probe and every kernel use the same).
 #: where the student's staged variant is bound in the sandbox
 VARIANT_MOUNT = "/run/course-lib-variant"
+#: the environment variable that sets the kernel's memory (MB of address space)
+MEMORY_ENV = "COURSE_KERNEL_MEMORY_MB"
+#: the kernel's address space unless ``COURSE_KERNEL_MEMORY_MB`` says otherwise (MB).
+#: Measured (MALLOC_ARENA_MAX=2): the kernel of each real notebook, run whole, peaks at
+#: 572 to 665 MB of address space (VmPeak; 08 the most) and 205 to 271 MB resident
+#: (VmHWM), so 1536 MB leaves 870 MB of room; one 300 MB string printed once needs
+#: more (its message, about 4 copies: it fails in the kernel, which goes on), while at
+#: 2048 MB it would reach nbgrader (about 3 times 300 MB there).
+MEMORY_MB = 1536
 
 SYSTEM = ["--ro-bind", "/usr", "/usr"] + [
     arg for d in ("bin", "sbin", "lib", "lib64") for arg in ("--symlink", f"usr/{d}", f"/{d}")
@@ -163,6 +179,7 @@ def bwrap_argv(connection_file: str, cwd: str, bwrap: str = "bwrap") -> list[str
         "MKL_NUM_THREADS": "1",
         "PYTHONHASHSEED": "0",
         "MPLBACKEND": "Agg",
+        "MALLOC_ARENA_MAX": "2",  # see the module docstring (the memory limit)
     }
     env.update(extra_env)
     for k, v in env.items():
@@ -192,6 +209,29 @@ def kernelspec(repo: Path | None = None, mpl_cache: Path | None = None) -> dict:
     }
 
 
+def memory_mb() -> int:
+    """The kernel's memory limit in MB: ``COURSE_KERNEL_MEMORY_MB`` or :data:`MEMORY_MB`.
+
+    >>> import os; from unittest import mock
+    >>> with mock.patch.dict(os.environ, {MEMORY_ENV: "3000"}):
+    ...     memory_mb()
+    3000
+    """
+    text = os.environ.get(MEMORY_ENV, "").strip()
+    if not text:
+        return MEMORY_MB
+    if not text.isdigit() or not 256 <= int(text) <= 1_000_000:
+        raise ValueError(f"{MEMORY_ENV}={text!r}: a whole number of MB from 256 to 1000000")
+    return int(text)
+
+
+def limit_memory(mb: int) -> None:
+    """Limit this process's address space (and its children's: bwrap, the kernel)."""
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_AS, (mb << 20, mb << 20))
+
+
 def main(argv: list[str]) -> int:
     if len(argv) != 2 or argv[0] != "-f":
         print("usage: python -m course_lib.grader.sandbox -f CONNECTION_FILE", file=sys.stderr)
@@ -201,6 +241,7 @@ def main(argv: list[str]) -> int:
         print("bwrap (Debian package bubblewrap) is not installed: no sandbox", file=sys.stderr)
         return 3
     cmd = bwrap_argv(argv[1], os.getcwd(), exe)
+    limit_memory(memory_mb())
     os.execv(exe, cmd)
     return 0  # not reached
 
