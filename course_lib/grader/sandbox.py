@@ -57,10 +57,11 @@ MEMORY_ENV = "COURSE_KERNEL_MEMORY_MB"
 #: the kernel's address space unless ``COURSE_KERNEL_MEMORY_MB`` says otherwise (MB).
 #: Measured (MALLOC_ARENA_MAX=2): the kernel of each real notebook, run whole, peaks at
 #: 572 to 665 MB of address space (VmPeak; 08 the most) and 205 to 271 MB resident
-#: (VmHWM), so 1536 MB leaves 870 MB of room; one 300 MB string printed once needs
-#: more (its message, about 4 copies: it fails in the kernel, which goes on), while at
-#: 2048 MB it would reach nbgrader (about 3 times 300 MB there).
-MEMORY_MB = 1536
+#: (VmHWM), so 1280 MB leaves 615 MB of room. One 300 MB string printed once then fails
+#: in the kernel (its message takes a few copies), which goes on: nbgrader peaked at
+#: 120 MB grading it; at 1536 MB the message went through, and nbgrader peaked at
+#: 973 MB (test_grading_outputs.py). In general nbgrader's peak is about this limit.
+MEMORY_MB = 1280
 
 SYSTEM = ["--ro-bind", "/usr", "/usr"] + [
     arg for d in ("bin", "sbin", "lib", "lib64") for arg in ("--symlink", f"usr/{d}", f"/{d}")

@@ -3,6 +3,8 @@ in the wheel, so a course folder needs no checkout)."""
 
 from course_lib.grader.sandbox import (
     KERNEL_NAME,
+    MEMORY_ENV,
+    MEMORY_MB,
     MPL_CACHE_ENV,
     SCRATCH,
     SYSTEM,
@@ -11,10 +13,13 @@ from course_lib.grader.sandbox import (
     bwrap_argv,
     kernelspec,
     main,
+    memory_mb,
 )
 
 __all__ = [
     "KERNEL_NAME",
+    "MEMORY_ENV",
+    "MEMORY_MB",
     "MPL_CACHE_ENV",
     "SCRATCH",
     "SYSTEM",
@@ -23,6 +28,7 @@ __all__ = [
     "bwrap_argv",
     "kernelspec",
     "main",
+    "memory_mb",
 ]
 
 if __name__ == "__main__":  # a copy of this file is the hub's kernel module course_sandbox
