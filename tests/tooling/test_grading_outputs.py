@@ -64,6 +64,13 @@ for _ in range(3000):  # 300 MB, made here in the kernel, sent as it is printed
     sys.stdout.write(_piece)
     sys.stdout.flush()
 """
+# one 300 MB string printed once: a single message, which the kernel's memory limit
+# stops in the kernel (course_lib.grader.sandbox.MEMORY_MB)
+ONE_PIECE = """
+_big = "z" * 300_000_000
+print(_big)
+del _big
+"""
 # a flood that ignores its interrupt: printed in small pieces, for ever
 DEAF = """
 import signal, sys
@@ -119,21 +126,17 @@ class PeakRss:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=False,
-    reason="sec20, unfinished: in the sandbox, before the IOPub drain was added, the hand-ins "
-    "of the three cells after the flood were lost, and the SIGINT-deaf flood reached no cut "
-    "(its cells timed out); not yet run with the drain",
-)
 def test_a_cell_printing_hundreds_of_mb_is_cut_and_stopped(fixture_release):
     """A 300 MB flood of prints is cut, its kernel interrupted, and the next cells'
-    outputs kept;
+    outputs kept; one 300 MB string printed once fails in the sandboxed kernel (its
+    memory limit), and the rest of the notebook is graded;
     a flood that ignores its interrupt has its kernel stopped, and the later cells say
     that they were not run. The grading process's memory stays bounded."""
     c, tmp = fixture_release.copy("outputs")
     try:
         full = submissions.solved(c, STEM)
-        for student, code in (("flood", FLOOD), ("deaf", DEAF)):
+        cases = [("flood", FLOOD), ("deaf", DEAF)] + ([("one_piece", ONE_PIECE)] * HAVE_BWRAP)
+        for student, code in cases:
             flooded = submissions.with_code(full, "answer-FX-total", code, append=True)
             submissions.submit(c, student, STEM, flooded)
         with mock.patch.dict(os.environ, fixture_release.env(timeout=30)), PeakRss() as rss:
@@ -151,17 +154,25 @@ def test_a_cell_printing_hundreds_of_mb_is_cut_and_stopped(fixture_release):
         page = next((c / "feedback" / "flood" / STEM).glob("*.html")).read_text()
         assert outputs.NOTE in page and len(page) < 3 * outputs.MAX_CELL_CHARS
         # the deaf flood: its cell cut and stopped, every later cell not run, and said so
+        # (a test cell's outcome is the trusted grader's)
         nb = nbformat.read(c / "autograded" / "deaf" / STEM / f"{STEM}.ipynb", as_version=4)
         names = [[o.get("ename") for o in cell.get("outputs", [])] for cell in nb.cells]
         cut = next(i for i, cell in enumerate(nb.cells) if "OutputLimit" in names[i])
-        later = [n for cell, n in zip(nb.cells[cut + 1 :], names[cut + 1 :], strict=True)
+        later = [(cell, n) for cell, n in zip(nb.cells[cut + 1 :], names[cut + 1 :], strict=True)
                  if cell.cell_type == "code"]  # fmt: skip
-        assert later and all(n == ["CellNotRun"] for n in later), names
+        given = [n for cell, n in later if not cell.metadata.get("nbgrader", {}).get("grade")]
+        assert given and all(n == ["CellNotRun"] for n in given), names
         assert 0 <= deaf.score < deaf.max_score
         assert any("OutputLimit" in f for f in deaf.faults), deaf.faults
         page = next((c / "feedback" / "deaf" / STEM).glob("*.html")).read_text()
         assert "CellNotRun" in page and "the kernel was stopped" in page
+        if HAVE_BWRAP:  # the single 300 MB print failed in the kernel, which went on
+            one = out["one_piece"]
+            assert one.score == one.max_score, one.faults
         assert rss.peaks["grader"] < 400, rss.peaks  # the 300 MB never reached it
-        assert rss.peaks["kernel"] < 400, rss.peaks  # nor were they all made
+        # nor were the flood's all made; one_piece's kernel made its 300 MB (and copies),
+        # within its limit
+        kernel_cap = sandbox.memory_mb() if HAVE_BWRAP else 400
+        assert rss.peaks["kernel"] < kernel_cap, rss.peaks
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
