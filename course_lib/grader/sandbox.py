@@ -217,6 +217,11 @@ def memory_mb() -> int:
     >>> with mock.patch.dict(os.environ, {MEMORY_ENV: "3000"}):
     ...     memory_mb()
     3000
+    >>> with mock.patch.dict(os.environ, {MEMORY_ENV: "2GB"}):
+    ...     memory_mb()
+    Traceback (most recent call last):
+    ...
+    ValueError: COURSE_KERNEL_MEMORY_MB='2GB': a whole number of MB from 256 to 1000000
     """
     text = os.environ.get(MEMORY_ENV, "").strip()
     if not text:
