@@ -1,9 +1,9 @@
-"""The real notebooks that ``make test`` does not grade (it grades 05 and the fixture,
-tests/tooling/test_grading.py), each graded once end to end through the real pipeline
-(``make release``'s release, the sandboxed autograde, the trusted grader, feedback): a
-perfect submission scores full marks, the unchanged release 0, and a submission with
-one graded value spoiled (tools.course.submissions.one_wrong) loses exactly that test's
-points. Several minutes a notebook: ``slow`` (make test-slow)."""
+"""Each real notebook graded once end to end through the real pipeline (``make
+release``'s release, the sandboxed autograde, the trusted grader, feedback): a perfect
+submission scores full marks, the unchanged release 0, and a submission with one graded
+value spoiled (tools.course.submissions.one_wrong) loses exactly that test's points.
+(``make test`` grades 05 and 08 in part, tests/tooling/test_grading.py, and the
+fixture.) Several minutes a notebook: ``slow`` (make test-slow)."""
 
 from __future__ import annotations
 
@@ -20,14 +20,7 @@ from tools.course import autograde, release, sandbox, submissions
 from tools.nbtools import ROOT
 
 #: what this grading found not to hold yet (sec20's report; non-strict until fixed)
-NOT_YET = {
-    "02_hydrodynamic_coefficients": "a perfect submission scores 64/89 with no fault: P19's "
-    "method tests fin_derivatives, jorgensen_derivatives, hoerner_derivatives say '0 of 3 "
-    "hidden cases match (hidden case 1: part 1)' though the solution's values equal "
-    "course_lib.hydro's (which returns a NamedTuple, the solution a tuple)",
-    "03_submarine_pitch": "the unchanged release scores 2/52 (a perfect submission 52/52; "
-    "the release itself failed before trusted._tests wrote the cases as plain data)",
-}
+NOT_YET: dict[str, str] = {}
 STEMS = [
     pytest.param(stem, marks=[pytest.mark.xfail(strict=False, reason=NOT_YET[stem])])
     if stem in NOT_YET
@@ -36,7 +29,11 @@ STEMS = [
         "01_dynamics_fundamentals",
         "02_hydrodynamic_coefficients",
         "03_submarine_pitch",
+        "04_cables",
+        "05_ship_steering",
+        "06_nyquist_stability",
         "07_lqr_lqg_ltr",
+        "08_formation_nyquist",
     )
 ]
 pytestmark = [pytest.mark.grading, pytest.mark.grading_notebooks, pytest.mark.slow]
