@@ -181,7 +181,12 @@ def handout_slider(
 @checked(dpi=Integer(minimum=20), relations=[Compare("dpi", "<=", 300)])
 def slider_frames(dpi: int = 72) -> list[dict]:
     """Render every recorded slider: a list, in call order, of ``{"name", "label",
-    "values", "value", "frames"}`` with each frame a base64 PNG (for ``tools.handouts``).
+    "values", "value", "frames", "timing"}`` with each frame a base64 PNG (for
+    ``tools.handouts``) and ``timing`` what rendering them cost, in seconds: ``wall``,
+    ``cpu`` (this process's), ``draw`` (the calls of ``draw``: computing and building the
+    figures), ``png`` (``savefig``: rendering and encoding), and ``kernel_cpu``, this
+    process's CPU time when the slider's rendering started (for the first slider: what
+    the notebook's cells cost).
 
     The figures are drawn at ``dpi`` (72: about 460 x 290 pixels for the default 6.4 x 4
     inch figure, 20 to 60 kB a frame) with matplotlib's Agg renderer.
@@ -198,20 +203,33 @@ def slider_frames(dpi: int = 72) -> list[dict]:
     """
     import base64
     import io
+    import time
 
     import matplotlib.pyplot as plt
 
     out = []
     for s in _SLIDERS:
         frames = []
+        t0, c0 = time.perf_counter(), time.process_time()
+        drawing = encoding = 0.0
         for v in s["values"]:
+            t1 = time.perf_counter()
             fig = s["draw"](float(v))
+            t2 = time.perf_counter()
             buf = io.BytesIO()
             try:
                 fig.savefig(buf, format="png", dpi=dpi)
             finally:
                 plt.close(fig)
+            drawing, encoding = drawing + t2 - t1, encoding + time.perf_counter() - t2
             frames.append(base64.b64encode(buf.getvalue()).decode("ascii"))
+        timing = {
+            "wall": time.perf_counter() - t0,
+            "cpu": time.process_time() - c0,
+            "draw": drawing,
+            "png": encoding,
+            "kernel_cpu": c0,
+        }
         out.append(
             {
                 "name": s["name"],
@@ -219,6 +237,7 @@ def slider_frames(dpi: int = 72) -> list[dict]:
                 "values": [float(v) for v in s["values"]],
                 "value": s["value"],
                 "frames": frames,
+                "timing": timing,
             }
         )
     return out
