@@ -1,46 +1,205 @@
 """``make handouts`` for every notebook, both editions, HTML + PDF + slider frames (target:
-under 120 s on two cores). Run: python -m benchmarks handouts."""
+under 120 s on two cores from a built environment; no notebook's execution more than
+twice its run under ``make regen``).
+
+Run: ``python -m benchmarks handouts`` (a fresh clone's build: empty execution and PDF
+caches in a temporary folder) or ``python -m benchmarks.bench_handouts --warm`` (the
+executions and PDFs of ``build/`` reused, as a second ``make handouts``); ``--keep DIR``
+builds the site into ``DIR`` and leaves it there.
+
+It prints where the time went: per notebook, the execution (its cells, which is what
+``make regen`` runs, and the slider frames rendered after them in the same kernel, split
+into the ``draw`` calls and ``savefig``), the render, MathJax and write steps; per page,
+loading it in chromium and printing each paper; and the CPU time of every process of the
+build by kind (polled from ``/proc``: chromium's processes are not all reaped into
+``getrusage``).
+
+Measured 2026-12-21 06:02-06:12 UTC, fresh (empty caches), on the shared two-core machine
+at load 6 rising to 18 (other helpers' tests), one run: 608 s of wall time, 387 s of CPU:
+the kernels 233 s (the cells, what ``make regen`` runs, 143 s: 08 63 s, 01 17 s, 05 14 s,
+03 14 s, 07 13 s, 02 8 s, 04 7 s, 06 6 s; the 311 slider frames 86 s: 05 19 s for 31
+frames, 01 16 s for 78, 03 13 s, 07 12 s, 02 10 s, 04 6 s, 08 7 s, 06 5 s, i.e. 0.16 to
+0.6 s a frame, most of it ``savefig``: matplotlib's text layout and glyphs, not the PNG
+encoding, 11 ms a frame), chromium and Playwright's driver 116 s (16 pages, 7 s each: load
+about 1 s, each paper's layout and tagged print about 2 to 3 s), the build process 24 s
+(rendering, 6 to 8 s wall per notebook), MathJax under node 10 s. Each execution against
+its cells alone (CPU): 02 2.17 x, 05 2.31 x (over the 2 x of the issue), 01, 03, 04, 06,
+07 1.8 to 1.9 x, 08 1.10 x. The printer printed one page at a time (its 16 pages' wall
+times summed to 473 s of the 608 s): it was the build's critical path.
+"""
 
 from __future__ import annotations
 
 import os
 import resource
+import sys
 import tempfile
-import time
+import threading
 from pathlib import Path
 
-from tools import handouts
+from tools import handout_pdf, handouts
+
+TICK = os.sysconf("SC_CLK_TCK")
 
 
-def main() -> None:
-    from .timing import report
+def _kind(cmdline: str, comm: str) -> str:
+    if "ipykernel" in cmdline:
+        return "kernels"
+    if "tex2svg" in cmdline:
+        return "mathjax (node)"
+    if "chrom" in comm or cmdline.startswith("/usr/lib/chromium"):
+        return "chromium"
+    if "playwright" in cmdline:
+        return "playwright driver"
+    if "python" in comm:
+        return "executor workers"
+    return "other"
 
-    def cpu() -> float:
-        me, kids = (
-            resource.getrusage(resource.RUSAGE_SELF),
-            resource.getrusage(resource.RUSAGE_CHILDREN),
-        )
-        return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
+class CpuPoller:
+    """The CPU seconds of every descendant process, by kind, read from ``/proc`` every
+    ``every`` seconds (a process's last interval before it exits is lost)."""
+
+    def __init__(self, every: float = 0.5) -> None:
+        self.every, self.seen = every, {}  # pid -> (kind, seconds)
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+
+    def __enter__(self) -> CpuPoller:
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop.set()
+        self.thread.join()
+        self.poll()
+
+    def _run(self) -> None:
+        while not self.stop.wait(self.every):
+            self.poll()
+
+    def poll(self) -> None:
+        parent, stat = {}, {}
+        for d in os.listdir("/proc"):
+            if not d.isdigit():
+                continue
+            try:
+                raw = Path(f"/proc/{d}/stat").read_text()
+            except OSError:
+                continue
+            fields = raw[raw.rindex(")") + 2 :].split()
+            parent[int(d)] = int(fields[1])
+            stat[int(d)] = (raw[raw.index("(") + 1 : raw.rindex(")")], fields)
+        me = os.getpid()
+        for pid in stat:
+            p = pid
+            while p not in (0, 1, me) and p in parent:
+                p = parent[p]
+            if p != me or pid == me:
+                continue
+            comm, fields = stat[pid]
+            seconds = (int(fields[11]) + int(fields[12])) / TICK
+            if pid not in self.seen:
+                try:
+                    cmd = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+                except OSError:
+                    cmd = ""
+                self.seen[pid] = (_kind(cmd, comm), seconds)
+            else:
+                self.seen[pid] = (self.seen[pid][0], max(seconds, self.seen[pid][1]))
+
+    def by_kind(self) -> dict[str, float]:
+        out: dict[str, float] = {}
+        for kind, seconds in self.seen.values():
+            out[kind] = out.get(kind, 0.0) + seconds
+        return out
+
+
+def _self_cpu() -> float:
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    return me.ru_utime + me.ru_stime
+
+
+def run(warm: bool = False, keep: Path | None = None) -> dict:
+    """One build into a temporary folder (or ``keep``, left there); returns its ``stats``
+    with ``cpu`` by kind."""
+    stats: dict = {}
     with tempfile.TemporaryDirectory() as d:
+        site = Path(d) / "site" if keep is None else keep
+        if not warm:  # a fresh clone: nothing executed or printed yet
+            os.environ["NOTEBOOK_CACHE_DIR"] = str(Path(d) / "executed")
+            handout_pdf.PDF_CACHE = Path(d) / "pdf-cache"
         lines: list[str] = []
         load = os.getloadavg()[0]
-        c0 = cpu()
-        t0 = time.perf_counter()
-        files = handouts.build(Path(d), log=lines.append)
-        dt = time.perf_counter() - t0
-        used = cpu() - c0
-        pdfs = [f for f in files if f.suffix == ".pdf"]
-        largest = max(f.stat().st_size for f in files if f.suffix == ".html") / 2**20
-    for line in lines:
+        c0 = _self_cpu()
+        with CpuPoller() as poller:
+            files = handouts.build(site, log=lines.append, stats=stats)
+        stats["cpu"] = {"build process": _self_cpu() - c0, **poller.by_kind()}
+        stats["load"] = (load, os.getloadavg()[0])
+        stats["lines"] = lines
+        stats["files"] = len(files)
+        stats["pdf_files"] = sum(f.suffix == ".pdf" for f in files)
+        stats["largest"] = max(f.stat().st_size for f in files if f.suffix == ".html") / 2**20
+    return stats
+
+
+def print_report(stats: dict, warm: bool) -> None:
+    from .timing import report
+
+    for line in stats["lines"]:
         print("   ", line)
-    what = (
-        f"build {len(files) - len(pdfs)} HTML pages + {len(pdfs)} PDFs (largest {largest:.1f} MB)"
-    )
-    report(what, dt, target=120.0)
-    # On a shared machine the wall time depends on the others' load: the CPU time of the
-    # build and its processes (kernels, node, chromium) over two cores is the idle figure.
+    print("    per notebook (s; cells = what make regen runs, frames after them, same kernel):")
     print(
-        f"    CPU time of the build and its processes: {used:.1f} s "
-        f"(>= {used / 2:.1f} s wall on 2 idle cores); load average at the start {load:.1f}"
+        f"    {'notebook':<28s} {'exec':>6s} {'reused':>6s} {'cells':>6s} {'c.cpu':>6s} "
+        f"{'frames':>6s} {'f.cpu':>6s} {'draw':>6s} {'png':>6s} {'n':>4s} {'x':>5s} "
+        f"{'render':>6s} {'mathjx':>6s}"
     )
+    for stem, nb in stats["notebooks"].items():
+        sl = nb["sliders"]
+        fw = sum(s.get("wall", 0.0) for s in sl)
+        fc = sum(s.get("cpu", 0.0) for s in sl)
+        dr = sum(s.get("draw", 0.0) for s in sl)
+        pn = sum(s.get("png", 0.0) for s in sl)
+        cells_cpu = sl[0].get("kernel_cpu", float("nan")) if sl else float("nan")
+        cells = nb["execution"] - fw
+        ratio = nb["execution"] / cells if cells > 0 else float("nan")
+        print(
+            f"    {stem:<28s} {nb['execution']:6.1f} {'yes' if nb['reused'] else 'no':>6s} "
+            f"{cells:6.1f} {cells_cpu:6.1f} {fw:6.1f} {fc:6.1f} {dr:6.1f} {pn:6.1f} "
+            f"{nb['frames']:4d} {ratio:5.2f} {nb['render']:6.1f} {nb['typeset']:6.1f}"
+        )
+    pdfs = stats.get("pdfs", [])
+    if pdfs:
+        print("    per page printed (s): total, chromium start, load, A4, Letter (cached: copied)")
+        for name, sec, steps in pdfs:
+            if steps.get("cached"):
+                print(f"    {name:<40s} {sec:6.1f}  cached")
+                continue
+            parts = [steps.get(k, 0.0) for k in ("start", "load", "A4", "Letter")]
+            print(f"    {name:<40s} {sec:6.1f} " + " ".join(f"{x:6.1f}" for x in parts))
+    what = (
+        f"build {stats['files'] - stats['pdf_files']} HTML pages + {stats['pdf_files']} PDFs "
+        f"({'warm' if warm else 'fresh'}; largest {stats['largest']:.1f} MB)"
+    )
+    report(what, stats["seconds"], target=120.0)
+    cpu = stats["cpu"]
+    total = sum(cpu.values())
+    print(
+        f"    CPU time of the build and its processes: {total:.1f} s "
+        f"(>= {total / 2:.1f} s wall on 2 idle cores): "
+        + ", ".join(f"{k} {v:.1f}" for k, v in sorted(cpu.items(), key=lambda kv: -kv[1]))
+    )
+    start, end = stats["load"]
+    print(f"    load average at the start {start:.1f}, at the end {end:.1f}")
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    warm = "--warm" in argv
+    keep = Path(argv[argv.index("--keep") + 1]) if "--keep" in argv else None
+    print_report(run(warm, keep), warm)
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    main()

@@ -50,7 +50,9 @@ class PdfPrinter:
     def __init__(self) -> None:
         self.jobs: queue.Queue = queue.Queue()
         self.written: list[Path] = []
-        self.seconds: list[tuple[str, float]] = []  # (page, seconds to print its PDFs)
+        # (page, seconds to print its PDFs, {step: seconds}: "cached" (1.0 if copied from
+        # the cache), "start" (chromium), "load", and each paper's print)
+        self.seconds: list[tuple[str, float, dict]] = []
         self.error: BaseException | None = None
         self.thread = threading.Thread(target=self._run, name="pdf-printer", daemon=True)
         self.thread.start()
@@ -71,14 +73,17 @@ class PdfPrinter:
                 page = None  # chromium starts at the first page the cache does not hold
                 while (job := self.jobs.get()) is not None:
                     t0 = time.perf_counter()
+                    steps: dict = {"cached": 1.0}
                     done = from_cache(*job)
                     if done is None:
+                        steps["cached"] = 0.0
                         if page is None:
                             page = stack.enter_context(browser_page())
-                        done = print_pdf(page, *job)
+                            steps["start"] = time.perf_counter() - t0
+                        done = print_pdf(page, *job, steps=steps)
                         to_cache(job[0], done, *job[1:])
                     self.written.extend(done)
-                    self.seconds.append((job[0].stem, time.perf_counter() - t0))
+                    self.seconds.append((job[0].stem, time.perf_counter() - t0, steps))
         except BaseException as exc:  # reported by close()
             self.error = exc
             while self.jobs.get() is not None:  # let close() finish
@@ -104,7 +109,10 @@ def browser_page():
 # build/pdf-cache/<key>.pdf, the key a digest of the HTML, its title and edition, the
 # paper, this module's code and the chromium binary: a page whose HTML did not change
 # is not printed again (the notebooks nobody touched, the tests' second build).
-PDF_CACHE = Path(__file__).resolve().parents[1] / "build" / "pdf-cache"
+# HANDOUT_PDF_CACHE names another folder (the benchmark's fresh builds).
+PDF_CACHE = Path(
+    os.environ.get("HANDOUT_PDF_CACHE", Path(__file__).resolve().parents[1] / "build" / "pdf-cache")
+)
 PDF_CACHE_DAYS = 14  # entries unused for longer are removed
 
 
@@ -158,11 +166,16 @@ def pdf_path(src: Path, paper: str) -> Path:
     return src.with_name(f"{src.stem}{PAPERS[paper]}.pdf")
 
 
-def print_pdf(page, src: Path, title: str, edition: str) -> list[Path]:
-    """Print one HTML page to its PDFs beside it, A4 and Letter."""
+def print_pdf(page, src: Path, title: str, edition: str, steps: dict | None = None) -> list[Path]:
+    """Print one HTML page to its PDFs beside it, A4 and Letter (``steps`` gets the wall
+    time of loading the page and of each paper's print)."""
+    steps = {} if steps is None else steps
+    t0 = time.perf_counter()
     page.goto(src.as_uri(), wait_until="load")
+    steps["load"] = time.perf_counter() - t0
     written = []
     for paper in PAPERS:
+        t0 = time.perf_counter()
         pdf = pdf_path(src, paper)
         # the page laid out for print at this paper's line, so that its script zooms the
         # display equations wider than the line to fit (handoutFitMath)
@@ -181,6 +194,7 @@ def print_pdf(page, src: Path, title: str, edition: str) -> list[Path]:
             tagged=True,
         )
         written.append(pdf)
+        steps[paper] = time.perf_counter() - t0
     page.emulate_media(media="screen")
     return written
 

@@ -86,7 +86,7 @@ class NotebookFailed(RuntimeError):
 
 def execute(
     path: Path, timeout: int | None = None
-) -> tuple[nbformat.NotebookNode, list[dict], float]:
+) -> tuple[nbformat.NotebookNode, list[dict], float, bool]:
     """The execution of ``path`` in a fresh kernel, its sliders' frames rendered there
     (:func:`tools.executed.executed`: from ``build/executed/`` when nothing it depends on
     changed, as when the tests have run it already).
@@ -94,8 +94,9 @@ def execute(
     ``timeout``: the time limit of one cell, s (default :func:`tools.nbtools.cell_timeout`);
     a cell that times out, or a kernel that dies, runs the notebook once more (see
     :func:`tools.nbtools.execute`). Returns the executed, normalised notebook (widget
-    views dropped), the frames of every ``handout_slider`` in call order, and the wall
-    time in seconds of the execution. Raises :class:`NotebookFailed` if a cell raised.
+    views dropped), the frames of every ``handout_slider`` in call order, the wall
+    time in seconds of the execution (of the run that made it) and whether it was read
+    from ``build/executed/``. Raises :class:`NotebookFailed` if a cell raised.
     """
     run: Execution = executed(path, timeout=timeout)
     if run.errors():
@@ -105,7 +106,7 @@ def execute(
         n = sum(len(f["frames"]) for f in run.frames)
         how = "from build/executed" if run.cached else "rendered"
         print(f"{path.stem}: {n} slider frames {how}", flush=True)
-    return run.notebook, run.frames, run.seconds
+    return run.notebook, run.frames, run.seconds, run.cached
 
 
 def current_text(done: nbformat.NotebookNode, source: nbformat.NotebookNode):
@@ -123,9 +124,9 @@ def current_text(done: nbformat.NotebookNode, source: nbformat.NotebookNode):
     return new
 
 
-def _execute_job(path: str) -> tuple[str, list[dict], float]:
-    nb, frames, seconds = execute(Path(path))
-    return nbformat.writes(nb), frames, seconds
+def _execute_job(path: str) -> tuple[str, list[dict], float, bool]:
+    nb, frames, seconds, cached = execute(Path(path))
+    return nbformat.writes(nb), frames, seconds, cached
 
 
 # --- the build ----------------------------------------------------------------------------
@@ -139,9 +140,18 @@ def neighbours(paths: list[Path], stem: str, edition: str) -> tuple[str | None, 
 
 
 def write_notebook_pages(
-    path: Path, nb: nbformat.NotebookNode, sliders: list[dict], paths: list[Path], out: Path, log
+    path: Path,
+    nb: nbformat.NotebookNode,
+    sliders: list[dict],
+    paths: list[Path],
+    out: Path,
+    log,
+    seconds: dict | None = None,
 ) -> tuple[list[Page], list[Path], int]:
-    """Both editions of one executed notebook: render, typeset, navigate, write."""
+    """Both editions of one executed notebook: render, typeset, navigate, write
+    (``seconds`` gets the wall time of each step: render, typeset, write)."""
+    seconds = {} if seconds is None else seconds
+    t0 = time.perf_counter()
     stem = path.stem
     nb = nbformat.from_dict(json.loads(json.dumps(nb)))
     number_figures(nb, stem)
@@ -154,7 +164,9 @@ def write_notebook_pages(
     ]
     # display equations of the markdown are numbered (N.k); LaTeX outputs are not
     exprs = [[(t, d, d and w == "markdown") for t, d, w in p.state.math] for p in pages]
+    t1 = time.perf_counter()
     mj = typeset(exprs, [chapter_of(stem)] * len(pages))
+    t2 = time.perf_counter()
     written, errors = [], 0
     for page, typeset_page in zip(pages, mj["pages"], strict=True):
         for j, msg in typeset_page["errors"]:
@@ -166,6 +178,7 @@ def write_notebook_pages(
         target.write_text(text, encoding="utf-8")
         page.search = search_sections(text, page.name, page.title, page.edition)
         written.append(target)
+    seconds.update(render=t1 - t0, typeset=t2 - t1, write=time.perf_counter() - t2)
     return pages, written, errors
 
 
@@ -229,12 +242,20 @@ def build(
     pdf: bool = True,
     jobs: int = 2,
     log=print,
+    stats: dict | None = None,
 ) -> list[Path]:
     """Execute, render, typeset and print every notebook; returns the files written.
 
     A pipeline: ``jobs`` notebooks execute at a time in their own kernels while the pages
     of those already done are rendered here and printed to PDF by a chromium thread.
+    ``stats`` (a dict) gets where the time went: ``notebooks`` (per notebook: its
+    execution's wall time and whether it was reused, its sliders' ``timing`` from
+    :func:`course_lib.notebook.slider_frames`, the render, typeset and write times),
+    ``pdfs`` (per page: ``(name, seconds, steps)``, see :class:`PdfPrinter`) and
+    ``seconds`` (the whole build).
     """
+    stats = {} if stats is None else stats
+    stats.setdefault("notebooks", {})
     out = out.resolve()
     out.mkdir(parents=True, exist_ok=True)
     stale = edition_dir(out, "student")
@@ -251,11 +272,21 @@ def build(
     written: list[Path] = []
     errors = n_math = n_players = 0
 
-    def done(path: Path, nb: nbformat.NotebookNode, sliders: list[dict], seconds: float) -> None:
+    def done(
+        path: Path, nb: nbformat.NotebookNode, sliders: list[dict], seconds: float, cached: bool
+    ) -> None:
         nonlocal errors, n_math, n_players
+        steps: dict = {}
         t_render = time.perf_counter()
-        pages, files, errs = write_notebook_pages(path, nb, sliders, paths, out, log)
+        pages, files, errs = write_notebook_pages(path, nb, sliders, paths, out, log, steps)
         t_render = time.perf_counter() - t_render
+        stats["notebooks"][path.stem] = {
+            "execution": seconds,
+            "reused": cached,
+            "sliders": [{"name": s["name"], **s.get("timing", {})} for s in sliders],
+            "frames": sum(len(s["frames"]) for s in sliders),
+            **steps,
+        }
         errors += errs
         n_math += sum(len(p.state.math) for p in pages)
         n_players += sum(p.players for p in pages)
@@ -281,8 +312,9 @@ def build(
             with ProcessPoolExecutor(max_workers=jobs) as pool:
                 futures = {pool.submit(_execute_job, str(p)): p for p in order}
                 for fut in as_completed(futures):
-                    text, sliders, seconds = fut.result()
-                    done(futures[fut], nbformat.reads(text, as_version=4), sliders, seconds)
+                    text, sliders, seconds, cached = fut.result()
+                    nb = nbformat.reads(text, as_version=4)
+                    done(futures[fut], nb, sliders, seconds, cached)
     finally:
         pdfs = printer.close() if printer is not None else []
     written += write_indexes(out, paths, rows, student_rows, found)
@@ -291,15 +323,17 @@ def build(
         f"({errors} TeX errors), {n_players} slider players"
     )
     if printer is not None:
-        per = ", ".join(f"{name} {sec:.1f} s" for name, sec in printer.seconds)
+        per = ", ".join(f"{name} {sec:.1f} s" for name, sec, _ in printer.seconds)
         log(f"printed {len(pdfs)} PDFs ({per})")
+        stats["pdfs"] = list(printer.seconds)
         written += pdfs
     elif pdf:
         log(
             f"PDFs SKIPPED: {CHROMIUM} not found (install Debian's chromium: "
             "`make browser`, or apt-get install chromium); the HTML handouts are written"
         )
-    log(f"handouts built in {time.perf_counter() - t0:.1f} s")
+    stats["seconds"] = time.perf_counter() - t0
+    log(f"handouts built in {stats['seconds']:.1f} s")
     if errors:
         raise RuntimeError(f"{errors} TeX errors (see above)")
     return written
