@@ -61,7 +61,8 @@ class CpuPoller:
     ``every`` seconds (a process's last interval before it exits is lost)."""
 
     def __init__(self, every: float = 0.5) -> None:
-        self.every, self.seen = every, {}  # pid -> (kind, seconds)
+        self.every = every
+        self.seen: dict[int, tuple[str, float]] = {}  # pid -> (kind, seconds)
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True)
 

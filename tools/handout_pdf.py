@@ -3,11 +3,11 @@ driven by Playwright (no browser download), offline."""
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import hashlib
 import html
 import os
-import queue
 import shutil
 import subprocess
 import threading
@@ -44,65 +44,94 @@ def footer_template(title: str, edition: str) -> str:
 
 
 class PdfPrinter:
-    """Prints pages to PDF in its own thread: one chromium (Playwright's sync API, which
-    refuses to start inside a running asyncio loop, has none there) for the whole build."""
+    """Prints pages to PDF in its own thread: one chromium for the whole build, started at
+    the first page that :func:`from_cache` does not hold, printing ``tabs`` pages at a time
+    (each in a browser context of its own, so in a renderer process of its own: loading a
+    page and laying it out for print is single-threaded work of that page's renderer).
+    Playwright's async API on the thread's own asyncio loop: :meth:`submit` hands a page
+    over from any thread, :meth:`close` waits for every page and returns the PDFs."""
 
-    def __init__(self) -> None:
-        self.jobs: queue.Queue = queue.Queue()
+    def __init__(self, tabs: int = 2) -> None:
+        self.tabs = max(1, tabs)
         self.written: list[Path] = []
         # (page, seconds to print its PDFs, {step: seconds}: "cached" (1.0 if copied from
-        # the cache), "start" (chromium), "load", and each paper's print)
+        # the cache), "start" (chromium and the tab), "load", and each paper's print)
         self.seconds: list[tuple[str, float, dict]] = []
         self.error: BaseException | None = None
+        self.loop = asyncio.new_event_loop()
+        self.jobs: asyncio.Queue = asyncio.Queue()
         self.thread = threading.Thread(target=self._run, name="pdf-printer", daemon=True)
         self.thread.start()
 
     def submit(self, src: Path, title: str, edition: str) -> None:
-        self.jobs.put((src, title, edition))
+        self.loop.call_soon_threadsafe(self.jobs.put_nowait, (src, title, edition))
 
     def close(self) -> list[Path]:
-        self.jobs.put(None)
+        for _ in range(self.tabs):
+            self.loop.call_soon_threadsafe(self.jobs.put_nowait, None)
         self.thread.join()
+        self.loop.close()
         if self.error is not None:
             raise RuntimeError(f"printing the PDFs failed: {self.error}") from self.error
         return self.written
 
     def _run(self) -> None:
         try:
-            with contextlib.ExitStack() as stack:
-                page = None  # chromium starts at the first page the cache does not hold
-                while (job := self.jobs.get()) is not None:
-                    t0 = time.perf_counter()
-                    steps: dict = {"cached": 1.0}
-                    done = from_cache(*job)
-                    if done is None:
-                        steps["cached"] = 0.0
-                        if page is None:
-                            page = stack.enter_context(browser_page())
-                            steps["start"] = time.perf_counter() - t0
-                        done = print_pdf(page, *job, steps=steps)
-                        to_cache(job[0], done, *job[1:])
-                    self.written.extend(done)
-                    self.seconds.append((job[0].stem, time.perf_counter() - t0, steps))
+            self.loop.run_until_complete(self._main())
         except BaseException as exc:  # reported by close()
-            self.error = exc
-            while self.jobs.get() is not None:  # let close() finish
-                pass
+            self.error = self.error or exc
+
+    async def _main(self) -> None:
+        async with contextlib.AsyncExitStack() as stack:
+            browser = None
+            starting = asyncio.Lock()
+
+            async def start():
+                nonlocal browser
+                async with starting:  # one chromium, started by the first tab needing it
+                    if browser is None:
+                        browser = await stack.enter_async_context(offline_browser())
+                return browser
+
+            await asyncio.gather(*(self._tab(start) for _ in range(self.tabs)))
+
+    async def _tab(self, start) -> None:
+        page = None
+        while (job := await self.jobs.get()) is not None:
+            if self.error is not None:
+                continue  # another tab failed: let close() finish
+            t0 = time.perf_counter()
+            steps: dict = {"cached": 1.0}
+            try:
+                done = from_cache(*job)
+                if done is None:
+                    steps["cached"] = 0.0
+                    if page is None:
+                        ctx = await (await start()).new_context()
+                        await ctx.route("**/*", _offline_route)
+                        page = await ctx.new_page()
+                        steps["start"] = time.perf_counter() - t0
+                    src, title, edition = job
+                    done = await print_pdf(page, src, title, edition, steps=steps)
+                    to_cache(src, done, title, edition)
+            except BaseException as exc:
+                self.error = exc
+                continue
+            self.written.extend(done)
+            self.seconds.append((job[0].stem, time.perf_counter() - t0, steps))
 
 
-@contextlib.contextmanager
-def browser_page():
-    """A page of a fresh offline chromium (Playwright's sync API, in the calling thread)."""
-    from playwright.sync_api import sync_playwright
+@contextlib.asynccontextmanager
+async def offline_browser():
+    """A fresh chromium (Playwright's async API) for offline pages."""
+    from playwright.async_api import async_playwright
 
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_FLAGS)
+    async with async_playwright() as p:
+        browser = await p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_FLAGS)
         try:
-            ctx = browser.new_context()
-            ctx.route("**/*", _offline_route)
-            yield ctx.new_page()
+            yield browser
         finally:
-            browser.close()
+            await browser.close()
 
 
 # --- the PDFs of a page unchanged since a build printed them ---------------------------
@@ -154,11 +183,11 @@ def to_cache(src: Path, pdfs: list[Path], title: str, edition: str) -> None:
                 entry.unlink()
 
 
-def _offline_route(route) -> None:
+async def _offline_route(route) -> None:
     if route.request.url.startswith(("file:", "data:", "blob:")):
-        route.continue_()
+        await route.continue_()
     else:
-        route.abort()
+        await route.abort()
 
 
 def pdf_path(src: Path, paper: str) -> Path:
@@ -166,12 +195,14 @@ def pdf_path(src: Path, paper: str) -> Path:
     return src.with_name(f"{src.stem}{PAPERS[paper]}.pdf")
 
 
-def print_pdf(page, src: Path, title: str, edition: str, steps: dict | None = None) -> list[Path]:
+async def print_pdf(
+    page, src: Path, title: str, edition: str, steps: dict | None = None
+) -> list[Path]:
     """Print one HTML page to its PDFs beside it, A4 and Letter (``steps`` gets the wall
     time of loading the page and of each paper's print)."""
     steps = {} if steps is None else steps
     t0 = time.perf_counter()
-    page.goto(src.as_uri(), wait_until="load")
+    await page.goto(src.as_uri(), wait_until="load")
     steps["load"] = time.perf_counter() - t0
     written = []
     for paper in PAPERS:
@@ -179,10 +210,10 @@ def print_pdf(page, src: Path, title: str, edition: str, steps: dict | None = No
         pdf = pdf_path(src, paper)
         # the page laid out for print at this paper's line, so that its script zooms the
         # display equations wider than the line to fit (handoutFitMath)
-        page.set_viewport_size({"width": LINE_PX[paper], "height": 1000})
-        page.emulate_media(media="print")
-        page.evaluate("() => window.handoutFitMath && window.handoutFitMath()")
-        page.pdf(
+        await page.set_viewport_size({"width": LINE_PX[paper], "height": 1000})
+        await page.emulate_media(media="print")
+        await page.evaluate("() => window.handoutFitMath && window.handoutFitMath()")
+        await page.pdf(
             path=str(pdf),
             format=paper,
             margin=PDF_MARGIN,
@@ -195,7 +226,7 @@ def print_pdf(page, src: Path, title: str, edition: str, steps: dict | None = No
         )
         written.append(pdf)
         steps[paper] = time.perf_counter() - t0
-    page.emulate_media(media="screen")
+    await page.emulate_media(media="screen")
     return written
 
 
@@ -213,9 +244,10 @@ def screenshots(site: Path, shots: Path) -> list[Path]:
             written += pool.submit(_html_shots, htmls, shots).result()
     pdftoppm = shutil.which("pdftoppm")
     pdfs = sorted(site.glob("*.pdf")) + sorted(site.glob("student/*.pdf"))
-    for pdf in pdfs if pdftoppm else []:
+    for pdf in pdfs if pdftoppm is not None else []:
         (shots / "pdf").mkdir(exist_ok=True)
         prefix = shots / "pdf" / pdf.stem
+        assert pdftoppm is not None
         subprocess.run([pdftoppm, "-r", "45", "-png", str(pdf), str(prefix)], check=True)
         written += sorted((shots / "pdf").glob(f"{pdf.stem}-*.png"))
     return written

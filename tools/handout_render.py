@@ -404,7 +404,8 @@ def hang_lines(inner: str) -> str:
     lines = inner.split("\n")
     if len(lines) > 1 and lines[-1] == "":
         lines.pop()
-    out, stack = [], []
+    out: list[str] = []
+    stack: list[tuple[str, str]] = []
     for line in lines:
         prefix = "".join(full for _, full in stack)
         for m in HANG_TAG.finditer(line):

@@ -188,7 +188,9 @@ def section_targets(nb: nbformat.NotebookNode) -> dict[str, str]:
     found: dict[str, str] = {}
     for title, probs in sections_of(nb):
         m = re.match(r"(\d+)\.\s", title)
-        for item in probs if m else []:
+        if m is None:
+            continue
+        for item in probs:
             found.setdefault(item, f"sec-{m.group(1)}")
     return found
 

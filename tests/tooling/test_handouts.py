@@ -573,3 +573,84 @@ def test_pdfs_of_an_unchanged_page_come_from_the_cache(tmp_path, monkeypatch):
     assert handout_pdf.from_cache(page, "05", "Instructor") is None  # another footer
     page.write_text("<p>two</p>")
     assert handout_pdf.from_cache(page, "05", "Student") is None  # the page changed
+
+
+class _FakeBrowser:
+    """Stands for chromium in the printer's tests: contexts with a route and a page."""
+
+    started = 0
+
+    async def new_context(self):
+        return self
+
+    async def route(self, pattern, handler):
+        pass
+
+    async def new_page(self):
+        return object()
+
+
+def _fake_printer(monkeypatch, tmp_path, fail: str | None = None):
+    import asyncio
+    import contextlib
+
+    from tools import handout_pdf
+
+    monkeypatch.setattr(handout_pdf, "PDF_CACHE", tmp_path / "cache")
+    state = {"now": 0, "most": 0}
+
+    @contextlib.asynccontextmanager
+    async def browser():
+        _FakeBrowser.started += 1
+        yield _FakeBrowser()
+
+    async def print_pdf(page, src, title, edition, steps=None):
+        state["now"] += 1
+        state["most"] = max(state["most"], state["now"])
+        await asyncio.sleep(0.05)
+        state["now"] -= 1
+        if src.stem == fail:
+            raise ValueError(f"cannot print {src.name}")
+        written = [handout_pdf.pdf_path(src, paper) for paper in handout_pdf.PAPERS]
+        for pdf in written:
+            pdf.write_bytes(b"%PDF " + title.encode())
+        return written
+
+    monkeypatch.setattr(handout_pdf, "offline_browser", browser)
+    monkeypatch.setattr(handout_pdf, "print_pdf", print_pdf)
+    pages = []
+    for i in range(5):
+        page = tmp_path / f"0{i}_x.student.html"
+        page.write_text(f"<p>{i}</p>")
+        pages.append(page)
+    return handout_pdf, pages, state
+
+
+def test_the_printer_prints_two_pages_at_a_time_in_one_browser(tmp_path, monkeypatch):
+    handout_pdf, pages, state = _fake_printer(monkeypatch, tmp_path)
+    _FakeBrowser.started = 0
+    printer = handout_pdf.PdfPrinter(tabs=2)
+    for page in pages:
+        printer.submit(page, page.stem, "Student")
+    written = printer.close()
+    assert sorted(written) == sorted(
+        handout_pdf.pdf_path(p, q) for p in pages for q in handout_pdf.PAPERS
+    )
+    assert state["most"] == 2 and _FakeBrowser.started == 1
+    assert sorted(name for name, _, _ in printer.seconds) == sorted(p.stem for p in pages)
+    # a second printer finds every page in the cache and starts no browser
+    again = handout_pdf.PdfPrinter(tabs=2)
+    for page in pages:
+        again.submit(page, page.stem, "Student")
+    assert sorted(again.close()) == sorted(written)
+    assert _FakeBrowser.started == 1
+    assert all(steps["cached"] == 1.0 for _, _, steps in again.seconds)
+
+
+def test_a_page_that_fails_to_print_fails_the_build(tmp_path, monkeypatch):
+    handout_pdf, pages, _ = _fake_printer(monkeypatch, tmp_path, fail="02_x.student")
+    printer = handout_pdf.PdfPrinter(tabs=2)
+    for page in pages:
+        printer.submit(page, page.stem, "Student")
+    with pytest.raises(RuntimeError, match="cannot print 02_x.student.html"):
+        printer.close()
