@@ -26,6 +26,13 @@ about 1 s, each paper's layout and tagged print about 2 to 3 s), the build proce
 its cells alone (CPU): 02 2.17 x, 05 2.31 x (over the 2 x of the issue), 01, 03, 04, 06,
 07 1.8 to 1.9 x, 08 1.10 x. The printer printed one page at a time (its 16 pages' wall
 times summed to 473 s of the 608 s): it was the build's critical path.
+
+After the printer prints two pages at a time (06:34-06:45 UTC, load 16 throughout): 653 s
+of wall time, 433 s of CPU (kernels 258 s: cells 155 s, frames 98 s; chromium 126 s and
+its driver 6 s; build 28 s; node 11 s): the same work, its CPU inflated by the load; the
+executions were the critical path (08: 339 s). Executions against their cells (kernel
+CPU): 02 2.00, 01 2.03, 04 1.81, 08 1.11, 03 2.10, 05 2.53, 06 1.62, 07 1.65. Both builds
+wrote the same HTML, byte for byte, and PDFs whose pages render to the same pixels.
 """
 
 from __future__ import annotations
