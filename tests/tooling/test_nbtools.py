@@ -44,7 +44,7 @@ def test_a_cell_that_times_out_runs_the_notebook_again(tmp_path, capfd):
     outputs are the result, and the retry is said on stderr."""
     path = tmp_path / "stall.ipynb"
     nbformat.write(notebook(STALL, "print('second cell')"), path)
-    nb, sliders, _ = handouts.execute(path, timeout=LIMIT)
+    nb, sliders, _, _ = handouts.execute(path, timeout=LIMIT)
     said = retries_said(capfd.readouterr().err)
     assert len(said) == 1 and "stall.ipynb: CellTimeoutError" in said[0], said
     assert "(retry 1 of 1)" in said[0]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -24,7 +25,11 @@ def test_the_plugin_writes_each_phase_and_the_summary_reads_it(tmp_path):
         f"sys.exit(pytest.main(['-q', '-p', 'no:cacheprovider', '-p', 'no:xdist', "
         f"{str(tmp_path / 'test_x.py')!r}], plugins=[t]))"
     )
-    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    # a pytest of its own, not an xdist worker: under make test the worker's id is inherited
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")}
+    r = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, env=env
+    )
     assert r.returncode == 1, r.stdout + r.stderr  # test_err errors in its setup
     lines = [json.loads(x) for x in (folder / "main.jsonl").read_text().splitlines()]
     phases = {(d["test"].split("::")[1], d["phase"]): d for d in lines}
