@@ -83,6 +83,7 @@ ASSIGNMENT_DATA: dict[str, tuple[str, ...]] = {
     "05_ship_steering": ("container_ship",),
     "06_nyquist_stability": ("lqg_problems",),
     "07_lqr_lqg_ltr": ("lqg_problems",),
+    "08_formation_nyquist": ("formation_thesis",),
 }
 
 ENV = "COURSE_LIB_VARIANT"  # a variant file, or a folder of <assignment>.variant.json

@@ -48,7 +48,7 @@ from course_lib.variants import (
     write_variant_file,
 )
 
-from . import cables, dynamics, hydro, lqg_ltr, nyquist, ship_steering, submarine
+from . import cables, dynamics, formation, hydro, lqg_ltr, nyquist, ship_steering, submarine
 
 __all__ = [
     "MODULES",
@@ -73,6 +73,7 @@ __all__ = [
 MODULES: dict[str, ModuleType] = {
     m.STEM: m for m in (dynamics, hydro, submarine, cables, ship_steering, nyquist, lqg_ltr)
 }
+MODULES[formation.STEM] = formation  # 08 (var08)
 MAX_ATTEMPTS = 1000
 
 
