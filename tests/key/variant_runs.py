@@ -9,6 +9,7 @@ must print its "verified" line, and every hidden second-way block and assert mus
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from pathlib import Path
 
 import nbformat
@@ -48,10 +49,30 @@ def run_under(variant: Variant, tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     return text
 
 
-def assert_key_is_answers_toml(key: dict, problems: tuple[str, ...], rtol: float = 1e-9) -> None:
+def tables_with(name: str, **changes: dict[str, float]) -> dict:
+    """``load_data(name)`` with some values changed (a copy): ``P10={"m": 2.0}``."""
+    from course_lib.data import load_data
+
+    tables = load_data(name)
+    out = {t: {n: dict(e) for n, e in entries.items()} for t, entries in tables.items()}
+    for table, names in changes.items():
+        for name_, value in names.items():
+            out[table][name_]["value"] = value
+    return out
+
+
+def assert_key_is_answers_toml(
+    key: dict,
+    problems: tuple[str, ...],
+    rtol: float = 1e-9,
+    looser: dict[str, tuple[float, float]] | None = None,
+) -> None:
     """``key`` (a key module's, for variant 0) holds exactly ``problems`` and equals each of
-    their entries of ``data/answers.toml``: bools and strings exactly, numbers at ``rtol``
-    (or the entry's own looser rule) and its atol."""
+    their entries of ``data/answers.toml``: bools, ints and strings exactly and of the same
+    type, numbers (complex as the key stores them) at ``rtol`` (or the entry's own tighter
+    rule) and the entry's atol; ``looser[name] = (rtol, atol)`` for the entries that a key
+    computes another way than the notebook did (an integrator, a Riccati solver), said
+    where it is given."""
     import numpy as np
 
     from course_lib.answers import _decode, entry_rule, load_key
@@ -62,10 +83,40 @@ def assert_key_is_answers_toml(key: dict, problems: tuple[str, ...], rtol: float
         assert set(key[problem]) == set(printed[problem]), problem
         for name, value in key[problem].items():
             want, got = _decode(printed[problem][name]), _decode(value)
-            if isinstance(want, str) or np.asarray(want).dtype == bool:
-                assert got == want, (problem, name)
+            if isinstance(want, str | bool | int) and not isinstance(want, float):
+                assert got == want and type(got) is type(want), (problem, name, got)
+                continue
+            if np.asarray(want).dtype == bool:
+                assert np.array_equal(got, want), (problem, name)
                 continue
             entry_rtol, atol = entry_rule(printed[problem][name])
+            rule = (min(entry_rtol, rtol), atol)
+            if looser and name in looser:
+                rule = looser[name]
             np.testing.assert_allclose(
-                got, want, rtol=min(entry_rtol, rtol), atol=atol, err_msg=f"[{problem}] {name}"
+                got, want, rtol=rule[0], atol=rule[1], err_msg=f"[{problem}] {name}"
             )
+
+
+def notebook_tests(run_student: Callable[[int, Path, pytest.MonkeyPatch], None]):
+    """The two notebook tests of every ``test_NN_variants.py``, for
+    ``run_student(i, tmp_path, monkeypatch)`` (the notebook under student ``i``'s variant):
+    student 1 in make test, students 2 to 21 marked slow (make test-slow). Assign them to
+    their names in the test module::
+
+        (test_the_instructor_notebook_passes_every_verify_under_a_variant,
+         test_the_instructor_notebook_under_20_more_variants) = notebook_tests(_run_under)
+    """
+
+    def test_the_instructor_notebook_passes_every_verify_under_a_variant(tmp_path, monkeypatch):
+        run_student(1, tmp_path, monkeypatch)
+
+    @pytest.mark.slow
+    @pytest.mark.parametrize("i", range(2, 22))
+    def test_the_instructor_notebook_under_20_more_variants(i, tmp_path, monkeypatch):
+        run_student(i, tmp_path, monkeypatch)
+
+    return (
+        test_the_instructor_notebook_passes_every_verify_under_a_variant,
+        test_the_instructor_notebook_under_20_more_variants,
+    )

@@ -17,6 +17,7 @@ Plus the lookups of ``course_lib.variants.find`` (cheap, no grading).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
@@ -33,7 +34,7 @@ from course_lib import variants
 from course_lib.data import values
 from course_lib.grader import state, trusted
 from tools import variants as tv
-from tools.course import autograde, key, leaks, release, sandbox, submissions
+from tools.course import autograde, incremental, key, leaks, release, sandbox, submissions
 from tools.nbtools import ROOT
 from tools.variants import __main__ as tv_main
 
@@ -183,7 +184,7 @@ def test_feedback_report_and_autograded_notebook_name_the_variant(graded):
         cell = _graded_nb(graded.course, student).cells[0]
         assert cell.cell_type == "markdown" and f"Variant of {student}: attempt" in cell.source
         assert cell.metadata["course_lib"]["variant"]["data"] == record["data"]
-        given = f"cable P20.length = {_length(record):g}"
+        given = f"P20.length = {_length(record):g} m"  # as the notebook names it, with its unit
         assert given in cell.source
         page = _feedback(graded.course, student)
         assert f"Variant of {student}: attempt {record['attempt']}" in page and given in page
@@ -218,17 +219,214 @@ def test_class_table_and_a_student_added_later(graded, capsys):
     out = capsys.readouterr().out
     for student in ROSTER:
         record = graded.records[student]
-        assert f"{student}\t{record['attempt']}\tcable P20.heave_amplitude" in out
+        assert f"{student}\t{record['attempt']}\tP20.heave_amplitude = " in out
+        assert f"P20.length = {_length(record):g} m" in out
     before = {s: tv.delivery_path(graded.course, STEM, s).read_bytes() for s in ROSTER}
     _add_students(graded.course, ["fay"])
     with mock.patch.dict(os.environ, {"COURSE_LIB_ANSWERS": str(PLAIN)}):
         done = release.release_variants(graded.course, [STEM], [NB])
     # eve is on the roster now (graded once): she gets hers, and her grade is due again
     assert done == {STEM: ["eve", "fay"]}  # the others' files are unchanged
-    assert state.marker(graded.course, "eve", STEM) is None
-    assert state.marker(graded.course, "ann", STEM) is not None
+    assert _fresh(graded.course, "eve") is None
+    assert _fresh(graded.course, "ann") is not None
     assert before == {s: tv.delivery_path(graded.course, STEM, s).read_bytes() for s in ROSTER}
     assert trusted.read_variant_key(graded.course, STEM, "fay")["student"] == "fay"
+
+
+# Two submissions graded at once in one process: each kernel must compute with its own
+# student's variant, and the process's environment (the Formgrader's server's, whose
+# other kernels inherit it) stays as it was. The barrier holds both notebooks at the start
+# of their execution, after both were staged and before either kernel starts (a variant
+# passed by the process's environment then reaches both kernels as the last one staged).
+# nbgrader 0.9.6 itself is not thread-safe here (its utils.setenv sets and deletes
+# NBGRADER_EXECUTION in os.environ around each autograde): the script replaces it with a
+# tolerant copy; its Formgrader handler grades one submission at a time.
+CONCURRENT = """
+import contextlib, os, sys, threading, time
+from pathlib import Path
+from nbgrader import utils
+from nbgrader.apps import NbGraderAPI
+from nbgrader.coursedir import CourseDirectory
+from nbgrader.preprocessors import Execute
+from traitlets.config.loader import PyFileConfigLoader
+
+course, assignment, students = Path(sys.argv[1]), sys.argv[2], sys.argv[3:]
+barrier = threading.Barrier(len(students))
+execute = Execute.preprocess
+
+def wait_then_execute(self, *args, **kwargs):  # both staged, neither kernel started
+    barrier.wait(120)
+    return execute(self, *args, **kwargs)
+
+Execute.preprocess = wait_then_execute
+
+
+lock, depth, saved = threading.Lock(), {}, {}
+
+
+@contextlib.contextmanager
+def setenv(**values):  # nbgrader's own deletes a key that the other thread deleted
+    with lock:  # set by the first of the overlapping calls, restored by the last
+        for k, v in values.items():
+            if not depth.get(k):
+                saved[k] = os.environ.get(k)
+            depth[k] = depth.get(k, 0) + 1
+            os.environ[k] = v
+    try:
+        yield
+    finally:
+        with lock:
+            for k in values:
+                depth[k] -= 1
+                if not depth[k]:
+                    old = saved.pop(k)
+                    os.environ.pop(k, None) if old is None else os.environ.__setitem__(k, old)
+
+
+utils.setenv = setenv
+apis = {}
+for s in students:  # config (and the hooks) loaded once per API, before any thread
+    cfg = PyFileConfigLoader("nbgrader_config.py", path=str(course)).load_config()
+    # each its own kernel socket folder: two kernels started at once in one process
+    # would pick the same free ipc "port" (make autograde has one kernel per process)
+    run = Path(cfg.KernelManager.ip).parent / s
+    run.mkdir(mode=0o700, parents=True, exist_ok=True)
+    cfg.KernelManager.ip = str(run / "kernel")
+    apis[s] = NbGraderAPI(CourseDirectory(config=cfg), config=cfg)
+before = dict(os.environ)  # after the config, which sets the kernels' data and fonts
+failed = []
+
+def grade(s):
+    for attempt in range(4):
+        r = apis[s].autograde(assignment, s, force=True, create=True)
+        log = (r.get("log") or "") + (r.get("error") or "")
+        if r.get("success") or "database is locked" not in log:
+            break
+        time.sleep(1 + attempt)
+    if not r.get("success"):
+        failed.append((s, log[-2000:]))
+
+threads = [threading.Thread(target=grade, args=(s,)) for s in students]
+for t in threads:
+    t.start()
+for t in threads:
+    t.join()
+changed = sorted(k for k in set(before) | set(os.environ) if before.get(k) != os.environ.get(k))
+print(failed, changed)
+sys.exit(1 if failed or changed else 0)
+"""
+
+
+def test_two_submissions_graded_at_once_in_one_process_keep_their_variants(graded):
+    """The Formgrader's case: two autograde calls of one process at the same time. Each
+    kernel sees its own student's variant (named in that kernel's launch), not the
+    other's; the grading process's own environment is left as it was."""
+    import subprocess
+    import sys
+
+    course, students = graded.course, ["ann", "cat"]
+    env = {**os.environ, **release.env_for(course)}
+    env["COURSE_SANDBOX"] = "bwrap" if HAVE_BWRAP else "none"
+    env.pop(variants.ENV, None)
+    r = subprocess.run(
+        [sys.executable, "-c", CONCURRENT, str(course), STEM, *students],
+        cwd=course, env=env, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    for student in students:
+        setup = _graded_nb(course, student).cells[2]
+        text = "".join(o.get("text", "") for o in setup.outputs)
+        assert f"L = {_length(graded.records[student]):.0f} m" in text, (student, text)
+    with contextlib.closing(_gradebook(course)) as gb:
+        scores = {s: gb.find_submission(STEM, s).score for s in students}
+    assert scores == {"ann": 3.0, "cat": 3.0}
+    assert list((course / ".grading").rglob("*.variant.json")) == []
+
+
+def _gradebook(course: Path):
+    from nbgrader.api import Gradebook
+
+    return Gradebook(f"sqlite:///{course / 'gradebook.db'}")
+
+
+def _fresh(course: Path, student: str, assignment: str = STEM):
+    """The submission's completion record if its grade is up to date, else None."""
+    digest = state.folder_hash(course / "submitted" / student / assignment)
+    inputs = incremental.inputs_digest(course, assignment)
+    mine = incremental.submission_inputs(course, student, assignment, inputs)
+    return incremental.fresh(course, student, assignment, digest, mine)
+
+
+def _toy_course(root: Path, students: list[str]) -> Path:
+    """A course folder with one graded, exported, up-to-date submission per student and
+    a variant key for each (no nbgrader run: only the files make autograde looks at)."""
+    course = root / "course"
+    for part in ("source", "release"):
+        (course / part / "hw1").mkdir(parents=True)
+        (course / part / "hw1" / "hw1.ipynb").write_text(part)
+    (course / "nbgrader_config.py").write_text("")
+    (course / "grading").mkdir()
+    (course / "grading" / "trusted_key.json").write_text("{}")
+    for student in students:
+        (course / "submitted" / student / "hw1").mkdir(parents=True)
+        (course / "submitted" / student / "hw1" / "hw1.ipynb").write_text(student)
+        for top, name in (("autograded", "hw1.ipynb"), ("feedback", "hw1.html")):
+            (course / top / student / "hw1").mkdir(parents=True)
+            (course / top / student / "hw1" / name).write_text("x")
+        record = {"assignment": "hw1", "student": student, "attempt": 0, "data": {},
+                  "check_key": {}, "entries": {}}  # fmt: skip
+        trusted.write_variant_key(course, record)
+    for student in students:
+        digest = state.folder_hash(course / "submitted" / student / "hw1")
+        base = incremental.inputs_digest(course, "hw1")
+        inputs = incremental.submission_inputs(course, student, "hw1", base)
+        rec = {"hash": digest, "inputs": inputs, "done": True, "score": 1.0, "max_score": 1.0}
+        state.write_marker(course, student, "hw1", rec)
+    (course / "grades.csv").write_text("")
+    return course
+
+
+def test_a_changed_variant_key_regrades_that_student_only(tmp_path, monkeypatch):
+    """The student's variant key is an input of their submission: a release that
+    changes it (another attempt, another key) makes that grade due, nobody else's."""
+    course = _toy_course(tmp_path, ["ann", "bob", "cat"])
+    assert incremental.done_outcomes(course) is not None  # all up to date
+    record = trusted.read_variant_key(course, "hw1", "bob")
+    trusted.write_variant_key(course, {**record, "attempt": 1})
+    assert incremental.done_outcomes(course) is None
+    assert [s for s in ("ann", "bob", "cat") if _fresh(course, s, "hw1") is None] == ["bob"]
+    graded = []  # what make autograde would grade (the graders themselves not run)
+    monkeypatch.setattr(autograde, "_precheck", lambda c, s, a: ("", [], None))
+    monkeypatch.setattr(
+        autograde, "_grade_all", lambda c, todo, *args: graded.extend(s for s, _, _ in todo)
+    )
+    monkeypatch.setattr(autograde, "_finish", lambda *args: [])
+    autograde.autograde(course, jobs=1, sandboxed=False)
+    assert graded == ["bob"]
+
+
+def test_the_variant_is_staged_per_notebook_and_named_in_its_kernels_launch(tmp_path, monkeypatch):
+    """Cheap, no kernel: each notebook's resources name its own student's staged file, and
+    the kernel's launch gets it in that kernel's environment; the process's is unchanged."""
+    from course_lib.grader import hooks
+
+    course = _toy_course(tmp_path, ["ann", "bob"])
+    monkeypatch.setenv(variants.ENV, "/the/instructor/own.variant.json")
+    grader = types.SimpleNamespace(coursedir=types.SimpleNamespace(root=str(course)))
+    resources = {s: {"nbgrader": {"assignment": "hw1", "student": s}} for s in ("ann", "bob")}
+    resources["eve"] = {"nbgrader": {"assignment": "hw1", "student": "eve"}}  # no variant
+    for r in resources.values():
+        hooks._stage_variant(grader, r)
+    launched = []
+    monkeypatch.setitem(hooks._ORIG, "Execute.setup_kernel", lambda self, **kw: launched.append(kw))
+    for s in ("ann", "bob", "eve"):
+        hooks._setup_kernel(types.SimpleNamespace(resources=resources[s]), env={"X": s})
+    seen = [kw["env"][variants.ENV] for kw in launched]
+    assert [json.loads(Path(p).read_text())["student"] for p in seen[:2]] == ["ann", "bob"]
+    assert seen[2] == "" and [kw["env"]["X"] for kw in launched] == ["ann", "bob", "eve"]
+    assert os.environ[variants.ENV] == "/the/instructor/own.variant.json"
+    for folder in grader._course_variant_dirs:
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 # ------------------------------------------------- finding the variant with no setup (cheap)

@@ -20,10 +20,11 @@ the folder), one grader process:
 Several submissions are graded in parallel (``--jobs``, default: the number of cores).
 Then ``COURSE_DIR/autograde_report.csv`` (score, maximum, faults and notes: cells that
 raised or timed out, test cells edited or deleted, files dropped, cells repaired) and,
-when anything changed, ``nbgrader export --to COURSE_DIR/grades.csv``. A run first
-removes what a killed run left (staging folders, half-written files, kernel socket
-folders) and says so; two runs on one course at once are refused (a lock). Nothing
-here deletes a grade; ``--force`` grades everything again.
+when anything changed, ``COURSE_DIR/grades.csv`` (nbgrader's CSV export, in this
+process: :func:`export_grades`). A run first removes what a killed run left (staging
+folders, half-written files, kernel socket folders) and says so; two runs on one course
+at once are refused (a lock). Nothing here deletes a grade; ``--force`` grades everything
+again.
 """
 
 from __future__ import annotations
@@ -54,10 +55,11 @@ from .incremental import (
     locked,
     parser,
     print_outcomes,
+    submission_inputs,
     submissions,
     write_report,
 )
-from .release import env_for, nbgrader
+from .release import env_for
 
 __all__ = ["Outcome", "autograde", "main", "readable", "stalled_cells", "write_report"]
 
@@ -140,6 +142,7 @@ def _init_worker(course: str, env: dict[str, str]) -> None:
     """One grading process: nbgrader imported once, its API configured from the course."""
     global _API
     _quiet()
+    os.environ.clear()  # this run's environment, not the one the fork server started in
     os.environ.update(env)
     # this worker's kernel sockets (one kernel at a time), private to it; short (a Unix
     # socket path has 107 bytes at most), named by the course and this process
@@ -225,7 +228,7 @@ def _grade_one(
 ) -> dict:
     """The whole pipeline of one submission, in a worker; returns its record (also
     written as the completion marker when the grade is done). ``digests``: the hash of
-    the submission's folder and the assignment's :func:`inputs_digest`."""
+    the submission's folder and its :func:`submission_inputs`."""
     course = Path.cwd()
     t0 = time.perf_counter()
     state.remove_marker(course, student, assignment)
@@ -319,13 +322,14 @@ def autograde(
             if assignment not in inputs:
                 inputs[assignment] = inputs_digest(course, assignment)
             digest = state.folder_hash(course / "submitted" / student / assignment)
-            rec = None if force else fresh(course, student, assignment, digest, inputs[assignment])
+            mine = submission_inputs(course, student, assignment, inputs[assignment])
+            rec = None if force else fresh(course, student, assignment, digest, mine)
             if rec is not None:
                 o.update(rec)
                 continue
             reason, dropped, _ = _precheck(course, student, assignment)
             if reason:  # no grader process for it; recorded, so not looked at again
-                o.update({"hash": digest, "inputs": inputs[assignment], "done": True,
+                o.update({"hash": digest, "inputs": mine, "done": True,
                           "faults": [*dropped, reason + ": not graded, scores 0"],
                           "not_graded": reason})  # fmt: skip
                 failed.append(o)
@@ -333,7 +337,7 @@ def autograde(
                 todo.append((student, assignment, digest))
         if todo:
             _grade_all(course, todo, jobs, env, outcomes, inputs)
-        return _finish(course, outcomes, env, todo, failed)
+        return _finish(course, outcomes, todo, failed)
 
 
 def _grade_all(
@@ -348,7 +352,12 @@ def _grade_all(
     import multiprocessing
 
     workers = max(1, min(jobs or os.cpu_count() or 2, len(todo)))
-    ctx = multiprocessing.get_context("spawn")
+    # The graders fork from one server process that imported nbgrader once (1.6 s of CPU
+    # per grading process otherwise); it serves every later run of this process too (a
+    # test worker's many runs). A fresh process, not a fork of this one (its threads,
+    # its state): each grader then takes this run's environment whole (_init_worker).
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(["tools.course.autograde", "nbgrader.apps"])
     checksums = {a: _test_checksums(course, a) for a in sorted({a for _, a, _ in todo})}
     # a watchdog above nbgrader's per-cell limit: a submission whose grading hangs
     # (a kernel that never answers) is reported, and the others are still graded
@@ -360,7 +369,9 @@ def _grade_all(
     try:
         futures = {
             (s, a): (time.perf_counter(), pool.submit(_grade_one, s, a, d, checksums[a]))
-            for s, a, d in ((s, a, (h, inputs[a])) for s, a, h in todo)
+            for s, a, d in (
+                (s, a, (h, submission_inputs(course, s, a, inputs[a]))) for s, a, h in todo
+            )
         }
         for sa, (t0, fut) in futures.items():
             try:
@@ -388,7 +399,6 @@ def _grade_all(
 def _finish(
     course: Path,
     outcomes: dict[tuple[str, str], Outcome],
-    env: dict[str, str],
     todo: list[tuple[str, str, str]],
     failed: list[Outcome],
 ) -> list[Outcome]:
@@ -412,10 +422,27 @@ def _finish(
     csv_path, db = course / "grades.csv", course / "gradebook.db"
     stale = not csv_path.exists() or (db.exists() and db.stat().st_mtime > csv_path.stat().st_mtime)
     if todo or failed or stale:
-        r = nbgrader(course, "export", "--to", str(csv_path), env=env)
-        if r.returncode != 0:
-            print(f"export failed:\n{r.stderr[-2000:]}", file=sys.stderr)
+        try:
+            export_grades(course, csv_path)
+        except Exception as exc:  # the grades stay in the gradebook; the next run exports
+            print(f"export failed: {type(exc).__name__}: {exc}", file=sys.stderr)
     return ordered
+
+
+def export_grades(course: Path, csv_path: Path) -> None:
+    """``nbgrader export --to csv_path`` in this process: the course's configuration
+    (its gradebook and course id, ``nbgrader_config.py``) and nbgrader's own
+    ``CsvExportPlugin``, the exporter that command runs, without the 2 s of CPU of
+    starting nbgrader in a process of its own after every grading run."""
+    from nbgrader.api import Gradebook
+    from nbgrader.coursedir import CourseDirectory
+    from nbgrader.plugins import CsvExportPlugin
+    from traitlets.config.loader import PyFileConfigLoader
+
+    cfg = PyFileConfigLoader("nbgrader_config.py", path=str(course)).load_config()
+    coursedir = CourseDirectory(config=cfg, root=str(course))
+    with Gradebook(coursedir.db_url, coursedir.course_id) as gb:
+        CsvExportPlugin(config=cfg, to=str(csv_path)).export(gb)
 
 
 def main(argv: list[str]) -> int:

@@ -44,6 +44,7 @@ from course_lib.variants import (
     Variant,
     active_variant,
     draw,
+    given_lines,
     variant_zero,
     write_variant_file,
 )
@@ -63,6 +64,8 @@ __all__ = [
     "data_of",
     "expected",
     "failed",
+    "given_lines",
+    "key_lines",
     "key_of",
     "sample",
     "student_variant",
@@ -78,15 +81,63 @@ MAX_ATTEMPTS = 1000
 
 
 def data_of(variant: Variant) -> dict[str, Any]:
-    """The data tables the notebook reads under ``variant`` (one assignment, one file now)."""
-    (file,) = ASSIGNMENT_DATA[variant.assignment]
+    """The data tables the notebook reads under ``variant``: the tables of every data file
+    of its assignment (:data:`course_lib.variants.ASSIGNMENT_DATA`), in one dict.
+
+    Raises
+    ------
+    ValueError
+        If two data files of the assignment have a table of the same name (the key
+        functions name tables, not files).
+
+    Examples
+    --------
+    >>> sorted(data_of(variant_zero("04_cables")))
+    ['P20', 'P21', 'assumed', 'cable']
+    """
+    tables: dict[str, Any] = {}
     with active_variant(replace(variant, key={})):
-        return load_data(file)
+        for file in ASSIGNMENT_DATA[variant.assignment]:
+            own = load_data(file)
+            both = sorted(set(tables) & set(own))
+            if both:
+                raise ValueError(
+                    f"{variant.assignment}: data file {file!r} repeats the tables {both} "
+                    f"of {list(ASSIGNMENT_DATA[variant.assignment])}"
+                )
+            tables.update(own)
+    return tables
 
 
 def key_of(variant: Variant) -> dict[str, dict[str, Any]]:
     """The key of ``variant``, computed by its assignment's key functions."""
     return MODULES[variant.assignment].key(data_of(variant))
+
+
+def key_lines(key: dict[str, dict[str, Any]]) -> list[str]:
+    """``[P20] T_dyn_top = 132331`` for every entry of a variant's key (numbers ``:g``;
+    ``answers.toml`` gives a key entry's unit in a comment only, so none is shown).
+
+    Examples
+    --------
+    >>> key_lines({"P20": {"T_dyn_top": 132331.2, "unloads": True, "w": [1.5, 2.0]}})
+    ['[P20] T_dyn_top = 132331', '[P20] unloads = True', '[P20] w = [1.5, 2]']
+    >>> key_lines({"P23": {"eig": {"re": [-1.5, 0.0], "im": [2.0, 0.0]}}})
+    ['[P23] eig = [-1.5+2j, 0+0j]']
+    """
+
+    def text(value: Any) -> str:
+        if isinstance(value, dict) and set(value) == {"re", "im"}:  # complex, as answers.toml
+            return text([complex(r, i) for r, i in zip(value["re"], value["im"], strict=True)])
+        if isinstance(value, complex):
+            return f"{value:g}"
+        if isinstance(value, bool) or not isinstance(value, int | float | list | tuple):
+            return str(value)
+        if isinstance(value, list | tuple):
+            return "[" + ", ".join(text(v) for v in value) + "]"
+        return f"{value:g}"
+
+    return [f"[{p}] {n} = {text(v)}" for p, table in key.items() for n, v in table.items()]
 
 
 def failed(variant: Variant) -> list[str]:
@@ -161,9 +212,10 @@ def release_course(
     """Write each student's variant file and variant key (see the module docstring);
     returns the students whose files are new or changed. Deterministic (the course
     secret): a release run again changes nothing; a student new on the roster gets
-    theirs. A changed variant key makes that student's grade due again (their
-    completion marker is removed)."""
-    from course_lib.grader import state, trusted
+    theirs. A changed variant key makes that student's grade due again, and theirs
+    only: it is an input of their submission
+    (:func:`tools.course.incremental.submission_inputs`)."""
+    from course_lib.grader import trusted
 
     course = Path(course_dir)
     secret = course_secret(course)
@@ -187,8 +239,6 @@ def release_course(
             folder.mkdir(mode=0o700, exist_ok=True)
         given = replace(variant, key={})  # given data and hashed key only
         delivered = _write_if_changed(out, lambda tmp, v=given: write_variant_file(tmp, v))
-        if before != key_file.read_bytes():
-            state.remove_marker(course, student, assignment)
         if delivered or before != key_file.read_bytes():
             changed.append(student)
     return changed
