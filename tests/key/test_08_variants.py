@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 from variant_runs import (  # tests/key/ is on sys.path (pytest's rootdir insertion)
     assert_key_is_answers_toml,
+    notebook_tests,
     run_under,
 )
 
@@ -111,14 +112,10 @@ def _run_under(i: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     assert re.search(rf"controllers\.PI1_Ti\s+{ti:.4g} s", text), "cell 1 prints the given data"
 
 
-def test_the_instructor_notebook_passes_every_verify_under_a_variant(tmp_path, monkeypatch):
-    _run_under(1, tmp_path, monkeypatch)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("i", range(2, 22))
-def test_the_instructor_notebook_under_20_more_variants(i, tmp_path, monkeypatch):
-    _run_under(i, tmp_path, monkeypatch)
+(
+    test_the_instructor_notebook_passes_every_verify_under_a_variant,
+    test_the_instructor_notebook_under_20_more_variants,
+) = notebook_tests(_run_under)
 
 
 @pytest.mark.slow
