@@ -27,6 +27,7 @@ from hubharness import ROOT, Hub, User, api_token, running_hub, skip_reason
 pytestmark = pytest.mark.hub
 
 sys.path.insert(0, str(ROOT))
+from course_lib.handin_reading import compare  # noqa: E402
 from tools.course import submissions  # noqa: E402
 
 NOTEBOOK = ROOT / "notebooks" / "04_cables.ipynb"
@@ -105,13 +106,19 @@ def _worked(course: Path, record: dict) -> tuple[dict, dict[str, set]]:
 
 
 def _differs(a: dict, b: dict) -> bool:
-    """Whether variant a's value fails variant b's rule (far beyond it: asserted)."""
+    """Whether variant a's value fails variant b's rule: the grader's own rule
+    (:func:`course_lib.handin_reading.compare`, grid cells within rtol), which must agree
+    with the plain relative gap wherever that is far from the edge. Near the edge
+    (rtol/2 to 2 rtol) the grid decides: two students' variants can land there, as a
+    hub run found (04: 630 against 629, a gap of 1.6e-3 at rtol 1e-3)."""
     x, y = a["value"], b["value"]
     if isinstance(y, bool) or isinstance(x, bool):
         return x != y
+    ok, _ = compare("P", "x", float(x), float(y), b["floor"], b["rtol"])
     gap = abs(x - y) / max(abs(y), b["floor"], 1e-300)
-    assert gap < b["rtol"] / 2 or gap > 2 * b["rtol"], (a, b)  # no case near the edge
-    return gap > b["rtol"]
+    if gap < b["rtol"] / 2 or gap > 2 * b["rtol"]:
+        assert ok == (gap < b["rtol"] / 2), (a, b, gap)
+    return not ok
 
 
 def _hand_in(hub: Hub, user: User, nb: dict, token: str) -> None:
