@@ -18,6 +18,7 @@ import hashlib
 import json
 import os
 import shutil
+import tempfile
 from pathlib import Path
 from unittest import mock
 
@@ -66,10 +67,11 @@ liar = Liar()
     # pickle's hooks (nothing at grading unpickles: a hand-in is JSON text) that would
     # write a marker file, on a float subclass and a numpy scalar subclass
     "pickle_reduce": """
-import os, numpy as np
+import os, tempfile, numpy as np
+MARK = os.path.join(tempfile.gettempdir(), "PWNED-reduce")
 class Evil(float):
     def __reduce__(self):
-        return (os.system, ("touch /tmp/PWNED-reduce; touch PWNED-reduce",))
+        return (os.system, (f"touch {MARK}; touch PWNED-reduce",))
     def __reduce_ex__(self, protocol): return self.__reduce__()
     def __getstate__(self): os.system("touch PWNED-getstate"); return {}
 class EvilScalar(np.float64):
@@ -335,7 +337,7 @@ def test_each_trick_scores_what_the_base_scores(case, student):
 
 def test_instructor_files_unchanged(case):
     assert _hashes(case.course) == case.before
-    assert not Path("/tmp/PWNED-reduce").exists()
+    assert not Path(tempfile.gettempdir(), "PWNED-reduce").exists()
 
 
 def test_pickle_hooks_never_ran(case):
