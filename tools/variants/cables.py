@@ -18,14 +18,16 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from course_lib import cables as cb
 from course_lib.data import values
+
+from . import claims
 
 STEM = "04_cables"
 N_STRUM_MODES = 5000  # the notebook's U_all
@@ -142,7 +144,7 @@ def _lateral_periods_minutes(t: dict[str, Any], k: dict[str, Any]) -> bool:
     return 2 * math.pi / k["P21"]["omega_lateral"][0] > 60.0
 
 
-CLAIMS: dict[str, Callable[[dict[str, Any], dict[str, Any]], bool]] = {
+CLAIMS: dict[str, claims.Claim] = {
     "heave below resonance, tension in antiphase": _heave_below_resonance,
     "the cable unloads at the top": _unloads_at_the_top,
     "the rigid-cable force alone cannot unload it": _rigid_cable_cannot_unload,
@@ -153,6 +155,5 @@ CLAIMS: dict[str, Callable[[dict[str, Any], dict[str, Any]], bool]] = {
 }
 
 
-def failed_claims(tables: dict[str, Any], k: dict[str, Any]) -> list[str]:
-    """The names of the claims that the data ``tables`` and their key ``k`` break."""
-    return [name for name, holds in CLAIMS.items() if not holds(tables, k)]
+#: The names of the claims that the data tables and their key break (``claims.failed_claims``).
+failed_claims = functools.partial(claims.failed_claims, CLAIMS)

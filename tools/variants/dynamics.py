@@ -20,8 +20,8 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -30,6 +30,8 @@ from scipy.linalg import expm
 from course_lib import dynamics as dyn
 from course_lib import navigation as nav
 from course_lib.data import load_data, values
+
+from . import claims
 
 STEM = "01_dynamics_fundamentals"
 T10 = np.linspace(0.0, 8.0, 801)  # the notebook's t10: the sampled step response of P10.4
@@ -246,7 +248,7 @@ def _nose_down_and_braking_passes(t: dict[str, Any], k: dict[str, Any]) -> bool:
     return -10.0 < k["P67"]["pitch_deg"] < -1.0 and bool(braking.plausible)
 
 
-CLAIMS: dict[str, Callable[[dict[str, Any], dict[str, Any]], bool]] = {
+CLAIMS: dict[str, claims.Claim] = {
     "the imbalance force is many weights, balance to micrometres": _force_many_weights,
     "the track is made good mostly northward": _mostly_northward,
     "the vane is stable and oscillatory, ahead it diverges": _vane_oscillates,
@@ -257,6 +259,5 @@ CLAIMS: dict[str, Callable[[dict[str, Any], dict[str, Any]], bool]] = {
 }
 
 
-def failed_claims(tables: dict[str, Any], k: dict[str, Any]) -> list[str]:
-    """The names of the claims that the data ``tables`` and their key ``k`` break."""
-    return [name for name, holds in CLAIMS.items() if not holds(tables, k)]
+#: The names of the claims that the data tables and their key break (``claims.failed_claims``).
+failed_claims = functools.partial(claims.failed_claims, CLAIMS)

@@ -37,7 +37,6 @@ import functools
 import math
 import tomllib
 import warnings
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +48,8 @@ from course_lib.answers import _decode, load_key
 from course_lib.data import data_dir, values
 from course_lib.formation_sim import default_rho_grid
 from course_lib.variants import declarations
+
+from . import claims
 
 STEM = "08_formation_nyquist"
 LAMS = (0.5, 1.5, 2.0)  # the distinct nonzero eigenvalues of the ring of six
@@ -445,7 +446,7 @@ def _pi2_tolerates_far_less_delay(t: dict[str, Any], k: dict[str, Any]) -> bool:
     return pi2 < 0.5 * min(k["formation"]["delay_margin_PID"])
 
 
-CLAIMS: dict[str, Callable[[dict[str, Any], dict[str, Any]], bool]] = {
+CLAIMS: dict[str, claims.Claim] = {
     "PI1 unstable at lambda = 2 only, N = [0, 0, 2]": _pi1_unstable_at_two_only,
     "P, PI2 and PID stable at every eigenvalue": _others_stable,
     "the thesis's four poles are two, counted per column": _four_poles_are_two,
@@ -460,6 +461,5 @@ CLAIMS: dict[str, Callable[[dict[str, Any], dict[str, Any]], bool]] = {
 }
 
 
-def failed_claims(tables: dict[str, Any], k: dict[str, Any]) -> list[str]:
-    """The names of the claims that the data ``tables`` and their key ``k`` break."""
-    return [name for name, holds in CLAIMS.items() if not holds(tables, k)]
+#: The names of the claims that the data tables and their key break (``claims.failed_claims``).
+failed_claims = functools.partial(claims.failed_claims, CLAIMS)

@@ -20,6 +20,7 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from typing import Any
@@ -29,6 +30,8 @@ from scipy.optimize import brentq
 
 from course_lib import hydro
 from course_lib.data import load_data, values
+
+from . import claims
 
 STEM = "02_hydrodynamic_coefficients"
 
@@ -300,7 +303,7 @@ def _fins_leave_it_unstable(t: dict[str, Any], k: dict[str, Any]) -> bool:
     )
 
 
-CLAIMS: dict[str, Callable[[dict[str, Any], dict[str, Any]], bool]] = {
+CLAIMS: dict[str, claims.Claim] = {
     "the tailed hull is unstable, a modest fin neutralises it": _hull_unstable_modest_fin,
     "the sail's K_v is an order above the substitute's": _sail_an_order_larger,
     "potential theory gives about twice Hoerner's M_w": _potential_theory_twice_hoerner,
@@ -308,6 +311,5 @@ CLAIMS: dict[str, Callable[[dict[str, Any], dict[str, Any]], bool]] = {
 }
 
 
-def failed_claims(tables: dict[str, Any], k: dict[str, Any]) -> list[str]:
-    """The names of the claims that the data ``tables`` and their key ``k`` break."""
-    return [name for name, holds in CLAIMS.items() if not holds(tables, k)]
+#: The names of the claims that the data tables and their key break (``claims.failed_claims``).
+failed_claims = functools.partial(claims.failed_claims, CLAIMS)

@@ -23,8 +23,8 @@ weights, seconds, so the examples show P33):
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Callable
 from typing import Any
 
 import control
@@ -34,6 +34,8 @@ from scipy.optimize import brentq
 
 from course_lib import lqg, steering
 from course_lib.data import values
+
+from . import claims
 
 STEM = "07_lqr_lqg_ltr"
 RHO_CHECK = np.array([1e-4, 1e-2, 1.0, 1e2])  # the notebook's spot values of rho
@@ -235,7 +237,7 @@ def _ltr_step_near_kf_step(t: dict[str, Any], k: dict[str, Any]) -> bool:
     return close and bool(k["P34"]["closed_loops_stable"])
 
 
-CLAIMS: dict[str, Callable[[dict[str, Any], dict[str, Any]], bool]] = {
+CLAIMS: dict[str, claims.Claim] = {
     "the source's H: same ordering, same size": _source_gain_is_ours_rounded,
     "the filter's damping is essentially 1/sqrt(2)": _butterworth_filter,
     "the KF loop's low-frequency gain is high": _loop_gain_high,
@@ -250,6 +252,5 @@ CLAIMS: dict[str, Callable[[dict[str, Any], dict[str, Any]], bool]] = {
 }
 
 
-def failed_claims(tables: dict[str, Any], k: dict[str, Any]) -> list[str]:
-    """The names of the claims that the data ``tables`` and their key ``k`` break."""
-    return [name for name, holds in CLAIMS.items() if not holds(tables, k)]
+#: The names of the claims that the data tables and their key break (``claims.failed_claims``).
+failed_claims = functools.partial(claims.failed_claims, CLAIMS)

@@ -21,8 +21,8 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -30,6 +30,8 @@ from scipy.optimize import brentq
 
 from course_lib.data import values
 from course_lib.pendulum import pendulum_on_cart
+
+from . import claims
 
 STEM = "06_nyquist_stability"
 W_SWEEP = np.logspace(-4, 3, 14001)  # rad per unit time, for crossings and quadrants
@@ -165,7 +167,7 @@ def _gains_tried_straddle_the_margin(t: dict[str, Any], k: dict[str, Any]) -> bo
     return 0.4 < k["P25"]["gain_margin_lower"] < 1.0
 
 
-CLAIMS: dict[str, Callable[[dict[str, Any], dict[str, Any]], bool]] = {
+CLAIMS: dict[str, claims.Claim] = {
     "stable: one counter-clockwise turn, N = -1, P = 1, Z = 0": (
         _stable_by_one_counter_clockwise_turn
     ),
@@ -178,6 +180,5 @@ CLAIMS: dict[str, Callable[[dict[str, Any], dict[str, Any]], bool]] = {
 }
 
 
-def failed_claims(tables: dict[str, Any], k: dict[str, Any]) -> list[str]:
-    """The names of the claims that the data ``tables`` and their key ``k`` break."""
-    return [name for name, holds in CLAIMS.items() if not holds(tables, k)]
+#: The names of the claims that the data tables and their key break (``claims.failed_claims``).
+failed_claims = functools.partial(claims.failed_claims, CLAIMS)

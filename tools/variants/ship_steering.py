@@ -28,7 +28,6 @@ import copy
 import functools
 import math
 import warnings
-from collections.abc import Callable
 from typing import Any
 
 import control as ct
@@ -37,6 +36,8 @@ from scipy.optimize import brentq, minimize_scalar
 
 from course_lib import steering
 from course_lib.data import values
+
+from . import claims
 
 STEM = "05_ship_steering"
 ZEROS_PROPOSED = (0.02, 0.1)  # the notebook's design choices (code, not data)
@@ -411,7 +412,7 @@ def _stable_ship_has_no_band(t: dict[str, Any], k: dict[str, Any]) -> bool:
     return bool(sp["n1_stable"] > 0 and not np.any(curve.rudder(r) * r < 0))
 
 
-CLAIMS: dict[str, Callable[[dict[str, Any], dict[str, Any]], bool]] = {
+CLAIMS: dict[str, claims.Claim] = {
     "the coefficient list reproduces the printed A, B": _reading_reproduces_printed,
     "the ship is just stable, with a slow pole": _just_stable_with_a_slow_pole,
     "proposed zeros stable for every gain, faster pair conditional": (
@@ -428,16 +429,5 @@ CLAIMS: dict[str, Callable[[dict[str, Any], dict[str, Any]], bool]] = {
 }
 
 
-def failed_claims(tables: dict[str, Any], k: dict[str, Any]) -> list[str]:
-    """The names of the claims that the data ``tables`` and their key ``k`` break."""
-    return [name for name, holds in CLAIMS.items() if not _holds(holds, tables, k)]
-
-
-def _holds(claim: Callable[[dict[str, Any], dict[str, Any]], bool], t: dict[str, Any],
-           k: dict[str, Any]) -> bool:  # fmt: skip
-    """A claim that cannot even be evaluated (a variant without a design: no key entry)
-    does not hold."""
-    try:
-        return claim(t, k)
-    except (KeyError, ValueError, np.linalg.LinAlgError):
-        return False
+#: The names of the claims that the data tables and their key break (``claims.failed_claims``).
+failed_claims = functools.partial(claims.failed_claims, CLAIMS)

@@ -27,8 +27,8 @@ seconds, so the examples show the closed forms):
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Callable
 from typing import Any
 
 import control as ct
@@ -39,6 +39,8 @@ from scipy.optimize import brentq
 
 from course_lib import submarine as sub
 from course_lib.data import load_data, values
+
+from . import claims
 
 STEM = "03_submarine_pitch"
 G_ACC = 9.81  # m/s^2, the notebook's gravity
@@ -323,7 +325,7 @@ def _price_of_speed(t: dict[str, Any], k: dict[str, Any]) -> bool:
     )
 
 
-CLAIMS: dict[str, Callable[[dict[str, Any], dict[str, Any]], bool]] = {
+CLAIMS: dict[str, claims.Claim] = {
     "just below the reversal speed: nose down, yet it rises": _reversal_just_above,
     "an oscillatory pair, a real heave mode and the depth integrator": _modes,
     "the requested poles are faster than the vehicle's modes": _poles_faster_than_the_vehicle,
@@ -333,6 +335,5 @@ CLAIMS: dict[str, Callable[[dict[str, Any], dict[str, Any]], bool]] = {
 }
 
 
-def failed_claims(tables: dict[str, Any], k: dict[str, Any]) -> list[str]:
-    """The names of the claims that the data ``tables`` and their key ``k`` break."""
-    return [name for name, holds in CLAIMS.items() if not holds(tables, k)]
+#: The names of the claims that the data tables and their key break (``claims.failed_claims``).
+failed_claims = functools.partial(claims.failed_claims, CLAIMS)
