@@ -276,6 +276,98 @@ class _Transfer:
         """G(jw) at each w, shape (len(w), p, m)."""
         return self(1j * np.asarray(w, dtype=float))
 
+    def value_and_slope(self, s: complex) -> tuple[complex, complex]:
+        """G(s) and dG/ds = -C (sI - A)^-2 B of a SISO G at one point (nan at a pole)."""
+        m_ = s * np.eye(self.t.shape[0]) - self.t
+        if not np.all(np.diag(m_)):
+            return complex("nan"), complex("nan")
+        x1 = scipy.linalg.solve_triangular(m_, self.b[:, 0], check_finite=False)
+        x2 = scipy.linalg.solve_triangular(m_, x1, check_finite=False)
+        return complex(self.c[0] @ x1 + self.d[0, 0]), complex(-(self.c[0] @ x2))
+
+
+def perturbed_eigvals(a: np.ndarray, factor: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues of ``a`` and an estimate of their round-off: ``factor`` times how far
+    each moves when ``a``, balanced (permuted and scaled, as the eigensolver does), is
+    perturbed by ``eps ||a||`` (a fixed random direction, the
+    eigenvalues paired by least total distance). Unlike the first-order bound
+    ``eps ||A|| / |y^H x|``, which a cluster of near-multiple eigenvalues inflates far
+    beyond their error (about ``eps^(1/k)`` of the cluster's scale), this measures it."""
+    if a.size == 0:
+        return np.zeros(0, dtype=complex), np.zeros(0)
+    a = scipy.linalg.matrix_balance(a)[0]  # as LAPACK's eigensolver balances it first
+    eig = np.linalg.eigvals(a)
+    rng = np.random.default_rng(20261221)
+    e = rng.standard_normal(a.shape) + (
+        1j * rng.standard_normal(a.shape) if np.iscomplexobj(a) else 0
+    )
+    nrm = float(np.linalg.norm(a))
+    moved = np.linalg.eigvals(a + np.finfo(float).eps * nrm * e / np.linalg.norm(e))
+    rows, cols = scipy.optimize.linear_sum_assignment(np.abs(eig[:, None] - moved[None, :]))
+    shift = np.empty(eig.size)
+    shift[rows] = np.abs(eig[rows] - moved[cols])
+    return eig, factor * np.maximum(shift, np.finfo(float).eps * nrm)
+
+
+def doubtful_poles(poles: np.ndarray, err: np.ndarray) -> np.ndarray:
+    """The poles whose side of the imaginary axis their round-off ``err`` leaves in doubt."""
+    return np.asarray(np.abs(poles.real) <= err)
+
+
+def polish_poles(
+    mats: Matrices, gain: float, poles: np.ndarray, err: np.ndarray
+) -> np.ndarray | None:
+    """The closed-loop poles of a SISO ``u = -gain y``, the doubtful ones
+    (:func:`doubtful_poles`) refined by Newton's method on ``1 + gain G(s)``.
+
+    The eigenvalues of a companion-form (transfer-function) realisation are backward
+    stable only with respect to the matrix: a lightly damped pole is moved by
+    ``eps ||A|| / |y^H x|``, 1e-6 to 1e-2 on a 25- to 30-state plant, which can put it on
+    the wrong side of the axis. ``G(s)`` itself, from a Schur form, is accurate at every
+    point, so its zeros locate the poles to the accuracy of the transfer function.
+
+    Returns
+    -------
+    ndarray or None
+        The poles, refined where needed; None if the loop is not SISO, a refinement does
+        not converge, or two refined poles coincide (then the eigenvalues decide alone).
+    """
+    near = doubtful_poles(poles, err)
+    if not np.any(near):
+        return poles
+    if mats[1].shape[1] != 1:
+        return None
+    tf, out = _Transfer(mats), np.array(poles, dtype=complex)
+    for i in np.flatnonzero(near):
+        root = _newton_pole(tf, gain, complex(poles[i]), float(err[i]))
+        if root is None:
+            return None
+        out[i] = root
+    refined = out[near]
+    gaps = np.abs(refined[:, None] - out[None, :])
+    gaps[np.arange(refined.size), np.flatnonzero(near)] = np.inf
+    if np.any(gaps <= 1e-9 * (1.0 + np.abs(refined))[:, None]):
+        return None  # two estimates converged to one pole: another is lost
+    return out
+
+
+def _newton_pole(tf: _Transfer, gain: float, s0: complex, err: float) -> complex | None:
+    """A zero of ``1 + gain G(s)`` by Newton from ``s0``, within ``10 err`` of it; None if
+    the iteration leaves that disc or does not converge in 30 steps."""
+    s = s0
+    for _ in range(30):
+        g, dg = tf.value_and_slope(s)
+        h, dh = 1.0 + gain * g, gain * dg
+        if not (np.isfinite(h) and np.isfinite(dh)) or dh == 0:
+            return None
+        step = h / dh
+        s -= step
+        if abs(s - s0) > 10 * err + 1e-12 * abs(s0):
+            return None
+        if abs(step) <= 1e-14 * max(1.0, abs(s)):
+            return s
+    return None
+
 
 def _roots_near(f: Callable[[np.ndarray], np.ndarray], w0: float, r: float) -> list[float]:
     """Sign changes of ``f`` in [w0 - r, w0 + r], each solved by Brent, on a grid that is
@@ -452,7 +544,24 @@ def _siso_real_candidates(mats: Matrices) -> np.ndarray:
             found.update(_roots_near(phase_sine, float(w0), float(r)))
     gw = tf.jw(_distinct(found))[:, 0, 0] if found else np.zeros(0, complex)
     real_negative = (gw.real < 0) & (np.abs(gw.imag) <= CHECK_TOL * np.abs(gw))
-    return np.asarray(-1.0 / gw[real_negative].real)
+    ks = -1.0 / gw[real_negative].real
+    g0 = _dc_gain(mats) if real else np.nan
+    return np.append(ks, -1.0 / g0) if g0 < 0 else ks
+
+
+def _dc_gain(mats: Matrices) -> float:
+    """G(0) = D - C A^-1 B of a real SISO loop, in real arithmetic (nan with a pole at 0).
+
+    A real pole of ``1 + k G`` passes through s = 0 exactly at ``k = -1 / G(0)``; the
+    search above can miss it when a zero of G lies near the origin (then G(0) is tiny
+    and its complex round-off looks like a phase)."""
+    a, b, c, d = (np.real(x) for x in mats)
+    try:
+        x = np.linalg.solve(a, b)
+    except np.linalg.LinAlgError:
+        return float("nan")
+    g0 = float((d - c @ x)[0, 0])
+    return g0 if np.isfinite(g0) else float("nan")
 
 
 def _mimo_real_candidates(mats: Matrices) -> np.ndarray:

@@ -32,8 +32,11 @@ from numpy.typing import ArrayLike
 
 from ._crossings import (
     balanced,
+    doubtful_poles,
     gain_scale,
     minimal,
+    perturbed_eigvals,
+    polish_poles,
     real_gain_crossings,
     unit_gain_crossings,
 )
@@ -56,6 +59,7 @@ __all__ = [
     "brute_force_stable",
     "delay_margin",
     "max_stable_gain",
+    "UnresolvedLoop",
     "max_real_per_eigenvalue",
     "ring_verdict",
 ]
@@ -343,6 +347,94 @@ def _stable_gain(mats: Matrices, gain: float) -> bool:
     return bool(np.max(poles.real, initial=-np.inf) < 0)
 
 
+def _resolved_stable(views: tuple[Matrices, ...], gain: float) -> bool | None:
+    """Whether u = -gain y is stable, as far as the closed-loop poles resolve it, in the
+    first of the realisations ``views`` (the balanced minimal one, then the loop as
+    given) that resolves them: the poles' signs, once those in doubt (within their
+    round-off of the axis, :func:`course_lib._crossings.perturbed_eigvals`: a companion
+    form blurs a lightly damped pole by 1e-6 and more) are refined on ``1 + gain G(s)``
+    (:func:`course_lib._crossings.polish_poles`, SISO); False if a pole beyond doubt is
+    unstable; None if the doubt remains in every view."""
+    for mats in views:
+        try:
+            poles, err = perturbed_eigvals(scaled_closed_loop(mats, gain))
+        except ValueError:  # I + gain D singular
+            return False
+        polished = polish_poles(mats, gain, poles, err)
+        if polished is not None:  # refined on 1 + gain G(s) where in doubt
+            return bool(np.all(polished.real < 0))
+        if np.any((poles.real > 0) & ~doubtful_poles(poles, err)):
+            return False
+    return None
+
+
+class UnresolvedLoop(ValueError):
+    """The loop's realisation cannot tell whether the loop is stable at ``gain``: a
+    closed-loop pole lies within its round-off of the imaginary axis and cannot be
+    refined (a high-order transfer function's companion form, typically)."""
+
+    def __init__(self, gain: float, distance: float, error: float) -> None:
+        self.gain = gain
+        super().__init__(
+            f"loop: its realisation does not resolve the closed-loop poles at gain {gain:.6g} "
+            f"(a pole {distance:.2g} from the imaginary axis, eigenvalue round-off up to "
+            f"{error:.2g}); give a better-conditioned realisation of the same plant, e.g. a "
+            "modal or balanced control.StateSpace instead of a high-order TransferFunction"
+        )
+
+
+def _probe_stable(views: tuple[Matrices, ...], gain: float) -> bool:
+    """Stability at a test gain inside an interval between crossings, where the poles
+    are away from the axis; if even there no realisation resolves them (after
+    refinement), the answer would be a guess: :class:`UnresolvedLoop` is raised."""
+    verdict = _resolved_stable(views, gain)
+    if verdict is None:
+        poles, err = perturbed_eigvals(scaled_closed_loop(views[0], gain))
+        near = doubtful_poles(poles, err)
+        raise UnresolvedLoop(
+            gain, float(np.min(np.abs(poles.real[near]))), float(np.max(err[near]))
+        )
+    return verdict
+
+
+def _probes(mats: Matrices, ks: np.ndarray) -> np.ndarray:
+    """One test gain inside each interval (0, k1), (k1, k2), ..., (k_last, inf)."""
+    first = [ks[0] / 2] if ks.size else [gain_scale(mats)]
+    last = [2 * ks[-1]] if ks.size else []
+    return np.concatenate([first, np.sqrt(ks[:-1] * ks[1:]), last])
+
+
+def _merge_unresolved(views: tuple[Matrices, ...], ks: np.ndarray, tol: float) -> np.ndarray:
+    """The crossings, two closer than ``tol`` (relative) made one (the first) when the
+    closed-loop poles cannot resolve the interval between them: two candidates of one
+    crossing, found apart by round-off."""
+    probes = _probes(views[0], ks)
+    keep = np.ones(ks.size, dtype=bool)
+    for j in range(1, ks.size):  # probe j lies in (ks[j-1], ks[j])
+        close = ks[j] - ks[j - 1] <= tol * ks[j]
+        keep[j] = not close or _resolved_stable(views, float(probes[j])) is not None
+    return np.asarray(ks[keep])
+
+
+def _crossing_confirmed(
+    views: tuple[Matrices, ...], ks: np.ndarray, i: int, tol: float
+) -> bool | None:
+    """Whether the loop is stable just below ``ks[i-1]`` and unstable just above it, at
+    the smallest offset ``tol, 10 tol, 100 tol, ...`` (within half the neighbouring
+    intervals) at which the closed-loop poles resolve both sides; None if none does."""
+    g = float(ks[i - 1])
+    lo_end = float(ks[i - 2]) if i >= 2 else 0.0
+    hi_end = float(ks[i]) if i < ks.size else np.inf
+    delta = tol
+    while g * (1 - delta) > 0.5 * (lo_end + g) and g * (1 + delta) < 0.5 * (g + hi_end):
+        below = _resolved_stable(views, g * (1 - delta))
+        above = _resolved_stable(views, g * (1 + delta))
+        if below is not None and above is not None:
+            return below and not above
+        delta *= 10
+    return None
+
+
 def _fixed_unstable(mats: Matrices, fixed: np.ndarray) -> bool:
     """A fixed mode (uncontrollable or unobservable) in the closed right half plane, or
     on the axis within its round-off: the loop is then unstable at every gain."""
@@ -372,9 +464,13 @@ def max_stable_gain(loop: StateSpaceLike, g_max: float | None = None, tol: float
     computed exactly as eigenvalues (:func:`course_lib._crossings.real_gain_crossings`),
     at whatever scale the plant puts them; between two of them the number of unstable
     poles is constant, so one closed-loop pole computation per interval tells which
-    interval is the first unstable one, and ``g*`` is its left end. The closed-loop
-    poles at ``g* (1 -+ tol)`` check it; where they disagree (a crossing lost to
-    round-off), bisection on the poles between the neighbouring intervals decides.
+    interval is the first unstable one, and ``g*`` is its left end (two crossings closer
+    than ``tol`` that the poles cannot tell apart count as one). The closed-loop poles
+    at ``g* (1 -+ delta)`` check it, ``delta`` the first of ``tol, 10 tol, ...`` at which
+    each pole's distance from the axis exceeds its round-off bound (a companion-form
+    realisation blurs a lightly damped pole by 1e-6 and more); where they disagree (a
+    crossing lost to round-off), bisection on the poles between the neighbouring
+    intervals decides, and where no offset resolves them the crossing stands.
     The modes that no output feedback moves (uncontrollable or unobservable ones, split
     off by :func:`course_lib._crossings.minimal`) are judged once: one in the closed
     right half plane (or on the axis, within ``sqrt(eps)`` of the scale) gives 0; the
@@ -394,23 +490,31 @@ def max_stable_gain(loop: StateSpaceLike, g_max: float | None = None, tol: float
     -------
     float
         ``g*`` (0 if unstable for arbitrarily small gains).
+
+    Raises
+    ------
+    UnresolvedLoop
+        Neither the balanced minimal realisation nor the loop as given resolves the
+        closed-loop poles (even refined on ``1 + g G(s)``) at a gain between two
+        crossings, so stable cannot be told from unstable there: a guess is never
+        returned. (Balancing a 30-state companion form has been seen to blur its
+        eigenvalues by 0.35, the form as given by 1e-10: both are tried.)
     """
-    mats, fixed = minimal(balanced(state_space_matrices(loop)))
+    given = state_space_matrices(loop)
+    mats, fixed = minimal(balanced(given))
     if _fixed_unstable(mats, fixed):
         return 0.0
-    ks = real_gain_crossings(mats, reduced=True)
-    # one test gain inside each interval (0, k1), (k1, k2), ..., (k_last, inf)
-    first = [ks[0] / 2] if ks.size else [gain_scale(mats)]
-    probes = np.concatenate([first, np.sqrt(ks[:-1] * ks[1:])])
-    probes = np.concatenate([probes, [2 * ks[-1]] if ks.size else []])
-    stable = [_stable_gain(mats, g) for g in probes]
+    views = (mats, given)  # eigenvalues: the balanced minimal realisation, else as given
+    ks = _merge_unresolved(views, real_gain_crossings(mats, reduced=True), tol)
+    probes = _probes(mats, ks)
+    stable = [_probe_stable(views, g) for g in probes]
     if not stable[0]:
         return 0.0
     if all(stable):
         return float("inf")
     i = stable.index(False)  # the interval (ks[i-1], ks[i]) is the first unstable one
     g_star = float(ks[i - 1])
-    if not (_stable_gain(mats, g_star * (1 - tol)) and not _stable_gain(mats, g_star * (1 + tol))):
+    if _crossing_confirmed(views, ks, i, tol) is False:
         g_star = _bisect_gain(mats, float(probes[i - 1]), float(probes[i]), tol)
     return float("inf") if g_max is not None and g_star > g_max else g_star
 

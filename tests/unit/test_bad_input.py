@@ -1434,7 +1434,7 @@ def test_check_never_raises(param: str, value: Any, capsys: pytest.CaptureFixtur
 # Result containers and exceptions carry no argument checks of their own.
 NOT_CALLED = {
     "cables": {"SEAWATER_DENSITY", "GRAVITY", "ResonanceWarning"},
-    "formation": {"Verdict", "FormationSim"},
+    "formation": {"Verdict", "FormationSim", "UnresolvedLoop"},
     "hydro": {"RHO_SEAWATER", "SlenderBodyDerivatives", "HeaveDerivatives",
               "LambCoefficients", "SpheroidAddedMass", "FinDerivatives", "SailDerivatives"},
     "dynamics": {"SecondOrderClass"},

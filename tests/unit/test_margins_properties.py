@@ -14,6 +14,9 @@ over twelve decades. Each answer is checked two ways:
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import control as ct
 import numpy as np
 import pytest
@@ -197,6 +200,16 @@ def _similar_close(mats: Mats, seed: int, lam: complex) -> Mats | None:
     return None
 
 
+def _blurred(mats: Mats, other: Mats, gain: float) -> bool:
+    """The closed-loop poles of ``other`` at ``gain`` miss those of ``mats`` (the modal,
+    accurate ones) by more than the nearest of those lies from the imaginary axis: no
+    realisation-based method could decide its side."""
+    true = np.linalg.eigvals(mats[0] - gain * mats[1] @ mats[2] / (1 + gain * mats[3][0, 0]))
+    got = np.linalg.eigvals(other[0] - gain * other[1] @ other[2] / (1 + gain * other[3][0, 0]))
+    miss = max(float(np.min(np.abs(got - p))) for p in true)
+    return miss > float(np.min(np.abs(true.real)))
+
+
 def _clear(mats: Mats, lam: complex) -> bool:
     """The undelayed loop is stable with a margin and |lam D| is not near 1."""
     a = np.linalg.eigvals(mats[0])
@@ -332,7 +345,11 @@ def test_max_stable_gain_against_closed_loop_eigenvalues(mats, decades, seed) ->
         assert got == pytest.approx(g, rel=rel)
     tf = _transfer_function(scaled)
     if _same_response(scaled, tf, np.zeros(0)):
-        assert fs.max_stable_gain(tf) == pytest.approx(g, rel=1e-5)
+        try:
+            assert fs.max_stable_gain(tf) == pytest.approx(g, rel=1e-5)
+        except fs.UnresolvedLoop as refused:  # a refusal must be the realisation's fault
+            event("TF leg refused: companion form blurs the poles")
+            assert _blurred(scaled, fs.state_space_matrices(tf), refused.gain)
 
 
 @settings(max_examples=15, **SETTINGS)
@@ -354,6 +371,45 @@ def test_mimo_max_stable_gain_against_closed_loop_eigenvalues(m1, m2, seed) -> N
         assert all(_max_real(coupled, k) < 0 for k in g * np.geomspace(1e-6, 1 - 1e-6, 60))
         assert _max_real(coupled, g * (1 + 1e-6)) > 0
     assert fs.max_stable_gain(_similar(coupled, seed)) == pytest.approx(g, rel=1e-6)
+
+
+@pytest.mark.parametrize("z", [1e-3, 1e-6, 1e-8])
+def test_max_stable_gain_with_a_zero_near_the_origin(z) -> None:
+    """G = 2.4 (s - z) / ((s + 1)(s + 2)(s + 3)): a real pole passes through s = 0 at
+    g* = -1 / G(0) = 2.5 / z exactly (Routh: the cubic is stable below it). The search for
+    sign changes of Im G(jw) missed that crossing when G(0) is tiny (its complex round-off
+    looked like a phase): the modal form then gave g* = inf at z = 1e-8 and was 1.3e-5 off
+    at 1e-6. The modal realisation's own G(0) is computed exactly from its float entries."""
+    from fractions import Fraction
+
+    tf = ct.tf([2.4, -2.4 * z], np.poly([-1.0, -2.0, -3.0]))
+    want = 2.5 / z
+    for realisation in (tf, ct.ss(tf)):
+        assert fs.max_stable_gain(realisation) == pytest.approx(want, rel=1e-6)
+    poles = np.array([-1.0, -2.0, -3.0])
+    residues = [2.4 * (p - z) / np.prod([p - q for q in poles if q != p]) for p in poles]
+    modal = (np.diag(poles), np.ones((3, 1)), np.array([residues]), np.zeros((1, 1)))
+    g0 = sum(Fraction(r) / Fraction(-p) for r, p in zip(residues, poles, strict=True))
+    assert fs.max_stable_gain(modal) == pytest.approx(float(-1 / g0), rel=1e-6)
+
+
+_TF_CASES = json.loads((Path(__file__).parent / "cases" / "max_stable_gain_tf.json").read_text())
+
+
+@pytest.mark.parametrize("case", _TF_CASES["cases"], ids=lambda c: c["name"])
+def test_max_stable_gain_of_high_order_transfer_functions(case) -> None:
+    """Plants on which the transfer-function leg of the property test above failed (see
+    the file's provenance): the same g* from the modal form, checked against the
+    closed-loop eigenvalues there, and from its TransferFunction."""
+    c_ = 10.0 ** case["decades"]
+    mats = tuple(np.array(case[k], dtype=float) for k in "ABCD")
+    scaled = (mats[0], mats[1], c_ * mats[2], c_ * mats[3])
+    g = fs.max_stable_gain(scaled)
+    assert all(_max_real(scaled, k) < 0 for k in g * np.geomspace(1e-6, 1 - 1e-6, 60))
+    assert _max_real(scaled, g * (1 + 1e-6)) > 0
+    tf = _transfer_function(scaled)
+    assert _same_response(scaled, tf, np.zeros(0))
+    assert fs.max_stable_gain(tf) == pytest.approx(g, rel=1e-6)
 
 
 # ---- fixed (uncontrollable, unobservable) modes ---------------------------------------
