@@ -3,10 +3,13 @@
 nbgrader starts the kernel of the kernelspec ``course-sandbox`` (written by
 ``make release`` into ``COURSE_DIR/.jupyter/kernels``), whose argv is this module::
 
-    python -m course_lib.grader.sandbox -f {connection_file}
+    python -P -m course_lib.grader.sandbox -f {connection_file}
 
 (``python``: jupyter_client runs it with the interpreter that runs nbgrader, so the
-kernelspec names no path of any machine.)
+kernelspec names no path of any machine. ``-P``: this launcher runs outside the sandbox,
+in the submission's folder, and ``python -m`` would put that folder first on
+``sys.path``: a submitted ``course_lib/grader/sandbox.py`` would run instead, as the
+instructor, with the course's key and gradebook in reach.)
 
 It execs ``bwrap`` with, inside the sandbox:
 
@@ -18,6 +21,13 @@ It execs ``bwrap`` with, inside the sandbox:
 * no network (``--unshare-net``: the kernel talks to nbgrader over Unix sockets,
   ``KernelManager.transport = "ipc"``), no other process, no capability
   (``--cap-drop ALL``), a clean environment, and it dies with its parent;
+* bounded writable space: the scratch tmpfs holds at most :data:`SCRATCH_MB` MB and
+  ``/dev/shm`` :data:`SHM_MB` MB (an unbounded tmpfs is RAM: half the machine's each,
+  which one kernel could fill), the rest of ``/dev`` is read-only, and no file it
+  writes may exceed :data:`FILE_MB` MB (``RLIMIT_FSIZE``);
+* no new process, only threads (a seccomp filter, :func:`no_fork_filter`, on x86_64
+  and aarch64): ``RLIMIT_AS`` bounds each process, so forked children would each have
+  as much again (and the grader may be root, to whom ``RLIMIT_NPROC`` does not apply);
 * at most :func:`memory_mb` MB of address space (``RLIMIT_AS``, set by the launcher
   before it execs bwrap, and inherited by the kernel): a cell that builds hundreds of
   MB fails with ``MemoryError`` (a print of one such string fails in the kernel, so the
@@ -62,6 +72,14 @@ MEMORY_ENV = "COURSE_KERNEL_MEMORY_MB"
 #: 120 MB grading it; at 1536 MB the message went through, and nbgrader peaked at
 #: 973 MB (test_grading_outputs.py). In general nbgrader's peak is about this limit.
 MEMORY_MB = 1280
+
+#: the kernel's scratch tmpfs (its HOME and TMPDIR), MB
+SCRATCH_MB = 256
+#: the kernel's /dev/shm, MB
+SHM_MB = 16
+#: the largest file the kernel may write anywhere (RLIMIT_FSIZE), MB: a submission's
+#: files are staged up to 20 MB each, and nothing the kernel writes is read back
+FILE_MB = 64
 
 SYSTEM = ["--ro-bind", "/usr", "/usr"] + [
     arg for d in ("bin", "sbin", "lib", "lib64") for arg in ("--symlink", f"usr/{d}", f"/{d}")
@@ -128,8 +146,14 @@ def bwrap_argv(connection_file: str, cwd: str, bwrap: str = "bwrap") -> list[str
         "/proc",
         "--dev",
         "/dev",
+        "--size",
+        str(SHM_MB << 20),
+        "--tmpfs",
+        "/dev/shm",
         "--tmpfs",
         "/tmp",
+        "--size",
+        str(SCRATCH_MB << 20),
         "--tmpfs",
         SCRATCH,
     ]
@@ -169,6 +193,7 @@ def bwrap_argv(connection_file: str, cwd: str, bwrap: str = "bwrap") -> list[str
     # /tmp too: a course (or a clone of the workbook) under /tmp must not leave the
     # folders above the submission writable; the kernel's scratch is SCRATCH.
     argv += ["--remount-ro", "/tmp"]
+    argv += ["--remount-ro", "/dev"]  # its devices still work; /dev/shm is bounded above
     env = {
         "HOME": SCRATCH,
         "MPLCONFIGDIR": SCRATCH,
@@ -202,7 +227,8 @@ def kernelspec(repo: Path | None = None, mpl_cache: Path | None = None) -> dict:
     arguments are unused (the font cache comes from ``COURSE_MPL_CACHE``, which
     :func:`course_lib.grader.config.configure` sets); kept for older callers."""
     return {
-        "argv": ["python", "-m", "course_lib.grader.sandbox", "-f", "{connection_file}"],
+        # -P: not the submission's folder (the launcher's working folder) on sys.path
+        "argv": ["python", "-P", "-m", "course_lib.grader.sandbox", "-f", "{connection_file}"],
         "display_name": "Python 3 (grading sandbox)",
         "language": "python",
         # a signal would not reach the kernel through bwrap's new session: ask ipykernel
@@ -232,10 +258,76 @@ def memory_mb() -> int:
 
 
 def limit_memory(mb: int) -> None:
-    """Limit this process's address space (and its children's: bwrap, the kernel)."""
+    """Limit this process's address space (and its children's: bwrap, the kernel), and
+    the size of any file they write (:data:`FILE_MB`)."""
     import resource
 
     resource.setrlimit(resource.RLIMIT_AS, (mb << 20, mb << 20))
+    resource.setrlimit(resource.RLIMIT_FSIZE, (FILE_MB << 20, FILE_MB << 20))
+
+
+# seccomp: struct sock_filter {u16 code; u8 jt; u8 jf; u32 k} and struct seccomp_data
+# {int nr; u32 arch; u64 ip; u64 args[6]} (little endian: args[0]'s low word at 16)
+_LD, _JEQ, _JGE, _JSET, _RET = 0x20, 0x15, 0x35, 0x45, 0x06
+_ALLOW, _ERRNO = 0x7FFF0000, 0x00050000
+_EPERM, _ENOSYS = 1, 38
+_CLONE_THREAD = 0x00010000
+#: machine: (audit arch, process-making syscalls refused outright, clone, clone3)
+_SYSCALLS = {
+    "x86_64": (0xC000003E, (57, 58), 56, 435),  # fork, vfork
+    "aarch64": (0xC00000B7, (), 220, 435),
+}
+
+
+def no_fork_filter(machine: str | None = None) -> bytes | None:
+    """A seccomp program (classic BPF, as ``bwrap --seccomp`` reads it) that refuses
+    every new process and lets threads be made: ``fork`` and ``vfork`` fail with
+    EPERM, ``clone`` without ``CLONE_THREAD`` too, ``clone3`` with ENOSYS (glibc then
+    makes its threads with ``clone``), and any system call of another ABI (x32, i386
+    on x86_64) with EPERM. None on a machine not in the table (no filter there).
+
+    >>> len(no_fork_filter("x86_64")) % 8, no_fork_filter("sparc") is None
+    (0, True)
+    """
+    import platform
+    import struct
+
+    spec = _SYSCALLS.get(machine or platform.machine())
+    if spec is None:
+        return None
+    arch, refused, clone, clone3 = spec
+    # (code, jump if true, jump if false, k), jumps to labels: "next", "allow",
+    # "deny" (EPERM) or "nosys" (ENOSYS)
+    body = [(_LD, "", "", 4), (_JEQ, "next", "deny", arch), (_LD, "", "", 0)]
+    body.append((_JGE, "deny", "next", 0x40000000))  # the x32 ABI
+    body += [(_JEQ, "deny", "next", nr) for nr in refused]
+    body.append((_JEQ, "nosys", "next", clone3))
+    body.append((_JEQ, "next", "allow", clone))
+    body.append((_LD, "", "", 16))  # args[0], low word: the clone flags
+    body.append((_JSET, "allow", "deny", _CLONE_THREAD))
+    at = {"allow": len(body), "deny": len(body) + 1, "nosys": len(body) + 2}
+
+    def jump(label: str, i: int) -> int:
+        return 0 if label in ("", "next") else at[label] - i - 1
+
+    prog = [
+        struct.pack("<HBBI", c, jump(t, i), jump(f, i), k) for i, (c, t, f, k) in enumerate(body)
+    ]
+    prog += [
+        struct.pack("<HBBI", _RET, 0, 0, k) for k in (_ALLOW, _ERRNO | _EPERM, _ERRNO | _ENOSYS)
+    ]
+    return b"".join(prog)
+
+
+def _filter_fd() -> int | None:
+    """A file descriptor (inherited by bwrap) holding :func:`no_fork_filter`."""
+    prog = no_fork_filter()
+    if prog is None:
+        return None
+    fd = os.memfd_create("course-sandbox-seccomp", 0)  # not close-on-exec: bwrap reads it
+    os.write(fd, prog)
+    os.lseek(fd, 0, os.SEEK_SET)
+    return fd
 
 
 def main(argv: list[str]) -> int:
@@ -247,6 +339,9 @@ def main(argv: list[str]) -> int:
         print("bwrap (Debian package bubblewrap) is not installed: no sandbox", file=sys.stderr)
         return 3
     cmd = bwrap_argv(argv[1], os.getcwd(), exe)
+    fd = _filter_fd()
+    if fd is not None:  # applied by bwrap to the kernel (and what it runs), not to itself
+        cmd[1:1] = ["--seccomp", str(fd)]
     limit_memory(memory_mb())
     os.execv(exe, cmd)
     return 0  # not reached
