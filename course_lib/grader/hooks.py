@@ -68,25 +68,93 @@ def kill_point(point: str, who: str = "", after: int = 1) -> None:
 
 
 def prune(folder: Path) -> list[tuple[str, str]]:
-    """Remove from ``folder`` every entry that is not a regular file or folder, and
-    every regular file with more than one name; returns (relative path, what it was)."""
-    from .staging import _kind
+    """Remove from ``folder`` every entry that is not a regular file or folder, every
+    regular file with more than one name, and every folder nested deeper than a
+    submission may be (:class:`~course_lib.grader.staging.Limits`); returns (relative
+    path, what it was).
+
+    The walk is iterative and never follows a link, and a folder too deep is removed
+    without walking it by path (:func:`_remove_tree`): a kernel that made thousands of
+    nested folders made every recursive walk (``os.walk``, ``os.fwalk``, nbgrader's
+    chmod, ``shutil.rmtree``) raise ``RecursionError``, and the submission went
+    ungraded.
+
+    >>> import tempfile
+    >>> top = Path(tempfile.mkdtemp())
+    >>> _ = (top / "a.txt").write_text("kept")
+    >>> os.makedirs(top.joinpath(*["d"] * 7))
+    >>> os.symlink("/etc/passwd", top / "link")
+    >>> for where, why in sorted(prune(top)):
+    ...     print(where, "-", why)
+    d/d/d/d/d - a folder nested deeper than 4 levels
+    link - a symbolic link (not followed)
+    >>> sorted(p.name for p in top.iterdir()), top.joinpath(*["d"] * 4).is_dir()
+    (['a.txt', 'd'], True)
+    """
+    from .staging import Limits, _kind
 
     out: list[tuple[str, str]] = []
     if not folder.is_dir() or folder.is_symlink():
         return out
-    for dirpath, dirnames, filenames, dir_fd in os.fwalk(folder, follow_symlinks=False):
-        rel = Path(dirpath).relative_to(folder)
-        for name in list(dirnames) + list(filenames):
-            st = os.stat(name, dir_fd=dir_fd, follow_symlinks=False)
-            if stat.S_ISDIR(st.st_mode):
-                continue
-            if stat.S_ISREG(st.st_mode) and st.st_nlink == 1:
-                continue
-            why = "a hard link" if stat.S_ISREG(st.st_mode) else _kind(st.st_mode)
-            os.unlink(name, dir_fd=dir_fd)
-            out.append(((rel / name).as_posix(), why))
+    deepest = Limits().max_depth
+    root = os.open(folder, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW)
+    try:
+        todo = [(Path(), 0)]  # folders to list: relative path, depth (root 0)
+        while todo:
+            rel, depth = todo.pop()
+            fd = root if not rel.parts else os.open(rel, _DIR_FLAGS, dir_fd=root)
+            try:
+                with os.scandir(fd) as listing:
+                    names = sorted(e.name for e in listing)
+                for name in names:
+                    st = os.stat(name, dir_fd=fd, follow_symlinks=False)
+                    where = (rel / name).as_posix()
+                    if stat.S_ISDIR(st.st_mode):
+                        if depth + 1 > deepest:
+                            _remove_tree(fd, name)
+                            out.append((where, f"a folder nested deeper than {deepest} levels"))
+                        else:
+                            todo.append((rel / name, depth + 1))
+                        continue
+                    if stat.S_ISREG(st.st_mode) and st.st_nlink == 1:
+                        continue
+                    why = "a hard link" if stat.S_ISREG(st.st_mode) else _kind(st.st_mode)
+                    os.unlink(name, dir_fd=fd)
+                    out.append((where, why))
+            finally:
+                if fd != root:
+                    os.close(fd)
+    finally:
+        os.close(root)
     return out
+
+
+_DIR_FLAGS = os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW
+
+
+def _remove_tree(parent_fd: int, name: str) -> None:
+    """Remove the folder ``name`` of ``parent_fd`` and all it holds, however deep, with
+    a few file descriptors: each subfolder is moved up into ``parent_fd`` (a fresh
+    name) before its folder is removed, so the tree is flattened as it goes."""
+    import secrets
+
+    todo = [name]
+    while todo:
+        here = todo.pop()
+        fd = os.open(here, _DIR_FLAGS, dir_fd=parent_fd)
+        try:
+            with os.scandir(fd) as listing:
+                entries = [(e.name, e.is_dir(follow_symlinks=False)) for e in listing]
+            for entry, is_dir in entries:
+                if is_dir:
+                    moved = f".pruned-{secrets.token_hex(8)}"
+                    os.rename(entry, moved, src_dir_fd=fd, dst_dir_fd=parent_fd)
+                    todo.append(moved)
+                else:
+                    os.unlink(entry, dir_fd=fd)
+        finally:
+            os.close(fd)
+        os.rmdir(here, dir_fd=parent_fd)
 
 
 def _plain_folder(path: str) -> bool:
