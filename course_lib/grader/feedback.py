@@ -6,12 +6,19 @@ reference value. In the feedback every test cell shows only its visible line (th
 student's ``check``) and one line of outcome: passed, or failed with the reason
 (the answer does not match the key; the second-way check failed; the student's
 code raised earlier, e.g. a ``NameError``). Answer cells keep the student's own code
-and outputs. :class:`SubmissionNotes` puts at the top what grading dropped from the
+and outputs, up to the first method test: that test hands its hidden inputs to the
+student's function, in the kernel, and from then on anything the kernel prints, or
+chooses to be named in a reason (an exception's class, a type, a shape), could carry
+them into the feedback. So every cell after it shows no output (the student's own
+notebook has them; the Formgrader shows them to the instructor), and a failed test
+after it only the answer's label and a fixed phrase (the trusted grader's
+``plain_reason``). :class:`SubmissionNotes` puts at the top what grading dropped from the
 submission or repaired in it (:mod:`course_lib.grader.state`).
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import nbformat
@@ -38,16 +45,45 @@ def _reason(cell) -> str:
     return f"{ename}: the hidden check failed"
 
 
+#: where a method test's hidden inputs reach the kernel (its hand-in call)
+METHOD_CALL = "_hand_in_results("
+#: the output that stands for a cell's outputs after the first method test
+AFTER_METHOD = (
+    "(outputs of cells that run after the first test on hidden inputs are not shown in "
+    "the feedback: they could carry those inputs; your own notebook has them)\n"
+)
+
+
+def _first_method_test(cells) -> int:
+    """The index of the first cell that hands hidden inputs to the kernel (any copy of
+    a method test: nbgrader restores every copy's hidden code), else len(cells)."""
+    return next(
+        (i for i, c in enumerate(cells) if c.cell_type == "code" and METHOD_CALL in c.source),
+        len(cells),
+    )
+
+
 class RedactTests(NbGraderPreprocessor):
-    """Test cells: visible line plus one outcome line; hidden tests removed."""
+    """Test cells: visible line plus one outcome line; hidden tests removed; after the
+    first method test, no cell's outputs and only plain reasons."""
 
     def preprocess(self, nb, resources):
         hide = ClearHiddenTests()
-        for cell in nb.cells:
+        first = _first_method_test(nb.cells)
+        for i, cell in enumerate(nb.cells):
+            if i > first and cell.cell_type == "code":
+                cell.execution_count = None  # the kernel can set its count (a number)
             meta = cell.get("metadata", {}).get("nbgrader", {})
-            if cell.cell_type != "code" or not meta.get("grade") or meta.get("solution"):
+            is_test = cell.cell_type == "code" and meta.get("grade") and not meta.get("solution")
+            if not is_test:
+                if i > first and cell.cell_type == "code" and cell.get("outputs"):
+                    note = nbformat.v4.new_output("stream", name="stdout", text=AFTER_METHOD)
+                    cell.outputs = [note]
                 continue
             reason = _reason(cell)
+            if reason and i >= first:  # the method test itself and every later test
+                plain = cell.get("metadata", {}).get("course_lib", {}).get("plain_reason")
+                reason = f"AnswerMismatch: {plain}" if plain else "it does not match the key"
             hide._remove_hidden_test_region(cell)
             pts = meta.get("points", 0)
             text = (
@@ -66,6 +102,17 @@ def _escape(text: str) -> str:
     return text
 
 
+_RUN_TIME = re.compile(r"^.*: removed after grading, (.{1,80}) made at run time$", re.DOTALL)
+
+
+def _nameless(line: str) -> str:
+    """A note on an entry that the student's code made at grading time, without its
+    name (the kernel chose it, perhaps after a method test handed it hidden inputs);
+    the report keeps the name for the instructor."""
+    m = _RUN_TIME.match(line)
+    return f"an entry made at run time was removed after grading ({m[1]})" if m else line
+
+
 class SubmissionNotes(NbGraderPreprocessor):
     """A first cell listing what grading dropped or repaired (nothing when all is well)."""
 
@@ -74,6 +121,7 @@ class SubmissionNotes(NbGraderPreprocessor):
     def preprocess(self, nb, resources):
         nbg = resources["nbgrader"]
         lines = state.notes(Path(self.root), nbg["student"], nbg["assignment"]) if self.root else []
+        lines = [_nameless(ln) for ln in lines]
         if lines:
             text = "**Notes from grading your submission**\n\n" + "\n".join(
                 "- " + _escape(ln) for ln in lines

@@ -28,6 +28,7 @@ import ast
 import importlib
 import json
 import os
+import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -455,9 +456,18 @@ def judge(item: dict[str, Any], key: dict[str, Any], handed: Any) -> tuple[bool,
 
 def outcome(cell, items: list[dict[str, Any]], key: dict[str, Any]) -> tuple[bool, str]:
     """(passed, reason) of a test cell from its hand-in outputs only."""
+    passed, reasons = _outcome(cell, items, key)
+    return passed, "; ".join(full for full, _ in reasons)
+
+
+_CASES = re.compile(r"^(\d+ of \d+ hidden cases match)")
+
+
+def _outcome(cell, items, key) -> tuple[bool, list[tuple[str, str]]]:
     wanted = {(i["problem"], i["name"]): i for i in items}
     if not wanted:
-        return False, "this test has no trusted check (an instructor must grade it)"
+        why = "this test has no trusted check (an instructor must grade it)"
+        return False, [(why, why)]
     handed: dict[tuple[str, str], list[Any]] = {k: [] for k in wanted}
     refused = ""
     for out in cell.get("outputs", []):
@@ -476,23 +486,30 @@ def outcome(cell, items: list[dict[str, Any]], key: dict[str, Any]) -> tuple[boo
         pair = (obj["problem"], obj["name"])
         if pair in handed:
             handed[pair].append(obj["value"])
-    reasons = []
+    reasons: list[tuple[str, str]] = []
     for pair, item in wanted.items():
         values = handed[pair]
         label = f"[{pair[0]}] {pair[1]}"
         if len(values) > 1:
-            reasons.append(f"{label} was handed in {len(values)} times (once is graded)")
+            full = f"{label} was handed in {len(values)} times (once is graded)"
+            reasons.append((full, f"{label} was handed in more than once (once is graded)"))
             continue
         if not values:
-            reasons.append(f"{label}: " + (refused or _no_value(cell)))
+            reasons.append((f"{label}: " + (refused or _no_value(cell)), f"{label}: no value"))
             continue
         try:
             ok, why = judge(item, key, values[0])
         except Exception as exc:  # a last guard: data that is no value scores 0, never a crash
             ok, why = False, f"the handed-in data could not be read ({type(exc).__name__})"
         if not ok:
-            reasons.append(f"{label} does not match the key" + (f": {why}" if why else ""))
-    return (not reasons), "; ".join(reasons)
+            cases = _CASES.match(why) if item["kind"] == "method" else None
+            reasons.append(
+                (
+                    f"{label} does not match the key" + (f": {why}" if why else ""),
+                    f"{label} does not match the key" + (f": {cases[1]}" if cases else ""),
+                )
+            )
+    return (not reasons), reasons
 
 
 def _no_value(cell) -> str:
@@ -547,8 +564,11 @@ class TrustedGrades(SaveAutoGrades):
             return cell, resources
         if utils.is_grade(cell) and cell.cell_type == "code" and not utils.is_solution(cell):
             items = self._tests.get(cell.metadata["nbgrader"]["grade_id"], [])
-            passed, reason = outcome(cell, items, self._key)
-            cell.outputs = _outputs(passed, reason, items)
+            passed, reasons = _outcome(cell, items, self._key)
+            cell.outputs = _outputs(passed, "; ".join(f for f, _ in reasons), items)
+            # the reason without the kernel's words, for the feedback (RedactTests)
+            plain = "; ".join(p for _, p in reasons)
+            cell.metadata.setdefault("course_lib", {})["plain_reason"] = plain
             self._passed, self._unchecked = passed, not items
         return super().preprocess_cell(cell, resources, cell_index)
 
