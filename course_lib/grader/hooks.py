@@ -46,7 +46,7 @@ from pathlib import Path
 from . import state
 from .staging import StagingError, stage
 
-__all__ = ["install", "kill_point", "prune"]
+__all__ = ["install", "kill_point", "prune", "remove_tree"]
 
 _INSTALLED = False
 KILL_ENV = "COURSE_GRADING_KILL_AT"
@@ -130,6 +130,22 @@ def prune(folder: Path) -> list[tuple[str, str]]:
 
 
 _DIR_FLAGS = os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW
+
+
+def remove_tree(path: str | os.PathLike[str]) -> None:
+    """Remove the folder ``path`` (not followed if a link: the link goes) and all it
+    holds, however deep: ``shutil.rmtree`` recurses once per level and raises
+    ``RecursionError`` on a tree that a kernel nested thousands of levels deep."""
+    path = Path(path)
+    parent = os.open(path.parent, _DIR_FLAGS)
+    try:
+        st = os.stat(path.name, dir_fd=parent, follow_symlinks=False)
+        if stat.S_ISDIR(st.st_mode):
+            _remove_tree(parent, path.name)
+        else:
+            os.unlink(path.name, dir_fd=parent)
+    finally:
+        os.close(parent)
 
 
 def _remove_tree(parent_fd: int, name: str) -> None:
