@@ -74,7 +74,7 @@ def write_atomic(path: str | os.PathLike[str], data: bytes | str) -> None:
         except FileNotFoundError:
             st = None
         if st is not None and stat.S_ISDIR(st.st_mode):  # a folder made by student code
-            shutil.rmtree(path)
+            hooks.remove_tree(path)  # not shutil.rmtree: it recurses once per level
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
