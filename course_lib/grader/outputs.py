@@ -269,10 +269,26 @@ class CappedExecute(Execute):
             return outs[-1]
         return super().output(outs, msg, display_id, cell_index)
 
+    def process_message(self, msg, cell, cell_index):
+        self._message_cell = cell_index  # the cell whose message this is (for below)
+        return super().process_message(msg, cell, cell_index)
+
     def _update_display_id(self, display_id, msg):
+        """nbclient's update of every output with this display id, kept to the cell
+        whose message it is: an update (or a new display with the id) from a later cell
+        rewrote an earlier cell's output, so a cell run after a method test could put
+        its hidden inputs into a cell before it, whose outputs the feedback shows."""
         if _size(msg.get("content") or {}) > MAX_CELL_CHARS:
             return  # an update as large as a cell's whole allowance is dropped
-        super()._update_display_id(display_id, msg)
+        everywhere = self._display_id_map.get(display_id)
+        if not everywhere:
+            return
+        here = getattr(self, "_message_cell", None)
+        self._display_id_map[display_id] = {i: v for i, v in everywhere.items() if i == here}
+        try:
+            super()._update_display_id(display_id, msg)
+        finally:
+            self._display_id_map[display_id] = everywhere
 
 
 def _error(ename: str, why: str) -> Any:
