@@ -180,7 +180,9 @@ def write_kernelspec(venv_dir: Path, bwrap: str | None = None) -> Path | None:
         shutil.rmtree(folder, ignore_errors=True)
         return None
     spec = sandbox.kernelspec(ROOT)
-    spec["argv"] = [str(venv_dir / "bin" / "python"), "-m", SANDBOX_MODULE]
+    # -P: the launcher runs outside the sandbox in the submission's folder, which ``-m``
+    # would put first on sys.path (a submitted course_sandbox.py ran as the instructor)
+    spec["argv"] = [str(venv_dir / "bin" / "python"), "-P", "-m", SANDBOX_MODULE]
     spec["argv"] += ["-f", "{connection_file}"]
     spec["env"] = {}  # the module is installed: no checkout on the path
     folder.mkdir(parents=True, exist_ok=True)

@@ -226,7 +226,7 @@ def test_instructors_grade_in_the_sandbox_only_where_bwrap_works(
         assert c.KernelManager.ip == str(sockets / f"kernel-{os.getpid()}")
         assert sockets.is_dir() and (sockets.stat().st_mode & 0o777) == 0o700
         argv = json.loads(spec.read_text())["argv"]
-        assert argv == [str(venv / "bin" / "python"), "-m", hubtool.SANDBOX_MODULE, "-f",
+        assert argv == [str(venv / "bin" / "python"), "-P", "-m", hubtool.SANDBOX_MODULE, "-f",
                         "{connection_file}"]  # fmt: skip
         assert "WARNING" not in err
     # every user's (the students') settings keep the ordinary kernel

@@ -110,7 +110,7 @@ def test_the_hub_grades_in_the_sandbox_where_bwrap_works(hub: Hub):
         pytest.skip("bwrap cannot make a sandbox here: the hub grades without one")
     assert f'c.Execute.kernel_name = "{sandbox.KERNEL_NAME}"' in cfg
     argv = json.loads(spec.read_text())["argv"]
-    assert argv[:3] == [str(VENV / "bin" / "python"), "-m", "course_sandbox"]
+    assert argv[:4] == [str(VENV / "bin" / "python"), "-P", "-m", "course_sandbox"]
     # the course-wide settings (every student's validate) keep the ordinary kernel
     common = (VENV / "etc" / "jupyter" / "nbgrader_config.py").read_text()
     assert "kernel_name" not in common
