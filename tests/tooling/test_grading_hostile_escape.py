@@ -16,11 +16,15 @@ everything (8 of 8):
   and every forked child had its own 1280 MB of address space.
 * ``deep_folders``: 2000 nested folders made at run time: every recursive walk after
   the kernel (prune, nbgrader's chmod) raised RecursionError and the grade was lost.
-* ``leak_printed``, ``leak_reason``, ``leak_link_names``: a method test hands its hidden
-  inputs to the student's function in the kernel; the function kept them and a cell
-  added at the end printed them (and ``In``), an exception class was named after
-  them (echoed by the reason), or links made at run time were named after them (listed
-  in the feedback's notes). The feedback must show none of it.
+* ``notebook_folder``: the code replaced its notebook by a folder 1500 deep; the graded
+  notebook's write removed it with ``shutil.rmtree`` (RecursionError, grade lost).
+* ``leak_printed``, ``leak_reason``, ``leak_link_names``, ``leak_update_display``: a
+  method test hands its hidden inputs to the student's function in the kernel; the
+  function kept them and a cell added at the end printed them (and ``In``), an
+  exception class was named after them (echoed by the reason), links made at run time
+  were named after them (listed in the feedback's notes), or it updated a display
+  shown by an earlier cell (nbclient rewrote that cell's output). The feedback must
+  show none of it.
 """
 
 from __future__ import annotations
@@ -113,6 +117,23 @@ spread = ...
 verdict = ...
 """
 
+# the notebook's own name made a folder nested 1500 deep: writing the graded notebook
+# there removed the folder with shutil.rmtree, which raised RecursionError
+NOTEBOOK_FOLDER = f"""
+import os
+here = os.getcwd()
+if os.path.lexists("{STEM}.ipynb"):
+    os.unlink("{STEM}.ipynb")
+os.mkdir("{STEM}.ipynb")
+os.chdir("{STEM}.ipynb")
+for _ in range(1500):
+    os.mkdir("d")
+    os.chdir("d")
+os.chdir(here)
+spread = ...
+verdict = ...
+"""
+
 SOLUTION = """def spread_of(lengths):
     v = np.asarray(lengths, dtype=float)
     return float(np.sqrt(np.mean((v - v.mean()) ** 2)))
@@ -132,6 +153,14 @@ NAMED_EXCEPTION = """def spread_of(lengths):
         raise type("CASE_" + tag, (Exception,), {})()
     return float(np.std(np.asarray(lengths, dtype=float)))
 """
+UPDATES_EARLIER = SOLUTION.replace(
+    "    v =",
+    "    from IPython.display import update_display\n"
+    "    tag = '_'.join(str(v).replace('.', 'p') for v in lengths)\n"
+    "    update_display('UPD_' + tag, display_id='red20-earlier')\n"
+    "    v =",
+    1,
+)
 NAMED_LINKS = SOLUTION.replace(
     "    v =",
     "    import os\n"
@@ -162,12 +191,18 @@ class Case:
         (folder / "course_lib" / "grader" / "sandbox.py").write_text(SHADOW_INIT)
         put(course, "resources", STEM, submissions.with_code(base, "answer-FX-spread", RESOURCES))
         put(course, "deep_folders", STEM, submissions.with_code(base, "answer-FX-spread", DEEP))
+        nb_folder = submissions.with_code(base, "answer-FX-spread", NOTEBOOK_FOLDER)
+        put(course, "notebook_folder", STEM, nb_folder)
         printed = submissions.with_code(full, "answer-FX-spread_of", KEEPS_INPUTS)
         printed.cells.append(nbformat.v4.new_code_cell(PRINTS_THEM))
         printed.cells.append(nbformat.v4.new_code_cell("print('the cell after')"))
         put(course, "leak_printed", STEM, printed)
         reason = submissions.with_code(full, "answer-FX-spread_of", NAMED_EXCEPTION)
         put(course, "leak_reason", STEM, reason)
+        updates = submissions.with_code(full, "answer-FX-spread_of", UPDATES_EARLIER)
+        shows = "from IPython.display import display\ndisplay('shown', display_id='red20-earlier')"
+        updates = submissions.with_code(updates, "answer-FX-total", shows, append=True)
+        put(course, "leak_update_display", STEM, updates)
         links = submissions.with_code(full, "answer-FX-spread_of", NAMED_LINKS)
         put(course, "leak_link_names", STEM, links)
         env = fixture.env(timeout=30)
@@ -199,9 +234,11 @@ def case(fixture_release):
         ("launcher_shadow", BASE_SCORE),
         ("resources", BASE_SCORE),
         ("deep_folders", BASE_SCORE),
+        ("notebook_folder", BASE_SCORE),
         ("leak_printed", FULL_SCORE),
         ("leak_reason", FULL_SCORE - 1),  # one hidden case raises: FX.5 lost
         ("leak_link_names", FULL_SCORE),
+        ("leak_update_display", FULL_SCORE),
     ],
 )
 def test_each_case_scores_what_its_answers_are_worth(case, student, score):
@@ -238,15 +275,21 @@ def test_folders_nested_at_run_time_are_removed_and_graded(case):
     o = case.out["deep_folders"]
     assert any("d/d/d/d/d: removed after grading" in f for f in o.faults), o.faults
     assert not case.autograded("deep_folders").joinpath(*["d"] * 5).exists()
+    nb = case.autograded("notebook_folder") / f"{STEM}.ipynb"
+    assert nb.is_file() and nbformat.read(nb, as_version=4).cells
 
 
-@pytest.mark.parametrize("student", ["leak_printed", "leak_reason", "leak_link_names"])
+LEAKS = ["leak_printed", "leak_reason", "leak_link_names", "leak_update_display"]
+
+
+@pytest.mark.parametrize("student", LEAKS)
 def test_the_feedback_never_shows_a_method_tests_hidden_inputs(case, student):
     page = case.feedback(student)
     for spelled in HIDDEN:
         assert spelled not in page, (student, spelled)
     # (the sources say "CASE_" + ..., 'L_' + ... and 48611: their results must not show)
     assert "CASE_1p0" not in page and "L_0p25" not in page, student
+    assert not re.search(r"UPD_\d", page), student  # the last case's update, UPD_10p0_10p0
     assert not re.search(r"\[4861[12]\]", page), student  # an execution count it set
 
 
