@@ -124,9 +124,12 @@ def handout_slider(
     Parameters
     ----------
     draw : callable
-        ``draw(v) -> matplotlib.figure.Figure``: a pure function of the slider's value
-        that makes a new figure (the explore cell's function, with every other
-        argument fixed, e.g. by ``functools.partial``).
+        ``draw(v) -> matplotlib.figure.Figure``: a function of the slider's value alone
+        (the explore cell's function, with every other argument fixed, e.g. by
+        ``functools.partial``) that makes a new figure, or returns the same one redrawn
+        for ``v`` (a :class:`~course_lib.plotting.LoopExplorer`'s, after ``update``):
+        each figure is rendered before the next call, and its look must not depend on
+        the values drawn before.
     name : str
         The parameter's name as the reader knows it (``"kp"``, ``"Kp"``, ``"lambda"``).
     values : array_like
@@ -178,6 +181,51 @@ def handout_slider(
     _SLIDERS.append({"draw": draw, "name": name, "values": grid, "value": v, "label": label})
 
 
+def frame_png(fig: Figure, dpi: int) -> bytes:
+    """``fig`` as PNG bytes at ``dpi``: the pixels of ``fig.savefig(buf, format="png",
+    dpi=dpi)``, drawn once.
+
+    ``savefig`` lays a figure out in a first, invisible draw whenever it has a layout
+    engine, and ``tight_layout()`` leaves a no-op one (``PlaceHolderLayoutEngine``): that
+    first draw (tick and text layout, half of a frame's cost) changes nothing. Such a
+    figure (or one without an engine) is drawn once by Agg's ``print_png``; a figure
+    with a working engine (``layout="constrained"``), or rcParams that make ``savefig``
+    differ from the figure as drawn (``savefig.bbox``, ``savefig.facecolor``...), goes
+    through ``savefig``.
+
+    Examples
+    --------
+    >>> from matplotlib.figure import Figure
+    >>> fig = Figure(figsize=(2, 1))
+    >>> _ = fig.subplots().plot([0, 1], [0, 1])
+    >>> fig.tight_layout()
+    >>> frame_png(fig, 72)[:8] == b"\\x89PNG\\r\\n\\x1a\\n"
+    True
+    """
+    import io
+
+    import matplotlib
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.layout_engine import PlaceHolderLayoutEngine
+
+    buf = io.BytesIO()
+    engine = fig.get_layout_engine()
+    plain = engine is None or isinstance(engine, PlaceHolderLayoutEngine)
+    rc = matplotlib.rcParams
+    as_drawn = rc["savefig.facecolor"] == rc["savefig.edgecolor"] == "auto"
+    if not plain or rc["savefig.bbox"] == "tight" or rc["savefig.transparent"] or not as_drawn:
+        fig.savefig(buf, format="png", dpi=dpi)
+        return buf.getvalue()
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    old = fig.dpi
+    fig.dpi = dpi
+    try:
+        canvas.print_png(buf)
+    finally:
+        fig.dpi = old
+    return buf.getvalue()
+
+
 @checked(dpi=Integer(minimum=20), relations=[Compare("dpi", "<=", 300)])
 def slider_frames(dpi: int = 72) -> list[dict]:
     """Render every recorded slider: a list, in call order, of ``{"name", "label",
@@ -202,7 +250,6 @@ def slider_frames(dpi: int = 72) -> list[dict]:
         One per recorded slider.
     """
     import base64
-    import io
     import time
 
     import matplotlib.pyplot as plt
@@ -216,13 +263,12 @@ def slider_frames(dpi: int = 72) -> list[dict]:
             t1 = time.perf_counter()
             fig = s["draw"](float(v))
             t2 = time.perf_counter()
-            buf = io.BytesIO()
             try:
-                fig.savefig(buf, format="png", dpi=dpi)
+                png = frame_png(fig, dpi)
             finally:
                 plt.close(fig)
             drawing, encoding = drawing + t2 - t1, encoding + time.perf_counter() - t2
-            frames.append(base64.b64encode(buf.getvalue()).decode("ascii"))
+            frames.append(base64.b64encode(png).decode("ascii"))
         timing = {
             "wall": time.perf_counter() - t0,
             "cpu": time.process_time() - c0,
