@@ -202,6 +202,12 @@ async def print_pdf(
     time of loading the page and of each paper's print)."""
     steps = {} if steps is None else steps
     t0 = time.perf_counter()
+    # The page is loaded already in print media at the first paper's line (the tab stays
+    # in print media from page to page): it is laid out once for print, not first for
+    # the screen and again on each switch of media.
+    first = next(iter(PAPERS))
+    await page.set_viewport_size({"width": LINE_PX[first], "height": 1000})
+    await page.emulate_media(media="print")
     await page.goto(src.as_uri(), wait_until="load")
     steps["load"] = time.perf_counter() - t0
     written = []
@@ -210,8 +216,8 @@ async def print_pdf(
         pdf = pdf_path(src, paper)
         # the page laid out for print at this paper's line, so that its script zooms the
         # display equations wider than the line to fit (handoutFitMath)
-        await page.set_viewport_size({"width": LINE_PX[paper], "height": 1000})
-        await page.emulate_media(media="print")
+        if paper != first:
+            await page.set_viewport_size({"width": LINE_PX[paper], "height": 1000})
         await page.evaluate("() => window.handoutFitMath && window.handoutFitMath()")
         await page.pdf(
             path=str(pdf),
@@ -226,7 +232,6 @@ async def print_pdf(
         )
         written.append(pdf)
         steps[paper] = time.perf_counter() - t0
-    await page.emulate_media(media="screen")
     return written
 
 
