@@ -33,6 +33,20 @@ its driver 6 s; build 28 s; node 11 s): the same work, its CPU inflated by the l
 executions were the critical path (08: 339 s). Executions against their cells (kernel
 CPU): 02 2.00, 01 2.03, 04 1.81, 08 1.11, 03 2.10, 05 2.53, 06 1.62, 07 1.65. Both builds
 wrote the same HTML, byte for byte, and PDFs whose pages render to the same pixels.
+
+After 05's frames redraw one LoopExplorer, slider frames are drawn once (frame_png: no
+savefig pre-draw for tight_layout's no-op layout engine), 08's animation likewise, and
+each page is laid out for print once (10:10-10:21 UTC, load 10-14 throughout; ``--warm``
+on emptied ``build/executed`` and ``build/pdf-cache``, so nothing was reused: a fresh
+build): 491 s of wall time, 349 s of CPU: kernels 212 s (cells 134 s: 08 57 s; frames
+72 s: 05 8.3 s for 31 frames, 19 s before), chromium 98 s and its driver 5 s, build 22 s,
+node 9 s. Executions against their cells (kernel CPU): 02 1.84, 01 2.17, 04 1.80, 08 1.11,
+05 1.61, 03 1.99, 06 1.81, 07 1.68. Two fresh runs earlier that hour (one before these
+changes, one after) failed: 08's nonlinear-amplitude cell passed the 120 s cell limit
+twice at load 15-20 (NOTEBOOK_CELL_TIMEOUT=1200 for the run above). 08's cells are its
+formation simulations (cProfile: 63 % of the notebook in ``simulate_formation``, of which
+the gain table's ~3700 Riccati designs are half, and their two PBH stabilizability checks
+a third of those), code this issue does not own.
 """
 
 from __future__ import annotations
