@@ -8,7 +8,7 @@ pole's own magnitude and its own rounding error, never to a norm of the realisat
 
 * :func:`_balanced`: an exact diagonal similarity (powers of 2) that balances A;
 * :func:`_eig_uncertain`: eigenvalues of a stack of matrices, each with a bound on its
-  rounding error, measured by a probing perturbation in balanced coordinates;
+  rounding error, measured by probing perturbations in balanced coordinates;
 * :func:`_closed_loop_poles`: the closed-loop poles, from the pencil of the loop (which
   never forms ``lam B C``) wherever ``eig(A_cl)`` is too uncertain to place a pole;
 * :func:`_axis_clusters`: open-loop poles indistinguishable within their error bounds
@@ -46,10 +46,21 @@ def _balanced(mats: Matrices) -> Matrices:
     return a / scale[:, None] * scale[None, :], b / scale[:, None], c * scale[None, :], d
 
 
+EIG_PROBES = 3
+"""How many independent probes :func:`_eig_uncertain` and :func:`_pencil_poles` take the
+largest movement over. One fixed direction can be nearly blind to the rounding of a
+split repeated pole (its component along the pole's sensitive direction small by
+chance): a double integrator in random 7-state coordinates, split to +-3.0e-8 by
+rounding, moved by only 1.1e-8 under the first probe, so the two halves did not merge and
+one was counted in the right half plane (in 10 of 2978 such random realisations; none
+with two or more probes)."""
+
+
 @functools.lru_cache(maxsize=64)
-def _probe(n: int, complex_: bool) -> np.ndarray:
-    """A fixed random (n, n) matrix of unit Frobenius norm (real unless ``complex_``)."""
-    rng = np.random.default_rng(n)
+def _probe(n: int, complex_: bool, k: int = 0) -> np.ndarray:
+    """The ``k``-th fixed random (n, n) matrix of unit Frobenius norm (real unless
+    ``complex_``); ``k = 0`` is the original single probe."""
+    rng = np.random.default_rng(n if k == 0 else (n, k))
     out = rng.normal(size=(n, n)) + (1j * rng.normal(size=(n, n)) if complex_ else 0.0)
     out = out / np.linalg.norm(out)
     out.flags.writeable = False
@@ -68,8 +79,9 @@ def _eig_uncertain(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Eigenvalues of a stack of matrices (k, n, n) and a bound on each one's rounding error.
 
     Each matrix is balanced (:func:`_balance_stack`) and perturbed by ``EIG_PROBE x
-    ||A||_F`` (well above the backward error of the eigenvalue solver); how far each
-    eigenvalue moves, to the nearest perturbed one, bounds its error: first order
+    ||A||_F`` (well above the backward error of the eigenvalue solver) in each of
+    ``EIG_PROBES`` fixed random directions; how far each eigenvalue moves, to the nearest
+    perturbed one, the largest over the directions, bounds its error: first order
     (``eps ||A|| cond``) for a simple eigenvalue, the ``k``-th root for a ``k``-fold one
     split by rounding. The bound is never below ``16 eps ||A||_F``.
     """
@@ -78,9 +90,11 @@ def _eig_uncertain(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if a.shape[-1] == 0:
         return eig, np.zeros(eig.shape)
     nrm = np.linalg.norm(a, axis=(-2, -1))
-    probe = _probe(a.shape[-1], bool(np.iscomplexobj(a)))
-    moved = np.linalg.eigvals(a + (EIG_PROBE * nrm)[:, None, None] * probe)
-    unc = np.min(np.abs(eig[..., :, None] - moved[..., None, :]), axis=-1)
+    unc = np.zeros(eig.shape)
+    for k in range(EIG_PROBES):
+        probe = _probe(a.shape[-1], bool(np.iscomplexobj(a)), k)
+        moved = np.linalg.eigvals(a + (EIG_PROBE * nrm)[:, None, None] * probe)
+        unc = np.maximum(unc, np.min(np.abs(eig[..., :, None] - moved[..., None, :]), axis=-1))
     return eig, np.maximum(unc, 16 * np.finfo(float).eps * nrm[:, None])
 
 
@@ -105,8 +119,10 @@ def _pencil_poles(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.ndarray]
     ident = np.diag(np.r_[np.ones(n), np.zeros(m)])
     poles = _finite_eigvals(pencil, ident, n)
     size = EIG_PROBE * float(np.linalg.norm(pencil))
-    moved = _finite_eigvals(pencil + size * _probe(n + m, True), ident, n)
-    unc = np.min(np.abs(poles[:, None] - moved[None, :]), axis=1)
+    unc = np.zeros(poles.shape)
+    for k in range(EIG_PROBES):
+        moved = _finite_eigvals(pencil + size * _probe(n + m, True, k), ident, n)
+        unc = np.maximum(unc, np.min(np.abs(poles[:, None] - moved[None, :]), axis=1))
     return poles, np.maximum(unc, 16 * np.finfo(float).eps * float(np.linalg.norm(pencil)))
 
 

@@ -591,6 +591,33 @@ def test_closed_loop_pole_on_the_axis_is_never_stable(case) -> None:
     assert not res.stable and res.on_axis
 
 
+def test_double_integrator_split_by_rounding_is_one_axis_pole() -> None:
+    """A case the hunt found (random seeds, 5x the examples): a double integrator, a double
+    oscillator at +-j and a pole at -2.63, in random coordinates (seed 148). Rounding
+    splits the integrator pair to +-3.0e-8; a single probe measured only 1.1e-8 of
+    uncertainty, so the halves stayed apart, one counted as an open-loop RHP pole with no
+    indentation at 0 (P = 1, Z = 3, against 2 closed-loop RHP eigenvalues). Truth: P = 0
+    (every axis pole is exactly on the axis by construction) and Z from the eigenvalues
+    of A - lam B C in 50 digits."""
+    import mpmath as mp
+
+    a = sla.block_diag(_axis_block(0.0, 2), _axis_block(1.0, 2), np.diag([-2.63]))
+    rng = np.random.default_rng(148 + 10**6)
+    b, c = rng.normal(size=(7, 2)), rng.normal(size=(2, 7))
+    t = rng.normal(size=(7, 7)) + 2.0 * np.eye(7)
+    ti = np.linalg.inv(t)
+    sys = (t @ a @ ti, t @ b, c @ ti, np.zeros((2, 2)))
+    lam = 0.35
+    with mp.workdps(50):
+        acl = mp.matrix((sys[0] - lam * sys[1] @ sys[2]).tolist())
+        z = sum(1 for x in mp.eig(acl)[0] if mp.re(x) > 0)
+    assert z == 2
+    res = nyquist.det_nyquist(sys, lam)
+    assert res.open_loop_rhp == 0
+    np.testing.assert_allclose(np.sort(res.indent_poles.imag), [-1.0, 0.0, 1.0], atol=1e-6)
+    assert (res.count, res.closed_loop_rhp, res.eig_rhp, res.agrees) == (z, z, z, True)
+
+
 # lib-arch: delay margins and gain schedules of the formation (issue 14, answers 3 and 5)
 # ---------------------------------------------------------------------------
 
