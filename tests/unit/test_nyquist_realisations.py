@@ -13,7 +13,9 @@ realisation itself misses those roots is recorded as a hypothesis event (the mod
 of a high-gain loop does; det_nyquist then takes its poles from the pencil). A case whose
 closed-loop roots sit on the imaginary axis to within rounding is ill-posed: there the
 function may say "not stable" (with its warning), never "stable" while a root is in the
-right half plane.
+right half plane. A loop with 1 + lam G(inf) = 0 (an all-pass Pade delay of gain -1/lam)
+is not well posed: it has no closed loop to judge, and every realisation must refuse it
+with a ValueError.
 
 Plants: up to order 20, Pade delays of order 1-10, resonances with damping down to 1e-4,
 up to two integrators, gains over twelve decades; lambda on the unit circle (complex) or
@@ -30,7 +32,7 @@ import mpmath as mp
 import numpy as np
 import pytest
 import scipy.linalg as sla
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.control import currently_in_test_context
 
@@ -281,6 +283,14 @@ def _verdicts(plant: Plant, lam: complex, seed: int, factor: float) -> dict[str,
     bal = _balanced(modal)
     if bal is not None:
         systems["balanced"] = bal
+    scaled = _time_scaled(modal, factor)
+    d = plant.gain if plant.zeros.size == plant.poles.size else 0.0
+    if abs(1.0 + lam * d) < 1e-12:  # the loop is not well posed: no closed loop to judge
+        _note("not well posed: refused")
+        for sys in [*systems.values(), scaled]:
+            with pytest.raises(ValueError, match="not well posed"):
+                ny.det_nyquist(sys, lam)
+        return dict.fromkeys([*systems, "time-scaled"])
     truth = _true_roots(plant, lam)
     out = {}
     with warnings.catch_warnings():
@@ -290,7 +300,6 @@ def _verdicts(plant: Plant, lam: complex, seed: int, factor: float) -> dict[str,
             own = np.linalg.eigvals(np.atleast_2d(ny.scaled_closed_loop(sys, lam)))
             _note(f"{name}: eig(scaled_closed_loop) off the roots by > 1e-6: "
                   f"{_mismatch(own, truth) > 1e-6 * (1 + rho)}")  # fmt: skip
-        scaled = _time_scaled(modal, factor)
         out["time-scaled"] = _judge(ny.det_nyquist(scaled, lam), factor * truth, factor * rho)
     return out
 
@@ -308,6 +317,15 @@ def _same(verdicts: dict[str, tuple | None]) -> tuple | None:
     return next(iter(posed.values()), None)
 
 
+def _all_pass_pade() -> Plant:
+    """-e^{-s} to fifth order (Pade): G(inf) = -1, so 1 + G is not well posed (found by a
+    random-seed hunt, seed 3)."""
+    num, den = ct.pade(1.0, 5)
+    return Plant(
+        np.roots(num).astype(complex), np.roots(den).astype(complex), 1.0 * num[0] / den[0], 0
+    )
+
+
 @settings(max_examples=25, **SETTINGS)
 @given(
     plant=plants(),
@@ -315,6 +333,7 @@ def _same(verdicts: dict[str, tuple | None]) -> tuple | None:
     seed=st.integers(0, 2**31 - 1),
     factor=_log_uniform(-6.0, 6.0),
 )
+@example(plant=_all_pass_pade(), sign=1.0, seed=2, factor=1.0)
 def test_real_gain_same_verdict_in_every_realisation_and_python_control(
     plant, sign, seed, factor
 ) -> None:
@@ -339,6 +358,7 @@ def test_real_gain_same_verdict_in_every_realisation_and_python_control(
     seed=st.integers(0, 2**31 - 1),
     factor=_log_uniform(-6.0, 6.0),
 )
+@example(plant=_all_pass_pade(), angle=0.0, seed=2, factor=1.0)
 def test_complex_gain_on_the_unit_circle_same_verdict_in_every_realisation(
     plant, angle, seed, factor
 ) -> None:

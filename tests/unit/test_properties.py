@@ -618,6 +618,46 @@ def test_double_integrator_split_by_rounding_is_one_axis_pole() -> None:
     assert (res.count, res.closed_loop_rhp, res.eig_rhp, res.agrees) == (z, z, z, True)
 
 
+def _jordan_axis_matrix(seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Double poles on the axis (at 0, +-j or +-2.5j, one or two of them, each a 2x2 or
+    4x4 Jordan block) and up to two real poles, in random coordinates T (cond < 1e3):
+    the matrix (None if T is ill-conditioned) and the axis frequencies it must give."""
+    rng = np.random.default_rng(seed)
+    ws = rng.choice([0.0, 1.0, 2.5], size=rng.integers(1, 3), replace=False)
+    rest = list(rng.uniform(-3.0, 2.0, rng.integers(0, 3)))
+    a = sla.block_diag(*[_axis_block(float(w), 2) for w in ws], np.diag(rest))
+    t = rng.normal(size=a.shape) + 2.0 * np.eye(a.shape[0])
+    want = np.sort(np.concatenate([[0.0] if w == 0 else [-w, w] for w in ws]))
+    if np.linalg.cond(t) >= 1e3:
+        return None, want
+    return t @ a @ np.linalg.inv(t), want
+
+
+def _check_axis_poles(seeds) -> int:
+    checked = 0
+    for seed in seeds:
+        a, want = _jordan_axis_matrix(seed)
+        if a is None:
+            continue
+        got = nyquist.axis_poles(a).imag
+        assert got.size == want.size, (seed, got, want)
+        np.testing.assert_allclose(got, want, atol=1e-6, err_msg=f"seed {seed}")
+        checked += 1
+    return checked
+
+
+def test_axis_poles_merge_every_repeated_axis_pole_split_by_rounding() -> None:
+    """Each double axis pole in random coordinates is one axis pole at its frequency.
+    Seeds 86, 91, 547 and 741 are the ones (of 991 realisations) where the single-probe
+    error bound left a split pair apart; the slow twin runs 5000 seeds."""
+    assert _check_axis_poles([86, 91, 547, 741, *range(40)]) > 40
+
+
+@pytest.mark.slow
+def test_axis_poles_merge_every_repeated_axis_pole_split_by_rounding_5000_seeds() -> None:
+    assert _check_axis_poles(range(5000)) > 4900
+
+
 # lib-arch: delay margins and gain schedules of the formation (issue 14, answers 3 and 5)
 # ---------------------------------------------------------------------------
 
