@@ -290,7 +290,15 @@ def second_order_roots(A: float, B: float, C: float) -> np.ndarray:
     """Roots of ``A s^2 + B s + C = 0`` by the quadratic formula.
 
     ``s = (-B +- sqrt(B^2 - 4 A C)) / (2 A)``; complex array, the root with the larger
-    real part (then the larger imaginary part) first.
+    real part (then the larger imaginary part) first. Real roots are taken as
+    ``q / A`` and ``C / q`` with ``q = -(B + sign(B) sqrt(B^2 - 4 A C)) / 2``, the same
+    roots without the cancellation that loses the small one when ``B^2 >> 4 A C``
+    (``A = 1, B = 1e8, C = 1``: -1e-8, not -7.45e-9).
+
+    Examples
+    --------
+    >>> [complex(r) for r in second_order_roots(1.0, 1e8, 1.0)]
+    [(-1e-08+0j), (-100000000+0j)]
 
     Parameters
     ----------
@@ -302,9 +310,13 @@ def second_order_roots(A: float, B: float, C: float) -> np.ndarray:
     (2,) ndarray of complex
     """
     a, b, c = A, B, C
-    disc = complex(b * b - 4.0 * a * c)
-    sq = np.sqrt(disc)
-    r = np.array([(-b + sq) / (2 * a), (-b - sq) / (2 * a)], dtype=complex)
+    disc = b * b - 4.0 * a * c
+    if disc > 0:  # real roots: the one of larger magnitude, then the other from r1 r2 = C/A
+        q = -0.5 * (b + np.copysign(np.sqrt(disc), b))  # (-B -+ sqrt) without cancellation
+        r = np.array([q / a, c / q], dtype=complex)
+    else:
+        sq = np.sqrt(complex(disc))
+        r = np.array([(-b + sq) / (2 * a), (-b - sq) / (2 * a)], dtype=complex)
     order = np.lexsort((-r.imag, -r.real))
     return r[order]
 
@@ -388,15 +400,34 @@ def classify_second_order(A: float, B: float, C: float) -> SecondOrderClass:
     return SecondOrderClass(stable=same, regime=regime, same_sign=same)
 
 
-def _shc(beta2: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """cosh(beta t) and sinh(beta t)/beta for beta = sqrt(beta2), any sign of beta2."""
+def _shc(alpha: float, beta2: float, c_a: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """exp(alpha t) cosh(beta t) and exp(alpha t) sinh(beta t)/beta for beta = sqrt(beta2),
+    any sign of beta2 (``c_a = C/A = alpha^2 - beta2``).
+
+    For real roots the factor exp(alpha t) is folded into the exponential of the dominant
+    root (so exp(alpha t) = 0 times cosh(beta t) = inf never gives nan where the response
+    is finite), that root is taken without cancellation (the other from the product of
+    the roots, ``C/A``), and sinh comes from ``expm1`` (no cancellation as beta -> 0).
+    """
     if beta2 > 0:
         be = np.sqrt(beta2)
-        return np.cosh(be * t), np.sinh(be * t) / be
+        if alpha < 0:  # roots alpha -+ be: the one of larger magnitude, then by Vieta
+            lo = alpha - be
+            hi = c_a / lo
+        elif alpha > 0:
+            hi = alpha + be
+            lo = c_a / hi
+        else:
+            hi, lo = be, -be
+        top = np.exp(np.where(t >= 0, hi * t, lo * t))  # the root that dominates at t
+        at = np.abs(t)
+        ch = 0.5 * top * (1.0 + np.exp(-2.0 * be * at))
+        return ch, np.sign(t) * top * (-np.expm1(-2.0 * be * at)) / (2.0 * be)
+    ea = np.exp(alpha * t)
     if beta2 < 0:
         w = np.sqrt(-beta2)
-        return np.cos(w * t), np.sin(w * t) / w
-    return np.ones_like(t), t.copy()
+        return ea * np.cos(w * t), ea * np.sin(w * t) / w
+    return ea, ea * t
 
 
 @checked(**_ABC, t=Array(), x0=Real(), v0=Real())
@@ -433,8 +464,8 @@ def second_order_free(
     tt = np.asarray(t)
     alpha = -b / (2 * a)
     beta2 = alpha * alpha - c / a
-    ch, sh = _shc(beta2, tt)
-    return np.exp(alpha * tt) * (x0_ * ch + (v0_ - alpha * x0_) * sh)
+    ch, sh = _shc(alpha, beta2, c / a, tt)
+    return x0_ * ch + (v0_ - alpha * x0_) * sh
 
 
 @checked(**_ABC, t=Array())
