@@ -39,6 +39,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from . import _validate as v
+from .dynamics import second_order_roots
 from .poles import SECTOR, Sector, SectorLike, _margins, sector_check, slow_poles  # noqa: F401  (steering.Sector: notebook 05, tests)
 
 __all__ = [
@@ -212,8 +213,8 @@ def rate_transfer_factors(A: ArrayLike, B: ArrayLike, C: ArrayLike | None = None
     if num1 == 0:
         raise ValueError("C B = 0: the transfer function has no zero, K (s+z1) form does not apply")
     tr, det = a11 + a22, a11 * a22 - a12 * a21
-    root = np.sqrt(complex(tr**2 - 4 * det))
-    poles = sorted([-(tr - root) / 2, -(tr + root) / 2], key=lambda p: (abs(p), p.imag))
+    # the factors p of (s + p1)(s + p2) = s^2 - tr s + det solve p^2 + tr p + det = 0
+    poles = sorted(second_order_roots(1.0, tr, det), key=lambda p: (abs(p), p.imag))
     if all(p.imag == 0 for p in poles):
         p1, p2 = (float(p.real) for p in poles)
         return RateFactors(K=float(num1), z1=float(num0 / num1), p1=p1, p2=p2)

@@ -36,6 +36,7 @@ from numpy.typing import ArrayLike
 
 from ._validate import Array, Coefficients, Compare, NonNegative, Positive, Real, States, checked
 from .constants import GRAVITY
+from .dynamics import second_order_roots
 
 __all__ = [
     "PITCH_HEAVE_KEYS",
@@ -545,10 +546,10 @@ def roll_closed_loop_poles(
     Returns
     -------
     (2,) complex ndarray
+        By :func:`course_lib.dynamics.second_order_roots` (the larger real part first;
+        a small real root without cancellation when the damping dominates).
     """
-    c = stiffness - K_delta * k
-    disc = np.sqrt(complex(damping**2 - 4.0 * inertia * c))
-    return np.array([(-damping + disc) / (2 * inertia), (-damping - disc) / (2 * inertia)])
+    return second_order_roots(inertia, damping, stiffness - K_delta * k)
 
 
 # ---------------------------------------------------------------- responses

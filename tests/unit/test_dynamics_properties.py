@@ -6,7 +6,9 @@ Coefficients A, B, C over twelve decades and of either sign, against mpmath in 5
   the exact root (so a stiff equation, B^2 >> 4 A C, keeps its small root);
 * ``second_order_free``: the closed form against the exact modal solution
   ``c1 e^{r1 t} + c2 e^{r2 t}``, to 1e-9 of the size of the two modal terms (their
-  cancellation is the problem's own conditioning), wherever the solution is finite.
+  cancellation is the problem's own conditioning), wherever the solution is finite;
+* the roll poles with fin feedback (``submarine``) and the yaw-rate factors of a
+  two-state ship (``steering``), the course's other quadratics, likewise.
 
 Draws are derandomised so that every run sees the same examples.
 """
@@ -19,6 +21,7 @@ from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from course_lib import dynamics as dyn
+from course_lib import steering, submarine
 
 SETTINGS = dict(
     deadline=None,
@@ -95,3 +98,30 @@ def test_free_response_equals_the_exact_modal_solution(a, b, c, x0, v0, tau) -> 
     # argument error of exp(r t): eps |r t| relative, |r t| up to |fast / slow| x tau
     tol = 1e-9 + 4 * EPS * float(np.max(np.abs(roots))) * t
     assert abs(got - float(value)) <= tol * float(size) + 1e-300, (got, float(value))
+
+
+@settings(max_examples=30, **SETTINGS)
+@given(
+    inertia=_signed_log(-2.0, 3.0).map(abs),
+    damping=_signed_log(-3.0, 5.0).map(abs),
+    c=_signed_log(-6.0, 6.0),
+)
+@example(inertia=1.0, damping=1e4, c=1e-3)  # the small root -1e-7 (plain formula: -9.99999e-8)
+def test_roll_poles_and_rate_factors_keep_the_small_root(inertia, damping, c) -> None:
+    """The other two quadratics of the course (roll with fin feedback, the yaw-rate
+    factors of a two-state ship) go through second_order_roots: each root to a few eps
+    times its condition number of the exact one."""
+    roll = submarine.roll_closed_loop_poles(0.0, inertia, damping, c, 1.0)
+    # a two-state ship with the eigenvalues of the roll equation: companion form
+    a = np.array([[0.0, 1.0], [-c / inertia, -damping / inertia]])
+    f = steering.rate_transfer_factors(a, np.array([0.0, 1.0]), np.array([1.0, 1.0]))
+    rate = -np.array([f.p1, f.p2], dtype=complex)
+    with mp.workdps(50):
+        for r in _exact_roots(inertia, damping, c):
+            dp = abs(2 * inertia * r + damping)
+            assume(dp > 0 and abs(r) > 0)
+            kappa = float((inertia * abs(r) ** 2 + damping * abs(r) + abs(c)) / (abs(r) * dp))
+            for got in (roll, rate):
+                err = min(abs(mp.mpc(complex(g)) - r) for g in got) / abs(r)
+                # the companion entries c / inertia, damping / inertia: one more rounding
+                assert float(err) <= 16 * EPS * (1.0 + kappa), (complex(r), got)
