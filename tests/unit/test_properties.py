@@ -618,7 +618,7 @@ def test_double_integrator_split_by_rounding_is_one_axis_pole() -> None:
     assert (res.count, res.closed_loop_rhp, res.eig_rhp, res.agrees) == (z, z, z, True)
 
 
-def _jordan_axis_matrix(seed: int) -> tuple[np.ndarray, np.ndarray]:
+def _jordan_axis_matrix(seed: int) -> tuple[np.ndarray | None, np.ndarray]:
     """Double poles on the axis (at 0, +-j or +-2.5j, one or two of them, each a 2x2 or
     4x4 Jordan block) and up to two real poles, in random coordinates T (cond < 1e3):
     the matrix (None if T is ill-conditioned) and the axis frequencies it must give."""
@@ -633,7 +633,7 @@ def _jordan_axis_matrix(seed: int) -> tuple[np.ndarray, np.ndarray]:
     return t @ a @ np.linalg.inv(t), want
 
 
-def _check_axis_poles(seeds) -> int:
+def _check_axis_poles(seeds: list[int] | range) -> int:
     checked = 0
     for seed in seeds:
         a, want = _jordan_axis_matrix(seed)
