@@ -400,14 +400,18 @@ def classify_second_order(A: float, B: float, C: float) -> SecondOrderClass:
     return SecondOrderClass(stable=same, regime=regime, same_sign=same)
 
 
-def _shc(alpha: float, beta2: float, c_a: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """exp(alpha t) cosh(beta t) and exp(alpha t) sinh(beta t)/beta for beta = sqrt(beta2),
-    any sign of beta2 (``c_a = C/A = alpha^2 - beta2``).
+def _free(alpha: float, beta2: float, c_a: float, t: np.ndarray, x0: float,
+          v0: float) -> np.ndarray:  # fmt: skip
+    """x(t) = exp(alpha t) [x0 cosh(beta t) + (v0 - alpha x0) sinh(beta t)/beta],
+    beta = sqrt(beta2) of any sign (``c_a = C/A = alpha^2 - beta2``).
 
-    For real roots the factor exp(alpha t) is folded into the exponential of the dominant
-    root (so exp(alpha t) = 0 times cosh(beta t) = inf never gives nan where the response
-    is finite), that root is taken without cancellation (the other from the product of
-    the roots, ``C/A``), and sinh comes from ``expm1`` (no cancellation as beta -> 0).
+    Real roots ``hi > lo`` (``hi - lo = 2 beta``) are taken as in
+    :func:`second_order_roots` (the one of larger magnitude, the other from their product
+    ``C/A``), and x in the modal form around the root ``dom`` that dominates at t:
+    ``exp(dom t) [(v0 - other x0) sign(t) (1 - exp(-u)) / (2 beta) + x0 exp(-u)]``,
+    ``u = 2 beta |t|``, with ``1 - exp(-u)`` from ``expm1``. So no 0 x inf = nan where
+    the response is finite, no cancellation as beta -> 0, and none in
+    ``v0 - alpha x0 + beta x0`` when the small root is much smaller than the large one.
     """
     if beta2 > 0:
         be = np.sqrt(beta2)
@@ -419,15 +423,15 @@ def _shc(alpha: float, beta2: float, c_a: float, t: np.ndarray) -> tuple[np.ndar
             lo = c_a / hi
         else:
             hi, lo = be, -be
-        top = np.exp(np.where(t >= 0, hi * t, lo * t))  # the root that dominates at t
-        at = np.abs(t)
-        ch = 0.5 * top * (1.0 + np.exp(-2.0 * be * at))
-        return ch, np.sign(t) * top * (-np.expm1(-2.0 * be * at)) / (2.0 * be)
+        dom, other = np.where(t >= 0, hi, lo), np.where(t >= 0, lo, hi)
+        u = 2.0 * be * np.abs(t)
+        slow = (v0 - other * x0) * np.sign(t) * (-np.expm1(-u)) / (2.0 * be)
+        return np.exp(dom * t) * (slow + x0 * np.exp(-u))
     ea = np.exp(alpha * t)
     if beta2 < 0:
         w = np.sqrt(-beta2)
-        return ea * np.cos(w * t), ea * np.sin(w * t) / w
-    return ea, ea * t
+        return ea * (x0 * np.cos(w * t) + (v0 - alpha * x0) * np.sin(w * t) / w)
+    return ea * (x0 + (v0 - alpha * x0) * t)
 
 
 @checked(**_ABC, t=Array(), x0=Real(), v0=Real())
@@ -464,8 +468,7 @@ def second_order_free(
     tt = np.asarray(t)
     alpha = -b / (2 * a)
     beta2 = alpha * alpha - c / a
-    ch, sh = _shc(alpha, beta2, c / a, tt)
-    return x0_ * ch + (v0_ - alpha * x0_) * sh
+    return _free(alpha, beta2, c / a, tt, x0_, v0_)
 
 
 @checked(**_ABC, t=Array())

@@ -84,6 +84,10 @@ def _exact_free(a: float, b: float, c: float, x0: float, v0: float, t: float):
     tau=st.floats(0.0, 5.0),
 )
 @example(a=1.0, b=2000.0, c=1999.0, x0=1.0, v0=0.0, tau=1.0)  # was nan: 0 x inf at t = 1
+# stiff and unstable (roots 12228.1 and -8.18e-5): x0 cosh + (v0 - alpha x0) sinh / beta
+# cancelled to 5.8e-9 relative (hunt, seed 8)
+@example(a=-1.0000000002302585, b=12228.108461740667, c=1.0, x0=-1.1386117641931317e-154,
+         v0=4.7836762437277135e-259, tau=3.5336087132990446e-06)  # fmt: skip
 def test_free_response_equals_the_exact_modal_solution(a, b, c, x0, v0, tau) -> None:
     roots = dyn.second_order_roots(a, b, c)
     slow = float(np.min(np.abs(roots)))
