@@ -290,7 +290,15 @@ def second_order_roots(A: float, B: float, C: float) -> np.ndarray:
     """Roots of ``A s^2 + B s + C = 0`` by the quadratic formula.
 
     ``s = (-B +- sqrt(B^2 - 4 A C)) / (2 A)``; complex array, the root with the larger
-    real part (then the larger imaginary part) first.
+    real part (then the larger imaginary part) first. Real roots are taken as
+    ``q / A`` and ``C / q`` with ``q = -(B + sign(B) sqrt(B^2 - 4 A C)) / 2``, the same
+    roots without the cancellation that loses the small one when ``B^2 >> 4 A C``
+    (``A = 1, B = 1e8, C = 1``: -1e-8, not -7.45e-9).
+
+    Examples
+    --------
+    >>> [complex(r) for r in second_order_roots(1.0, 1e8, 1.0)]
+    [(-1e-08+0j), (-100000000+0j)]
 
     Parameters
     ----------
@@ -302,9 +310,13 @@ def second_order_roots(A: float, B: float, C: float) -> np.ndarray:
     (2,) ndarray of complex
     """
     a, b, c = A, B, C
-    disc = complex(b * b - 4.0 * a * c)
-    sq = np.sqrt(disc)
-    r = np.array([(-b + sq) / (2 * a), (-b - sq) / (2 * a)], dtype=complex)
+    disc = b * b - 4.0 * a * c
+    if disc > 0:  # real roots: the one of larger magnitude, then the other from r1 r2 = C/A
+        q = -0.5 * (b + np.copysign(np.sqrt(disc), b))  # (-B -+ sqrt) without cancellation
+        r = np.array([q / a, c / q], dtype=complex)
+    else:
+        sq = np.sqrt(complex(disc))
+        r = np.array([(-b + sq) / (2 * a), (-b - sq) / (2 * a)], dtype=complex)
     order = np.lexsort((-r.imag, -r.real))
     return r[order]
 
@@ -388,15 +400,38 @@ def classify_second_order(A: float, B: float, C: float) -> SecondOrderClass:
     return SecondOrderClass(stable=same, regime=regime, same_sign=same)
 
 
-def _shc(beta2: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """cosh(beta t) and sinh(beta t)/beta for beta = sqrt(beta2), any sign of beta2."""
+def _free(alpha: float, beta2: float, c_a: float, t: np.ndarray, x0: float,
+          v0: float) -> np.ndarray:  # fmt: skip
+    """x(t) = exp(alpha t) [x0 cosh(beta t) + (v0 - alpha x0) sinh(beta t)/beta],
+    beta = sqrt(beta2) of any sign (``c_a = C/A = alpha^2 - beta2``).
+
+    Real roots ``hi > lo`` (``hi - lo = 2 beta``) are taken as in
+    :func:`second_order_roots` (the one of larger magnitude, the other from their product
+    ``C/A``), and x in the modal form around the root ``dom`` that dominates at t:
+    ``exp(dom t) [(v0 - other x0) sign(t) (1 - exp(-u)) / (2 beta) + x0 exp(-u)]``,
+    ``u = 2 beta |t|``, with ``1 - exp(-u)`` from ``expm1``. So no 0 x inf = nan where
+    the response is finite, no cancellation as beta -> 0, and none in
+    ``v0 - alpha x0 + beta x0`` when the small root is much smaller than the large one.
+    """
     if beta2 > 0:
         be = np.sqrt(beta2)
-        return np.cosh(be * t), np.sinh(be * t) / be
+        if alpha < 0:  # roots alpha -+ be: the one of larger magnitude, then by Vieta
+            lo = alpha - be
+            hi = c_a / lo
+        elif alpha > 0:
+            hi = alpha + be
+            lo = c_a / hi
+        else:
+            hi, lo = be, -be
+        dom, other = np.where(t >= 0, hi, lo), np.where(t >= 0, lo, hi)
+        u = 2.0 * be * np.abs(t)
+        slow = (v0 - other * x0) * np.sign(t) * (-np.expm1(-u)) / (2.0 * be)
+        return np.exp(dom * t) * (slow + x0 * np.exp(-u))
+    ea = np.exp(alpha * t)
     if beta2 < 0:
         w = np.sqrt(-beta2)
-        return np.cos(w * t), np.sin(w * t) / w
-    return np.ones_like(t), t.copy()
+        return ea * (x0 * np.cos(w * t) + (v0 - alpha * x0) * np.sin(w * t) / w)
+    return ea * (x0 + (v0 - alpha * x0) * t)
 
 
 @checked(**_ABC, t=Array(), x0=Real(), v0=Real())
@@ -433,8 +468,7 @@ def second_order_free(
     tt = np.asarray(t)
     alpha = -b / (2 * a)
     beta2 = alpha * alpha - c / a
-    ch, sh = _shc(beta2, tt)
-    return np.exp(alpha * tt) * (x0_ * ch + (v0_ - alpha * x0_) * sh)
+    return _free(alpha, beta2, c / a, tt, x0_, v0_)
 
 
 @checked(**_ABC, t=Array())

@@ -591,6 +591,73 @@ def test_closed_loop_pole_on_the_axis_is_never_stable(case) -> None:
     assert not res.stable and res.on_axis
 
 
+def test_double_integrator_split_by_rounding_is_one_axis_pole() -> None:
+    """A case the hunt found (random seeds, 5x the examples): a double integrator, a double
+    oscillator at +-j and a pole at -2.63, in random coordinates (seed 148). Rounding
+    splits the integrator pair to +-3.0e-8; a single probe measured only 1.1e-8 of
+    uncertainty, so the halves stayed apart, one counted as an open-loop RHP pole with no
+    indentation at 0 (P = 1, Z = 3, against 2 closed-loop RHP eigenvalues). Truth: P = 0
+    (every axis pole is exactly on the axis by construction) and Z from the eigenvalues
+    of A - lam B C in 50 digits."""
+    import mpmath as mp
+
+    a = sla.block_diag(_axis_block(0.0, 2), _axis_block(1.0, 2), np.diag([-2.63]))
+    rng = np.random.default_rng(148 + 10**6)
+    b, c = rng.normal(size=(7, 2)), rng.normal(size=(2, 7))
+    t = rng.normal(size=(7, 7)) + 2.0 * np.eye(7)
+    ti = np.linalg.inv(t)
+    sys = (t @ a @ ti, t @ b, c @ ti, np.zeros((2, 2)))
+    lam = 0.35
+    with mp.workdps(50):
+        acl = mp.matrix((sys[0] - lam * sys[1] @ sys[2]).tolist())
+        z = sum(1 for x in mp.eig(acl)[0] if mp.re(x) > 0)
+    assert z == 2
+    res = nyquist.det_nyquist(sys, lam)
+    assert res.open_loop_rhp == 0
+    np.testing.assert_allclose(np.sort(res.indent_poles.imag), [-1.0, 0.0, 1.0], atol=1e-6)
+    assert (res.count, res.closed_loop_rhp, res.eig_rhp, res.agrees) == (z, z, z, True)
+
+
+def _jordan_axis_matrix(seed: int) -> tuple[np.ndarray | None, np.ndarray]:
+    """Double poles on the axis (at 0, +-j or +-2.5j, one or two of them, each a 2x2 or
+    4x4 Jordan block) and up to two real poles, in random coordinates T (cond < 1e3):
+    the matrix (None if T is ill-conditioned) and the axis frequencies it must give."""
+    rng = np.random.default_rng(seed)
+    ws = rng.choice([0.0, 1.0, 2.5], size=rng.integers(1, 3), replace=False)
+    rest = list(rng.uniform(-3.0, 2.0, rng.integers(0, 3)))
+    a = sla.block_diag(*[_axis_block(float(w), 2) for w in ws], np.diag(rest))
+    t = rng.normal(size=a.shape) + 2.0 * np.eye(a.shape[0])
+    want = np.sort(np.concatenate([[0.0] if w == 0 else [-w, w] for w in ws]))
+    if np.linalg.cond(t) >= 1e3:
+        return None, want
+    return t @ a @ np.linalg.inv(t), want
+
+
+def _check_axis_poles(seeds: list[int] | range) -> int:
+    checked = 0
+    for seed in seeds:
+        a, want = _jordan_axis_matrix(seed)
+        if a is None:
+            continue
+        got = nyquist.axis_poles(a).imag
+        assert got.size == want.size, (seed, got, want)
+        np.testing.assert_allclose(got, want, atol=1e-6, err_msg=f"seed {seed}")
+        checked += 1
+    return checked
+
+
+def test_axis_poles_merge_every_repeated_axis_pole_split_by_rounding() -> None:
+    """Each double axis pole in random coordinates is one axis pole at its frequency.
+    Seeds 86, 91, 547 and 741 are the ones (of 991 realisations) where the single-probe
+    error bound left a split pair apart; the slow twin runs 5000 seeds."""
+    assert _check_axis_poles([86, 91, 547, 741, *range(40)]) > 40
+
+
+@pytest.mark.slow
+def test_axis_poles_merge_every_repeated_axis_pole_split_by_rounding_5000_seeds() -> None:
+    assert _check_axis_poles(range(5000)) > 4900
+
+
 # lib-arch: delay margins and gain schedules of the formation (issue 14, answers 3 and 5)
 # ---------------------------------------------------------------------------
 
