@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import fcntl
 import hashlib
+import json
 import os
 import shutil
 import sys
@@ -27,7 +28,10 @@ from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from tools.executed import DEPENDENCIES, TOOLS, reuse
+import nbformat
+
+from tools import course_imports
+from tools.executed import DEPENDENCIES, TOOLS, programs, reuse
 from tools.nbtools import BUILD, ROOT
 
 COMPLETE = ".complete"
@@ -89,9 +93,29 @@ def loaded_tools() -> list[str]:
     return sorted(found)
 
 
-def execution_inputs() -> tuple[str, ...]:
-    """What a notebook's execution depends on (:mod:`tools.executed`'s list)."""
-    return tuple(DEPENDENCIES) + tuple(TOOLS)
+def execution_inputs(root: Path | None = None, sources: Iterable[str] = ()) -> tuple[str, ...]:
+    """What the executions of the notebooks ``sources`` (paths under ``root``: notebooks or
+    folders of them) and the modules of ``tools/`` this process loaded depend on
+    (:func:`tools.executed.execution_files`): the course_lib modules they can import, the
+    data, the locks and the executing tools. All of course_lib when ``root`` is None, when a
+    source is not a notebook (its notebooks are made while building) or when a notebook's
+    imports cannot be bounded."""
+    rest = tuple(DEPENDENCIES[1:]) + tuple(TOOLS)
+    if root is None:
+        return tuple(DEPENDENCIES) + rest
+    code = [(root / t).read_text(encoding="utf-8") for t in loaded_tools() if (root / t).is_file()]
+    for s in sources:
+        path = root / s
+        found = sorted(path.glob("*.ipynb")) if path.is_dir() else [path]
+        if not found or any(f.suffix != ".ipynb" for f in found):
+            return tuple(DEPENDENCIES) + rest
+        for f in found:
+            nb = nbformat.from_dict(json.loads(f.read_text(encoding="utf-8")))  # no validation
+            code += programs(nb, frames=True)
+    lib = course_imports.closure(root, code)
+    if lib is None:
+        return tuple(DEPENDENCIES) + rest
+    return tuple(str(f.relative_to(root)) for f in lib) + rest
 
 
 @contextmanager
@@ -141,7 +165,8 @@ MATHJAX_STAMP = "tools/mathjax/node_modules/.installed"
 
 def handout_key(root: Path, sources: Iterable[str]) -> str:
     """The key of a handout site built from ``sources`` (paths under ``root``): those
-    files, what their execution depends on, the renderer (every module of ``tools/``
+    files, what their executions depend on (:func:`execution_inputs`: of course_lib, the
+    modules the notebooks and the renderer can import), the renderer (every module of ``tools/``
     that building imports: :mod:`tools.handouts` and what it imports), its template and
     MathJax, and the chromium (PDFs) and node (MathJax) it runs."""
     from tools.handouts import CHROMIUM  # and the renderer's modules, for loaded_tools
@@ -150,5 +175,6 @@ def handout_key(root: Path, sources: Iterable[str]) -> str:
     installed = str(stamp.stat().st_mtime_ns) if stamp.exists() else "absent"
     # and, should a module be imported only while building, every handout module by name
     named = [str(f.relative_to(root)) for f in (root / "tools").glob("handout*.py")]
-    paths = (*sources, *execution_inputs(), *loaded_tools(), *named, *HANDOUT_FILES)
+    inputs = execution_inputs(root, sources)
+    paths = (*sources, *inputs, *loaded_tools(), *named, *HANDOUT_FILES)
     return digest(root, paths, [program(CHROMIUM), program("node"), f"mathjax {installed}"])

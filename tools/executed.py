@@ -8,9 +8,13 @@ result in ``build/executed/`` under a key made of everything the execution depen
 
 * the notebook's program: the source and tags of its code cells (not its outputs, so
   ``make regen`` does not change the key, and not its markdown);
-* ``course_lib``'s sources, the data (``data/``), the locks (``requirements-*.txt``),
-  the tools that execute (this module and :mod:`tools.nbtools`) and the interpreter's
-  version; ``COURSE_LIB_KEY``'s file when it is set.
+* the modules of ``course_lib`` the program can import, directly or through each other
+  (:mod:`tools.course_imports`: conservative, and checked after every execution against
+  the modules the kernel loaded), the data (``data/``), the locks
+  (``requirements-*.txt``), the tools that execute (this module,
+  :mod:`tools.course_imports` and :mod:`tools.nbtools`) and the interpreter's version;
+  ``COURSE_LIB_KEY``'s file when it is set. A change to a course_lib module that a
+  notebook cannot import keeps that notebook's execution.
 
 A second request with the same key, in the same test run or a later one, reads the file;
 ``NOTEBOOK_CACHE=0`` turns the reuse off (every request executes again), and a notebook
@@ -32,6 +36,7 @@ from pathlib import Path
 
 import nbformat
 
+from . import course_imports
 from .nbtools import BUILD, ROOT, cell_timeout, execute, normalise, read
 
 CACHE = BUILD / "executed"  # NOTEBOOK_CACHE_DIR overrides it (the benchmark's fresh runs)
@@ -48,9 +53,21 @@ _frames = _slider_frames()
 _frames = {{"sliders": _frames, "seconds": _time.perf_counter() - _t0}}
 _display({{"{FRAMES_MIME}": _json.dumps(_frames)}}, raw=True)
 """
-# What an execution depends on besides the notebook (relative to the repository).
+# The last cell of every execution: which modules of course_lib the kernel loaded (their
+# files), to check that the key covered them (executed() refuses an execution it did not).
+MODULES_MIME = "application/x-course-lib-modules+json"
+MODULES_CELL = f"""\
+import json as _json, sys as _sys
+from IPython.display import display as _display
+_display({{"{MODULES_MIME}": _json.dumps(sorted(
+    _m.__file__ for _n, _m in list(_sys.modules.items())
+    if _n.split(".")[0] == "course_lib" and getattr(_m, "__file__", None)
+))}}, raw=True)
+"""
+# What an execution depends on besides the notebook (relative to the repository):
+# course_lib is narrowed to the modules the program can import (execution_files).
 DEPENDENCIES = ("course_lib", "data", "requirements-runtime.txt", "requirements-dev.txt")
-TOOLS = ("tools/executed.py", "tools/nbtools.py")
+TOOLS = ("tools/executed.py", "tools/course_imports.py", "tools/nbtools.py")
 
 
 @dataclass
@@ -63,6 +80,7 @@ class Execution:
     frames: list[dict]
     seconds: float
     cached: bool = False
+    modules: list[str] | None = None  # the course_lib files the kernel loaded (this run)
 
     def errors(self) -> list[str]:
         """``"cell N: Name: message"`` for every error output of a cell not tagged
@@ -88,10 +106,26 @@ def _files(paths: tuple[str, ...]) -> list[Path]:
     return sorted(found)
 
 
-def environment_digest() -> str:
-    """The hash of everything an execution depends on besides the notebook itself."""
+def programs(nb: nbformat.NotebookNode, frames: bool) -> list[str]:
+    """The code a kernel runs for ``nb``: its code cells and the cells appended to them."""
+    code = [c.source for c in nb.cells if c.cell_type == "code"]
+    return [*code, *([FRAMES_CELL] if frames else []), MODULES_CELL]
+
+
+def execution_files(nb: nbformat.NotebookNode | None = None, frames: bool = True) -> list[Path]:
+    """The files an execution of ``nb`` depends on besides its code: the course_lib modules
+    it can import (all of course_lib when ``nb`` is None or its imports cannot be bounded),
+    the data, the locks and the executing tools."""
+    others = _files(DEPENDENCIES[1:] + TOOLS)
+    lib = None if nb is None else course_imports.closure(ROOT, programs(nb, frames))
+    return sorted((_files(DEPENDENCIES[:1]) if lib is None else lib) + others)
+
+
+def environment_digest(nb: nbformat.NotebookNode | None = None, frames: bool = True) -> str:
+    """The hash of everything an execution of ``nb`` depends on besides its code
+    (:func:`execution_files`; with ``nb`` None, all of course_lib)."""
     h = hashlib.sha256(sys.version.encode())
-    for f in _files(DEPENDENCIES + TOOLS):
+    for f in execution_files(nb, frames):
         h.update(str(f.relative_to(ROOT)).encode() + b"\0" + f.read_bytes() + b"\0")
     key = os.environ.get("COURSE_LIB_KEY")
     if key:
@@ -110,7 +144,7 @@ def program_digest(nb: nbformat.NotebookNode) -> str:
 
 
 def key(nb: nbformat.NotebookNode, variant: str, frames: bool) -> str:
-    parts = [program_digest(nb), environment_digest(), variant, str(frames)]
+    parts = [program_digest(nb), environment_digest(nb, frames), variant, str(frames)]
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:20]
 
 
@@ -139,14 +173,37 @@ def run(
     def per_cell(cell) -> int:
         return limit * FRAMES_TIMEOUT_FACTOR if cell.source == FRAMES_CELL else limit
 
+    nb.cells.append(nbformat.v4.new_code_cell(MODULES_CELL))
     done = execute(nb, cwd, name=name, timeout=limit, allow_errors=True, timeout_func=per_cell)
+    modules = None
+    for out in done.cells.pop().outputs:
+        if MODULES_MIME in out.get("data", {}):
+            modules = json.loads(out["data"][MODULES_MIME])
     sliders: list[dict] = []
     if frames:
         last = done.cells.pop()
         for out in last.outputs:
             if FRAMES_MIME in out.get("data", {}):
                 sliders = json.loads(out["data"][FRAMES_MIME])["sliders"]
-    return Execution(normalise(done), sliders, time.perf_counter() - t0)
+    return Execution(normalise(done), sliders, time.perf_counter() - t0, modules=modules)
+
+
+class KeyMissedModule(RuntimeError):
+    """An execution loaded a course_lib module that its key does not cover."""
+
+
+def check_key_covers(result: Execution, source: nbformat.NotebookNode, frames: bool) -> None:
+    """Raise :class:`KeyMissedModule` when the kernel loaded a course_lib file that
+    :func:`execution_files` left out of the key (a stale execution could then be reused)."""
+    if result.modules is None:
+        return  # the kernel died before the last cell: its errors are the outputs
+    covered = {str(f.resolve()) for f in execution_files(source, frames)}
+    missed = sorted(m for m in result.modules if str(Path(m).resolve()) not in covered)
+    if missed:
+        raise KeyMissedModule(
+            f"the kernel loaded {missed}, which the execution's key does not cover "
+            "(tools.course_imports found no import of them): nothing kept"
+        )
 
 
 def executed(
@@ -176,6 +233,7 @@ def executed(
             nb = nbformat.from_dict(got["notebook"])
             return Execution(nb, got["frames"], got["seconds"], cached=True)
         result = run(source, path.parent, name=name, frames=frames, timeout=timeout)
+        check_key_covers(result, source, frames)
         for old in cache.glob(f"{stem}-*.json"):
             old.unlink()
         blob = {"notebook": result.notebook, "frames": result.frames, "seconds": result.seconds}
