@@ -5,6 +5,8 @@ benchmarks.timeline [FOLDER]`` (default ``build/timeline``): for each xdist work
 started its first test and ended its last, its wall time in tests against the CPU seconds
 the phases cost it, and each test file (or xdist group's file) it ran, in order, with the
 wall and CPU time and the phases that raised; then the idle spans between its tests.
+``--groups``: each xdist group's wall and CPU seconds, longest first, in the form of
+``tests/conftest.py``'s ``LONGEST_FIRST`` (the order make test hands the groups out).
 """
 
 from __future__ import annotations
@@ -69,12 +71,26 @@ def summary(by_worker: dict[str, list[dict]], min_wall: float = 3.0) -> str:
     return "\n".join(out)
 
 
+def groups(by_worker: dict[str, list[dict]], top: int = 40) -> str:
+    """Each xdist group's wall and CPU seconds (all its phases), longest first."""
+    wall: dict[str, float] = collections.defaultdict(float)
+    cpu: dict[str, float] = collections.defaultdict(float)
+    for phases in by_worker.values():
+        for d in phases:
+            g = d.get("group") or d["test"].split("::")[0]
+            wall[g] += d["end"] - d["start"]
+            cpu[g] += d["cpu_self"] + d["cpu_children"]
+    rows = sorted(wall, key=lambda g: -wall[g])[:top]
+    return "\n".join(f'    "{g}",  # {wall[g]:.0f} s wall, {cpu[g]:.0f} s CPU' for g in rows)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folder", nargs="?", type=Path, default=BUILD / "timeline")
     ap.add_argument("--min-wall", type=float, default=3.0, help="files below this: left out")
+    ap.add_argument("--groups", action="store_true", help="the groups' times, longest first")
     a = ap.parse_args(argv)
-    print(summary(load(a.folder), a.min_wall))
+    print(groups(load(a.folder)) if a.groups else summary(load(a.folder), a.min_wall))
     return 0
 
 

@@ -11,30 +11,63 @@ collect_ignore_glob = ["fixtures/*"]
 # a test marked xdist_group runs on the worker of its group (a grading course, a pasted
 # student edition: tests/tooling); every other test is grouped with its file, as under
 # --dist loadscope (a notebook's nbval cells share one kernel, a module's fixtures are
-# built once). The groups are handed out longest first, so that the two workers finish
-# together: the costliest, in seconds of one worker on a loaded two-core machine. Each
-# notebook executes once per run (tools/executed.py): whichever of its nbval cells, the
-# stored-outputs check and the handout build comes first pays for the execution (the
-# others wait on its lock, then read it), so the handout build goes first and executes
-# two notebooks at a time while the other worker grades.
+# built once). The groups are handed out longest first (LPT: the two workers then finish
+# together) and one at a time (OneAhead, below). Each notebook executes once per run
+# (tools/executed.py): whichever of the handout build, its nbval cells, the stored-outputs
+# check and the grading tests comes first pays for the execution (the others wait on its
+# lock, then read it). The handout build goes first on one worker (it executes two
+# notebooks at a time and prints their PDFs: both cores for 8 minutes, idle machine) while
+# the other runs the long runs that need no instructor execution (pasted editions, variant
+# runs, JupyterLab, grading on the fixture); strict nbval and the stored-outputs check of
+# each notebook come after the build, when they only read its executions.
+# Seconds: the longest phases of an idle run (issue 28, the ten slowest) and the groups'
+# wall time in a loaded run (build/timeline, /2.3 for the load). `python -m
+# benchmarks.timeline --groups` prints a run's groups in this form.
 LONGEST_FIRST = [
     # the handout build (8 notebooks, PDFs; none when build/test-handout-site/ has it) and
-    # 33 pages: ~250
+    # 33 pages: ~500
     "tests/browser/test_handouts.py",
-    # the grading tests on the fixture course share its one release (tests/tooling/conftest.py:
-    # the first to need it builds it, the other worker waits); estimates from 2026-12-20
-    "grading-crash",  # two kill points, three grading runs each: ~230
-    "tests/tooling/test_grading_trusted.py",  # 23 submissions in one run: ~200
-    "grading-cases",  # 15 submissions in one run: ~180
-    "grading-05_ship_steering",  # two submissions of 05 in one run: ~110
-    "grading-fixture",  # 14 submissions in one run, a regrade, a re-release: ~100
-    "tests/key/test_mutation.py",  # ~60
-    "notebooks/08_formation_nyquist.ipynb",  # ~40
-    "tests/browser/test_jupyterlab.py",  # ~35
-    "tests/tooling/test_grading_package.py",  # ~30
-    "pasted-08_formation_nyquist",  # ~25
-    "tests/browser/test_formgrader.py",  # ~25
+    # runs of their own, independent of the instructor executions the build makes
+    "grading-05_ship_steering",  # two submissions of 05 in one run (executes 05): ~200
+    "grading-fixture",  # 14 submissions in one run, a regrade, a re-release: ~200
+    "tests/tooling/test_grading_trusted.py",  # 23 submissions in one run: ~170
+    "tests/key/test_08_formation_nyquist.py",  # finer simulations of 08: ~150
+    "pasted-08_formation_nyquist",  # ~130
+    "pasted-01_dynamics_fundamentals",  # ~130
+    "pasted-02_hydrodynamic_coefficients",  # ~130
+    "tests/key/test_07_variants.py",  # ~140
+    "tests/browser/test_jupyterlab.py",  # ~140
+    "grading-crash",  # two kill points, three grading runs each: ~140
+    "grading-hostile-more",  # 16 hostile submissions in one run: ~100
+    "tests/key/test_03_variants.py",  # ~120
+    "tests/key/test_01_variants.py",  # ~105
+    "tests/key/test_08_variants.py",  # the 08 variant run: ~90
+    "tests/key/test_04_cables.py",  # ~90
+    "tests/key/test_mutation.py",  # ~90
+    "tests/browser/test_formgrader.py",  # ~85
+    "grading-cases",  # 15 submissions in one run: ~75
+    "tests/tooling/test_grading_package.py",  # ~65
+    "tests/key/test_05_variants.py",  # ~60
+    "pasted-03_submarine_pitch",
+    "pasted-04_cables",
+    "pasted-05_ship_steering",
+    "pasted-06_nyquist_stability",
+    "pasted-07_lqr_lqg_ltr",
+    "pasted-00_fixture",
+    "tests/browser/test_lab_settings.py",  # ~50
+    "tests/tooling/test_grading_references.py",  # ~50
+    "tests/key/test_06_variants.py",  # ~40
+    "tests/key/test_04_variants.py",  # ~35
+    "tests/key/test_02_variants.py",  # ~25
+    # the rest (unit tests, doctests, cheap tooling) in collection order; strict nbval and
+    # the stored-outputs check of each notebook last of all (LAST)
 ]
+# after everything else: each notebook's nbval cells and stored-outputs check, which read
+# the execution the handout build made (a lock wait, not a second execution, while the
+# build still runs), the longest notebooks first
+LAST = [f"notebooks/{n}.ipynb" for n in ("08_formation_nyquist", "05_ship_steering",
+        "03_submarine_pitch", "01_dynamics_fundamentals", "04_cables",
+        "02_hydrodynamic_coefficients", "07_lqr_lqg_ltr", "06_nyquist_stability")]  # fmt: skip
 
 
 def group_of(item: pytest.Item) -> str:
@@ -47,7 +80,42 @@ def group_of(item: pytest.Item) -> str:
 @pytest.hookimpl(trylast=True)  # after pytest's own ordering by fixture
 def pytest_collection_modifyitems(config, items):
     rank = {g: i for i, g in enumerate(LONGEST_FIRST)}
+    rank.update({g: len(rank) + 1 + i for i, g in enumerate(LAST)})
     for item in items:
         if not any(item.iter_markers("xdist_group")):
             item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
-    items.sort(key=lambda item: rank.get(group_of(item), len(rank)))
+    items.sort(key=lambda item: rank.get(group_of(item), len(LONGEST_FIRST)))
+
+
+@pytest.hookimpl(optionalhook=True)  # an xdist hook: -p no:xdist runs have none
+def pytest_xdist_make_scheduler(config, log):
+    """``--dist loadgroup`` handing out one group at a time (:class:`OneAhead`)."""
+    if config.getoption("dist", None) != "loadgroup":
+        return None
+    return OneAhead.make(config, log)
+
+
+class OneAhead:
+    """xdist's loadgroup scheduling, except that a worker gets its next group only when it
+    is down to the last test of its current one, not to the last two: with two pending it
+    took the next group while its long test still ran (a group of one or two tests: the
+    handout build's first test, a pasted edition, a crash test), and the other worker,
+    idle, could not have it. A worker needs one test queued after the running one (xdist
+    runs a test once it knows the next), so one is the least that keeps it going."""
+
+    @staticmethod
+    def make(config, log):
+        from xdist.scheduler import LoadGroupScheduling
+
+        class Scheduling(LoadGroupScheduling):
+            def _reschedule(self, node) -> None:
+                if node.shutting_down or node not in self.registered_collections:
+                    return
+                if not self.workqueue:
+                    node.shutdown()
+                    return
+                if self._pending_of(self.assigned_work[node]) > 1:
+                    return
+                self._assign_work_unit(node)
+
+        return Scheduling(config, log)

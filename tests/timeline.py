@@ -1,12 +1,13 @@
 """A pytest plugin that writes a per-worker timeline of a test run
 (``PYTEST_ADDOPTS="-p tests.timeline" make test``): one JSON line per test phase (setup,
 call, teardown) in ``build/timeline/<worker>.jsonl``, with its wall-clock start and end,
-whether it raised, the process id and the CPU seconds the phase cost the worker: its own
-and its reaped children's (grading workers, nbgrader commands, kernels that exited; not a
-process killed with its sandbox, whose time no parent collects). ``python -m
-benchmarks.timeline`` summarises the files: what each worker ran when, its wall time
-against its CPU time (a phase with much wall and little CPU waits: on a lock, a kernel, a
-browser, or the machine's other work), and the idle spans between tests.
+whether it raised, its xdist group (``tests/conftest.py``), the process id and the CPU
+seconds the phase cost the worker: its own and its reaped children's (grading workers,
+nbgrader commands, kernels that exited; not a process killed with its sandbox, whose time
+no parent collects). ``python -m benchmarks.timeline`` summarises the files: what each
+worker ran when, its wall time against its CPU time (a phase with much wall and little
+CPU waits: on a lock, a kernel, a browser, or the machine's other work), and the idle
+spans between tests; ``--groups`` sums each xdist group.
 
 A pytest that a test starts (test_mutation.py's) inherits the plugin and the worker's
 name; its lines carry its own process id, which the summary leaves out.
@@ -24,6 +25,14 @@ import pytest
 FOLDER = Path(__file__).resolve().parents[1] / "build" / "timeline"
 
 
+def group_of(item: pytest.Item) -> str:
+    """The test's xdist group (as tests/conftest.py's ``group_of``: its marks, or its file)."""
+    marks = [
+        m.args[0] if m.args else m.kwargs.get("name") for m in item.iter_markers("xdist_group")
+    ]
+    return "_".join(sorted(str(m) for m in marks)) if marks else item.nodeid.split("::")[0]
+
+
 def _cpu() -> tuple[float, float]:
     t = os.times()
     return t.user + t.system, t.children_user + t.children_system
@@ -37,6 +46,7 @@ def _record(
     FOLDER.mkdir(parents=True, exist_ok=True)
     line = {
         "test": item.nodeid,
+        "group": group_of(item),
         "phase": phase,
         "pid": os.getpid(),
         "start": t0,

@@ -46,3 +46,6 @@ def test_the_plugin_writes_each_phase_and_the_summary_reads_it(tmp_path):
     text = timeline.summary(timeline.load(folder), min_wall=0)
     assert text.startswith("main: 0 s to ")
     assert "test_x.py" in text and "1 raised" in text and "elsewhere" not in text
+    # each line names its xdist group (its file, unmarked); --groups sums them
+    assert {d["group"] for d in lines} == {"test_x.py"}
+    assert timeline.groups(timeline.load(folder)).startswith('    "test_x.py",  # ')
