@@ -104,7 +104,8 @@ class OneAhead:
     runs a test once it knows the next), so one is the least that keeps it going."""
 
     @staticmethod
-    def make(config, log):
+    def scheduling():
+        """The scheduler class (xdist is imported only when it schedules)."""
         from xdist.scheduler import LoadGroupScheduling
 
         class Scheduling(LoadGroupScheduling):
@@ -118,4 +119,8 @@ class OneAhead:
                     return
                 self._assign_work_unit(node)
 
-        return Scheduling(config, log)
+        return Scheduling
+
+    @staticmethod
+    def make(config, log):
+        return OneAhead.scheduling()(config, log)

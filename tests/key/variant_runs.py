@@ -109,6 +109,10 @@ def notebook_tests(run_student: Callable[[int, Path, pytest.MonkeyPatch], None])
     """
 
     def test_the_instructor_notebook_passes_every_verify_under_a_variant(tmp_path, monkeypatch):
+        """A kernel of its own, not the shared execution of the instructor notebook
+        (tools.executed): the notebook runs on another student's given data against that
+        variant's key (``COURSE_LIB_VARIANT``), so its every number differs, and that run
+        is what is tested (nothing else reads that execution, so it is not kept)."""
         run_student(1, tmp_path, monkeypatch)
 
     @pytest.mark.slow
