@@ -25,10 +25,10 @@ def tree(tmp_path_factory) -> Path:
     """A copy of what an execution's key reads."""
     root = tmp_path_factory.mktemp("repo")
     ignore = shutil.ignore_patterns("__pycache__", "node_modules")
-    for p in ["course_lib", "data", "notebooks", "tools"]:
-        shutil.copytree(ROOT / p, root / p, ignore=ignore)
-    for p in ROOT.glob("requirements-*.txt"):
-        shutil.copy2(p, root / p.name)
+    for folder in ["course_lib", "data", "notebooks", "tools"]:
+        shutil.copytree(ROOT / folder, root / folder, ignore=ignore)
+    for lock in ROOT.glob("requirements-*.txt"):
+        shutil.copy2(lock, root / lock.name)
     return root
 
 
@@ -85,7 +85,7 @@ def test_a_module_no_notebook_imports_keeps_the_site(tree, monkeypatch):
     assert (key2, site2) == (key, site), outside[0]
 
 
-def names(source: str, package: str | None = None) -> set[str]:
+def names(source: str, package: str | None = None) -> frozenset[str]:
     return course_imports.names_in(source, package)
 
 

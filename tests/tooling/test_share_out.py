@@ -15,7 +15,8 @@ class Node:
     """What the scheduler asks of an xdist worker: the tests it was sent."""
 
     def __init__(self, name: str) -> None:
-        self.name, self.sent, self.shutting_down = name, [], False
+        self.name, self.shutting_down = name, False
+        self.sent: list[int] = []
         self.gateway = type("Gateway", (), {"id": name})()
 
     def send_runtest_some(self, indexes: list[int]) -> None:
