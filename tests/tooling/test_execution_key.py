@@ -75,7 +75,12 @@ def test_a_module_the_notebook_imports_drops_its_entry(tree, monkeypatch, rel):
 
 def test_a_module_no_notebook_imports_keeps_the_site(tree, monkeypatch):
     """A module of course_lib that no notebook and no loaded module of tools/ imports (the
-    grader's, say, when this process has imported no grading tool)."""
+    grader's). The site's key also covers the course_lib modules that the loaded modules
+    of tools/ import, and which are loaded depends on the process (a make test worker has
+    imported the grading tools, which import the grader): here, the build's own."""
+    build = [str(f.relative_to(ROOT)) for f in (ROOT / "tools").glob("handout*.py")]
+    build += ["tools/executed.py", "tools/nbtools.py", "tools/student.py"]
+    monkeypatch.setattr(build_cache, "loaded_tools", lambda: sorted(build))
     read_ = set(build_cache.execution_inputs(tree, ["notebooks"]))
     lib = {str(f.relative_to(tree)) for f in (tree / "course_lib").rglob("*.py")}
     assert "course_lib/cables.py" in read_ and "course_lib/submarine.py" in read_
