@@ -20,10 +20,12 @@ WIDGET_MIME = "application/vnd.jupyter.widget-view+json"
 # The time limit of one cell when the tools execute a notebook (handouts, regen and the
 # tests), in seconds; NOTEBOOK_CELL_TIMEOUT overrides it. The slowest cell measured,
 # cell 23 of 08, takes 18 to 37 s under strict nbval on the loaded two-core machine
-# (the handouts' slider frames at most 8 s, those of 05). A kernel can stall: ipykernel
-# 7 sometimes leaves an execute request unread (the kernel idles, the client waits for
-# ever; ipykernel issue 1554). The limit catches that; the notebook runs once more.
-CELL_TIMEOUT = 120
+# (the handouts' slider frames at most 8 s, those of 05), and passed 120 s twice in a
+# row at a load of 15 to 20 (the handout build then failed): hence 300. A kernel can
+# stall: ipykernel 7 sometimes leaves an execute request unread (the kernel idles, the
+# client waits for ever; ipykernel issue 1554). The limit catches that; the notebook
+# runs once more.
+CELL_TIMEOUT = 300
 RETRIES = 1
 
 
