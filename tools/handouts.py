@@ -25,6 +25,7 @@ The pages load nothing from the network: no CDN script, font or stylesheet.
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 import re
 import shutil
@@ -311,7 +312,11 @@ def build(
         else:
             # the longest notebooks first, so that the workers finish together
             order = sorted(paths, key=lambda p: -p.stat().st_size)
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
+            # spawned, not forked: a fork of this process (threads of the printer, a
+            # zmq context) left both kernels of a build idle and their clients waiting
+            # (seen in make test: the cell timeout then fires, and the build runs again)
+            ctx = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
                 futures = {pool.submit(_execute_job, str(p)): p for p in order}
                 for fut in as_completed(futures):
                     text, sliders, seconds, cached = fut.result()
