@@ -23,7 +23,7 @@ def test_the_plugin_writes_each_phase_and_the_summary_reads_it(tmp_path):
         "import sys, pytest, tests.timeline as t, pathlib; "
         f"t.FOLDER = pathlib.Path({str(folder)!r}); "
         f"sys.exit(pytest.main(['-q', '-p', 'no:cacheprovider', '-p', 'no:xdist', "
-        f"{str(tmp_path / 'test_x.py')!r}], plugins=[t]))"
+        f"'--rootdir', {str(tmp_path)!r}, {str(tmp_path / 'test_x.py')!r}], plugins=[t]))"
     )
     # a pytest of its own, not an xdist worker: under make test the worker's id is inherited
     env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")}
