@@ -35,6 +35,7 @@ from ._crossings import (
     doubtful_poles,
     gain_scale,
     minimal,
+    perturbed_eigvals,
     polish_poles,
     real_gain_crossings,
     unit_gain_crossings,
@@ -47,7 +48,6 @@ from .nyquist import (
     scaled_closed_loop,
     state_space_matrices,
 )
-from .nyquist_poles import _eig_uncertain
 from .pid import PID
 
 __all__ = [
@@ -347,23 +347,17 @@ def _stable_gain(mats: Matrices, gain: float) -> bool:
     return bool(np.max(poles.real, initial=-np.inf) < 0)
 
 
-def _closed_loop_uncertain(mats: Matrices, gain: float) -> tuple[np.ndarray, np.ndarray]:
-    """The poles of u = -gain y and bounds on their rounding (the Nyquist count's own)."""
-    eig, err = _eig_uncertain(scaled_closed_loop(mats, gain)[None])
-    return eig[0], err[0]
-
-
 def _resolved_stable(views: tuple[Matrices, ...], gain: float) -> bool | None:
     """Whether u = -gain y is stable, as far as the closed-loop poles resolve it, in the
     first of the realisations ``views`` (the balanced minimal one, then the loop as
     given) that resolves them: the poles' signs, once those in doubt (within their
-    round-off of the axis, :func:`course_lib.nyquist_poles._eig_uncertain`: a companion
+    round-off of the axis, :func:`course_lib._crossings.perturbed_eigvals`: a companion
     form blurs a lightly damped pole by 1e-6 and more) are refined on ``1 + gain G(s)``
     (:func:`course_lib._crossings.polish_poles`, SISO); False if a pole beyond doubt is
     unstable; None if the doubt remains in every view."""
     for mats in views:
         try:
-            poles, err = _closed_loop_uncertain(mats, gain)
+            poles, err = perturbed_eigvals(scaled_closed_loop(mats, gain))
         except ValueError:  # I + gain D singular
             return False
         polished = polish_poles(mats, gain, poles, err)
@@ -395,7 +389,7 @@ def _probe_stable(views: tuple[Matrices, ...], gain: float) -> bool:
     refinement), the answer would be a guess: :class:`UnresolvedLoop` is raised."""
     verdict = _resolved_stable(views, gain)
     if verdict is None:
-        poles, err = _closed_loop_uncertain(views[0], gain)
+        poles, err = perturbed_eigvals(scaled_closed_loop(views[0], gain))
         near = doubtful_poles(poles, err)
         raise UnresolvedLoop(
             gain, float(np.min(np.abs(poles.real[near]))), float(np.max(err[near]))
