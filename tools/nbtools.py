@@ -9,10 +9,11 @@ import functools
 import json
 import os
 import sys
-import time
 from pathlib import Path
 
 import nbformat
+
+from course_lib import kernelwatch
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOK_DIR = ROOT / "notebooks"
@@ -31,13 +32,13 @@ WIDGET_MIME = "application/vnd.jupyter.widget-view+json"
 # runs once more.
 CELL_TIMEOUT = 300
 RETRIES = 1
-# A stalled kernel never says so: it leaves the request unread and idles, or says it is
-# done (status idle) and its reply never comes. A kernel that reads a request says
-# "busy" for it at once, before it runs the cell, and sends its reply as it says idle,
-# so either silence for this many seconds is a stall, not a slow cell; the notebook runs
+# A stalled kernel never says so: it leaves the request unread, or says it is done and
+# its reply never comes, or says busy and then waits for nothing, using no CPU. The
+# watch that finds each (course_lib.kernelwatch, shared with grading) runs the notebook
 # again without waiting out CELL_TIMEOUT (01 waited 300 s for one in the idle cold make
-# test of 2026-12-21). NOTEBOOK_STALL_SECONDS overrides it.
-STALL_SECONDS = 30
+# test of 2026-12-21; 07 and 08 busy ones in the next). NOTEBOOK_STALL_SECONDS (30) and
+# NOTEBOOK_STALL_BUSY_SECONDS (60) set its limits.
+STALL_SECONDS = kernelwatch.STALL_SECONDS
 
 
 def notebooks() -> list[Path]:
@@ -52,67 +53,49 @@ def cell_timeout() -> int:
     return int(os.environ.get("NOTEBOOK_CELL_TIMEOUT", CELL_TIMEOUT))
 
 
-def stall_seconds() -> float:
-    return float(os.environ.get("NOTEBOOK_STALL_SECONDS", STALL_SECONDS))
+stall_seconds = kernelwatch.stall_seconds
 
 
 @functools.cache
 def _client_class():
-    """nbclient's ``NotebookClient``, watching each request for a stalled kernel (made
-    once: nbclient is imported only when a notebook is executed)."""
+    """nbclient's ``NotebookClient``, each request watched for a stalled kernel
+    (:mod:`course_lib.kernelwatch`); made once: nbclient is imported only when a
+    notebook is executed."""
     from nbclient import NotebookClient
     from nbclient.exceptions import CellTimeoutError
 
     class KernelStalled(CellTimeoutError):
-        """The kernel did not read a request, or its reply did not come, within
-        :func:`stall_seconds`."""
+        """The kernel stalled on a cell (:meth:`course_lib.kernelwatch.Watch.check`);
+        the message says how, then what the kernel was doing."""
 
     class StallWatch(NotebookClient):
-        heard_at: float | None = None  # the first message for the request
-        idle_at: float | None = None  # the kernel said it is done with it
+        watch: kernelwatch.Watch | None = None
 
         def process_message(self, msg, cell, cell_index):
-            now = time.monotonic()
-            self.heard_at = self.heard_at or now  # any message: the kernel read it
-            content = msg.get("content") or {}
-            if msg.get("msg_type") == "status" and content.get("execution_state") == "idle":
-                self.idle_at = now
+            if self.watch is not None:
+                self.watch.saw(msg)
             return super().process_message(msg, cell, cell_index)
-
-        def stalled(self, cell_index: int, start: float, limit: float) -> str | None:
-            now = time.monotonic()
-            if self.heard_at is None and now - start > limit:
-                return (
-                    f"the kernel sent nothing for cell {cell_index} in {limit:g} s "
-                    "(the request was not read)"
-                )
-            if self.idle_at is not None and now - self.idle_at > limit:
-                return (
-                    f"the kernel was done with cell {cell_index} but its reply did not "
-                    f"come in {limit:g} s"
-                )
-            return None
 
         async def async_execute_cell(self, cell, cell_index, execution_count=None,
                                      store_history=True):  # fmt: skip
-            self.heard_at = self.idle_at = None
+            if self.watch is None:
+                self.watch = kernelwatch.Watch(lambda: kernelwatch.kernel_pid(self.km))
+            self.watch.begin()
             run = asyncio.ensure_future(
                 super().async_execute_cell(cell, cell_index, execution_count, store_history)
             )
-            start, limit = time.monotonic(), stall_seconds()
-            while not (await asyncio.wait({run}, timeout=1.0))[0]:
-                why = self.stalled(cell_index, start, limit)
-                if why is None:
-                    continue
-                # the cell's run and nbclient's poll of the kernel (a task of its own,
-                # which the run does not cancel when it is cancelled)
-                for task in [run, *asyncio.all_tasks()]:
-                    if task is run or "_async_poll_kernel_alive" in repr(task.get_coro()):
-                        task.cancel()
-                with contextlib.suppress(BaseException):
-                    await run
-                raise KernelStalled(why)
-            return run.result()
+            why = await kernelwatch.stalled(run, self.watch)
+            if why is None:
+                return run.result()
+            seen = await asyncio.to_thread(self.watch.diagnose)
+            # the cell's run and nbclient's poll of the kernel (a task of its own,
+            # which the run does not cancel when it is cancelled)
+            for task in [run, *asyncio.all_tasks()]:
+                if task is run or "_async_poll_kernel_alive" in repr(task.get_coro()):
+                    task.cancel()
+            with contextlib.suppress(BaseException):
+                await run
+            raise KernelStalled(f"cell {cell_index}: {why}\n{seen}")
 
     return StallWatch
 
@@ -128,9 +111,10 @@ def execute(
 ) -> nbformat.NotebookNode:
     """Run a copy of ``nb`` top to bottom in a fresh ``python3`` kernel in ``cwd``.
 
-    Every cell has ``timeout`` seconds (default :func:`cell_timeout`), and the kernel
-    :func:`stall_seconds` to say it read the request. When a cell times out, the kernel
-    stalls or dies, the whole notebook runs again from a fresh copy in a fresh
+    Every cell has ``timeout`` seconds (default :func:`cell_timeout`), and the kernel is
+    watched for a stall meanwhile (:mod:`course_lib.kernelwatch`: a request unread, a
+    reply lost, or busy without computing). When a cell times out, the kernel
+    stalls (what it was doing is said on stderr) or dies, the whole notebook runs again from a fresh copy in a fresh
     kernel, up to ``retries`` times, each retry said on stderr; the last failure is
     raised (``nbclient``'s ``CellTimeoutError`` or ``DeadKernelError``). An error
     raised by a cell is not retried. Returns the executed copy; ``nb`` is not changed.
@@ -154,16 +138,23 @@ def execute(
         except (CellTimeoutError, DeadKernelError) as exc:
             if attempt == retries:
                 raise
-            what = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+            lines = str(exc).strip().splitlines() or [""]
+            seen = "".join(f"    {ln}\n" for ln in lines[1:]) if _stalled(exc) else ""
             print(
-                f"{name}: {type(exc).__name__}: {what} - executing it again in a fresh "
-                f"kernel (retry {attempt + 1} of {retries})",
+                f"{name}: {type(exc).__name__}: {lines[0]} - executing it again in a fresh "
+                f"kernel (retry {attempt + 1} of {retries})\n{seen}",
                 file=sys.stderr,
+                end="",
                 flush=True,
             )
             continue
         return run
     raise AssertionError("unreachable")
+
+
+def _stalled(exc: BaseException) -> bool:
+    """A stall found by the watch (its message goes on with what the kernel was doing)."""
+    return type(exc).__name__ == "KernelStalled"
 
 
 def normalise(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:

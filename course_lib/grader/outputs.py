@@ -46,8 +46,10 @@ feedback shows them all. A kernel that died or was stopped before runs no hidden
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import copy
 import json
+from queue import Empty
 from typing import Any
 
 import zmq
@@ -58,6 +60,7 @@ from nbformat import v4
 from nbgrader.preprocessors import Execute
 from traitlets import Unicode
 
+from .. import kernelwatch
 from ..handin import HAND_IN_MIME, MAX_HAND_IN_CHARS
 
 __all__ = [
@@ -234,6 +237,7 @@ class CappedExecute(Execute):
             return cell
         current = {"index": cell_index, "cell": cell, "done": asyncio.Event(), "stop": None}
         state["current"] = current
+        self._stall_watch().begin()
         try:
             result = await super().async_execute_cell(
                 cell, cell_index, execution_count=execution_count, store_history=store_history
@@ -294,7 +298,7 @@ class CappedExecute(Execute):
         return f"the kernel died in this cell{limit}; the cells after it were not run"
 
     async def _async_poll_for_reply(self, msg_id, cell, timeout, poll_output, *tasks):
-        msg = await super()._async_poll_for_reply(msg_id, cell, timeout, poll_output, *tasks)
+        msg = await self._watched_reply(msg_id, cell, timeout, poll_output, *tasks)
         current = self._counts()["current"]
         if current is None:
             return msg
@@ -306,6 +310,68 @@ class CappedExecute(Execute):
             # as they are: autograde.stalled_cells grades such a cell once more)
             current["stop"] = asyncio.ensure_future(self._stop_deaf(msg_id))
         return msg
+
+    async def _watched_reply(self, msg_id, cell, timeout, poll_output, *tasks):
+        """nbclient's wait for the cell's reply, the kernel watched for a stall
+        (:mod:`course_lib.kernelwatch`) meanwhile: a stall ends the cell as its time
+        limit would, only sooner (:meth:`_stalled_reply`)."""
+        watch = self._stall_watch()
+        wait = asyncio.ensure_future(
+            super()._async_poll_for_reply(msg_id, cell, timeout, poll_output, *tasks)
+        )
+        try:
+            why = await kernelwatch.stalled(wait, watch)
+        except asyncio.CancelledError:  # nbclient's poll found the kernel dead
+            wait.cancel()
+            raise
+        if why is None:
+            return wait.result()
+        wait.cancel()
+        with contextlib.suppress(BaseException):
+            await wait
+        seen = await asyncio.to_thread(watch.diagnose)
+        index = (self._counts()["current"] or {}).get("index", "?")
+        self.log.warning("The kernel stalled in cell %s: %s\n%s", index, why, seen)
+        return await self._stalled_reply(msg_id, why, cell, poll_output, *tasks)
+
+    async def _stalled_reply(self, msg_id, why, cell, poll_output, *tasks):
+        """What nbclient does when a cell's time limit passes (its
+        ``_async_handle_timeout`` and the wait for IOPub after it): the kernel
+        interrupted, and the cell's reply nbgrader's ``CellTimeoutError``, whose text
+        says why. So the cell ends as a timed-out one: graded once more if it had no
+        output (``tools.course.autograde.stalled_cells``), else with this reason; and a
+        kernel still busy :data:`GRACE_SECONDS` later is stopped (:meth:`_stop_deaf`)."""
+        from nbclient.exceptions import CellTimeoutError
+
+        assert self.km is not None
+        if not self.interrupt_on_timeout:
+            raise CellTimeoutError(f"the kernel stalled: {why}")
+        self.log.error("Interrupting kernel")
+        await ensure_async(self.km.interrupt_kernel())
+        said = f"the kernel stalled ({why}); the cell was stopped before its time limit"
+        base = self.error_on_timeout or {"ename": "CellTimeoutError"}
+        content = {**base, "status": "error", "evalue": said,
+                   "traceback": [f"{base.get('ename', 'CellTimeoutError')}: {said}"]}  # fmt: skip
+        try:
+            await asyncio.wait_for(poll_output, self.iopub_timeout)
+        except (TimeoutError, Empty):
+            if self.raise_on_iopub_timeout:
+                for task in tasks:
+                    task.cancel()
+                raise CellTimeoutError.error_from_timeout_and_cell(
+                    "Timeout waiting for IOPub output", self.iopub_timeout, cell
+                ) from None
+            self.log.warning("Timeout waiting for IOPub output")
+        for task in tasks:  # nbclient's poll of the kernel for this cell
+            task.cancel()
+        return {"content": content, "parent_header": {"msg_id": msg_id}}
+
+    def _stall_watch(self) -> kernelwatch.Watch:
+        """This client's watch (one kernel at a time), begun for the request just sent."""
+        watch = getattr(self, "_watch", None)
+        if watch is None:
+            watch = self._watch = kernelwatch.Watch(lambda: kernelwatch.kernel_pid(self.km))
+        return watch
 
     async def _drain(self) -> None:
         """Read (and drop) what the flood left queued on IOPub, until a kernel_info
@@ -415,6 +481,7 @@ class CappedExecute(Execute):
 
     def process_message(self, msg, cell, cell_index):
         self._message_cell = cell_index  # the cell whose message this is (for below)
+        self._stall_watch().saw(msg)
         # text that UTF-8 cannot encode (a lone surrogate, which a kernel's JSON can
         # carry as an escape) would fail the graded notebook's write: the grade was lost
         msg = {**msg, "content": unicode_only(msg.get("content") or {})}

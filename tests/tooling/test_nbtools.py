@@ -13,6 +13,7 @@ import pytest
 from nbclient.exceptions import CellExecutionError, CellTimeoutError
 from nbformat.v4 import new_code_cell, new_notebook
 
+from course_lib import kernelwatch
 from tools import handouts, nbtools, regen
 
 LIMIT = 3  # s: the fake stall's cell limit (the cells themselves take milliseconds)
@@ -121,8 +122,9 @@ print('ran, first run:', first)"""
 @pytest.mark.parametrize(
     ("first_cell", "hook", "why"),
     [
-        (FREEZE, _pause_before_the_second_cell, "the kernel sent nothing for cell 1 in 5 s"),
-        (LOSE_REPLY, None, "the kernel was done with cell 1 but its reply did not come in 5 s"),
+        (FREEZE, _pause_before_the_second_cell,
+         "cell 1: the kernel sent nothing for 5 s (the request was not read)"),
+        (LOSE_REPLY, None, "cell 1: the kernel was done but its reply did not come in 5 s"),
     ],
     ids=["request-unread", "reply-lost"],
 )
@@ -138,6 +140,39 @@ def test_a_stalled_kernel_is_caught_long_before_the_cell_limit(
     said = retries_said(capfd.readouterr().err)
     assert len(said) == 1 and "stalls: KernelStalled" in said[0] and why in said[0], said
     assert "ran, first run: False" in printed(nb) and "third cell" in printed(nb)
+
+
+# The third stall: the kernel said busy, and its cell waits for ever without computing.
+BLOCK = FIRST_RUN + """if first:
+    import threading
+    threading.Event().wait()
+print('ran, first run:', first)"""
+
+
+def test_a_busy_kernel_that_computes_nothing_is_caught(tmp_path, monkeypatch, capfd):
+    """Busy 6 s, no CPU for 3 s: a stall, said with what the kernel was doing (py-spy's
+    stack, else each thread's wait channel), and the notebook runs again."""
+    monkeypatch.setenv("NOTEBOOK_STALL_SECONDS", "3")
+    monkeypatch.setenv("NOTEBOOK_STALL_BUSY_SECONDS", "6")
+    nb = nbtools.execute(notebook(BLOCK, "print('second cell')"), tmp_path, name="blocks",
+                         timeout=120)  # fmt: skip
+    err = capfd.readouterr().err
+    said = retries_said(err)
+    assert len(said) == 1 and "blocks: KernelStalled: cell 0: the kernel was busy" in said[0]
+    assert "computed nothing in the last 3 s" in said[0], said
+    if kernelwatch.py_spy():
+        assert "py-spy dump --pid" in err and "wait (threading.py" in err, err
+    else:
+        assert "waiting in" in err, err
+    assert "ran, first run: False" in printed(nb) and "second cell" in printed(nb)
+
+
+def test_a_cell_that_computes_past_the_busy_limit_is_no_stall(tmp_path, monkeypatch, capfd):
+    monkeypatch.setenv("NOTEBOOK_STALL_SECONDS", "2")
+    monkeypatch.setenv("NOTEBOOK_STALL_BUSY_SECONDS", "3")
+    spin = "import time\nt0 = time.process_time()\nwhile time.process_time() - t0 < 5:\n    pass"
+    nb = nbtools.execute(notebook(spin + "\nprint('computed')"), tmp_path, name="computes")
+    assert printed(nb) == "computed\n" and retries_said(capfd.readouterr().err) == []
 
 
 def test_a_cell_that_runs_longer_than_the_stall_limit_is_no_stall(tmp_path, monkeypatch):

@@ -1,0 +1,397 @@
+"""A stalled kernel, caught while a cell runs: one watch for every notebook client.
+
+Both clients that execute notebooks use it: the tools' (``tools.nbtools.execute``:
+``make regen``, the handouts, the tests) and grading's
+(:class:`course_lib.grader.outputs.CappedExecute`, nbgrader's ``Execute``). Both are
+nbclient clients; each shows the watch every message of the cell's request
+(:meth:`Watch.saw`) and asks it about once a second whether the kernel has stalled
+(:meth:`Watch.check`). A kernel that stalls never says so, and without the watch the
+client waits out the cell's time limit (300 s in the tools, 120 s at grading). Three
+kinds, each found from what a working kernel does:
+
+1. **The request was not read**: no message at all for it within
+   :func:`stall_seconds` (a kernel that reads a request says ``busy`` for it at once,
+   before it runs the cell).
+2. **The reply did not come**: the kernel said ``idle`` for the request (it is done) and
+   its ``execute_reply`` did not come within :func:`stall_seconds` (the two are sent
+   together).
+3. **Busy and doing nothing**: the kernel said ``busy``, not ``idle``, for longer than
+   :func:`busy_seconds`, and the CPU time of its processes (all threads, and every
+   process below it: in the grading sandbox the kernel runs under ``bwrap``, in a pid
+   namespace of its own, and is found as a descendant of the process the client
+   started) has not grown in the last :func:`stall_seconds` (less than
+   :data:`IDLE_CPU_SHARE` of a core; a blocked kernel's threads take about 0.01 s in 20 s
+   here). A cell that computes, for minutes, is never a stall; a cell that waits for
+   longer than that without computing (a lock that is never released, a
+   ``threading.Event().wait()``, a ``time.sleep(600)``) is one.
+
+What the client does then is its own: the tools run the notebook again in a fresh
+kernel; grading ends the cell as a timed-out one (the kernel interrupted, the cell's
+error says why; see :mod:`course_lib.grader.outputs`). :meth:`Watch.diagnose` says what
+the kernel was doing: a ``py-spy dump`` of each Python process of the kernel when py-spy
+is found (:func:`py_spy`), else each thread's state and kernel wait channel from
+``/proc``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "BUSY_SECONDS",
+    "IDLE_CPU_SHARE",
+    "STALL_SECONDS",
+    "Watch",
+    "busy_seconds",
+    "cpu_seconds",
+    "diagnose",
+    "kernel_pid",
+    "process_tree",
+    "py_spy",
+    "stall_seconds",
+    "stalled",
+]
+
+#: silence (kinds 1 and 2) or no CPU (kind 3) for this long is a stall (s);
+#: ``NOTEBOOK_STALL_SECONDS`` overrides it
+STALL_SECONDS = 30.0
+#: a kernel busy for longer than this (s), its CPU time unchanged for the last
+#: :data:`STALL_SECONDS`, has stalled (kind 3); ``NOTEBOOK_STALL_BUSY_SECONDS``
+BUSY_SECONDS = 60.0
+#: the CPU time (share of one core) below which a busy kernel computes nothing
+IDLE_CPU_SHARE = 0.002
+#: but never less than two clock ticks (a reading moves in steps of one tick)
+_MIN_CPU_GROWTH = 0.02
+#: py-spy where the machine keeps it when it is not on the PATH
+_PY_SPY_FALLBACK = Path("/tmp/pyspy/bin/py-spy")
+_DIAGNOSE_TIMEOUT = 20.0
+_TICK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+
+
+def _seconds(name: str, default: float) -> float:
+    """A positive number of seconds from the environment variable ``name``."""
+    raw = os.environ.get(name)
+    if raw is None:
+        return default
+    try:
+        value = float(raw)
+    except ValueError:
+        raise ValueError(f"{name} must be a number of seconds, not {raw!r}") from None
+    if not value > 0:
+        raise ValueError(f"{name} must be more than 0 s, not {raw!r}")
+    return value
+
+
+def stall_seconds() -> float:
+    """Silence, or a busy kernel's CPU time unchanged, for this long is a stall (s).
+
+    Returns
+    -------
+    float
+        ``NOTEBOOK_STALL_SECONDS`` if set, else :data:`STALL_SECONDS`.
+
+    Raises
+    ------
+    ValueError
+        If the variable is not a positive number.
+    """
+    return _seconds("NOTEBOOK_STALL_SECONDS", STALL_SECONDS)
+
+
+def busy_seconds() -> float:
+    """How long a kernel may be busy before a lack of CPU makes it stalled (s).
+
+    Returns
+    -------
+    float
+        ``NOTEBOOK_STALL_BUSY_SECONDS`` if set, else :data:`BUSY_SECONDS`.
+
+    Raises
+    ------
+    ValueError
+        If the variable is not a positive number.
+    """
+    return _seconds("NOTEBOOK_STALL_BUSY_SECONDS", BUSY_SECONDS)
+
+
+def _children(pid: int) -> list[int]:
+    """The child processes of ``pid`` (those of each of its threads)."""
+    out: list[int] = []
+    try:
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return out
+    for tid in tasks:
+        try:
+            out += [int(c) for c in Path(f"/proc/{pid}/task/{tid}/children").read_text().split()]
+        except (OSError, ValueError):
+            continue
+    return out
+
+
+def process_tree(pid: int) -> list[int]:
+    """``pid`` and every process below it, parents first.
+
+    Parameters
+    ----------
+    pid : int
+        The process the client started (the kernel, or the sandbox launcher that
+        became ``bwrap``).
+
+    Returns
+    -------
+    list of int
+        Host pids; empty if ``pid`` is gone.
+    """
+    if not Path(f"/proc/{pid}").exists():
+        return []
+    tree, todo = [], [pid]
+    while todo:
+        p = todo.pop(0)
+        if p in tree:
+            continue
+        tree.append(p)
+        todo += _children(p)
+    return tree
+
+
+def _stat(pid: int, tid: int | None = None) -> list[str] | None:
+    """The fields of ``/proc/<pid>[/task/<tid>]/stat`` after the command name (which
+    may hold spaces), or None if the process is gone."""
+    path = f"/proc/{pid}/stat" if tid is None else f"/proc/{pid}/task/{tid}/stat"
+    try:
+        text = Path(path).read_text()
+    except OSError:
+        return None
+    return text.rsplit(")", 1)[1].split()
+
+
+def cpu_seconds(pids: list[int]) -> float:
+    """The CPU time (user and system, all threads, and the children each has reaped) of
+    the processes ``pids``.
+
+    Parameters
+    ----------
+    pids : list of int
+        Processes, e.g. :func:`process_tree`.
+
+    Returns
+    -------
+    float
+        Seconds; a process that is gone counts 0.
+    """
+    total = 0
+    for pid in pids:
+        fields = _stat(pid)
+        if fields is not None:  # utime stime cutime cstime: fields 14 to 17 of stat(5)
+            total += sum(int(x) for x in fields[11:15])
+    return total / _TICK
+
+
+def py_spy() -> str | None:
+    """The py-spy executable: on the ``PATH``, beside this Python (``pip install
+    py-spy``), or :data:`_PY_SPY_FALLBACK`; None if there is none."""
+    here = os.path.dirname(sys.executable)
+    found = shutil.which("py-spy", path=os.pathsep.join([here, os.environ.get("PATH", "")]))
+    if found:
+        return found
+    return str(_PY_SPY_FALLBACK) if os.access(_PY_SPY_FALLBACK, os.X_OK) else None
+
+
+def _threads(pid: int) -> list[str]:
+    """One line per thread of ``pid``: its id, name, state and kernel wait channel."""
+    lines = []
+    try:
+        tids = sorted(os.listdir(f"/proc/{pid}/task"), key=int)
+    except OSError:
+        return [f"  process {pid} is gone"]
+    for tid in tids:
+        try:
+            name = Path(f"/proc/{pid}/task/{tid}/comm").read_text().strip()
+            wchan = Path(f"/proc/{pid}/task/{tid}/wchan").read_text().strip() or "-"
+        except OSError:
+            continue
+        fields = _stat(pid, int(tid))
+        state = fields[0] if fields else "?"
+        lines.append(f"  thread {tid} {name!r}: state {state}, waiting in {wchan}")
+    return lines
+
+
+def _is_python(pid: int) -> bool:
+    try:
+        return os.path.basename(os.readlink(f"/proc/{pid}/exe")).startswith("python")
+    except OSError:
+        return False
+
+
+def diagnose(pid: int | None) -> str:
+    """What the kernel below ``pid`` is doing: a ``py-spy dump`` of each of its Python
+    processes when py-spy is found, else (or when py-spy fails) each thread's state and
+    wait channel.
+
+    Parameters
+    ----------
+    pid : int or None
+        The process the client started (see :func:`process_tree`).
+
+    Returns
+    -------
+    str
+        Several lines of text, for a log or an exception's message.
+    """
+    if pid is None:
+        return "(no kernel process to look at)"
+    tree = process_tree(pid)
+    if not tree:
+        return f"(the kernel's process {pid} is gone)"
+    spy = py_spy()
+    parts = []
+    for p in tree:
+        dump = _dump(spy, p) if spy and _is_python(p) else None
+        if dump:
+            parts.append(f"py-spy dump --pid {p}:\n{dump.rstrip()}")
+        else:
+            try:
+                cmd = Path(f"/proc/{p}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+            except OSError:
+                cmd = "?"
+            parts.append("\n".join([f"process {p} ({cmd.strip()[:120]}):", *_threads(p)]))
+    return "\n".join(parts)
+
+
+def _dump(spy: str, pid: int) -> str | None:
+    try:
+        run = subprocess.run(
+            [spy, "dump", "--pid", str(pid)],
+            capture_output=True, text=True, timeout=_DIAGNOSE_TIMEOUT, check=False,
+        )  # fmt: skip
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return run.stdout if run.returncode == 0 and run.stdout.strip() else None
+
+
+class Watch:
+    """The watch over one kernel, one request at a time (see the module).
+
+    Parameters
+    ----------
+    pid : callable
+        Returns the host pid of the process the client started, or None when unknown
+        (then kind 3 is not watched).
+    stall, busy : float, optional
+        Seconds; default :func:`stall_seconds` and :func:`busy_seconds`, read when the
+        watch is made.
+    clock : callable, optional
+        Monotonic seconds (a test's own clock).
+    cpu : callable, optional
+        The CPU seconds of the process below a pid (default: :func:`cpu_seconds` of
+        its :func:`process_tree`).
+    """
+
+    def __init__(
+        self,
+        pid: Callable[[], int | None],
+        stall: float | None = None,
+        busy: float | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        cpu: Callable[[int], float] | None = None,
+    ) -> None:
+        self.pid = pid
+        self.stall = stall_seconds() if stall is None else stall
+        self.busy = busy_seconds() if busy is None else busy
+        if not (self.stall > 0 and self.busy > 0):
+            raise ValueError(f"stall and busy must be more than 0 s, not {stall}, {busy}")
+        self.clock = clock
+        self.cpu = cpu or (lambda p: cpu_seconds(process_tree(p)))
+        self.begin()
+
+    def begin(self) -> None:
+        """A new request was sent: forget the last one's messages and CPU readings."""
+        self.start = self.clock()
+        self.heard_at: float | None = None  # the first message for the request
+        self.idle_at: float | None = None  # the kernel said it is done with it
+        self.samples: list[tuple[float, float]] = []  # (time, CPU s) while busy
+
+    def saw(self, msg: dict[str, Any]) -> None:
+        """A message of the request (IOPub or shell) reached the client."""
+        now = self.clock()
+        self.heard_at = self.heard_at if self.heard_at is not None else now
+        content = msg.get("content") or {}
+        if msg.get("msg_type") == "status" and content.get("execution_state") == "idle":
+            self.idle_at = now
+
+    def check(self) -> str | None:
+        """Why the kernel has stalled on the request (one sentence), or None."""
+        now = self.clock()
+        if self.heard_at is None:
+            if now - self.start > self.stall:
+                return f"the kernel sent nothing for {self.stall:g} s (the request was not read)"
+            return None
+        if self.idle_at is not None:
+            if now - self.idle_at > self.stall:
+                return f"the kernel was done but its reply did not come in {self.stall:g} s"
+            return None
+        return self._idle_while_busy(now)
+
+    def _idle_while_busy(self, now: float) -> str | None:
+        busy_for = now - self.heard_at  # type: ignore[operator]
+        pid = self.pid() if busy_for >= self.busy - self.stall else None
+        if pid is None:  # (too early to look, or no process known)
+            return None
+        self.samples.append((now, self.cpu(pid)))
+        old = [s for s in self.samples if s[0] <= now - self.stall]
+        if busy_for < self.busy or not old:
+            return None
+        self.samples = self.samples[len(old) - 1 :]  # the newest old one is enough
+        then, cpu_then = old[-1]
+        grown = self.samples[-1][1] - cpu_then
+        if grown >= max(_MIN_CPU_GROWTH, IDLE_CPU_SHARE * (now - then)):
+            return None
+        return (
+            f"the kernel was busy for {busy_for:.0f} s and computed nothing in the last "
+            f"{now - then:.0f} s ({grown:.2f} s of CPU): it is blocked, not computing"
+        )
+
+    def diagnose(self) -> str:
+        """What the kernel is doing now (:func:`diagnose`)."""
+        return diagnose(self.pid())
+
+
+def kernel_pid(km: Any) -> int | None:
+    """The host pid of the process that a jupyter_client ``KernelManager`` started (its
+    provisioner's), or None (no kernel, or a provisioner without a local process)."""
+    pid = getattr(getattr(km, "provisioner", None), "pid", None)
+    return pid if isinstance(pid, int) else None
+
+
+async def stalled(task: Any, watch: Watch, every: float = 1.0) -> str | None:
+    """Wait for ``task`` (an asyncio task: the cell's run, or its wait for the reply),
+    asking ``watch`` every ``every`` seconds; the reason it gives, as soon as it gives
+    one (the task is left running: the caller decides), or None once the task is done.
+
+    Parameters
+    ----------
+    task : asyncio.Future
+        What the client waits for.
+    watch : Watch
+        The kernel's watch, :meth:`Watch.begin` already called for the request.
+    every : float
+        Seconds between two checks.
+
+    Returns
+    -------
+    str or None
+    """
+    while not (await asyncio.wait({task}, timeout=every))[0]:
+        why = watch.check()
+        if why is not None:
+            return why
+    return None
