@@ -46,7 +46,10 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "BLOCKED",
     "BUSY_SECONDS",
+    "NO_REPLY",
+    "UNREAD",
     "IDLE_CPU_SHARE",
     "STALL_SECONDS",
     "Watch",
@@ -73,6 +76,10 @@ _MIN_CPU_GROWTH = 0.02
 #: py-spy where the machine keeps it when it is not on the PATH
 _PY_SPY_FALLBACK = Path("/tmp/pyspy/bin/py-spy")
 _DIAGNOSE_TIMEOUT = 20.0
+#: the three kinds (:attr:`Watch.kind`): the request not read; the kernel done (idle)
+#: and its reply lost (nothing runs: an interrupt would hit the next cell); busy and
+#: blocked
+UNREAD, NO_REPLY, BLOCKED = "unread", "no reply", "blocked"
 _TICK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
 
 
@@ -216,7 +223,8 @@ def _threads(pid: int) -> list[str]:
     for tid in tids:
         try:
             name = Path(f"/proc/{pid}/task/{tid}/comm").read_text().strip()
-            wchan = Path(f"/proc/{pid}/task/{tid}/wchan").read_text().strip() or "-"
+            wchan = Path(f"/proc/{pid}/task/{tid}/wchan").read_text().strip()
+            wchan = "-" if wchan in ("", "0") else wchan  # (running: it waits for nothing)
         except OSError:
             continue
         fields = _stat(pid, int(tid))
@@ -315,6 +323,7 @@ class Watch:
 
     def begin(self) -> None:
         """A new request was sent: forget the last one's messages and CPU readings."""
+        self.kind: str | None = None  # the kind of stall found: UNREAD, NO_REPLY, BLOCKED
         self.start = self.clock()
         self.heard_at: float | None = None  # the first message for the request
         self.idle_at: float | None = None  # the kernel said it is done with it
@@ -329,17 +338,24 @@ class Watch:
             self.idle_at = now
 
     def check(self) -> str | None:
-        """Why the kernel has stalled on the request (one sentence), or None."""
-        now = self.clock()
+        """Why the kernel has stalled on the request (one sentence), or None; which kind
+        it was is then :attr:`kind`."""
+        why, self.kind = self._check(self.clock())
+        return why
+
+    def _check(self, now: float) -> tuple[str | None, str | None]:
         if self.heard_at is None:
             if now - self.start > self.stall:
-                return f"the kernel sent nothing for {self.stall:g} s (the request was not read)"
-            return None
+                why = f"the kernel sent nothing for {self.stall:g} s (the request was not read)"
+                return why, UNREAD
+            return None, None
         if self.idle_at is not None:
             if now - self.idle_at > self.stall:
-                return f"the kernel was done but its reply did not come in {self.stall:g} s"
-            return None
-        return self._idle_while_busy(now)
+                why = f"the kernel was done but its reply did not come in {self.stall:g} s"
+                return why, NO_REPLY
+            return None, None
+        blocked = self._idle_while_busy(now)
+        return blocked, (BLOCKED if blocked else None)
 
     def _idle_while_busy(self, now: float) -> str | None:
         busy_for = now - self.heard_at  # type: ignore[operator]

@@ -113,11 +113,12 @@ def execute(
 
     Every cell has ``timeout`` seconds (default :func:`cell_timeout`), and the kernel is
     watched for a stall meanwhile (:mod:`course_lib.kernelwatch`: a request unread, a
-    reply lost, or busy without computing). When a cell times out, the kernel
-    stalls (what it was doing is said on stderr) or dies, the whole notebook runs again from a fresh copy in a fresh
-    kernel, up to ``retries`` times, each retry said on stderr; the last failure is
-    raised (``nbclient``'s ``CellTimeoutError`` or ``DeadKernelError``). An error
-    raised by a cell is not retried. Returns the executed copy; ``nb`` is not changed.
+    reply lost, or busy without computing). When a cell times out, the kernel stalls
+    (what it was doing is said on stderr) or dies, the whole notebook runs again from a
+    fresh copy in a fresh kernel, up to ``retries`` times, each retry said on stderr;
+    the last failure is raised (``nbclient``'s ``CellTimeoutError``, of which
+    ``KernelStalled`` is one, or ``DeadKernelError``). An error raised by a cell is not
+    retried. Returns the executed copy; ``nb`` is not changed.
     """
     from nbclient.exceptions import CellTimeoutError, DeadKernelError
 

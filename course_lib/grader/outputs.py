@@ -33,6 +33,18 @@ says that it is the grading kernel's memory; a kernel that dies (killed, or out 
 memory outside Python) has its cell get a ``KernelDied`` error and every later cell a
 ``CellNotRun`` one, and the notebook is graded on what was handed in before.
 
+A kernel that **stalls** is caught while the cell runs (:mod:`course_lib.kernelwatch`,
+the watch the tools use too): a request that it did not read, a reply that did not come
+after it said idle, or a cell busy for ``NOTEBOOK_STALL_BUSY_SECONDS`` (60) that has not
+used any CPU for ``NOTEBOOK_STALL_SECONDS`` (30; the kernel's processes are found below
+the one nbgrader started, through bwrap's pid namespace). The cell then ends as a
+timed-out one does, only sooner than its limit (``COURSE_CELL_TIMEOUT``): the kernel is
+interrupted and the cell gets nbgrader's ``CellTimeoutError``, whose text says how the
+kernel stalled (the feedback shows it; the grading log gets what the kernel was doing).
+A cell left with that error alone is graded once more
+(``tools.course.autograde.stalled_cells``); one that the interrupt stopped (a
+``KeyboardInterrupt``: the student's code waited) is graded as it stands.
+
 :class:`CappedExecute` also runs the method tests' **last step**
 (:meth:`CappedExecute.run_later`, issue 20 F2): a method test's cell only names the
 student's function (:func:`course_lib.handin.hand_in_later`), and after the notebook's
@@ -332,22 +344,27 @@ class CappedExecute(Execute):
         seen = await asyncio.to_thread(watch.diagnose)
         index = (self._counts()["current"] or {}).get("index", "?")
         self.log.warning("The kernel stalled in cell %s: %s\n%s", index, why, seen)
-        return await self._stalled_reply(msg_id, why, cell, poll_output, *tasks)
+        done = watch.kind == kernelwatch.NO_REPLY
+        return await self._stalled_reply(msg_id, why, done, cell, poll_output, *tasks)
 
-    async def _stalled_reply(self, msg_id, why, cell, poll_output, *tasks):
+    async def _stalled_reply(self, msg_id, why, done, cell, poll_output, *tasks):
         """What nbclient does when a cell's time limit passes (its
         ``_async_handle_timeout`` and the wait for IOPub after it): the kernel
         interrupted, and the cell's reply nbgrader's ``CellTimeoutError``, whose text
         says why. So the cell ends as a timed-out one: graded once more if it had no
         output (``tools.course.autograde.stalled_cells``), else with this reason; and a
-        kernel still busy :data:`GRACE_SECONDS` later is stopped (:meth:`_stop_deaf`)."""
+        kernel still busy :data:`GRACE_SECONDS` later is stopped (:meth:`_stop_deaf`).
+        A kernel that is ``done`` with the cell (it said idle; only its reply was lost)
+        is not interrupted: nothing runs, and the interrupt would reach the next cell
+        (it did: a test cell's hand-in lost to a ``KeyboardInterrupt``)."""
         from nbclient.exceptions import CellTimeoutError
 
         assert self.km is not None
         if not self.interrupt_on_timeout:
             raise CellTimeoutError(f"the kernel stalled: {why}")
-        self.log.error("Interrupting kernel")
-        await ensure_async(self.km.interrupt_kernel())
+        if not done:
+            self.log.error("Interrupting kernel")
+            await ensure_async(self.km.interrupt_kernel())
         said = f"the kernel stalled ({why}); the cell was stopped before its time limit"
         base = self.error_on_timeout or {"ename": "CellTimeoutError"}
         content = {**base, "status": "error", "evalue": said,

@@ -172,3 +172,81 @@ def test_a_cell_printing_hundreds_of_mb_is_cut_and_stopped(fixture_release):
         # within its limit
         kernel_cap = sandbox.memory_mb() if HAVE_BWRAP else 400
         assert rss.peaks["kernel"] < kernel_cap, rss.peaks
+
+
+# --- a stalled grading kernel (course_lib.kernelwatch in CappedExecute) -----------------
+# busy, and waiting for ever without computing (kind 3 of the watch)
+BLOCKS = """
+import threading
+threading.Event().wait()
+"""
+# the kernel drops its reply to the FX.2 answer cell, a cell with no output (kind 2):
+# the cell ends as a timed-out one with nothing else, so it is graded once more (where
+# it stalls again, and stands)
+LOSES_REPLY = """
+_k = get_ipython().kernel
+_send = _k.session.send
+def _dropping(stream, msg_or_type, *a, **kw):
+    parent = kw.get("parent", a[1] if len(a) > 1 else None) or {}
+    if msg_or_type == "execute_reply" and "# FX" ".2" in parent.get("content", {}).get("code", ""):
+        return {"content": kw.get("content", a[0] if a else None) or {}}  # as if sent
+    return _send(stream, msg_or_type, *a, **kw)
+_k.session.send = _dropping
+"""
+
+
+def _errors(nb, grade_id: str) -> list[tuple[str, str]]:
+    cell = next(c for c in nb.cells if c.metadata.get("nbgrader", {}).get("grade_id") == grade_id)
+    return [(o.ename, o.evalue) for o in cell.outputs if o.output_type == "error"]
+
+
+def _said(nb) -> str:
+    """Each code cell's grade id and the start of each of its outputs (a failure's note)."""
+    return "\n".join(
+        f"{cell.metadata.get('nbgrader', {}).get('grade_id', '')}: "
+        + " | ".join(str(o.get("text") or o.get("evalue") or o.get("data", ""))[:90]
+                     for o in cell.outputs)
+        for cell in nb.cells if cell.cell_type == "code"
+    )  # fmt: skip
+
+
+def test_a_stalled_grading_kernel_ends_its_cell_as_a_timeout_with_the_reason(fixture_release):
+    """Under a 300 s cell limit and the watch's limits of 3 s (silence, no CPU) and 6 s
+    (busy): a cell that blocks without computing is interrupted and graded with the
+    reason, the rest of the notebook graded; a lost reply on a cell with no output leaves
+    the timeout alone in that cell, which autograde grades once more (and there the
+    second stall stands), the reason in the feedback. In the sandbox when bwrap is here
+    (the kernel's CPU read through bwrap's pid namespace)."""
+    with fixture_release.copied("stalls") as c:
+        full = submissions.solved(c, STEM)
+        for student, code in [("blocks", BLOCKS), ("loses", LOSES_REPLY)]:
+            stalls = submissions.with_code(full, "answer-FX-total", code, append=True)
+            submissions.submit(c, student, STEM, stalls)
+        env = fixture_release.env(timeout=300) | {
+            "NOTEBOOK_STALL_SECONDS": "3", "NOTEBOOK_STALL_BUSY_SECONDS": "6",
+        }  # fmt: skip
+        with mock.patch.dict(os.environ, env):
+            out = {o.student: o for o in autograde.autograde(c, jobs=2, sandboxed=HAVE_BWRAP)}
+        path = {s: c / "autograded" / s / STEM / f"{STEM}.ipynb" for s in out}
+        graded = {s: nbformat.read(p, as_version=4) for s, p in path.items()}
+        # blocked: interrupted (its KeyboardInterrupt), the reason its timeout's text
+        blocks = _errors(graded["blocks"], "answer-FX-total")
+        assert [e for e, _ in blocks] == ["KeyboardInterrupt", "CellTimeoutError"], blocks
+        assert blocks[1][1].startswith("the kernel stalled (the kernel was busy for"), blocks
+        assert "computed nothing in the last" in blocks[1][1]
+        assert "cell answer-FX-total timed out" in out["blocks"].faults
+        assert autograde.stalled_cells(path["blocks"]) == []  # the student's own wait
+        assert out["blocks"].score == out["blocks"].max_score > 0, out["blocks"].faults
+        # the lost reply: the timeout alone in its cell (graded once more), and the cell
+        # before, whose reply came, untouched
+        loses = _errors(graded["loses"], "answer-FX-roots")
+        assert loses == [("CellTimeoutError", "the kernel stalled (the kernel was done but "
+                          "its reply did not come in 3 s); the cell was stopped before its "
+                          "time limit")], loses  # fmt: skip
+        assert _errors(graded["loses"], "answer-FX-total") == []
+        assert autograde.stalled_cells(path["loses"]) == ["answer-FX-roots"]
+        assert out["loses"].faults == ["cell answer-FX-roots timed out"]
+        assert out["loses"].score == out["loses"].max_score > 0, _said(graded["loses"])
+        for s in out:
+            page = next((c / "feedback" / s / STEM).glob("*.html")).read_text()
+            assert "the kernel stalled (the kernel was" in page, s

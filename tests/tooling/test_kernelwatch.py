@@ -49,7 +49,9 @@ def test_a_request_never_heard_of_is_a_stall_after_the_limit():
     w = watch(clock)
     assert run_for(w, clock, 30) == []
     assert run_for(w, clock, 1) == ["the kernel sent nothing for 30 s (the request was not read)"]
+    assert w.kind == kernelwatch.UNREAD
     w.begin()  # the next request: its own silence
+    assert w.kind is None
     assert run_for(w, clock, 30) == []
 
 
@@ -61,6 +63,7 @@ def test_an_idle_kernel_whose_reply_does_not_come_is_a_stall():
     w.saw(IDLE)
     assert run_for(w, clock, 30) == []
     assert run_for(w, clock, 1) == ["the kernel was done but its reply did not come in 30 s"]
+    assert w.kind == kernelwatch.NO_REPLY  # (grading does not interrupt such a kernel)
 
 
 def test_a_busy_kernel_is_a_stall_only_when_it_computes_nothing():
@@ -70,7 +73,7 @@ def test_a_busy_kernel_is_a_stall_only_when_it_computes_nothing():
     assert run_for(w, clock, 59) == []  # busy, but not yet for BUSY_SECONDS
     said = run_for(w, clock, 1)
     assert said and said[0].startswith("the kernel was busy for 60 s and computed nothing")
-    assert "in the last 30 s (0.00 s of CPU)" in said[0]
+    assert "in the last 30 s (0.00 s of CPU)" in said[0] and w.kind == kernelwatch.BLOCKED
 
 
 def test_a_kernel_that_stops_computing_is_a_stall_a_window_later():
@@ -188,6 +191,8 @@ def test_a_diagnosis_says_where_each_thread_waits(monkeypatch):
             seen = kernelwatch.diagnose(sleeper.pid)
             assert f"py-spy dump --pid {sleeper.pid}" in seen and "<module> (<string>:2)" in seen
         monkeypatch.setattr(kernelwatch, "py_spy", lambda: None)  # /proc only
+        # (py-spy stops the process to read it: its sleep resumes a moment later)
+        _wait_for(lambda: "nanosleep" in _wchan(sleeper.pid), "the sleep resumed")
         seen = kernelwatch.diagnose(sleeper.pid)
         assert f"process {sleeper.pid} (" in seen and "time.sleep(600)" in seen
         assert f"thread {sleeper.pid} 'python" in seen and "waiting in hrtimer_nanosleep" in seen

@@ -122,8 +122,11 @@ print('ran, first run:', first)"""
 @pytest.mark.parametrize(
     ("first_cell", "hook", "why"),
     [
-        (FREEZE, _pause_before_the_second_cell,
-         "cell 1: the kernel sent nothing for 5 s (the request was not read)"),
+        (
+            FREEZE,
+            _pause_before_the_second_cell,
+            "cell 1: the kernel sent nothing for 5 s (the request was not read)",
+        ),
         (LOSE_REPLY, None, "cell 1: the kernel was done but its reply did not come in 5 s"),
     ],
     ids=["request-unread", "reply-lost"],
@@ -143,10 +146,13 @@ def test_a_stalled_kernel_is_caught_long_before_the_cell_limit(
 
 
 # The third stall: the kernel said busy, and its cell waits for ever without computing.
-BLOCK = FIRST_RUN + """if first:
+BLOCK = (
+    FIRST_RUN
+    + """if first:
     import threading
     threading.Event().wait()
 print('ran, first run:', first)"""
+)
 
 
 def test_a_busy_kernel_that_computes_nothing_is_caught(tmp_path, monkeypatch, capfd):
