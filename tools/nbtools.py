@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import copy
+import datetime
 import functools
 import json
 import os
@@ -39,6 +40,8 @@ RETRIES = 1
 # test of 2026-12-21; 07 and 08 busy ones in the next). NOTEBOOK_STALL_SECONDS (30) and
 # NOTEBOOK_STALL_BUSY_SECONDS (60) set its limits.
 STALL_SECONDS = kernelwatch.STALL_SECONDS
+# every stall the watch finds, with the kernel's stacks (py-spy) or threads' wait channels
+STALL_LOG = BUILD / "stalls.log"
 
 
 def notebooks() -> list[Path]:
@@ -141,6 +144,8 @@ def execute(
                 raise
             lines = str(exc).strip().splitlines() or [""]
             seen = "".join(f"    {ln}\n" for ln in lines[1:]) if _stalled(exc) else ""
+            if _stalled(exc):  # kept: a passing test's stderr is not shown
+                _record_stall(name, str(exc))
             print(
                 f"{name}: {type(exc).__name__}: {lines[0]} - executing it again in a fresh "
                 f"kernel (retry {attempt + 1} of {retries})\n{seen}",
@@ -151,6 +156,16 @@ def execute(
             continue
         return run
     raise AssertionError("unreachable")
+
+
+def _record_stall(name: str, what: str) -> None:
+    """Append a stall and what the kernel was doing to :data:`STALL_LOG` (the evidence
+    of the stall's cause, from every run that met one)."""
+    with contextlib.suppress(OSError):
+        STALL_LOG.parent.mkdir(parents=True, exist_ok=True)
+        stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
+        with STALL_LOG.open("a", encoding="utf-8") as fh:
+            fh.write(f"=== {stamp} {name} (pid {os.getpid()})\n{what.rstrip()}\n")
 
 
 def _stalled(exc: BaseException) -> bool:

@@ -160,6 +160,7 @@ def test_a_busy_kernel_that_computes_nothing_is_caught(tmp_path, monkeypatch, ca
     stack, else each thread's wait channel), and the notebook runs again."""
     monkeypatch.setenv("NOTEBOOK_STALL_SECONDS", "3")
     monkeypatch.setenv("NOTEBOOK_STALL_BUSY_SECONDS", "6")
+    monkeypatch.setattr(nbtools, "STALL_LOG", tmp_path / "stalls.log")
     nb = nbtools.execute(notebook(BLOCK, "print('second cell')"), tmp_path, name="blocks",
                          timeout=120)  # fmt: skip
     err = capfd.readouterr().err
@@ -171,6 +172,8 @@ def test_a_busy_kernel_that_computes_nothing_is_caught(tmp_path, monkeypatch, ca
     else:
         assert "waiting in" in err, err
     assert "ran, first run: False" in printed(nb) and "second cell" in printed(nb)
+    kept = (tmp_path / "stalls.log").read_text()  # and kept for later
+    assert kept.startswith("=== ") and " blocks (pid " in kept and "the kernel was busy" in kept
 
 
 def test_a_cell_that_computes_past_the_busy_limit_is_no_stall(tmp_path, monkeypatch, capfd):
