@@ -57,6 +57,7 @@ __all__ = [
     "cpu_seconds",
     "diagnose",
     "kernel_pid",
+    "nudged",
     "process_tree",
     "py_spy",
     "stall_seconds",
@@ -411,3 +412,30 @@ async def stalled(task: Any, watch: Watch, every: float = 1.0) -> str | None:
         if why is not None:
             return why
     return None
+
+
+async def nudged(kc: Any, task: Any, seconds: float) -> bool:
+    """After a stall of kind :data:`NO_REPLY`: send the kernel a ``kernel_info``
+    request on the shell channel and wait up to ``seconds`` for ``task`` (the cell's
+    wait for its reply). True if the reply came: it was held in the kernel until a new
+    message reached its shell socket, and the cell goes on as if it had come in time.
+
+    Parameters
+    ----------
+    kc : jupyter_client.AsyncKernelClient
+        The client of the stalled kernel.
+    task : asyncio.Future
+        What the client waits for.
+    seconds : float
+        How long to wait after the request.
+
+    Returns
+    -------
+    bool
+    """
+    try:
+        kc.kernel_info()
+    except Exception:  # noqa: BLE001 (a client that cannot send: no nudge)
+        return False
+    done, _ = await asyncio.wait({task}, timeout=seconds)
+    return bool(done)

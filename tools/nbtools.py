@@ -88,6 +88,12 @@ def _client_class():
                 super().async_execute_cell(cell, cell_index, execution_count, store_history)
             )
             why = await kernelwatch.stalled(run, self.watch)
+            if why is not None and self.watch.kind == kernelwatch.NO_REPLY:
+                if await kernelwatch.nudged(self.kc, run, self.watch.stall):
+                    where = self.resources.get("metadata", {}).get("path", "?")
+                    _record_stall(f"notebook in {where}", f"cell {cell_index}: {why}; it "
+                                  "came after a kernel_info request (no rerun)")  # fmt: skip
+                    why = None
             if why is None:
                 return run.result()
             seen = await asyncio.to_thread(self.watch.diagnose)

@@ -145,6 +145,50 @@ def test_a_stalled_kernel_is_caught_long_before_the_cell_limit(
     assert "ran, first run: False" in printed(nb) and "third cell" in printed(nb)
 
 
+# A reply held in the kernel until a new message reaches its shell socket (what the
+# stall of kind 2 met in a loop of executions looked like: the kernel idle in its event
+# loop, the reply not sent): the first cell makes the kernel hold its next execute_reply
+# until the next shell message comes.
+HOLD_REPLY = (
+    FIRST_RUN
+    + """if first:
+    from functools import partial
+    _k = get_ipython().kernel
+    _send, _held, _replies = _k.session.send, [], []
+    def _holding(stream, msg_or_type, *a, **kw):
+        if msg_or_type == "execute_reply":
+            _replies.append(1)
+            if len(_replies) == 2:
+                _held.append((stream, a, kw))
+                return {"content": kw.get("content", a[0] if a else None) or {}}
+        return _send(stream, msg_or_type, *a, **kw)
+    _k.session.send = _holding
+    _dispatch = partial(_k.schedule_dispatch, _k.dispatch_shell)
+    def _on_recv(msg):
+        while _held:
+            stream, a, kw = _held.pop()
+            _send(stream, "execute_reply", *a, **kw)
+        _dispatch(msg)
+    _k.shell_stream.on_recv(_on_recv, copy=False)
+print('ran, first run:', first)"""
+)
+
+
+def test_a_held_reply_that_a_nudge_releases_needs_no_rerun(tmp_path, monkeypatch, capfd):
+    """Kind 2, cured: the watch sends a kernel_info request, the held reply comes, and
+    the notebook goes on in the same kernel (its first run's output kept), the stall
+    recorded in the stall log."""
+    monkeypatch.setenv("NOTEBOOK_STALL_SECONDS", "5")
+    monkeypatch.setattr(nbtools, "STALL_LOG", tmp_path / "stalls.log")
+    nb = nbtools.execute(notebook(HOLD_REPLY, "print('second cell')", "print('third cell')"),
+                         tmp_path, name="holds", timeout=120)  # fmt: skip
+    assert retries_said(capfd.readouterr().err) == []
+    assert "ran, first run: True" in printed(nb) and "third cell" in printed(nb)
+    kept = (tmp_path / "stalls.log").read_text()
+    assert "cell 1: the kernel was done but its reply did not come in 5 s; it came after " \
+           "a kernel_info request (no rerun)" in kept  # fmt: skip
+
+
 # The third stall: the kernel said busy, and its cell waits for ever without computing.
 BLOCK = (
     FIRST_RUN
