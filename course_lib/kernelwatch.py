@@ -414,11 +414,11 @@ async def stalled(task: Any, watch: Watch, every: float = 1.0) -> str | None:
     return None
 
 
-async def nudged(kc: Any, task: Any, seconds: float) -> bool:
+async def nudged(kc: Any, task: Any, seconds: float) -> str | None:
     """After a stall of kind :data:`NO_REPLY`: send the kernel a ``kernel_info``
     request on the shell channel and wait up to ``seconds`` for ``task`` (the cell's
-    wait for its reply). True if the reply came: it was held in the kernel until a new
-    message reached its shell socket, and the cell goes on as if it had come in time.
+    wait for its reply). If the reply came (it was held until a new message went through
+    the shell sockets), the cell goes on as if it had come in time.
 
     Parameters
     ----------
@@ -431,11 +431,32 @@ async def nudged(kc: Any, task: Any, seconds: float) -> bool:
 
     Returns
     -------
-    bool
+    str or None
+        None if the reply did not come; else how it came, and whether it was already
+        waiting in the client's own socket before the request (then the client's poll
+        missed it; else the kernel had not sent it).
     """
+    waiting = _readable(kc)
     try:
         kc.kernel_info()
     except Exception:  # noqa: BLE001 (a client that cannot send: no nudge)
-        return False
+        return None
     done, _ = await asyncio.wait({task}, timeout=seconds)
-    return bool(done)
+    if not done:
+        return None
+    where = {
+        True: "it was waiting in the client's shell socket, unseen by its poll",
+        False: "it was not in the client's shell socket before: the kernel held it",
+        None: "the client's shell socket could not be read",
+    }[waiting]
+    return f"it came after a kernel_info request ({where}; no rerun)"
+
+
+def _readable(kc: Any) -> bool | None:
+    """Whether the client's shell socket holds a message (ZMQ_EVENTS has POLLIN)."""
+    try:
+        import zmq
+
+        return bool(kc.shell_channel.socket.get(zmq.EVENTS) & zmq.POLLIN)
+    except Exception:  # noqa: BLE001 (no socket, or a closed one)
+        return None

@@ -89,10 +89,10 @@ def _client_class():
             )
             why = await kernelwatch.stalled(run, self.watch)
             if why is not None and self.watch.kind == kernelwatch.NO_REPLY:
-                if await kernelwatch.nudged(self.kc, run, self.watch.stall):
+                came = await kernelwatch.nudged(self.kc, run, self.watch.stall)
+                if came:
                     where = self.resources.get("metadata", {}).get("path", "?")
-                    _record_stall(f"notebook in {where}", f"cell {cell_index}: {why}; it "
-                                  "came after a kernel_info request (no rerun)")  # fmt: skip
+                    _record_stall(f"notebook in {where}", f"cell {cell_index}: {why}; {came}")
                     why = None
             if why is None:
                 return run.result()

@@ -334,8 +334,9 @@ class CappedExecute(Execute):
         try:
             why = await kernelwatch.stalled(wait, watch)
             if why is not None and watch.kind == kernelwatch.NO_REPLY:
-                if await kernelwatch.nudged(self.kc, wait, watch.stall):
-                    self.log.warning("The kernel's reply came after a nudge: %s", why)
+                came = await kernelwatch.nudged(self.kc, wait, watch.stall)
+                if came:
+                    self.log.warning("The kernel stalled: %s; %s", why, came)
                     why = None
         except asyncio.CancelledError:  # nbclient's poll found the kernel dead
             wait.cancel()

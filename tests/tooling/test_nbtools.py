@@ -186,7 +186,8 @@ def test_a_held_reply_that_a_nudge_releases_needs_no_rerun(tmp_path, monkeypatch
     assert "ran, first run: True" in printed(nb) and "third cell" in printed(nb)
     kept = (tmp_path / "stalls.log").read_text()
     assert "cell 1: the kernel was done but its reply did not come in 5 s; it came after " \
-           "a kernel_info request (no rerun)" in kept  # fmt: skip
+           "a kernel_info request (it was not in the client's shell socket before: the " \
+           "kernel held it; no rerun)" in kept  # fmt: skip
 
 
 # The third stall: the kernel said busy, and its cell waits for ever without computing.
