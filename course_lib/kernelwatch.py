@@ -62,6 +62,7 @@ __all__ = [
     "py_spy",
     "stall_seconds",
     "stalled",
+    "wake",
 ]
 
 #: silence (kinds 1 and 2) or no CPU (kind 3) for this long is a stall (s);
@@ -325,6 +326,7 @@ class Watch:
     def begin(self) -> None:
         """A new request was sent: forget the last one's messages and CPU readings."""
         self.kind: str | None = None  # the kind of stall found: UNREAD, NO_REPLY, BLOCKED
+        self.woken = 0  # checks that found the reply waiting unseen (:func:`wake`)
         self.start = self.clock()
         self.heard_at: float | None = None  # the first message for the request
         self.idle_at: float | None = None  # the kernel said it is done with it
@@ -389,10 +391,11 @@ def kernel_pid(km: Any) -> int | None:
     return pid if isinstance(pid, int) else None
 
 
-async def stalled(task: Any, watch: Watch, every: float = 1.0) -> str | None:
+async def stalled(task: Any, watch: Watch, every: float = 1.0, kc: Any = None) -> str | None:
     """Wait for ``task`` (an asyncio task: the cell's run, or its wait for the reply),
     asking ``watch`` every ``every`` seconds; the reason it gives, as soon as it gives
     one (the task is left running: the caller decides), or None once the task is done.
+    With the kernel's client ``kc``, each check also wakes its sockets (:func:`wake`).
 
     Parameters
     ----------
@@ -402,16 +405,46 @@ async def stalled(task: Any, watch: Watch, every: float = 1.0) -> str | None:
         The kernel's watch, :meth:`Watch.begin` already called for the request.
     every : float
         Seconds between two checks.
+    kc : jupyter_client.AsyncKernelClient, optional
+        The client whose shell and IOPub sockets are woken at each check.
 
     Returns
     -------
     str or None
     """
     while not (await asyncio.wait({task}, timeout=every))[0]:
+        if kc is not None and wake(kc):
+            watch.woken += 1
         why = watch.check()
         if why is not None:
             return why
     return None
+
+
+def wake(kc: Any) -> bool:
+    """Read ``ZMQ_EVENTS`` of the client's shell and IOPub sockets, which makes pyzmq
+    hand a message that waits there to the poll that waits for it. The poll of
+    ``zmq.asyncio`` waits for the socket's edge-triggered file descriptor, and here it
+    missed the edge of a reply that had come (a stall of kind :data:`NO_REPLY`: the reply
+    found in the client's own socket, the kernel idle): without this the client waited
+    out the cell's time limit.
+
+    Parameters
+    ----------
+    kc : jupyter_client.AsyncKernelClient
+        The client.
+
+    Returns
+    -------
+    bool
+        Whether a message was waiting on the shell socket: one more second than it
+        should have, since the loop that calls this ran meanwhile.
+    """
+    waiting = False
+    for name in ("shell_channel", "iopub_channel"):
+        readable = _readable(kc, name)
+        waiting = waiting or (name == "shell_channel" and bool(readable))
+    return waiting
 
 
 async def nudged(kc: Any, task: Any, seconds: float) -> str | None:
@@ -452,11 +485,12 @@ async def nudged(kc: Any, task: Any, seconds: float) -> str | None:
     return f"it came after a kernel_info request ({where}; no rerun)"
 
 
-def _readable(kc: Any) -> bool | None:
-    """Whether the client's shell socket holds a message (ZMQ_EVENTS has POLLIN)."""
+def _readable(kc: Any, channel: str = "shell_channel") -> bool | None:
+    """Whether a socket of the client holds a message (its ``ZMQ_EVENTS`` has POLLIN);
+    None if it cannot be read."""
     try:
         import zmq
 
-        return bool(kc.shell_channel.socket.get(zmq.EVENTS) & zmq.POLLIN)
+        return bool(getattr(kc, channel).socket.get(zmq.EVENTS) & zmq.POLLIN)
     except Exception:  # noqa: BLE001 (no socket, or a closed one)
         return None

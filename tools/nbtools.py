@@ -87,14 +87,16 @@ def _client_class():
             run = asyncio.ensure_future(
                 super().async_execute_cell(cell, cell_index, execution_count, store_history)
             )
-            why = await kernelwatch.stalled(run, self.watch)
+            why = await kernelwatch.stalled(run, self.watch, kc=self.kc)
+            where = f"notebook in {self.resources.get('metadata', {}).get('path', '?')}"
             if why is not None and self.watch.kind == kernelwatch.NO_REPLY:
                 came = await kernelwatch.nudged(self.kc, run, self.watch.stall)
                 if came:
-                    where = self.resources.get("metadata", {}).get("path", "?")
-                    _record_stall(f"notebook in {where}", f"cell {cell_index}: {why}; {came}")
+                    _record_stall(where, f"cell {cell_index}: {why}; {came}")
                     why = None
             if why is None:
+                if self.watch.woken:  # (the evidence of the cause: kept)
+                    _record_stall(where, f"cell {cell_index}: {_WOKEN}")
                 return run.result()
             seen = await asyncio.to_thread(self.watch.diagnose)
             # the cell's run and nbclient's poll of the kernel (a task of its own,
@@ -162,6 +164,12 @@ def execute(
             continue
         return run
     raise AssertionError("unreachable")
+
+
+_WOKEN = (
+    "its reply waited unseen in the client's shell socket until the watch woke the "
+    "socket's poll (course_lib.kernelwatch.wake)"
+)
 
 
 def _record_stall(name: str, what: str) -> None:

@@ -332,7 +332,7 @@ class CappedExecute(Execute):
             super()._async_poll_for_reply(msg_id, cell, timeout, poll_output, *tasks)
         )
         try:
-            why = await kernelwatch.stalled(wait, watch)
+            why = await kernelwatch.stalled(wait, watch, kc=self.kc)
             if why is not None and watch.kind == kernelwatch.NO_REPLY:
                 came = await kernelwatch.nudged(self.kc, wait, watch.stall)
                 if came:
@@ -342,6 +342,8 @@ class CappedExecute(Execute):
             wait.cancel()
             raise
         if why is None:
+            if watch.woken:
+                self.log.warning("A reply waited unseen until the stall watch woke its poll")
             return wait.result()
         wait.cancel()
         with contextlib.suppress(BaseException):

@@ -147,6 +147,43 @@ def test_stalled_waits_for_the_task_or_the_watch():
     asyncio.run(main())
 
 
+class FakeSocket:
+    def __init__(self, events: int):
+        self.events, self.reads = events, 0
+
+    def get(self, option):
+        import zmq
+
+        assert option == zmq.EVENTS
+        self.reads += 1
+        return self.events
+
+
+class FakeClient:
+    def __init__(self, shell: int, iopub: int):
+        self.shell_channel = type("C", (), {"socket": FakeSocket(shell)})()
+        self.iopub_channel = type("C", (), {"socket": FakeSocket(iopub)})()
+
+
+def test_each_check_wakes_the_sockets_and_counts_a_waiting_reply():
+    import zmq
+
+    async def main(kc):
+        never = asyncio.ensure_future(asyncio.sleep(3600))
+        w = Watch(lambda: None, stall=0.05, busy=5)
+        await kernelwatch.stalled(never, w, every=0.01, kc=kc)
+        never.cancel()
+        return w
+
+    kc = FakeClient(shell=zmq.POLLIN | zmq.POLLOUT, iopub=0)
+    w = asyncio.run(main(kc))
+    reads = kc.shell_channel.socket.reads
+    assert reads >= 1 and kc.iopub_channel.socket.reads == reads and w.woken == reads
+    kc = FakeClient(shell=zmq.POLLOUT, iopub=zmq.POLLIN)  # only IOPub: no reply waits
+    assert asyncio.run(main(kc)).woken == 0 and kc.shell_channel.socket.reads >= 1
+    assert kernelwatch.wake(object()) is False  # a client without sockets: nothing
+
+
 # --- readings of real processes ---------------------------------------------------------
 SPIN_CHILD = """
 import subprocess, sys, time
