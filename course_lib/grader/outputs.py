@@ -37,11 +37,14 @@ A kernel that **stalls** is caught while the cell runs (:mod:`course_lib.kernelw
 the watch the tools use too): a request that it did not read, a reply that did not come
 after it said idle, or a cell busy for ``NOTEBOOK_STALL_BUSY_SECONDS`` (60) that has not
 used any CPU for ``NOTEBOOK_STALL_SECONDS`` (30; the kernel's processes are found below
-the one nbgrader started, through bwrap's pid namespace). The cell then ends as a
-timed-out one does, only sooner than its limit (``COURSE_CELL_TIMEOUT``): the kernel is
-interrupted and the cell gets nbgrader's ``CellTimeoutError``, whose text says how the
-kernel stalled (the feedback shows it; the grading log gets what the kernel was doing).
-A cell left with that error alone is graded once more
+the one nbgrader started, through bwrap's pid namespace). Each check also wakes the
+client's sockets (:func:`course_lib.kernelwatch.wake`: a reply waiting unseen in them
+was the lost replies' cause), and a lost reply is nudged with a ``kernel_info`` request
+before it counts. A stalled cell then ends as a timed-out one does, only sooner than
+its limit (``COURSE_CELL_TIMEOUT``): the kernel is interrupted (unless it had said idle)
+and the cell gets nbgrader's ``CellTimeoutError``, whose text says how the kernel
+stalled (the feedback shows it; the grading log gets what the kernel was doing). A cell
+left with that error alone is graded once more
 (``tools.course.autograde.stalled_cells``); one that the interrupt stopped (a
 ``KeyboardInterrupt``: the student's code waited) is graded as it stands.
 
@@ -372,7 +375,7 @@ class CappedExecute(Execute):
         if not done:
             self.log.error("Interrupting kernel")
             await ensure_async(self.km.interrupt_kernel())
-        said = f"the kernel stalled ({why}); the cell was stopped before its time limit"
+        said = f"the kernel stalled ({why}); the cell was ended before its time limit"
         base = self.error_on_timeout or {"ename": "CellTimeoutError"}
         content = {**base, "status": "error", "evalue": said,
                    "traceback": [f"{base.get('ename', 'CellTimeoutError')}: {said}"]}  # fmt: skip
@@ -391,7 +394,7 @@ class CappedExecute(Execute):
         return {"content": content, "parent_header": {"msg_id": msg_id}}
 
     def _stall_watch(self) -> kernelwatch.Watch:
-        """This client's watch (one kernel at a time), begun for the request just sent."""
+        """This client's watch (one kernel at a time; made on first use)."""
         watch = getattr(self, "_watch", None)
         if watch is None:
             watch = self._watch = kernelwatch.Watch(lambda: kernelwatch.kernel_pid(self.km))

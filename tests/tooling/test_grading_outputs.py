@@ -241,7 +241,7 @@ def test_a_stalled_grading_kernel_ends_its_cell_as_a_timeout_with_the_reason(fix
         # before, whose reply came, untouched
         loses = _errors(graded["loses"], "answer-FX-roots")
         assert loses == [("CellTimeoutError", "the kernel stalled (the kernel was done but "
-                          "its reply did not come in 3 s); the cell was stopped before its "
+                          "its reply did not come in 3 s); the cell was ended before its "
                           "time limit")], loses  # fmt: skip
         assert _errors(graded["loses"], "answer-FX-total") == []
         assert autograde.stalled_cells(path["loses"]) == ["answer-FX-roots"]
