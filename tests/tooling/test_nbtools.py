@@ -26,6 +26,13 @@ STALL = FIRST_RUN + "if first:\n    import time; time.sleep(60)\nprint('ran, fir
 DIE = FIRST_RUN + "if first:\n    import os; os._exit(1)\nprint('ran, first run:', first)"
 
 
+@pytest.fixture(autouse=True)
+def _own_stall_log(tmp_path, monkeypatch):
+    """The stalls faked here go to a log of their own, not build/stalls.log (the real
+    ones' evidence)."""
+    monkeypatch.setattr(nbtools, "STALL_LOG", tmp_path / "stalls.log")
+
+
 def notebook(*sources: str) -> nbformat.NotebookNode:
     nb = new_notebook(cells=[new_code_cell(s) for s in sources])
     nb.metadata = nbformat.from_dict({"kernelspec": nbtools.KERNELSPEC})
@@ -179,7 +186,6 @@ def test_a_held_reply_that_a_nudge_releases_needs_no_rerun(tmp_path, monkeypatch
     the notebook goes on in the same kernel (its first run's output kept), the stall
     recorded in the stall log."""
     monkeypatch.setenv("NOTEBOOK_STALL_SECONDS", "5")
-    monkeypatch.setattr(nbtools, "STALL_LOG", tmp_path / "stalls.log")
     nb = nbtools.execute(notebook(HOLD_REPLY, "print('second cell')", "print('third cell')"),
                          tmp_path, name="holds", timeout=120)  # fmt: skip
     assert retries_said(capfd.readouterr().err) == []
@@ -205,7 +211,6 @@ def test_a_busy_kernel_that_computes_nothing_is_caught(tmp_path, monkeypatch, ca
     stack, else each thread's wait channel), and the notebook runs again."""
     monkeypatch.setenv("NOTEBOOK_STALL_SECONDS", "3")
     monkeypatch.setenv("NOTEBOOK_STALL_BUSY_SECONDS", "6")
-    monkeypatch.setattr(nbtools, "STALL_LOG", tmp_path / "stalls.log")
     nb = nbtools.execute(notebook(BLOCK, "print('second cell')"), tmp_path, name="blocks",
                          timeout=120)  # fmt: skip
     err = capfd.readouterr().err
