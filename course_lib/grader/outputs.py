@@ -131,11 +131,38 @@ class CappedExecute(Execute):
 
     # ------------------------------------------------------------ the last step
 
+    def preprocess(self, nb, resources=None, km=None):
+        """nbconvert's, then (the kernel has ended) every file of the kernel's folder that
+        was written after the last cell removed (:mod:`course_lib.grader.lastwrites`)."""
+        self._before_last_step = None
+        try:
+            return super().preprocess(nb, resources, km)
+        finally:
+            self._remove_late_writes(resources)
+
     def preprocess_cell(self, cell, resources, index):
         out = super().preprocess_cell(cell, resources, index)
         if index == len(self.nb.cells) - 1:
             self.run_later(resources)
         return out
+
+    def _kernel_folder(self, resources) -> str | None:
+        return ((resources or {}).get("metadata") or {}).get("path") or None
+
+    def _remove_late_writes(self, resources) -> None:
+        from pathlib import Path
+
+        from . import lastwrites, state
+
+        before, folder = getattr(self, "_before_last_step", None), self._kernel_folder(resources)
+        if before is None or not folder:
+            return
+        gone = lastwrites.remove_changed(folder, before)
+        nbg = (resources or {}).get("nbgrader", {})
+        if gone and self.key_file and nbg.get("student") and nbg.get("assignment"):
+            lines = [f"{p}: removed after grading, {lastwrites.WHY} made at run time" for p in gone]
+            root = Path(self.key_file).parent.parent
+            state.add_notes(root, nbg["student"], nbg["assignment"], lines)
 
     def _later_tests(self, resources) -> list[tuple[int, list[dict[str, Any]]]]:
         """(index of the test cell, its later method items), in the notebook's order:
@@ -172,6 +199,11 @@ class CappedExecute(Execute):
         tests = self._later_tests(resources)
         if not tests:
             return
+        folder = self._kernel_folder(resources)
+        if folder:  # what the kernel wrote from now on may hold hidden inputs
+            from .lastwrites import snapshot
+
+            self._before_last_step = snapshot(folder)
         # (nbclient sets both in reset_execution_trackers, which mypy cannot follow)
         saved = copy.deepcopy(self.widget_state), copy.deepcopy(self.widget_buffers)  # type: ignore[has-type]
         try:
