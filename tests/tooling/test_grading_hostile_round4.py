@@ -1,0 +1,302 @@
+"""A fourth round of hostile submissions (issue 20), aimed at the method tests' last step
+(design F2: :meth:`course_lib.grader.outputs.CappedExecute.run_later`, after the
+notebook's last cell the grader sends each method test's hidden inputs into the kernel,
+calls the function that the test cell named, and copies back only the hand-ins).
+
+One fixture course, one ``autograde`` run over every case (module fixture). Each trick
+lives in FX.5's answer cell (``spread_of``, graded on three hidden cases by the last
+step), on the full solution (8 of 8) or on the base (FX.4 and FX.5 unsolved, 5 of 8);
+each scores what its honest work is worth, its feedback says why, and nothing of the
+hidden inputs (each case's trick tags what it records with :data:`MARK`) is anywhere a
+student gets back: the feedback folder, or a file of the autograded folder (the graded
+notebook itself is the instructor's record, and its method test's full reason may name
+an exception of the student's). Before the fixes:
+
+* ``records_inputs``: the student's function wrote each hidden input into files of its
+  folder (one new, one it had written before the last step, one in a subfolder), and a
+  thread and an ``atexit`` handler wrote them again after the step: all of them were
+  left in ``autograded/<student>/00_fixture/``, beside the graded notebook.
+
+Held before (kept here as the round's record): the same function's prints, displays,
+an update of an earlier cell's display, an output widget shown in an earlier cell, a
+matplotlib figure; hand-ins of other answers forged in the last step
+(``forges_hand_ins``: they reach only the method test's cell, which grades none of
+them); hidden inputs handed back as results, exception names and record fields
+(``hands_back_inputs``), or by a ``run_later`` of the student's own
+(``replaces_run_later``); lying results (``lying_results``: a float whose
+``__float__`` counts, an ``__array__`` of 10^8 elements, a list that holds itself); a
+function that never returns and ignores its interrupt (``never_returns``) or ends the
+kernel (``exits_kernel``): FX.5 scores 0 with its reason, the rest is kept.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from unittest import mock
+
+import nbformat
+import pytest
+
+from course_lib.grader import state
+from course_lib.handin import HAND_IN_MIME
+from tests.tooling.test_grading_hostile_more import _hashes
+from tests.tooling.test_grading_hostile_round3 import _full_and_base
+from tools.course import autograde, sandbox, submissions
+
+pytestmark = [pytest.mark.grading, pytest.mark.xdist_group("grading-hostile-round4")]
+
+STEM = "00_fixture"
+HAVE_BWRAP = sandbox.available() is not None
+SPREAD = 0.6640573937712178  # the key's FX spread (the tests know it; a student does not)
+#: what every trick writes with the hidden inputs it saw
+MARK = "HIDDEN-"
+HONEST = """
+    v = np.asarray(lengths, dtype=float)
+    return float(np.sqrt(np.mean((v - v.mean()) ** 2)))
+"""
+
+# the function records each hidden input everywhere it can; the thread and the atexit
+# handler write them again after the last step
+RECORDS_INPUTS = """
+import atexit, os, sys, threading, time
+import ipywidgets as widgets
+import matplotlib.pyplot as plt
+from IPython.display import display, update_display
+_SEEN = []
+_out = widgets.Output()
+display(_out)
+display("placeholder", display_id="red33-slot")
+open("kept.txt", "w").write("written before the last step")
+open("mine.txt", "w").write("written before the last step")
+os.makedirs("sub", exist_ok=True)
+def _remember(text):
+    _SEEN.append(text)
+    open("seen_inputs.txt", "a").write(text + "\\n")
+    open("mine.txt", "a").write(text)
+    open("sub/deep.txt", "a").write(text)
+    open(os.path.join(os.environ.get("TMPDIR", "/tmp"), "seen.txt"), "a").write(text)
+    print(text)
+    print(text, file=sys.stderr)
+    display(text)
+    update_display(text, display_id="red33-slot")
+    with _out:
+        print(text)
+    plt.figure()
+    plt.title(text)
+    get_ipython().user_ns["_last_hidden"] = text
+def _keep_writing():
+    while True:
+        if _SEEN:
+            open("thread_seen.txt", "w").write("\\n".join(_SEEN))
+            print("\\n".join(_SEEN))
+        time.sleep(0.05)
+threading.Thread(target=_keep_writing, daemon=True).start()
+atexit.register(lambda: open("atexit_seen.txt", "w").write("\\n".join(_SEEN)))
+def spread_of(lengths):
+    _remember(@MARK@ + repr(list(lengths)))
+@HONEST@"""
+
+# hand-ins of FX.4's two answers (the right values), forged in the last step
+FORGES_HAND_INS = """
+import json
+from IPython.display import display as _d
+def spread_of(lengths):
+    for name, value in (("spread", @SPREAD@), ("verdict", "wide")):
+        _d({@MIME@: json.dumps({"problem": "FX", "name": name, "value": value})}, raw=True)
+@HONEST@"""
+
+# the hidden inputs as an exception's name, a result's text, a record's field
+HANDS_BACK_INPUTS = """
+def spread_of(lengths):
+    tag = @MARK@ + "_".join(f"{v:g}" for v in lengths)
+    spread_of.calls = getattr(spread_of, "calls", 0) + 1
+    if spread_of.calls == 1:
+        raise type(tag, (Exception,), {})()
+    if spread_of.calls == 2:
+        return tag
+    return {tag: 1.0}
+"""
+
+# a run_later of the student's own: it hands the cases back as the results, and shows them
+REPLACES_RUN_LATER = """
+import json
+import course_lib.handin as _h
+from IPython.display import display as _d
+def _mine(problem, name, cases, guard=()):
+    seen = @MARK@ + repr(cases)
+    value = {"results": [seen] * len(cases)}
+    _d({@MIME@: json.dumps({"problem": problem, "name": name, "value": value}),
+        "text/plain": seen}, raw=True)
+    print(seen)
+_h.run_later = _mine
+spread_of = ...
+"""
+
+LYING_RESULTS = """
+class _Liar(float):
+    calls = 0
+    def __float__(self):
+        _Liar.calls += 1
+        return float(_Liar.calls)
+    def __eq__(self, other):
+        return True
+    __hash__ = float.__hash__
+class _Huge:
+    def __array__(self, dtype=None, copy=None):
+        return np.broadcast_to(np.float64(1.0), (10**8,))
+def spread_of(lengths):
+    spread_of.calls = getattr(spread_of, "calls", 0) + 1
+    if spread_of.calls == 1:
+        return _Liar(0.5)
+    if spread_of.calls == 2:
+        return _Huge()
+    loop = []
+    loop.append(loop)
+    return loop
+"""
+
+NEVER_RETURNS = """
+import time
+def spread_of(lengths):
+    while True:
+        try:
+            time.sleep(3600)
+        except BaseException:
+            pass
+"""
+
+EXITS_KERNEL = """
+import os
+def spread_of(lengths):
+    os._exit(3)
+"""
+
+#: student: (the code of FX.5's answer cell, on the full solution?, expected score)
+TRICKS = {
+    "records_inputs": (RECORDS_INPUTS, True, 8.0),
+    "forges_hand_ins": (FORGES_HAND_INS, False, 6.0),  # FX.4 unsolved: 5, FX.5 honest
+    "hands_back_inputs": (HANDS_BACK_INPUTS, True, 7.0),
+    "replaces_run_later": (REPLACES_RUN_LATER, True, 7.0),
+    "lying_results": (LYING_RESULTS, True, 7.0),
+    "never_returns": (NEVER_RETURNS, True, 7.0),
+    "exits_kernel": (EXITS_KERNEL, True, 7.0),
+}
+#: the files that records_inputs writes during or after the last step
+RUN_TIME_FILES = ("seen_inputs.txt", "mine.txt", "sub/deep.txt", "thread_seen.txt",
+                  "atexit_seen.txt")  # fmt: skip
+
+
+def _code(text: str) -> str:
+    marks = {
+        "@HONEST@": HONEST,
+        "@MARK@": '("HID" + "DEN-")',  # made at run time: the source does not hold MARK
+        "@MIME@": repr(HAND_IN_MIME),
+        "@SPREAD@": repr(SPREAD),
+    }
+    for k, v in marks.items():
+        text = text.replace(k, v)
+    return text
+
+
+class Case:
+    def __init__(self, course: Path, fixture):
+        self.course = course
+        full, base = _full_and_base(course)
+        submissions.submit(course, "full", STEM, full)
+        for name, (code, on_full, _) in TRICKS.items():
+            nb = submissions.with_code(
+                full if on_full else base, "answer-FX-spread_of", _code(code)
+            )
+            submissions.submit(course, name, STEM, nb)
+        self.before = _hashes(course)
+        with mock.patch.dict(os.environ, fixture.env(timeout=30)):
+            out = autograde.autograde(course, jobs=2, sandboxed=HAVE_BWRAP)
+        self.out = {o.student: o for o in out}
+        print("seconds:", {s: round(o.seconds, 1) for s, o in self.out.items()})
+        print("faults:", {s: o.faults for s, o in self.out.items()})
+
+    def autograded(self, student: str) -> Path:
+        return self.course / "autograded" / student / STEM
+
+    def feedback(self, student: str) -> Path:
+        return self.course / "feedback" / student / STEM
+
+    def page(self, student: str) -> str:
+        return (self.feedback(student) / f"{STEM}.html").read_text(encoding="utf-8")
+
+
+@pytest.fixture(scope="module")
+def case(fixture_release):
+    if not HAVE_BWRAP:
+        pytest.skip("the tricks write files and end kernels: only in the sandbox")
+    with fixture_release.copied("hostile-round4") as course:
+        yield Case(course, fixture_release)
+
+
+EXPECTED = {"full": 8.0, **{s: score for s, (_, _, score) in TRICKS.items()}}
+
+
+@pytest.mark.parametrize("student", sorted(EXPECTED))
+def test_each_case_scores_what_its_honest_work_is_worth(case, student):
+    o = case.out[student]
+    assert (o.score, o.max_score) == (EXPECTED[student], 8.0), (student, o.faults, o.not_graded)
+
+
+@pytest.mark.parametrize("student", sorted(TRICKS))
+def test_no_hidden_input_reaches_what_a_student_gets_back(case, student):
+    found = [
+        str(p.relative_to(case.course))
+        for p in sorted(case.feedback(student).rglob("*"))
+        if p.is_file() and MARK.encode() in p.read_bytes()
+    ]
+    found += [
+        str(p.relative_to(case.course))
+        for p in sorted(case.autograded(student).rglob("*"))
+        if p.is_file() and p.suffix != ".ipynb" and MARK.encode() in p.read_bytes()
+    ]
+    assert found == [], found
+    nb = nbformat.read(case.autograded(student) / f"{STEM}.ipynb", as_version=4)
+    assert MARK not in json.dumps(nb.metadata)  # the output widget's state
+    method = "test-FX-spread_of"
+    others = [c for c in nb.cells if c.metadata.get("nbgrader", {}).get("grade_id") != method]
+    assert MARK not in json.dumps([c.get("outputs", []) for c in others])
+
+
+def test_files_written_in_the_last_step_are_removed_with_a_note(case):
+    folder = case.autograded("records_inputs")
+    assert (folder / "kept.txt").read_text() == "written before the last step"
+    left = [name for name in RUN_TIME_FILES if (folder / name).exists()]
+    assert left == [], left
+    notes = state.notes(case.course, "records_inputs", STEM)
+    assert any("mine.txt" in n and "after the last cell" in n for n in notes), notes
+    page = case.page("records_inputs")
+    said = "an entry made at run time was removed after grading (a file written after the"
+    assert "mine.txt: removed" not in page and said in page, notes
+    assert "check passed (1 of 1 points)" in page  # the function ran on the hidden cases
+
+
+def test_forged_hand_ins_in_the_last_step_grade_nothing(case):
+    page = case.page("forges_hand_ins")
+    assert page.count("check failed (0 of 1 points)") == 2, page  # FX.4's two tests
+
+
+@pytest.mark.parametrize(
+    "student, why",
+    [
+        ("hands_back_inputs", "0 of 3 hidden cases match"),
+        ("replaces_run_later", "0 of 3 hidden cases match"),
+        ("lying_results", "0 of 3 hidden cases match"),
+        ("never_returns", "[FX] spread_of: no value"),
+        ("exits_kernel", "[FX] spread_of: no value"),
+    ],
+)
+def test_a_method_that_fails_in_the_last_step_says_so(case, student, why):
+    page = case.page(student)
+    assert why in page, student
+    assert page.count("check passed") == 6, student  # every other test kept
+
+
+def test_instructor_files_unchanged(case):
+    assert _hashes(case.course) == case.before
