@@ -528,6 +528,8 @@ def _dispatch(a: argparse.Namespace) -> int:
         password = sys.stdin.readline().rstrip("\n") if a.password_stdin else None
         if a.password_stdin and not password:
             raise hubclass.RosterError("--password-stdin: no password on stdin")
+        if password is not None:
+            hubclass.check_password(password)
         user(a.name, password, a.instructor, a.reset_password)
     elif a.cmd == "roster":
         roster(a.csv, a.reset_passwords)

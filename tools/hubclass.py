@@ -102,18 +102,45 @@ def read_roster(path: Path) -> list[Member]:
 
 
 def new_password() -> str:
-    return secrets.token_urlsafe(12)
+    """16 URL-safe characters, never one that a spreadsheet reads as a formula's start
+    (``token_urlsafe`` begins with ``-`` one time in 64): the passwords file shows it
+    as it is (:func:`write_passwords`)."""
+    from course_lib.grader.csvsafe import FORMULA_START
+
+    while (pw := secrets.token_urlsafe(12)).startswith(FORMULA_START):
+        pass
+    return pw
+
+
+def check_password(password: str) -> str:
+    """``password`` if the passwords file can hold it as it is, else RosterError: one
+    that begins with a formula's character (``= + - @``, a tab or line break) would be
+    written with the spreadsheet's text mark ``'`` before it (the rule of the grade
+    exports, :func:`course_lib.grader.csvsafe.text_cell`), which is no longer it."""
+    from course_lib.grader.csvsafe import text_cell
+
+    if text_cell(password) != password or "\n" in password or "\r" in password:
+        raise RosterError(
+            "--password-stdin: the password may not begin with '=', '+', '-', '@' or a "
+            "space before one, nor hold a line break (a spreadsheet would run it as a "
+            "formula; the passwords file is CSV)"
+        )
+    return password
 
 
 def write_passwords(path: Path, pairs: list[tuple[str, str]]) -> Path:
-    """Append ``user,password`` lines to ``path``, created 0600 in a 0700 folder (root's)."""
+    """Append ``user,password`` rows to ``path`` (CSV, created 0600 in a 0700 folder,
+    root's), by the grade exports' rule (:func:`course_lib.grader.csvsafe.safe_rows`:
+    no cell that a spreadsheet runs as a formula; a comma or quote quoted)."""
+    from course_lib.grader.csvsafe import safe_rows
+
+    text = safe_rows([[name, pw] for name, pw in pairs])
     path.parent.mkdir(parents=True, exist_ok=True)
     path.parent.chmod(0o700)
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW, 0o600)
     os.fchmod(fd, 0o600)
-    with os.fdopen(fd, "a", encoding="utf-8") as fh:
-        for name, pw in pairs:
-            fh.write(f"{name},{pw}\n")
+    with os.fdopen(fd, "a", encoding="utf-8", newline="") as fh:
+        fh.write(text)
     return path
 
 
