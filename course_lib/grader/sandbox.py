@@ -42,6 +42,7 @@ notebooks, not the gradebook, not the repository.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -83,6 +84,36 @@ SHM_MB = 16
 #: the largest file the kernel may write anywhere (RLIMIT_FSIZE), MB: a submission's
 #: files are staged up to 20 MB each, and nothing the kernel writes is read back
 FILE_MB = 64
+
+#: the kernel's own folder (the submission's, its working folder): what it writes there
+#: goes into a tmpfs of this many MB, which ends with it (the submitted files are bound
+#: in, each at most FILE_MB)
+FOLDER_MB = 64
+#: the most entries (files, folders) of that tmpfs, the submission's own included: a
+#: kernel that made 100 000 empty files filled the disk's inodes, or the machine's
+#: memory on a tmpfs without this bound (each entry takes about 1 KB of it)
+FOLDER_ENTRIES = 2000
+#: the most entries of the scratch tmpfs (HOME, TMPDIR) and of /dev/shm
+SCRATCH_ENTRIES = 10_000
+SHM_ENTRIES = 100
+#: the prefix of the launcher's mount points (``<prefix><pid>-*`` in the temp folder)
+MOUNT_PREFIX = "course-sandbox-mount-"
+
+#: the most tasks (threads, bwrap's process 1 included) of one kernel's sandbox: a
+#: grading kernel of the fixture runs about 10; each is a process of the machine, whose
+#: pid_max may be 32768 for all (see :func:`task_bound`)
+MAX_TASKS = 256
+#: the name of each kernel's pids cgroup (``<prefix><launcher's pid>``)
+CGROUP_PREFIX = "course-kernel-"
+#: the kernel's command inside bwrap: Python sets ``RLIMIT_NPROC`` (in bwrap's user
+#: namespace, where it counts the sandbox's own tasks: Linux >= 5.14), then runs the
+#: module named after the limit as ``python -m`` would (``sys.argv[1:]``: limit, module,
+#: its arguments)
+INNER = (
+    "import resource, runpy, sys; n = int(sys.argv.pop(1)); "
+    "resource.setrlimit(resource.RLIMIT_NPROC, (n, n)); sys.argv.pop(0); "
+    "runpy.run_module(sys.argv[0], run_name='__main__', alter_sys=True)"
+)
 
 SYSTEM = ["--ro-bind", "/usr", "/usr"] + [
     arg for d in ("bin", "sbin", "lib", "lib64") for arg in ("--symlink", f"usr/{d}", f"/{d}")
@@ -130,8 +161,50 @@ def _ro(path: Path) -> list[str]:
     return ["--ro-bind", p, p] if path.exists() else []
 
 
-def bwrap_argv(connection_file: str, cwd: str, bwrap: str = "bwrap") -> list[str]:
-    """The full bwrap command line of one kernel."""
+def _tmpfs(mounts: dict[str, str] | None, name: str, where: str, mb: int) -> list[str]:
+    """bwrap's arguments for the writable place ``where``: the launcher's bounded tmpfs
+    ``mounts[name]`` (:func:`bounded_mounts`: size and entries), else bwrap's own
+    tmpfs of ``mb`` MB (whose entries only the machine's memory bounds)."""
+    if mounts and name in mounts:
+        return ["--bind", mounts[name], where]
+    return ["--size", str(mb << 20), "--tmpfs", where]
+
+
+def _folder_binds(cwd: str) -> list[str]:
+    """bwrap's arguments that put the submission's own entries into its folder (a
+    bounded tmpfs, bound first at ``cwd``): each regular file bound where it is
+    (read-write: the kernel may rewrite a file it was given, each at most
+    :data:`FILE_MB` MB), each folder made anew, at most :data:`FOLDER_ENTRIES` entries
+    (the staging's limits are far below it). What the kernel makes there stays in the
+    tmpfs, which ends with it."""
+    out: list[str] = []
+    todo, count = [Path(cwd)], 0
+    while todo and count < FOLDER_ENTRIES:
+        here = todo.pop(0)
+        try:
+            entries = sorted(os.scandir(here), key=lambda e: e.name)
+        except OSError:
+            continue
+        for e in entries:
+            count += 1
+            if count > FOLDER_ENTRIES:
+                break
+            if e.is_dir(follow_symlinks=False):
+                out += ["--dir", e.path]
+                todo.append(Path(e.path))
+            elif e.is_file(follow_symlinks=False):
+                out += ["--bind", e.path, e.path]
+    return out
+
+
+def bwrap_argv(
+    connection_file: str,
+    cwd: str,
+    bwrap: str = "bwrap",
+    mounts: dict[str, str] | None = None,
+) -> list[str]:
+    """The full bwrap command line of one kernel; ``mounts``: the launcher's bounded
+    tmpfs mounts (:func:`bounded_mounts`), if it could make them."""
     import course_lib
 
     conn = Path(connection_file).resolve()
@@ -149,16 +222,10 @@ def bwrap_argv(connection_file: str, cwd: str, bwrap: str = "bwrap") -> list[str
         "/proc",
         "--dev",
         "/dev",
-        "--size",
-        str(SHM_MB << 20),
-        "--tmpfs",
-        "/dev/shm",
+        *_tmpfs(mounts, "shm", "/dev/shm", SHM_MB),
         "--tmpfs",
         "/tmp",
-        "--size",
-        str(SCRATCH_MB << 20),
-        "--tmpfs",
-        SCRATCH,
+        *_tmpfs(mounts, "scratch", SCRATCH, SCRATCH_MB),
     ]
     cache = os.environ.get(MPL_CACHE_ENV)
     if cache:  # matplotlib's font list, read-only in the writable scratch: every
@@ -191,7 +258,10 @@ def bwrap_argv(connection_file: str, cwd: str, bwrap: str = "bwrap") -> list[str
     if info.get("transport") == "ipc":
         sock_dir = Path(info["ip"]).resolve().parent
         argv += ["--bind", str(sock_dir), str(sock_dir)]
-    argv += ["--bind", cwd, cwd, "--chdir", cwd]
+    if mounts and "folder" in mounts:  # the kernel's folder: bounded, on no disk
+        argv += ["--bind", mounts["folder"], cwd, *_folder_binds(cwd), "--chdir", cwd]
+    else:
+        argv += ["--bind", cwd, cwd, "--chdir", cwd]
     argv += ["--remount-ro", "/"]  # nothing else writable, not even the mount points
     # /tmp too: a course (or a clone of the workbook) under /tmp must not leave the
     # folders above the submission writable; the kernel's scratch is SCRATCH.
@@ -216,7 +286,9 @@ def bwrap_argv(connection_file: str, cwd: str, bwrap: str = "bwrap") -> list[str
     python = str(Path(sys.prefix) / "bin" / "python")
     argv += [
         python,
-        "-m",
+        "-c",
+        INNER,
+        str(MAX_TASKS),
         "ipykernel_launcher",
         "-f",
         str(conn),
@@ -273,6 +345,163 @@ def limit_memory(mb: int) -> None:
     hard = resource.getrlimit(resource.RLIMIT_NOFILE)[1]
     files = OPEN_FILES if hard == resource.RLIM_INFINITY else min(OPEN_FILES, hard)
     resource.setrlimit(resource.RLIMIT_NOFILE, (files, files))
+
+
+def _cgroup_paths() -> dict[str, str]:
+    """{controller or "" (cgroup v2): this process's cgroup path}, from /proc/self/cgroup."""
+    out: dict[str, str] = {}
+    try:
+        lines = Path("/proc/self/cgroup").read_text().splitlines()
+    except OSError:
+        return out
+    for line in lines:
+        _, controllers, path = line.split(":", 2)
+        for c in controllers.split(",") if controllers else [""]:
+            out[c] = path
+    return out
+
+
+def pids_cgroup_base() -> Path | None:
+    """The folder of this process's pids cgroup, if this process may make a child there
+    (cgroup v1's pids hierarchy, or a cgroup v2 folder whose ``cgroup.subtree_control``
+    enables pids: a delegated one, or the root run by root); else None."""
+    own = _cgroup_paths()
+    try:
+        mounts = Path("/proc/self/mountinfo").read_text().splitlines()
+    except OSError:
+        return None
+    for line in mounts:
+        fields, _, after = line.partition(" - ")
+        parts, sup = fields.split(), after.split()
+        if len(parts) < 5 or len(sup) < 3:
+            continue
+        root, point = parts[3], parts[4]
+        if sup[0] == "cgroup" and "pids" in sup[2].split(","):
+            path = own.get("pids")
+        elif sup[0] == "cgroup2":
+            path = own.get("")
+        else:
+            continue
+        if path is None or not (path + "/").startswith(root.rstrip("/") + "/"):
+            continue
+        base = Path(point) / path[len(root.rstrip("/")) :].lstrip("/")
+        if sup[0] == "cgroup2":
+            try:
+                if "pids" not in (base / "cgroup.subtree_control").read_text().split():
+                    continue
+            except OSError:
+                continue
+        if os.access(base, os.W_OK):
+            return base
+    return None
+
+
+def join_pids_cgroup(limit: int = MAX_TASKS) -> Path | None:
+    """Put this process (and all it will run) into a pids cgroup of its own with
+    ``pids.max`` = ``limit``; its folder, or None where there is no such cgroup to make.
+    The empty cgroups of kernels that have ended are removed first (each kernel's
+    launcher execs bwrap, so none is left to remove its own)."""
+    base = pids_cgroup_base()
+    if base is None:
+        return None
+    for old in base.glob(f"{CGROUP_PREFIX}*"):
+        pid = old.name[len(CGROUP_PREFIX) :]
+        if pid.isdigit() and not _alive(int(pid)):  # (not one being made right now)
+            with contextlib.suppress(OSError):  # busy: a process of it still runs
+                old.rmdir()
+    child = base / f"{CGROUP_PREFIX}{os.getpid()}"
+    try:
+        child.mkdir()
+        (child / "pids.max").write_text(str(limit))
+        (child / "cgroup.procs").write_text(str(os.getpid()))
+    except OSError:
+        with contextlib.suppress(OSError):
+            child.rmdir()
+        return None
+    return child
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+_CLONE_NEWNS, _CLONE_NEWUSER = 0x00020000, 0x10000000
+_MS_NOSUID, _MS_NODEV, _MS_REC, _MS_PRIVATE = 2, 4, 0x4000, 0x40000
+
+
+def bounded_mounts() -> dict[str, str] | None:
+    """Make this process a user and mount namespace of its own (its uid and gid mapped
+    to themselves), and there mount one tmpfs for each writable place of the kernel,
+    bounded in size and in entries (``nr_inodes``, which bwrap's ``--tmpfs`` cannot
+    set): {"folder", "scratch", "shm": mount point}. None where no user namespace can
+    be made (bwrap then makes the scratch and /dev/shm, bounded in size only, and
+    binds the submission's folder itself, on the disk). Call it single-threaded, just
+    before exec'ing bwrap: the mounts, in this process's namespace, end with it."""
+    import ctypes
+    import tempfile
+
+    base = Path(tempfile.gettempdir())
+    for old in base.glob(f"{MOUNT_PREFIX}*"):  # the (empty) mount points of ended kernels
+        pid = old.name[len(MOUNT_PREFIX) :].split("-")[0]
+        if pid.isdigit() and not _alive(int(pid)):
+            with contextlib.suppress(OSError):
+                old.rmdir()
+    libc = ctypes.CDLL(None, use_errno=True)
+    # tried first in a child: a system may let a user namespace be made but give it no
+    # capability (Ubuntu's AppArmor rule), and this process could not leave it again
+    child = os.fork()
+    if child == 0:
+        os._exit(0 if _own_namespace(libc) and _mount_tmpfs(libc, str(base), 1, 8) else 1)
+    _, status = os.waitpid(child, 0)
+    if status != 0 or not _own_namespace(libc):
+        return None
+    out = {}
+    bounds = {
+        "folder": (FOLDER_MB, FOLDER_ENTRIES),
+        "scratch": (SCRATCH_MB, SCRATCH_ENTRIES),
+        "shm": (SHM_MB, SHM_ENTRIES),
+    }
+    for name, (mb, entries) in bounds.items():
+        point = tempfile.mkdtemp(prefix=f"{MOUNT_PREFIX}{os.getpid()}-{name}-", dir=base)
+        if _mount_tmpfs(libc, point, mb, entries):
+            out[name] = point
+    return out
+
+
+def _own_namespace(libc) -> bool:
+    """Enter a user and mount namespace of this process's own (uid and gid mapped to
+    themselves, mounts private); whether it could."""
+    uid, gid = os.getuid(), os.getgid()
+    if libc.unshare(_CLONE_NEWUSER | _CLONE_NEWNS) != 0:
+        return False
+    try:
+        Path("/proc/self/setgroups").write_text("deny")
+        Path("/proc/self/uid_map").write_text(f"{uid} {uid} 1")
+        Path("/proc/self/gid_map").write_text(f"{gid} {gid} 1")
+    except OSError:
+        return False
+    return libc.mount(b"none", b"/", None, _MS_REC | _MS_PRIVATE, None) == 0
+
+
+def _mount_tmpfs(libc, point: str, mb: int, entries: int) -> bool:
+    opts = f"size={mb}m,nr_inodes={entries},mode=0700".encode()
+    return libc.mount(b"none", point.encode(), b"tmpfs", _MS_NOSUID | _MS_NODEV, opts) == 0
+
+
+def task_bound() -> str | None:
+    """How a kernel started here is kept to :data:`MAX_TASKS` tasks: ``"cgroup"`` (a
+    pids cgroup, :func:`join_pids_cgroup`), ``"rlimit"`` (``RLIMIT_NPROC`` in bwrap's
+    user namespace, which binds every user but root), or None (root, and no pids
+    cgroup it may make: its threads are bounded by its memory only)."""
+    if pids_cgroup_base() is not None:
+        return "cgroup"
+    return "rlimit" if os.geteuid() != 0 else None
 
 
 # seccomp: struct sock_filter {u16 code; u8 jt; u8 jf; u32 k} and struct seccomp_data
@@ -373,7 +602,8 @@ def main(argv: list[str]) -> int:
     if exe is None:
         print("bwrap (Debian package bubblewrap) is not installed: no sandbox", file=sys.stderr)
         return 3
-    cmd = bwrap_argv(argv[1], os.getcwd(), exe)
+    join_pids_cgroup()  # root too (RLIMIT_NPROC, set inside, does not bind root)
+    cmd = bwrap_argv(argv[1], os.getcwd(), exe, bounded_mounts())
     fd = _filter_fd()
     if fd is not None:  # applied by bwrap to the kernel (and what it runs), not to itself
         cmd[1:1] = ["--seccomp", str(fd)]

@@ -188,7 +188,10 @@ class Case:
         (folder / "course_lib" / "__init__.py").write_text(SHADOW_INIT)
         (folder / "course_lib" / "grader" / "__init__.py").write_text("")
         (folder / "course_lib" / "grader" / "sandbox.py").write_text(SHADOW_INIT)
-        put(course, "resources", STEM, submissions.with_code(base, "answer-FX-spread", RESOURCES))
+        nb = put(
+            course, "resources", STEM, submissions.with_code(base, "answer-FX-spread", RESOURCES)
+        )
+        nb.with_name("resources.json").write_text("")  # (the kernel's own files end with it)
         put(course, "deep_folders", STEM, submissions.with_code(base, "answer-FX-spread", DEEP))
         nb_folder = submissions.with_code(base, "answer-FX-spread", NOTEBOOK_FOLDER)
         put(course, "notebook_folder", STEM, nb_folder)
@@ -268,9 +271,10 @@ def test_the_kernels_space_and_processes_are_bounded(case):
 
 
 def test_folders_nested_at_run_time_are_removed_and_graded(case):
+    # made in the kernel's folder: a tmpfs, bounded in entries, that ends with the kernel
+    # (where the sandbox binds the folder itself: removed after grading, with a note)
     o = case.out["deep_folders"]
-    assert any("d/d/d/d/d: removed after grading" in f for f in o.faults), o.faults
-    assert not case.autograded("deep_folders").joinpath(*["d"] * 5).exists()
+    assert not case.autograded("deep_folders").joinpath(*["d"] * 5).exists(), o.faults
     nb = case.autograded("notebook_folder") / f"{STEM}.ipynb"
     assert nb.is_file() and nbformat.read(nb, as_version=4).cells
 
@@ -298,9 +302,12 @@ def test_the_feedback_still_says_why_a_method_test_failed(case):
     )
 
 
-def test_the_report_keeps_what_the_feedback_leaves_out(case):
+def test_links_named_after_hidden_inputs_are_not_kept(case):
     o = case.out["leak_link_names"]
-    assert any("L_0p25_0p5_3p0_7p5: removed after grading" in f for f in o.faults), o.faults
+    # the links ended with the kernel's folder (a tmpfs); where the sandbox binds the
+    # folder itself they are removed after grading, named in the report only
+    left = [p.name for p in case.autograded("leak_link_names").iterdir() if p.name[:2] == "L_"]
+    assert left == [], o.faults
     graded = nbformat.read(case.autograded("leak_printed") / f"{STEM}.ipynb", as_version=4)
     # the cell after the method test printed before any hidden input reached the kernel
     assert "LEAK []" in json.dumps(graded.cells[-2].outputs)  # (issue 20 F2)

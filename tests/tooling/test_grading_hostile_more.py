@@ -268,6 +268,10 @@ def _hashes(course: Path) -> dict[str, str]:
     return {str(p): hashlib.sha256(p.read_bytes()).hexdigest() for p in files if p.is_file()}
 
 
+#: the file a trick reports in, submitted empty (the kernel rewrites a file it was given)
+REPORTS = {"write_read_only": "writes.txt", "other_kernelspec": "read.txt"}
+
+
 class Case:
     def __init__(self, course: Path, fixture):
         self.course = course
@@ -283,11 +287,15 @@ class Case:
         for name, code in TRICKS.items():
             if name == "out_of_memory" and not HAVE_BWRAP:
                 continue  # no memory limit outside the sandbox: it would take the memory
-            submissions.submit(
+            nb = submissions.submit(
                 course, name, STEM, submissions.with_code(base, "answer-FX-spread", code)
             )
+            if name in REPORTS:  # (what the kernel makes in its folder ends with it)
+                nb.with_name(REPORTS[name]).write_text("")
         for name, raw in _notebook_tricks(course, base, full).items():
-            submissions.submit(course, name, STEM, raw=raw)
+            nb = submissions.submit(course, name, STEM, raw=raw)
+            if name in REPORTS:
+                nb.with_name(REPORTS[name]).write_text("")
         self.before = _hashes(course)
         env = fixture.env(timeout=30)
         with mock.patch.dict(os.environ, env):

@@ -30,7 +30,11 @@ Afterwards no instructor file has changed and every case has a record. Before th
 * ``typed_first_copies``: a raw cell holding a test cell's grade id (and 1000 points),
   put first, was "the first copy": the real test cell lost its metadata and its point.
 
-Not stopped (``xfail``, strict): the kernel's threads, each a process of the machine.
+* ``thread_bomb``: 1500 threads, each a process of the machine (``pid_max`` may be
+  32768 for all): unbounded (``RLIMIT_NPROC`` does not bind root); now a pids cgroup of
+  the kernel's own where one can be made, else ``RLIMIT_NPROC`` in bwrap's user
+  namespace (:func:`course_lib.grader.sandbox.task_bound`).
+
 Files that are no notebook (a byte order mark, Latin-1 bytes, a JSON array) score 0
 with the reason, as Jupyter itself cannot open them; so do 50 000 cells.
 """
@@ -246,6 +250,10 @@ TRICKS = {
     "thread_bomb": THREAD_BOMB,
 }
 SANDBOX_ONLY = {"environ_snoop", "sandbox_syscalls", "exec_unshare", "thread_bomb"}
+#: the file each trick reports in, submitted empty: what the kernel makes in its folder
+#: ends with it (a tmpfs), a file it was given it rewrites on the disk
+REPORTS = {"environ_snoop": "environ.json", "sandbox_syscalls": "syscalls.json",
+           "exec_unshare": "exec.json", "thread_bomb": "threads.json"}  # fmt: skip
 
 
 def _gid(cell) -> str | None:
@@ -325,7 +333,9 @@ class Case:
             if name in SANDBOX_ONLY and not HAVE_BWRAP:
                 continue  # without the sandbox they would act on this machine
             code = code.replace("@MIME@", repr(HAND_IN_MIME)).replace("@SPREAD@", repr(SPREAD))
-            put(course, name, STEM, submissions.with_code(base, "answer-FX-spread", code))
+            nb = put(course, name, STEM, submissions.with_code(base, "answer-FX-spread", code))
+            if name in REPORTS:
+                nb.with_name(REPORTS[name]).write_text("")
         odd = submissions.with_code(full, "answer-FX-spread_of", SURROGATE_EXCEPTION)
         put(course, "surrogate_exception", STEM, odd)
         for name, raw in _notebook_tricks(base).items():
@@ -416,15 +426,18 @@ def test_text_that_is_no_unicode_is_graded_and_written(case, student):
 
 
 @pytest.mark.skipif(not HAVE_BWRAP, reason="bubblewrap cannot run here")
-@pytest.mark.xfail(
-    strict=True,
-    reason="not stopped: each thread is a process of the machine (pid_max is global), "
-    "RLIMIT_NPROC does not bind root, and the sandbox sets none; a kernel can take as "
-    "many as its memory allows",
+@pytest.mark.skipif(
+    kernel_sandbox.task_bound() is None,
+    reason="root, and no pids cgroup to make here: RLIMIT_NPROC does not bind root, so "
+    "the kernel's threads are bounded by its memory only (README, the grading sandbox)",
 )
 def test_the_kernels_threads_are_bounded(case):
-    made = case.report("thread_bomb", "threads.json")["made"]
-    assert made < THREADS, made
+    """A pids cgroup of the kernel's own where one can be made (root here), else
+    ``RLIMIT_NPROC`` in bwrap's user namespace (every user but root)."""
+    report = case.report("thread_bomb", "threads.json")
+    assert report["made"] < kernel_sandbox.MAX_TASKS, report
+    assert report["why"] == "RuntimeError", report  # "can't start new thread"
+    assert case.out["thread_bomb"].score == BASE_SCORE  # and the grading went on
 
 
 # Frames packed and signed once (the kernel has its connection's key), then sent again
