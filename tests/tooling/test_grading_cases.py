@@ -248,7 +248,9 @@ def test_links_made_at_run_time_are_not_followed(case):
     assert o.score == o.max_score, o.faults
     graded = case.course / "autograded" / "runtime" / A / f"{A}.ipynb"
     assert nbformat.read(graded, as_version=4).cells  # nbgrader's notebook, not a link
-    assert any("rt_source.txt: removed after grading" in f for f in o.faults), o.faults
+    # gone: made in the kernel's folder, a tmpfs that ended with it (or, where the
+    # sandbox binds the folder itself, removed after grading with a note)
+    assert not os.path.lexists(graded.with_name("rt_source.txt")), o.faults
 
 
 @pytest.mark.parametrize(
