@@ -70,6 +70,10 @@ __all__ = [
 ]
 
 MAX_OUTPUTS = 100
+#: the most characters of widget state (comm messages: no output, so not in the limits
+#: above) that a notebook keeps; the rest is dropped as it arrives (192 MB of it took
+#: the grader to 800 MB and made the graded notebook too large for its feedback)
+MAX_WIDGET_CHARS = 4_000_000
 MAX_CELL_CHARS = 2 * MAX_HAND_IN_CHARS
 MAX_NOTEBOOK_CHARS = 16_000_000
 #: how long a cut cell may go on after its interrupt before the kernel is stopped (s)
@@ -252,7 +256,8 @@ class CappedExecute(Execute):
         nb_id = id(getattr(self, "nb", None))
         state = getattr(self, "_cap_state", None)
         if state is None or state["nb"] != nb_id:
-            state = {"nb": nb_id, "total": 0, "cells": {}, "stopped": None, "current": None}
+            state = {"nb": nb_id, "total": 0, "cells": {}, "stopped": None, "current": None,
+                     "widgets": 0}  # fmt: skip
             self._cap_state = state
         return state
 
@@ -444,6 +449,19 @@ class CappedExecute(Execute):
             outs[-1]["text"] += content.get("text", "")
             return outs[-1]
         return super().output(outs, msg, display_id, cell_index)
+
+    def handle_comm_msg(self, outs, msg, cell_index):
+        """nbclient's (a widget's state kept for the notebook's metadata) within
+        :data:`MAX_WIDGET_CHARS` for the notebook: a larger state is dropped."""
+        content = msg.get("content") or {}
+        size = len(json.dumps(content.get("data"), default=str))
+        size += sum(len(b) for b in msg.get("buffers") or [])
+        state = self._counts()
+        if state["widgets"] + size > MAX_WIDGET_CHARS:
+            self.log.warning("widget state beyond %s characters: dropped", MAX_WIDGET_CHARS)
+            return None
+        state["widgets"] += size
+        return super().handle_comm_msg(outs, msg, cell_index)
 
     def process_message(self, msg, cell, cell_index):
         self._message_cell = cell_index  # the cell whose message this is (for below)
