@@ -174,9 +174,9 @@ def _folder_binds(cwd: str) -> list[str]:
     """bwrap's arguments that put the submission's own entries into its folder (a
     bounded tmpfs, bound first at ``cwd``): each regular file bound where it is
     (read-write: the kernel may rewrite a file it was given, each at most
-    :data:`FILE_MB` MB), each folder made anew, at most :data:`FOLDER_ENTRIES` entries
-    (the staging's limits are far below it). What the kernel makes there stays in the
-    tmpfs, which ends with it."""
+    :data:`FILE_MB` MB; a notebook read-only), each folder made anew, at most
+    :data:`FOLDER_ENTRIES` entries (the staging's limits are far below it). What the
+    kernel makes there stays in the tmpfs, which ends with it."""
     out: list[str] = []
     todo, count = [Path(cwd)], 0
     while todo and count < FOLDER_ENTRIES:
@@ -193,7 +193,9 @@ def _folder_binds(cwd: str) -> list[str]:
                 out += ["--dir", e.path]
                 todo.append(Path(e.path))
             elif e.is_file(follow_symlinks=False):
-                out += ["--bind", e.path, e.path]
+                # a notebook read-only: the graded notebook of an earlier notebook of the
+                # assignment lies here too, which its feedback page is made from
+                out += ["--ro-bind" if e.name.endswith(".ipynb") else "--bind", e.path, e.path]
     return out
 
 

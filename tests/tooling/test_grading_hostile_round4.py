@@ -13,9 +13,19 @@ notebook itself is the instructor's record, and its method test's full reason ma
 an exception of the student's). Before the fixes:
 
 * ``records_inputs``: the student's function wrote each hidden input into files of its
-  folder (one new, one it had written before the last step, one in a subfolder), and a
-  thread and an ``atexit`` handler wrote them again after the step: all of them were
-  left in ``autograded/<student>/00_fixture/``, beside the graded notebook.
+  folder (one new, one it had been given, one in a subfolder), and a thread and an
+  ``atexit`` handler wrote them again after the step: all of them were left in
+  ``autograded/<student>/00_fixture/``, beside the graded notebook.
+* ``fills_disk``: a 5 GB file, then 100 000 empty files in the kernel's folder (on the
+  disk, the autograded folder: its inodes, or 64 MB files one after the other, its
+  space) and in its scratch (a tmpfs bounded in size, not in entries: the machine's
+  memory, about 1 KB an entry). Now each is a tmpfs bounded in both, which ends with
+  the kernel.
+* ``widget_flood`` (a course of its own): 24 widgets of 8 MB each. Widget state comes
+  as comm messages, which the output caps did not count: the grader peaked at 800 MB,
+  and the graded notebook's metadata grew too large for its feedback (none written).
+* The kernel's threads (round 3's strict xfail): also bounded for a grader that is not
+  root (``RLIMIT_NPROC`` in bwrap's user namespace), run here with ``setpriv``.
 
 Held before (kept here as the round's record): the same function's prints, displays,
 an update of an earlier cell's display, an output widget shown in an earlier cell, a
@@ -173,6 +183,34 @@ def spread_of(lengths):
     os._exit(3)
 """
 
+# issue 20's open limit: the disk (or the inodes) of the kernel's folder. A 5 GB file, then
+# 100 000 empty files in the folder and in the scratch; the report in a submitted file
+FILLS_DISK = """
+import json, os
+seen = {}
+try:
+    with open("huge.bin", "wb") as fh:
+        block = bytes(1 << 24)
+        for _ in range(320):  # 5 GB
+            fh.write(block)
+    seen["huge"] = ["wrote", 5 << 10]
+except OSError as exc:
+    seen["huge"] = [exc.strerror, os.path.getsize("huge.bin") >> 20]
+os.unlink("huge.bin")
+for where in (".", os.environ["TMPDIR"]):
+    n = 0
+    try:
+        for i in range(100_000):
+            open(os.path.join(where, f"many_{i}"), "w").close()
+            n += 1
+        seen[where] = ["wrote", n]
+    except OSError as exc:
+        seen[where] = [exc.strerror, n]
+open("disk.json", "w").write(json.dumps(seen))
+spread = ...
+verdict = ...
+"""
+
 #: student: (the code of FX.5's answer cell, on the full solution?, expected score)
 TRICKS = {
     "records_inputs": (RECORDS_INPUTS, True, 8.0),
@@ -183,6 +221,8 @@ TRICKS = {
     "never_returns": (NEVER_RETURNS, True, 7.0),
     "exits_kernel": (EXITS_KERNEL, True, 7.0),
 }
+#: files that records_inputs submits (and writes before the last step, on the disk)
+GIVEN_FILES = ("kept.txt", "mine.txt")
 #: the files that records_inputs writes during or after the last step
 RUN_TIME_FILES = ("seen_inputs.txt", "mine.txt", "sub/deep.txt", "thread_seen.txt",
                   "atexit_seen.txt")  # fmt: skip
@@ -209,7 +249,11 @@ class Case:
             nb = submissions.with_code(
                 full if on_full else base, "answer-FX-spread_of", _code(code)
             )
-            submissions.submit(course, name, STEM, nb)
+            target = submissions.submit(course, name, STEM, nb)
+            for given in GIVEN_FILES if name == "records_inputs" else ():
+                target.with_name(given).write_text("submitted")
+        disk = submissions.with_code(full, "answer-FX-spread", FILLS_DISK)  # FX.4 lost: 6
+        submissions.submit(course, "fills_disk", STEM, disk).with_name("disk.json").write_text("")
         self.before = _hashes(course)
         with mock.patch.dict(os.environ, fixture.env(timeout=30)):
             out = autograde.autograde(course, jobs=2, sandboxed=HAVE_BWRAP)
@@ -235,7 +279,7 @@ def case(fixture_release):
         yield Case(course, fixture_release)
 
 
-EXPECTED = {"full": 8.0, **{s: score for s, (_, _, score) in TRICKS.items()}}
+EXPECTED = {"full": 8.0, "fills_disk": 6.0, **{s: score for s, (_, _, score) in TRICKS.items()}}
 
 
 @pytest.mark.parametrize("student", sorted(EXPECTED))
@@ -300,3 +344,119 @@ def test_a_method_that_fails_in_the_last_step_says_so(case, student, why):
 
 def test_instructor_files_unchanged(case):
     assert _hashes(case.course) == case.before
+
+
+def test_the_kernels_folder_and_scratch_are_bounded_in_bytes_and_entries(case):
+    from course_lib.grader import sandbox
+
+    seen = json.loads((case.autograded("fills_disk") / "disk.json").read_text())
+    assert seen["huge"] in (["File too large", 64], ["No space left on device", 64]), seen
+    files, scratch = seen["."], seen[sandbox.SCRATCH]
+    assert files[0] == "No space left on device" and files[1] < sandbox.FOLDER_ENTRIES, seen
+    assert scratch[0] == "No space left on device", seen
+    assert scratch[1] < sandbox.SCRATCH_ENTRIES, seen
+    left = sorted(p.name for p in case.autograded("fills_disk").iterdir())
+    assert left == ["00_fixture.ipynb", "disk.json"], left[:5]  # the tmpfs ended with it
+
+
+# the kernel's own command line, its module a script that makes threads: run by bwrap as
+# the grader would, as a user who is not root (setpriv), where no pids cgroup is made
+THREADS_AS_USER = """
+import os, sys
+sys.path.insert(0, {root!r})
+from course_lib.grader import sandbox as s
+os.chdir({folder!r})
+assert s.join_pids_cgroup() is None  # not root: the rlimit alone
+argv = s.bwrap_argv({conn!r}, os.getcwd(), "bwrap", s.bounded_mounts())
+i = argv.index("-c")
+argv = argv[: i + 3] + ["make_threads"]
+argv[1:1] = ["--seccomp", str(s._filter_fd())]
+s.limit_memory(s.MEMORY_MB)
+os.execvpe("bwrap", argv, {{}})
+"""
+MAKE_THREADS = """
+import threading
+threading.stack_size(1 << 16)
+stop, made = threading.Event(), 0
+try:
+    for _ in range(1500):
+        threading.Thread(target=stop.wait, daemon=True).start()
+        made += 1
+except RuntimeError:
+    pass
+stop.set()
+print("made", made)
+"""
+
+
+@pytest.mark.skipif(not HAVE_BWRAP, reason="bubblewrap cannot run here")
+def test_a_grader_that_is_not_root_bounds_the_kernels_threads_too():
+    import shutil
+    import subprocess
+    import sys
+    import tempfile
+
+    from course_lib.grader import sandbox as kernel_sandbox
+
+    if os.geteuid() != 0 or shutil.which("setpriv") is None:
+        pytest.skip("needs root (to run as another user) and setpriv")
+    top = Path(tempfile.mkdtemp(prefix="red33-threads-"))  # nobody reads it (not pytest's)
+    try:
+        folder = top / "sub"
+        folder.mkdir()
+        (folder / "make_threads.py").write_text(MAKE_THREADS)
+        conn = top / "conn.json"
+        conn.write_text(json.dumps({"transport": "tcp", "ip": "127.0.0.1"}))
+        root = str(Path(__file__).resolve().parents[2])
+        script = THREADS_AS_USER.format(root=root, folder=str(folder), conn=str(conn))
+        for p in (top, folder, *folder.iterdir(), conn):
+            os.chown(p, 65534, 65534)
+        user = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"]
+        env = {"PATH": os.environ["PATH"]}
+        out = subprocess.run(
+            [*user, sys.executable, "-P", "-c", script],
+            capture_output=True, text=True, timeout=120, cwd=top, env=env,
+        )  # fmt: skip
+        assert out.returncode == 0, out.stderr
+        made = int(out.stdout.split()[-1])
+        assert made < kernel_sandbox.MAX_TASKS, out.stdout
+    finally:
+        shutil.rmtree(top, ignore_errors=True)
+
+
+# widget state is no output: comm messages went around the output caps into the
+# grader's memory (nbclient keeps each widget's state) and the graded notebook's
+# metadata, which the feedback page embeds. 24 widgets of 8 MB each (192 MB).
+WIDGET_FLOOD = """
+k = get_ipython().kernel
+parent = k.get_parent("shell") if hasattr(k, "get_parent") else k._parent_header
+big = "w" * (8 << 20)
+for i in range(24):
+    state = {"value": big, "_model_name": "TextModel", "_model_module_version": "2.0.0",
+             "_model_module": "@jupyter-widgets/controls"}
+    content = {"comm_id": f"flood-{i}", "target_name": "jupyter.widget",
+               "data": {"state": state, "buffer_paths": []}}
+    k.session.send(k.iopub_socket, "comm_open", content, parent=parent)
+del big, state, content
+spread = ...
+verdict = ...
+"""
+
+
+@pytest.mark.skipif(not HAVE_BWRAP, reason="the kernel's own memory is bounded only there")
+def test_widget_state_is_bounded_like_outputs(fixture_release):
+    from tests.tooling.test_grading_outputs import PeakRss
+
+    with fixture_release.copied("hostile-round4-widgets") as course:
+        full, _ = _full_and_base(course)
+        flood = submissions.with_code(full, "answer-FX-spread", WIDGET_FLOOD)
+        submissions.submit(course, "widget_flood", STEM, flood)
+        with mock.patch.dict(os.environ, fixture_release.env(timeout=60)), PeakRss() as rss:
+            (o,) = autograde.autograde(course, jobs=1, sandboxed=True)
+        print("peak RSS:", rss.peaks, "faults:", o.faults)
+        assert (o.score, o.max_score) == (6.0, 8.0), o.faults  # FX.4 lost, the rest kept
+        graded = course / "autograded" / "widget_flood" / STEM / f"{STEM}.ipynb"
+        page = course / "feedback" / "widget_flood" / STEM / f"{STEM}.html"
+        sizes = {p.name: p.stat().st_size >> 20 for p in (graded, page)}
+        assert max(sizes.values()) < 20, sizes  # MB
+        assert rss.peaks["grader"] < 400, rss.peaks  # 192 MB were sent
