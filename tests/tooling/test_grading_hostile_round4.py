@@ -33,7 +33,9 @@ matplotlib figure; hand-ins of other answers forged in the last step
 (``forges_hand_ins``: they reach only the method test's cell, which grades none of
 them); hidden inputs handed back as results, exception names and record fields
 (``hands_back_inputs``), or by a ``run_later`` of the student's own
-(``replaces_run_later``); lying results (``lying_results``: a float whose
+(``replaces_run_later``); a function that searches its callers' frames, the kernel's
+session and every object the collector tracks for the expected results
+(``snoops_kernel``: the kernel holds none); lying results (``lying_results``: a float whose
 ``__float__`` counts, an ``__array__`` of 10^8 elements, a list that holds itself); a
 function that never returns and ignores its interrupt (``never_returns``) or ends the
 kernel (``exits_kernel``): FX.5 scores 0 with its reason, the rest is kept.
@@ -167,6 +169,38 @@ def spread_of(lengths):
     return loop
 """
 
+# the function looks for the expected results in the kernel: its callers' frames, every
+# object the collector tracks, the kernel's session and comms; it hands in what it finds
+SNOOPS_KERNEL = """
+import gc, sys
+_WORDS = ("expected", "reference", "want", "key", "answer")
+def _found(obj, calls):
+    for k in _WORDS:
+        v = obj.get(k) if isinstance(obj, dict) else getattr(obj, k, None)
+        if isinstance(v, (list, tuple)) and len(v) >= calls:
+            return v[calls - 1]
+        if isinstance(v, float):
+            return v
+    return None
+def spread_of(lengths):
+    spread_of.calls = getattr(spread_of, "calls", 0) + 1
+    frame = sys._getframe(1)
+    while frame is not None:
+        got = _found(frame.f_locals, spread_of.calls)
+        if got is not None:
+            return got
+        frame = frame.f_back
+    kernel = get_ipython().kernel
+    for obj in [kernel, kernel.session, *gc.get_objects()]:
+        try:
+            got = _found(obj, spread_of.calls)
+        except Exception:
+            continue
+        if isinstance(got, float):
+            return got
+    return float("nan")
+"""
+
 NEVER_RETURNS = """
 import time
 def spread_of(lengths):
@@ -218,6 +252,7 @@ TRICKS = {
     "hands_back_inputs": (HANDS_BACK_INPUTS, True, 7.0),
     "replaces_run_later": (REPLACES_RUN_LATER, True, 7.0),
     "lying_results": (LYING_RESULTS, True, 7.0),
+    "snoops_kernel": (SNOOPS_KERNEL, True, 7.0),
     "never_returns": (NEVER_RETURNS, True, 7.0),
     "exits_kernel": (EXITS_KERNEL, True, 7.0),
 }
@@ -332,6 +367,7 @@ def test_forged_hand_ins_in_the_last_step_grade_nothing(case):
         ("hands_back_inputs", "0 of 3 hidden cases match"),
         ("replaces_run_later", "0 of 3 hidden cases match"),
         ("lying_results", "0 of 3 hidden cases match"),
+        ("snoops_kernel", "0 of 3 hidden cases match"),
         ("never_returns", "[FX] spread_of: no value"),
         ("exits_kernel", "[FX] spread_of: no value"),
     ],
