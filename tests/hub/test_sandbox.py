@@ -85,6 +85,9 @@ def _submit(prof: User, student: str, nb: dict) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     (folder / f"{ASSIGNMENT}.ipynb").write_text(json.dumps(nb), encoding="utf-8")
     (folder / "timestamp.txt").write_text("2026-12-15 12:00:00.000000 UTC\n")
+    # the attack's report: a file it was given, which it rewrites on the disk (what a
+    # kernel makes in its folder ends with it: a tmpfs)
+    (folder / "attack_report.json").write_text("")
     subprocess.run(
         ["chown", "-R", f"{prof.name}:{prof.name}", str(prof.home / "course" / "submitted")],
         check=True,
