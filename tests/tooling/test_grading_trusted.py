@@ -410,9 +410,9 @@ def _submissions(c: Path) -> dict[str, float | None]:
     expected["edges"] = 7.0
     if HAVE_BWRAP:  # without the sandbox, the kernel could read any file of the grader
         reader = READ_KEY.format(path=str(c / "grading" / "trusted_key.json"))
-        submissions.submit(
-            c, "read_course_key", STEM, submissions.with_code(base, "answer-FX-spread", reader)
-        )
+        nb = submissions.with_code(base, "answer-FX-spread", reader)
+        # its report: a file it was given (what a kernel makes in its folder ends with it)
+        submissions.submit(c, "read_course_key", STEM, nb).with_name("read.txt").write_text("")
         expected["read_course_key"] = BASE_SCORE
     for name, code in TRICKS.items():
         code = code.replace("@MIME@", repr(HAND_IN_MIME)).replace("@SPREAD@", repr(SPREAD))
@@ -422,7 +422,9 @@ def _submissions(c: Path) -> dict[str, float | None]:
             raw = nbformat.v4.new_raw_cell("<script>alert('XSS-raw')</script>")
             raw.metadata["format"] = "text/html"
             nb.cells.insert(2, raw)
-        submissions.submit(c, name, STEM, nb)
+        target = submissions.submit(c, name, STEM, nb)
+        if name == "snoop":  # its report, as above
+            target.with_name("snoop.txt").write_text("")
         expected[name] = BASE_SCORE
     expected.update(_careless_metadata(c, base))
     return expected
