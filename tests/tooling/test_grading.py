@@ -187,7 +187,9 @@ def _graded(g: Graded) -> Graded:
             outside=str(g.outside),
             port=listener.getsockname()[1],
         )
-        submissions.submit(c, "hostile", a, submissions.with_code(full, "answer-FX-total", hostile))
+        nb = submissions.with_code(full, "answer-FX-total", hostile)
+        # its report: a file it was given (what a kernel makes in its folder ends with it)
+        submissions.submit(c, "hostile", a, nb).with_name("hostile_report.json").write_text("")
     g.out = g.grade()
     listener.close()
     return g
