@@ -161,7 +161,11 @@ class CappedExecute(Execute):
         before, folder = getattr(self, "_before_last_step", None), self._kernel_folder(resources)
         if before is None or not folder:
             return
-        gone = lastwrites.remove_changed(folder, before)
+        try:
+            gone = lastwrites.remove_changed(folder, before)
+        except OSError as exc:  # never the grade's loss: said in the log
+            self.log.warning("files written after the last cell not removed: %s", exc)
+            return
         nbg = (resources or {}).get("nbgrader", {})
         if gone and self.key_file and nbg.get("student") and nbg.get("assignment"):
             lines = [f"{p}: removed after grading, {lastwrites.WHY} made at run time" for p in gone]
@@ -207,7 +211,10 @@ class CappedExecute(Execute):
         if folder:  # what the kernel wrote from now on may hold hidden inputs
             from .lastwrites import snapshot
 
-            self._before_last_step = snapshot(folder)
+            try:
+                self._before_last_step = snapshot(folder)
+            except OSError as exc:  # the hidden cases still run
+                self.log.warning("the kernel's folder could not be recorded: %s", exc)
         # (nbclient sets both in reset_execution_trackers, which mypy cannot follow)
         saved = copy.deepcopy(self.widget_state), copy.deepcopy(self.widget_buffers)  # type: ignore[has-type]
         try:
