@@ -88,6 +88,10 @@ __all__ = [
 ]
 
 MAX_OUTPUTS = 100
+#: the most characters of widget state (comm messages: no output, so not in the limits
+#: above) that a notebook keeps; the rest is dropped as it arrives (192 MB of it took
+#: the grader to 800 MB and made the graded notebook too large for its feedback)
+MAX_WIDGET_CHARS = 4_000_000
 MAX_CELL_CHARS = 2 * MAX_HAND_IN_CHARS
 MAX_NOTEBOOK_CHARS = 16_000_000
 #: how long a cut cell may go on after its interrupt before the kernel is stopped (s)
@@ -149,11 +153,42 @@ class CappedExecute(Execute):
 
     # ------------------------------------------------------------ the last step
 
+    def preprocess(self, nb, resources=None, km=None):
+        """nbconvert's, then (the kernel has ended) every file of the kernel's folder that
+        was written after the last cell removed (:mod:`course_lib.grader.lastwrites`)."""
+        self._before_last_step = None
+        try:
+            return super().preprocess(nb, resources, km)
+        finally:
+            self._remove_late_writes(resources)
+
     def preprocess_cell(self, cell, resources, index):
         out = super().preprocess_cell(cell, resources, index)
         if index == len(self.nb.cells) - 1:
             self.run_later(resources)
         return out
+
+    def _kernel_folder(self, resources) -> str | None:
+        return ((resources or {}).get("metadata") or {}).get("path") or None
+
+    def _remove_late_writes(self, resources) -> None:
+        from pathlib import Path
+
+        from . import lastwrites, state
+
+        before, folder = getattr(self, "_before_last_step", None), self._kernel_folder(resources)
+        if before is None or not folder:
+            return
+        try:
+            gone = lastwrites.remove_changed(folder, before)
+        except OSError as exc:  # never the grade's loss: said in the log
+            self.log.warning("files written after the last cell not removed: %s", exc)
+            return
+        nbg = (resources or {}).get("nbgrader", {})
+        if gone and self.key_file and nbg.get("student") and nbg.get("assignment"):
+            lines = [f"{p}: removed after grading, {lastwrites.WHY} made at run time" for p in gone]
+            root = Path(self.key_file).parent.parent
+            state.add_notes(root, nbg["student"], nbg["assignment"], lines)
 
     def _later_tests(self, resources) -> list[tuple[int, list[dict[str, Any]]]]:
         """(index of the test cell, its later method items), in the notebook's order:
@@ -190,6 +225,14 @@ class CappedExecute(Execute):
         tests = self._later_tests(resources)
         if not tests:
             return
+        folder = self._kernel_folder(resources)
+        if folder:  # what the kernel wrote from now on may hold hidden inputs
+            from .lastwrites import snapshot
+
+            try:
+                self._before_last_step = snapshot(folder)
+            except OSError as exc:  # the hidden cases still run
+                self.log.warning("the kernel's folder could not be recorded: %s", exc)
         # (nbclient sets both in reset_execution_trackers, which mypy cannot follow)
         saved = copy.deepcopy(self.widget_state), copy.deepcopy(self.widget_buffers)  # type: ignore[has-type]
         try:
@@ -238,7 +281,8 @@ class CappedExecute(Execute):
         nb_id = id(getattr(self, "nb", None))
         state = getattr(self, "_cap_state", None)
         if state is None or state["nb"] != nb_id:
-            state = {"nb": nb_id, "total": 0, "cells": {}, "stopped": None, "current": None}
+            state = {"nb": nb_id, "total": 0, "cells": {}, "stopped": None, "current": None,
+                     "widgets": 0}  # fmt: skip
             self._cap_state = state
         return state
 
@@ -505,6 +549,19 @@ class CappedExecute(Execute):
             outs[-1]["text"] += content.get("text", "")
             return outs[-1]
         return super().output(outs, msg, display_id, cell_index)
+
+    def handle_comm_msg(self, outs, msg, cell_index):
+        """nbclient's (a widget's state kept for the notebook's metadata) within
+        :data:`MAX_WIDGET_CHARS` for the notebook: a larger state is dropped."""
+        content = msg.get("content") or {}
+        size = len(json.dumps(content.get("data"), default=str))
+        size += sum(len(b) for b in msg.get("buffers") or [])
+        state = self._counts()
+        if state["widgets"] + size > MAX_WIDGET_CHARS:
+            self.log.warning("widget state beyond %s characters: dropped", MAX_WIDGET_CHARS)
+            return None
+        state["widgets"] += size
+        return super().handle_comm_msg(outs, msg, cell_index)
 
     def process_message(self, msg, cell, cell_index):
         self._message_cell = cell_index  # the cell whose message this is (for below)
