@@ -48,7 +48,22 @@ def sections_of(nb: nbformat.NotebookNode) -> list[tuple[str, list[str]]]:
             probs = [p.strip() for p in pm.group(1).split(",")] if pm else []
             if pm and not any(PROBLEM.search(p) or "thesis" in p for p in probs):
                 probs = []
-            out.append((text, probs))
+            out.append((text, _carry_prefix(probs)))
+    return out
+
+
+def _carry_prefix(items: list[str]) -> list[str]:
+    """``["thesis §2.2", "§3.2"]`` -> ``["thesis §2.2", "thesis §3.2"]``: a bare ``§`` item
+    takes the word of the item before it, so that the same section is one item wherever a
+    heading names it (and sorts among its kind)."""
+    out, word = [], ""
+    for item in items:
+        m = re.match(r"(\w+)\s+§", item)
+        if m:
+            word = m.group(1)
+        elif item.startswith("§") and word:
+            item = f"{word} {item}"
+        out.append(item)
     return out
 
 

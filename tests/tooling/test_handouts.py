@@ -17,7 +17,7 @@ import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_output
 
 import course_lib.notebook as cn
-from tools import handout_cells, handouts, lint
+from tools import handout_cells, handout_nav, handouts, lint
 
 NODE = shutil.which("node")
 needs_node = pytest.mark.skipif(NODE is None, reason="node not found (MathJax runs under node)")
@@ -120,6 +120,26 @@ def test_problems_from_headings_with_ranges_and_thesis():
         ]
     )
     assert handouts.problems_of(nb) == ["P31", "P32", "P33", "P34", "P35", "thesis §3"]
+
+
+def test_thesis_sections_are_one_ordered_list_without_repeats():
+    """A bare ``§3.2`` after ``thesis §2.2`` in a heading is the thesis's section too: one
+    item, sorted with the others, however many headings name it (08's index row listed
+    "§6.2, §3.2, §4.2, §4.2.1" after "§6", twice over)."""
+    nb = nbformat.v4.new_notebook(
+        cells=[
+            new_markdown_cell("## 1. A (thesis §2.2, §3.2)\n\n## 2. B (thesis §6.2)"),
+            new_markdown_cell("## 3. C (thesis §3.1, §4.2)\n\n## 4. D (thesis §4.2)"),
+        ]
+    )
+    probs = handouts.problems_of(nb)
+    assert probs == ["thesis §2.2", "thesis §3.2", "thesis §6.2", "thesis §3.1", "thesis §4.2"]
+    row = {"problems": probs, "page": "p.html", "sections": handouts.section_targets(nb)}
+    links = handout_nav.problem_links(row)
+    assert re.findall(r">([^<]+)</a>", links) == [
+        "thesis §2.2", "§3.1", "§3.2", "§4.2", "§6.2"
+    ]
+    assert 'href="p.html#sec-1">§3.2<' in links and 'href="p.html#sec-3">§4.2<' in links
 
 
 def test_problems_of_an_unconverted_notebook_come_from_its_headings():
