@@ -136,9 +136,7 @@ def test_thesis_sections_are_one_ordered_list_without_repeats():
     assert probs == ["thesis §2.2", "thesis §3.2", "thesis §6.2", "thesis §3.1", "thesis §4.2"]
     row = {"problems": probs, "page": "p.html", "sections": handouts.section_targets(nb)}
     links = handout_nav.problem_links(row)
-    assert re.findall(r">([^<]+)</a>", links) == [
-        "thesis §2.2", "§3.1", "§3.2", "§4.2", "§6.2"
-    ]
+    assert re.findall(r">([^<]+)</a>", links) == ["thesis §2.2", "§3.1", "§3.2", "§4.2", "§6.2"]
     assert 'href="p.html#sec-1">§3.2<' in links and 'href="p.html#sec-3">§4.2<' in links
 
 
