@@ -167,6 +167,22 @@ def clean_outputs(cell: nbformat.NotebookNode, hidden: int) -> None:
     cell.outputs = kept
 
 
+INTERACT = re.compile(r"(?<![\w.])(?:widgets\.)?interact\(")
+WIDGET_NOTE = (
+    '<p class="handout-widget-note">In JupyterLab this cell shows live sliders (they need '
+    "a running kernel); the handout has no output for it.</p>"
+)
+
+
+def widget_note(cell: nbformat.NotebookNode) -> None:
+    """An ``interact(...)`` cell with no output (its sliders live only in a kernel) gets one
+    quiet line saying so, instead of code that seems to draw nothing."""
+    if cell.cell_type != "code" or cell.get("outputs") or handout_meta(cell).get("student_note"):
+        return
+    if INTERACT.search(cell.source):
+        cell.outputs = [nbformat.v4.new_output("display_data", data={"text/html": WIDGET_NOTE})]
+
+
 # --- figures ---------------------------------------------------------------------------
 def chapter_of(stem: str) -> str:
     m = re.match(r"(\d+)", stem)

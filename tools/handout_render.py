@@ -335,16 +335,19 @@ def value_label(v: float) -> str:
     return f"{v:.4g}"
 
 
-def player_html(slider: dict, index: int) -> str:
-    """The offline player: a range input over the precomputed frames and a value label."""
+def player_html(slider: dict, index: int, render_md=None) -> str:
+    """The offline player: a range input over the precomputed frames and a value label.
+    ``render_md`` (:func:`markdown_snippet`) typesets the label's math (``$k_p$ (–)``);
+    its attributes (name, alt) hold the label as plain text."""
     values = slider["values"]
     start = min(range(len(values)), key=lambda i: abs(values[i] - slider["value"]))
     data = {"labels": [value_label(v) for v in values], "frames": slider["frames"]}
-    name = html.escape(slider["label"])
+    name = html.escape(plain_label(slider["label"]), quote=True)
+    shown = render_md(slider["label"]) if render_md else html.escape(slider["label"])
     blob = json.dumps(data).replace("</", "<\\/")
     return (
         f'<div class="handout-player" id="slider-{index + 1}" data-name="{name}">'
-        f'<div class="handout-player-controls"><label>{name} '
+        f'<div class="handout-player-controls"><label>{shown} '
         f'<input type="range" min="0" max="{len(values) - 1}" step="1" value="{start}" '
         f'aria-label="{name}"></label> = <output>{value_label(values[start])}</output>'
         f'<span class="handout-player-note">{len(values)} precomputed positions, '
@@ -355,7 +358,18 @@ def player_html(slider: dict, index: int) -> str:
     )
 
 
-def slider_players(nb: nbformat.NotebookNode, sliders: list[dict]) -> dict[int, str]:
+def plain_label(text: str) -> str:
+    """A slider label as plain text: ``$k_p$ (–)`` -> ``k_p (–)``, ``$\\tau_d$`` -> ``τ_d``."""
+    greek = {"tau": "τ", "omega": "ω", "rho": "ρ", "lambda": "λ", "zeta": "ζ", "delta": "δ"}
+    text = re.sub(r"\\(?:mathrm|text|mathit)\{([^}]*)\}", r"\1", text)
+    text = re.sub(r"\\([A-Za-z]+) ?", lambda m: greek.get(m.group(1), m.group(1) + " "), text)
+    text = re.sub(r"_\{([^}]*)\}", r"_\1", text)
+    return " ".join(re.sub(r"[$\\{}]", "", text).split())
+
+
+def slider_players(
+    nb: nbformat.NotebookNode, sliders: list[dict], render_md=None
+) -> dict[int, str]:
     """The player of each ``handout_slider`` figure that the edition keeps (slider index ->
     HTML); the figure's ``<figure>`` holds it (:func:`tools.handout_cells.figures`)."""
     players: dict[int, str] = {}
@@ -371,7 +385,7 @@ def slider_players(nb: nbformat.NotebookNode, sliders: list[dict]) -> dict[int, 
                 raise ValueError(f"handout_slider output names slider {i!r}: no such frames")
             if sliders[i]["name"] != tag.get("name"):
                 raise ValueError(f"slider {i} is {sliders[i]['name']!r}, the figure says {tag}")
-            players[i] = player_html(sliders[i], i)
+            players[i] = player_html(sliders[i], i, render_md)
     return players
 
 
@@ -456,8 +470,9 @@ def prepare(
             continue
         cell.source, hidden = hc.clean_source(cell.source)
         hc.clean_outputs(cell, hidden)
+        hc.widget_note(cell)
     render_md = markdown_snippet(state)
-    players = slider_players(nb, sliders)
+    players = slider_players(nb, sliders, render_md)
     hc.figures(nb, render_md, players)
     if edition == "student":
         hc.student_notes(nb, render_md)

@@ -351,6 +351,39 @@ def test_player_starts_at_the_design_point_and_carries_every_frame():
     assert "http" not in html
 
 
+def test_player_label_math_is_typeset_and_its_attributes_plain():
+    """``$k_p$ (–)`` on a player is math like a caption's (a slot MathJax fills), not the
+    raw TeX; its name and alt text read ``k_p (–)``."""
+    from tools.handout_render import PageState, markdown_snippet
+
+    state = PageState(edition="instructor", stems=["x"])
+    slider = dict(_slider(), label=r"gain $k_p$ with $\tau_d = 2$ (–)")
+    html = handouts.player_html(slider, 0, markdown_snippet(state))
+    label = re.search(r"<label>(.*?) <input", html).group(1)
+    assert "$" not in label and label.count("<mjx-slot") == 2
+    assert [tex for tex, *_ in state.math] == ["k_p", r"\tau_d = 2"]
+    assert 'data-name="gain k_p with τ_d = 2 (–)"' in html
+    assert 'alt="gain k_p with τ_d = 2 (–) = 1.5"' in html
+
+
+@pytest.mark.parametrize(
+    ("source", "outputs", "noted"),
+    [
+        ("interact(\n    show, k=FloatSlider(value=1.0, min=0.0, max=2.0),\n)", False, True),
+        ("_ = widgets.interact(show, k=widgets.FloatSlider())", False, True),
+        ("interact(show, k=(0, 2))", True, False),  # it has an output: nothing to explain
+        ("interactive_figure = 1\nprint(interact_count)", False, False),
+    ],
+)
+def test_an_interact_cell_without_output_says_where_its_sliders_are(source, outputs, noted):
+    cell = new_code_cell(source)
+    if outputs:
+        cell.outputs = [new_output("stream", name="stdout", text="k = 1\n")]
+    handout_cells.widget_note(cell)
+    html = "".join(o.get("data", {}).get("text/html", "") for o in cell.outputs)
+    assert ("live sliders" in html) is noted
+
+
 def test_players_go_in_the_figure_of_their_tagged_image_only():
     fig = new_output("display_data", data={"image/png": "AAAA"})
     fig.metadata = {handouts.SLIDER_META: {"index": 0, "name": "k"}}
