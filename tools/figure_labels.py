@@ -375,6 +375,37 @@ def _default(fn: ast.FunctionDef, param: str) -> str | None:
     return _text(node) if node is not None else None
 
 
+# --- the words around a figure: captions, student notes, player labels -----------------
+# A subscript or power written as ASCII (``K_v``, ``ω_n``, ``rho^(-1/4)``; a name of the code
+# such as ``p8_slopes`` too) outside ``$...$`` math and ``code``: the handout prints it raw
+# where the figure beside it typesets it.
+ASCII_MATH = re.compile(r"(?<![\w\\])[^\W_]+'?_[^\W_]+|\w\^[(\w]")
+MATH_OR_CODE = re.compile(r"\$[^$]*\$|`[^`]*`")
+
+
+def ascii_math(nb: nbformat.NotebookNode) -> list[str]:
+    """Each caption, student note and ``handout_slider`` label of ``nb`` that writes a
+    subscript or a power as ASCII outside math and code: ``"caption: K_v of the sail"``."""
+    texts: list[tuple[str, str]] = []
+    for cell in nb.cells:
+        meta = cell.get("metadata", {}).get("handout", {})
+        for key in ("caption", "student_note"):
+            if isinstance(meta.get(key), str):
+                texts.append((key, meta[key]))
+        tree = _python(cell.source) if cell.cell_type == "code" else None
+        for node in ast.walk(tree) if tree else ():
+            name = getattr(getattr(node, "func", None), "attr", None) or getattr(
+                getattr(node, "func", None), "id", None
+            )
+            if isinstance(node, ast.Call) and name == "handout_slider":
+                for kw in node.keywords:
+                    if kw.arg == "label" and _text(kw.value) is not None:
+                        texts.append(("slider label", _text(kw.value)))
+    return [
+        f"{kind}: {text}" for kind, text in texts if ASCII_MATH.search(MATH_OR_CODE.sub("", text))
+    ]
+
+
 def lint(paths: list[Path] | None = None) -> dict[str, list[Violation]]:
     """Violations per notebook (every notebook of the course by default)."""
     return {p.name: lint_notebook(read(p), p.name) for p in (paths or notebooks())}
@@ -387,7 +418,11 @@ def main(argv: list[str]) -> int:
         print(f"{name}: {len(bad)} violations")
         for v in bad:
             print(f"  {v}")
-    return 1 if any(found.values()) else 0
+    words = {p.name: ascii_math(read(p)) for p in (paths or notebooks())}
+    for name, bad in words.items():
+        for text in bad:
+            print(f"{name}: ASCII math in {text}")
+    return 1 if any(found.values()) or any(words.values()) else 0
 
 
 if __name__ == "__main__":

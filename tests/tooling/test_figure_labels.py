@@ -107,3 +107,34 @@ def test_course_lib_plotting_is_read_through_its_imports(monkeypatch):
     assert "x label 'Re L' has no unit in parentheses" in found
     # a method of the same name as one of plotting's, not imported: not read
     assert _lint(_figure_cell('ax.plot(t, y)\nax.set(xlabel="t (s)", ylabel="y (m)")')) == []
+
+
+@pytest.mark.parametrize("path", notebooks(), ids=lambda p: p.stem)
+def test_captions_notes_and_player_labels_write_math_as_math(path):
+    """No ``K_v``, ``k_p`` or ``rho^(-1/4)`` as ASCII in the words the handout prints next to
+    a figure it typesets (``$K_v$``, or ```U_max``` for a name of the code)."""
+    assert fl.ascii_math(read(path)) == []
+
+
+@pytest.mark.parametrize(
+    ("caption", "bad"),
+    [
+        ("K_v of the sail", True),
+        ("M'_w by each method", True),
+        ("the asymptote ρ^(−1/4)", True),
+        ("$K_v$ of the sail, $M'_w$, $\\rho^{-1/4}$", False),
+        ("against `solve_ivp`, with your `U_max`", False),
+        ("a 2 m heave at 4.5 s; P20 (left)", False),
+    ],
+)
+def test_ascii_math_in_a_caption(caption, bad):
+    cell = new_code_cell("x = 1")
+    cell.metadata["handout"] = {"caption": caption}
+    assert bool(fl.ascii_math(new_notebook(cells=[cell]))) is bad
+
+
+def test_ascii_math_in_a_slider_label():
+    src = 'handout_slider(draw, "k", ks, 1.0, label="{}")'
+    bad = new_code_cell(src.format("Kp (–) and t_up (s)"))
+    good = new_code_cell(src.replace('label="{}"', 'label=r"$K_p$ (–)"'))
+    assert fl.ascii_math(new_notebook(cells=[bad, good])) == ["slider label: Kp (–) and t_up (s)"]
