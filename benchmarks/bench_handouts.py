@@ -59,6 +59,15 @@ spent 57 s of kernel CPU on 08's cells and 241 s in all): 216 s of CPU: kernels 
 other helpers' jobs. Executions against their cells (kernel CPU, cells + frames): 01
 1.64, 02 1.76, 03 1.80, 04 1.67, 05 1.17, 06 1.59, 07 1.47, 08 1.14. ``nice -n 10 make
 handouts`` fresh just before (14:45-14:48, load 0 rising to 7.5): 186 s.
+
+After the sliders finer than the eye needs were halved (01's stiffness 37 -> 19 positions,
+02's fin area 30 -> 15, 03's fin gain 31 -> 16, 04's heave period 37 -> 19, 06's gain 29 ->
+15, 08's Kp 40 -> 20: 321 frames -> 221), 2026-12-21 17:00-17:07 UTC, fresh, load 3 rising
+to 10: 214.8 s of CPU, of which 08's whole execution twice (the stall watch gave up on its
+interact cell's reply after 30 s at load 10 and ran the notebook again, about 27 s): kernels
+125.9 s (cells 74.5 s, as before; frames 22.2 s, 31.7 s before), chromium 56.8 s (68.7 s;
+pages up to 4.1 MB, 5.2 MB before), build 11.8 s, executor workers 7.6 s, node 6.4 s,
+driver 2.8 s; without the retry about 188 s against 216 s. 432 s of wall time at that load.
 """
 
 from __future__ import annotations

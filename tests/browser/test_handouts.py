@@ -169,6 +169,11 @@ def move_sliders(page) -> list[str]:
         label_after = player.locator("output").inner_text()
         if before == after or label_before == label_after:
             problems.append(f"slider {i + 1} ({player.get_attribute('data-name')}) did not move")
+        # its label's math typeset (an svg), no raw TeX ($k_p$) or ASCII subscript (k_p)
+        shown = player.locator("label").first
+        text = shown.inner_text()
+        if "$" in text or "\\" in text or re.search(r"\w_\w", text):
+            problems.append(f"slider {i + 1}'s label is raw text: {text!r}")
     return problems
 
 
