@@ -269,6 +269,28 @@ def page_problems(page, site: Path, name: str) -> list[str]:
     return out
 
 
+SCREEN_ZOOM = 0.75  # the template's handoutScreenZoom: smaller than that, an equation scrolls
+
+
+def hidden_in_scroll_box(page) -> list[str]:
+    """On screen a display equation that fits the line at 3/4 of its size or more is zoomed
+    to fit, not cut at the line's end (03's (3.2) showed "(3" at 1440 px)."""
+    return page.evaluate(
+        """min => [...document.querySelectorAll('mjx-container[display="true"]')].map(c => {
+            const svg = c.querySelector("svg"), par = c.parentElement;
+            if (!svg || !par) return null;
+            const right = par.getBoundingClientRect().right
+                - parseFloat(getComputedStyle(par).paddingRight || 0);
+            const box = svg.getBoundingClientRect();
+            const fit = (right - box.left) / box.width;
+            return box.right > right + 1 && fit >= min
+                ? `${c.textContent.slice(0, 30)} (${Math.round(box.right - right)} px past)`
+                : null;
+        }).filter(x => x)""",
+        SCREEN_ZOOM,
+    )
+
+
 def narrow_problems(page) -> list[str]:
     """At 400 px wide the page has no horizontal scroll of its own."""
     page.set_viewport_size({"width": 400, "height": 800})
@@ -428,7 +450,11 @@ def test_page_offline_math_sliders_size(browser, site, shots, name):
     cut = cut_off_in_print(page)
     apparatus = page_problems(page, site, name)
     narrow = narrow_problems(page)
+    page.emulate_media(media="screen")
+    page.set_viewport_size({"width": 1100, "height": 900})
+    scrolled = hidden_in_scroll_box(page)
     ctx.close()
+    assert not scrolled, f"equations past the line at 1100 px that fit zoomed: {scrolled}"
     assert not cut, f"cut off at the right margin in print: {cut}"
     assert not apparatus, apparatus
     assert not narrow, narrow
