@@ -83,6 +83,8 @@ def clean_source(source: str) -> tuple[str, int]:
         s = line.strip()
         if s.startswith(cells.BEGIN_HIDDEN):
             in_hidden, hidden = True, hidden + 1
+            while out and not out[-1].strip():  # the gap before it goes with it
+                out.pop()
             continue
         if s.startswith(cells.END_HIDDEN):
             in_hidden = False

@@ -119,6 +119,26 @@ def test_clean_source_strips_markers_hidden_tests_and_tooling_comments():
     ]
 
 
+def test_a_hidden_test_block_leaves_no_gap():
+    """07's P31.3 printed its four verify lines two blank lines apart: the blank lines
+    that set off each removed hidden-test block (a def inside it) stayed."""
+    block = (
+        "\n\n### BEGIN HIDDEN TESTS\ndef g(r):\n    return r\n\n\nassert g(1)\n"
+        "### END HIDDEN TESTS\n"
+    )
+    src = 'verify("P", "a", a)' + block + 'verify("P", "b", b)' + block + "\n\ndef h():\n    pass\n"
+    code, hidden = hc.clean_source(src)
+    assert hidden == 2
+    assert code.splitlines() == [
+        'verify("P", "a", a)',
+        'verify("P", "b", b)',
+        "",
+        "",
+        "def h():",
+        "    pass",
+    ]
+
+
 def test_verified_lines_become_one_mark_and_reprs_go():
     cell = new_code_cell("print(1)")
     cell.outputs = [
