@@ -17,7 +17,7 @@ import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_output
 
 import course_lib.notebook as cn
-from tools import handout_cells, handouts, lint
+from tools import handout_cells, handout_nav, handouts, lint
 
 NODE = shutil.which("node")
 needs_node = pytest.mark.skipif(NODE is None, reason="node not found (MathJax runs under node)")
@@ -120,6 +120,24 @@ def test_problems_from_headings_with_ranges_and_thesis():
         ]
     )
     assert handouts.problems_of(nb) == ["P31", "P32", "P33", "P34", "P35", "thesis §3"]
+
+
+def test_thesis_sections_are_one_ordered_list_without_repeats():
+    """A bare ``§3.2`` after ``thesis §2.2`` in a heading is the thesis's section too: one
+    item, sorted with the others, however many headings name it (08's index row listed
+    "§6.2, §3.2, §4.2, §4.2.1" after "§6", twice over)."""
+    nb = nbformat.v4.new_notebook(
+        cells=[
+            new_markdown_cell("## 1. A (thesis §2.2, §3.2)\n\n## 2. B (thesis §6.2)"),
+            new_markdown_cell("## 3. C (thesis §3.1, §4.2)\n\n## 4. D (thesis §4.2)"),
+        ]
+    )
+    probs = handouts.problems_of(nb)
+    assert probs == ["thesis §2.2", "thesis §3.2", "thesis §6.2", "thesis §3.1", "thesis §4.2"]
+    row = {"problems": probs, "page": "p.html", "sections": handouts.section_targets(nb)}
+    links = handout_nav.problem_links(row)
+    assert re.findall(r">([^<]+)</a>", links) == ["thesis §2.2", "§3.1", "§3.2", "§4.2", "§6.2"]
+    assert 'href="p.html#sec-1">§3.2<' in links and 'href="p.html#sec-3">§4.2<' in links
 
 
 def test_problems_of_an_unconverted_notebook_come_from_its_headings():
@@ -331,6 +349,39 @@ def test_player_starts_at_the_design_point_and_carries_every_frame():
     data = json.loads(blob.group(1))
     assert data["frames"] == ["F0", "F1", "F2"] and data["labels"] == ["1", "1.5", "2"]
     assert "http" not in html
+
+
+def test_player_label_math_is_typeset_and_its_attributes_plain():
+    """``$k_p$ (–)`` on a player is math like a caption's (a slot MathJax fills), not the
+    raw TeX; its name and alt text read ``k_p (–)``."""
+    from tools.handout_render import PageState, markdown_snippet
+
+    state = PageState(edition="instructor", stems=["x"])
+    slider = dict(_slider(), label=r"gain $k_p$ with $\tau_d = 2$ (–)")
+    html = handouts.player_html(slider, 0, markdown_snippet(state))
+    label = re.search(r"<label>(.*?) <input", html).group(1)
+    assert "$" not in label and label.count("<mjx-slot") == 2
+    assert [tex for tex, *_ in state.math] == ["k_p", r"\tau_d = 2"]
+    assert 'data-name="gain k_p with τ_d = 2 (–)"' in html
+    assert 'alt="gain k_p with τ_d = 2 (–) = 1.5"' in html
+
+
+@pytest.mark.parametrize(
+    ("source", "outputs", "noted"),
+    [
+        ("interact(\n    show, k=FloatSlider(value=1.0, min=0.0, max=2.0),\n)", False, True),
+        ("_ = widgets.interact(show, k=widgets.FloatSlider())", False, True),
+        ("interact(show, k=(0, 2))", True, False),  # it has an output: nothing to explain
+        ("interactive_figure = 1\nprint(interact_count)", False, False),
+    ],
+)
+def test_an_interact_cell_without_output_says_where_its_sliders_are(source, outputs, noted):
+    cell = new_code_cell(source)
+    if outputs:
+        cell.outputs = [new_output("stream", name="stdout", text="k = 1\n")]
+    handout_cells.widget_note(cell)
+    html = "".join(o.get("data", {}).get("text/html", "") for o in cell.outputs)
+    assert ("live sliders" in html) is noted
 
 
 def test_players_go_in_the_figure_of_their_tagged_image_only():
