@@ -119,6 +119,7 @@ def main(argv: list[str] | None = None) -> None:
     (ROOT / "build").mkdir(exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix="bench-grading-", dir=ROOT / "build"))
     print(f"before: {_load()}, {os.cpu_count()} cores", flush=True)
+    keep = False
     try:
         course, stem, env = _course(tmp, stem)
         path = ROOT / "notebooks" / f"{stem}.ipynb"
@@ -142,7 +143,13 @@ def main(argv: list[str] | None = None) -> None:
             total = time.perf_counter() - t0
         cpu = tree.seconds
         got = {o.student: (o.max_score or 0) - (o.score or 0) for o in out}
-        assert got == expected, "a benchmark submission scored other than expected"
+        if got != expected:
+            keep = True  # the course folder stays for a look: it is the evidence
+            for o in out:
+                if got[o.student] != expected.get(o.student):
+                    print(f"  MISSCORED {o.student}: lost {got[o.student]:g} points, expected "
+                          f"{expected.get(o.student)}; {o.seconds:.1f} s; faults: {o.faults}")
+            raise SystemExit(f"a benchmark submission scored other than expected; kept {tmp}")
         floor = n * own / cores
         report(f"{stem}: {n} submissions on {cores} cores (feedback, export included)", total,
                target=1.25 * floor)  # fmt: skip
@@ -160,7 +167,8 @@ def main(argv: list[str] | None = None) -> None:
         print(f"  {t_new / own:.2f} x t_run (one submission's grading: staging, kernel, feedback)")
     finally:
         print(f"after: {_load()}", flush=True)
-        shutil.rmtree(tmp, ignore_errors=True)
+        if not keep:
+            shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":
