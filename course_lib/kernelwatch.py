@@ -75,8 +75,9 @@ BUSY_SECONDS = 60.0
 IDLE_CPU_SHARE = 0.002
 #: but never less than two clock ticks (a reading moves in steps of one tick)
 _MIN_CPU_GROWTH = 0.02
-#: py-spy where the machine keeps it when it is not on the PATH
-_PY_SPY_FALLBACK = Path("/tmp/pyspy/bin/py-spy")
+#: the environment variable that names a py-spy executable off the ``PATH`` (set by the
+#: one who runs the grader: never a place such as ``/tmp`` that others can write)
+PY_SPY_VARIABLE = "COURSE_PY_SPY"
 _DIAGNOSE_TIMEOUT = 20.0
 #: the three kinds (:attr:`Watch.kind`): the request not read; the kernel done (idle)
 #: and its reply lost (nothing runs: an interrupt would hit the next cell); busy and
@@ -206,13 +207,15 @@ def cpu_seconds(pids: list[int]) -> float:
 
 
 def py_spy() -> str | None:
-    """The py-spy executable: on the ``PATH``, beside this Python (``pip install
-    py-spy``), or :data:`_PY_SPY_FALLBACK`; None if there is none."""
+    """The py-spy executable: the one ``$COURSE_PY_SPY`` names, else beside this Python
+    (``pip install py-spy``) or on the ``PATH``; None if there is none. No fixed fallback
+    in a shared folder: the grader runs it outside the sandbox, so a file that another
+    user could plant there (``/tmp/...``) would run as the instructor."""
+    named = os.environ.get(PY_SPY_VARIABLE)
+    if named:
+        return named if os.path.isfile(named) and os.access(named, os.X_OK) else None
     here = os.path.dirname(sys.executable)
-    found = shutil.which("py-spy", path=os.pathsep.join([here, os.environ.get("PATH", "")]))
-    if found:
-        return found
-    return str(_PY_SPY_FALLBACK) if os.access(_PY_SPY_FALLBACK, os.X_OK) else None
+    return shutil.which("py-spy", path=os.pathsep.join([here, os.environ.get("PATH", "")]))
 
 
 def _threads(pid: int) -> list[str]:

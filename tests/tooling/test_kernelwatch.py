@@ -246,3 +246,19 @@ def _wchan(pid: int) -> str:
             return fh.read()
     except OSError:
         return ""
+
+
+def test_py_spy_is_only_what_the_grader_names_or_installs(tmp_path, monkeypatch):
+    """The grader runs py-spy outside the sandbox: a file planted in a shared folder
+    (``/tmp/pyspy/bin/py-spy`` was once a fallback) must never be what it runs."""
+    planted = tmp_path / "py-spy"
+    planted.write_text("#!/bin/sh\nexit 0\n")
+    planted.chmod(0o755)
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))
+    monkeypatch.setattr(kernelwatch.sys, "executable", str(tmp_path / "venv" / "python"))
+    monkeypatch.delenv(kernelwatch.PY_SPY_VARIABLE, raising=False)
+    assert kernelwatch.py_spy() is None  # nothing named, nothing installed
+    monkeypatch.setenv(kernelwatch.PY_SPY_VARIABLE, str(planted))
+    assert kernelwatch.py_spy() == str(planted)
+    planted.chmod(0o644)
+    assert kernelwatch.py_spy() is None  # named but not executable
