@@ -147,8 +147,10 @@ def main(argv: list[str] | None = None) -> None:
             keep = True  # the course folder stays for a look: it is the evidence
             for o in out:
                 if got[o.student] != expected.get(o.student):
-                    print(f"  MISSCORED {o.student}: lost {got[o.student]:g} points, expected "
-                          f"{expected.get(o.student)}; {o.seconds:.1f} s; faults: {o.faults}")
+                    print(
+                        f"  MISSCORED {o.student}: lost {got[o.student]:g} points, expected "
+                        f"{expected.get(o.student)}; {o.seconds:.1f} s; faults: {o.faults}"
+                    )
             raise SystemExit(f"a benchmark submission scored other than expected; kept {tmp}")
         floor = n * own / cores
         report(f"{stem}: {n} submissions on {cores} cores (feedback, export included)", total,
