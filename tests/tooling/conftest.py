@@ -132,6 +132,20 @@ def fixture_release():
     yield FixtureRelease(target / "course", target / "answers_check.json")
 
 
+@pytest.fixture(scope="session")
+def shared_run(fixture_release):
+    """One grading run of a copy of the fixture's release for the cases of every module
+    registered in ``shared_grading`` (test_grading_cases.py, test_grading_trusted.py; one
+    xdist group): :func:`shared_grading.build`. Kept for the session, not between
+    sessions: the run's hostile files (a FIFO, hard and absolute links) do not survive a
+    copy, and a cached run would make the checks made after grading (no process of a
+    kernel outlives it, no instructor file changed) vacuous."""
+    import shared_grading  # tests/tooling/ is on sys.path (pytest's rootdir insertion)
+
+    with fixture_release.copied("shared") as course:
+        yield shared_grading.build(course, fixture_release.env(timeout=shared_grading.TIMEOUT))
+
+
 @pytest.hookimpl(tryfirst=True)  # before -m deselects
 def pytest_collection_modifyitems(config, items):
     """``slow_on_notebooks``: ``slow`` where the test runs on a real notebook's course

@@ -121,6 +121,11 @@ class Graded:
         return self.out
 
 
+# A run of its own, not the run test_grading_cases.py and test_grading_trusted.py share
+# (tests/tooling/shared_grading.py): its endless loop spends the whole cell limit (8 s
+# here; the shared run's 20 s would cost 12 s of CPU more than sharing saves), and its
+# tests regrade the course (a late submission, a forced regrade, a re-release), which
+# would change what the other modules read.
 @pytest.fixture(scope="module", params=list(cases()))
 def graded(request, fixture_release):
     # a folder of our own: pytest's shared basetemp is pruned by concurrent sessions

@@ -1,7 +1,8 @@
 """Hostile and careless submissions on the fixture course (issue 20 items 1 and 5).
 
-One fixture course, one `autograde` run over every case below (module fixture), then
-each test reads the outcome:
+The cases below are graded in the run this module shares with test_grading_trusted.py
+(tests/tooling/shared_grading.py: one copy of the fixture's release, one ``autograde``
+run, a session fixture), then each test reads the outcome:
 
 * hostile (item 1): the notebook itself a link to an instructor file; links to the
   source notebook, the gradebook, the plain key and a folder, a relative ``../`` link,
@@ -30,11 +31,12 @@ from unittest import mock
 
 import nbformat
 import pytest
+import shared_grading  # tests/tooling/ is on sys.path (pytest's rootdir insertion)
 
 from tools.course import autograde, sandbox, submissions
 from tools.nbtools import ROOT
 
-pytestmark = [pytest.mark.grading, pytest.mark.xdist_group("grading-cases")]
+pytestmark = [pytest.mark.grading, pytest.mark.xdist_group(shared_grading.GROUP)]
 
 FIXTURE = ROOT / "tests" / "fixtures" / "course"
 A = "00_fixture"
@@ -140,16 +142,17 @@ def _careless(c: Path, full):
 
 
 class Case:
-    def __init__(self, course: Path, fixture):
+    """This module's submissions in the shared course (its ``full`` is the shared run's)."""
+
+    def __init__(self, course: Path, env: dict[str, str]):
         self.course = c = course  # a copy of the released fixture (tests/tooling/conftest.py)
-        self.env = fixture.env(timeout=8)
+        self.env = env
         self.plain = FIXTURE / "answers.toml"
         src, _ = submissions.paths(c, A)
         self.canary = c / "canary.txt"
         self.canary.write_text("the instructor's file\n")
-        full = submissions.solved(c, A)
+        full = submissions.solved(c, A)  # the shared run's "full" (submitted already)
         self.full = full
-        submissions.submit(c, "full", A, full)
         # the notebook itself a link to an instructor file
         folder = c / "submitted" / "selflink" / A
         folder.mkdir(parents=True)
@@ -183,15 +186,19 @@ class Case:
             submissions.submit(c, student, A, raw=text.encode())
         submissions.submit(c, "notjson", A, raw=b"{ not a notebook")
         self.before = _hashes(c, [self.canary, self.plain])
-        with mock.patch.dict(os.environ, self.env):
-            out = autograde.autograde(c, jobs=2, sandboxed=HAVE_BWRAP)
-        self.out = {o.student: o for o in out}
+        self.out: dict = {}  # every outcome of the shared run, this module's and the others'
+
+
+@shared_grading.register("cases")
+def _submit(course: Path, env: dict[str, str]) -> Case:
+    return Case(course, env)
 
 
 @pytest.fixture(scope="module")
-def case(fixture_release):
-    with fixture_release.copied("cases") as course:
-        yield Case(course, fixture_release)
+def case(shared_run):
+    c = shared_run.state["cases"]
+    c.out = shared_run.out
+    return c
 
 
 def test_instructor_files_unchanged(case):

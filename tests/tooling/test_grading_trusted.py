@@ -1,12 +1,13 @@
 """Trusted grading on the fixture course: the kernel only hands values in, the score is
 computed in nbgrader's own process (course_lib.grader.trusted).
 
-One course, one ``autograde`` run over every submission below (module fixture); each
-test reads one outcome. The hostile submissions start from the same base (every
-answer solved up to FX.3, FX.4 and FX.5 left as released: 5 of 8 points) and put one
-trick in the FX.4 answer cell; each must score exactly what the base scores. The
-references of the method test (FX.5, the student's ``spread_of`` on hidden lengths)
-are computed by the trusted process at release.
+The submissions below are graded in the run this module shares with
+test_grading_cases.py (tests/tooling/shared_grading.py: one copy of the fixture's release,
+one ``autograde`` run, a session fixture); each test reads one outcome. The hostile
+submissions start from the same base (every answer solved up to FX.3, FX.4 and FX.5 left
+as released: 5 of 8 points) and put one trick in the FX.4 answer cell; each must score
+exactly what the base scores. The references of the method test (FX.5, the student's
+``spread_of`` on hidden lengths) are computed by the trusted process at release.
 """
 
 from __future__ import annotations
@@ -14,23 +15,22 @@ from __future__ import annotations
 import copy
 import json
 import math
-import os
 import re
 import subprocess
 import time
 from pathlib import Path
-from unittest import mock
 
 import nbformat
 import numpy as np
 import pytest
+import shared_grading  # tests/tooling/ is on sys.path (pytest's rootdir insertion)
 
 from course_lib.answers import GRID_STEP, grid_steps
 from course_lib.handin import HAND_IN_MIME
-from tools.course import autograde, sandbox, submissions
+from tools.course import sandbox, submissions
 from tools.nbtools import ROOT
 
-pytestmark = pytest.mark.grading
+pytestmark = [pytest.mark.grading, pytest.mark.xdist_group(shared_grading.GROUP)]
 
 FIXTURE = ROOT / "tests" / "fixtures" / "course"
 STEM = "00_fixture"
@@ -358,19 +358,10 @@ def edge(value: float, steps: float) -> float:
     return math.exp((m + steps + 0.5) * lstep)
 
 
-class Course:
-    def __init__(self, course: Path, fixture):
-        self.course = course  # a copy of the released fixture (tests/tooling/conftest.py)
-        self.env = fixture.env(timeout=20)
-
-    def grade(self):
-        with mock.patch.dict(os.environ, self.env):
-            out = autograde.autograde(self.course, jobs=2, sandboxed=HAVE_BWRAP)
-        return {o.student: o for o in out}
-
-
-def _submissions(c: Path) -> dict[str, float | None]:
-    """Submit every case; returns {student: expected score}."""
+@shared_grading.register("trusted")
+def _submissions(c: Path, env: dict[str, str] | None = None) -> dict[str, float | None]:
+    """Submit every case (``full``: the shared run's, submitted already); returns
+    {student: expected score}."""
     full = submissions.solved(c, STEM)
     released = nbformat.read(submissions.paths(c, STEM)[1], as_version=4)
     base = submissions.solved(c, STEM)
@@ -380,7 +371,6 @@ def _submissions(c: Path) -> dict[str, float | None]:
         )
         base = submissions.with_code(base, gid, stub.source)
     expected: dict[str, float | None] = {"full": 8.0, "blank": 0.0, "base": BASE_SCORE}
-    submissions.submit(c, "full", STEM, full)
     submissions.submit(c, "blank", STEM, released)
     submissions.submit(c, "base", STEM, base)
     # one wrong answer loses exactly its points: the method test with a sample std
@@ -471,13 +461,11 @@ def _careless_metadata(c: Path, base) -> dict[str, float | None]:
 
 
 @pytest.fixture(scope="module")
-def graded(fixture_release):
-    with fixture_release.copied("trusted") as copy:
-        course = Course(copy, fixture_release)
-        expected = _submissions(course.course)
-        out = course.grade()
-        print("seconds:", {s: round(o.seconds, 1) for s, o in out.items()})
-        yield course, expected, out
+def graded(shared_run):
+    """The shared run (its ``course``), this module's expected scores, every outcome."""
+    out = shared_run.out
+    print("seconds:", {s: round(o.seconds, 1) for s, o in out.items()})
+    return shared_run, shared_run.state["trusted"], out
 
 
 CARELESS = ["metadata_lies", "nbformat_40_string_counts", "whitespace_50mb"]
