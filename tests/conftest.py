@@ -16,49 +16,57 @@ collect_ignore_glob = ["fixtures/*"]
 # (tools/executed.py): whichever of the handout build, its nbval cells, the stored-outputs
 # check and the grading tests comes first pays for the execution (the others wait on its
 # lock, then read it). The handout build goes first on one worker (it executes two
-# notebooks at a time and prints their PDFs: both cores for 8 minutes, idle machine) while
+# notebooks at a time and prints their PDFs: both cores for 3 to 4 minutes) while
 # the other runs the long runs that need no instructor execution (pasted editions, variant
 # runs, JupyterLab, grading on the fixture); strict nbval and the stored-outputs check of
 # each notebook come after the build, when they only read its executions.
-# Seconds: the longest phases of an idle run (issue 28, the ten slowest) and the groups'
-# wall time in a loaded run (build/timeline, /2.3 for the load). `python -m
-# benchmarks.timeline --groups` prints a run's groups in this form.
+# Seconds: each group's wall time in a cold run (2026-12-21 16:29 UTC, a fresh clone, the
+# shared two-core machine at load 5 to 9: 862 s in all; `python -m benchmarks.timeline
+# --groups` prints a run's groups in this form). Every group over about 5 s is ranked:
+# one left to collection order can start late and make the tail.
 LONGEST_FIRST = [
     # the handout build (8 notebooks, PDFs; none when build/test-handout-site/ has it) and
-    # 33 pages: ~500
+    # its 39 page and PDF checks: 471 (the build's setup 214)
     "tests/browser/test_handouts.py",
     # runs of their own, independent of the instructor executions the build makes
-    "grading-05_ship_steering",  # two submissions of 05 in one run (executes 05): ~200
-    "grading-fixture",  # 14 submissions in one run, a regrade, a re-release: ~200
-    "tests/tooling/test_grading_trusted.py",  # 23 submissions in one run: ~170
-    "tests/key/test_08_formation_nyquist.py",  # finer simulations of 08: ~150
-    "pasted-08_formation_nyquist",  # ~130
-    "pasted-01_dynamics_fundamentals",  # ~130
-    "pasted-02_hydrodynamic_coefficients",  # ~130
-    "tests/key/test_07_variants.py",  # ~140
-    "tests/browser/test_jupyterlab.py",  # ~140
-    "grading-crash",  # two kill points, three grading runs each: ~140
-    "grading-hostile-more",  # 16 hostile submissions in one run: ~100
-    "tests/key/test_03_variants.py",  # ~120
-    "tests/key/test_01_variants.py",  # ~105
-    "tests/key/test_08_variants.py",  # the 08 variant run: ~90
-    "tests/key/test_04_cables.py",  # ~90
-    "tests/key/test_mutation.py",  # ~90
-    "tests/browser/test_formgrader.py",  # ~85
-    "grading-cases",  # 15 submissions in one run: ~75
-    "tests/tooling/test_grading_package.py",  # ~65
-    "tests/key/test_05_variants.py",  # ~60
-    "pasted-03_submarine_pitch",
-    "pasted-04_cables",
-    "pasted-05_ship_steering",
-    "pasted-06_nyquist_stability",
-    "pasted-07_lqr_lqg_ltr",
+    "grading-shared",  # test_grading_trusted.py and test_grading_cases.py, one run: 107
+    "tests/key/test_08_variants.py",  # the 08 variant run: 78
+    "tests/key/test_01_variants.py",  # 78
+    "grading-hostile-round3",  # 66
+    "grading-fixture",  # 14 submissions in one run, a regrade, a re-release: 61
+    "tests/browser/test_jupyterlab.py",  # 57
+    "tests/tooling/test_nbtools.py",  # real kernels stalled on purpose: 56
+    "grading-05_ship_steering",  # two submissions of 05 in one run (executes 05): 52
+    "pasted-08_formation_nyquist",  # 49
+    "tests/key/test_mutation.py",  # 49
+    "pasted-03_submarine_pitch",  # 48
+    "grading-hostile-more",  # 16 hostile submissions in one run: 37
+    "tests/key/test_08_formation_nyquist.py",  # finer simulations of 08: 32
+    "grading-crash",  # two kill points, three grading runs each: 30
+    "tests/key/test_07_variants.py",  # 27
+    "tests/tooling/test_grading_variants.py",  # 26
+    "tests/browser/test_formgrader.py",  # 25
+    "tests/key/test_04_cables.py",  # 25
+    "grading-hostile-escape",  # 23
+    "tests/key/test_05_variants.py",  # 22
+    "tests/key/test_03_variants.py",  # 20
+    "tests/browser/test_lab_settings.py",  # 15
+    "pasted-05_ship_steering",  # 15
+    "pasted-01_dynamics_fundamentals",  # 13
+    "tests/key/test_04_variants.py",  # 13
+    "tests/unit/test_properties.py",  # 12
+    "pasted-04_cables",  # 11
+    "pasted-07_lqr_lqg_ltr",  # 11
+    "tests/key/test_02_variants.py",  # 10
+    "pasted-06_nyquist_stability",  # 10
+    "tests/tooling/test_handouts.py",  # 10
+    "tests/tooling/test_grading_references.py",  # 8
+    "tests/key/test_06_variants.py",  # 8
+    "pasted-02_hydrodynamic_coefficients",  # 8
+    "tests/unit/test_margins_properties.py",  # 7
+    "tests/tooling/test_grading_package.py",  # 7
     "pasted-00_fixture",
-    "tests/browser/test_lab_settings.py",  # ~50
-    "tests/tooling/test_grading_references.py",  # ~50
-    "tests/key/test_06_variants.py",  # ~40
-    "tests/key/test_04_variants.py",  # ~35
-    "tests/key/test_02_variants.py",  # ~25
+    "tests/tooling/test_grading_csv.py",  # 5
     # the rest (unit tests, doctests, cheap tooling) in collection order; strict nbval and
     # the stored-outputs check of each notebook last of all (LAST)
 ]
