@@ -16,6 +16,13 @@ The ratio is taken on ``task_clock_s`` when both commands have it. The clone use
 checkout's venv (and its MathJax install); nothing in this checkout is changed. The figures go to
 ``build/bench/tests.json`` too. This runs the whole test suite: minutes of CPU.
 
+``python -m benchmarks.bench_tests --workers 2,3`` runs ``make test`` once per worker
+count (``TEST_WORKERS``), each on a fresh clone of its own, after the one ``make regen``:
+whether a third worker on two cores shortens the wall time by filling the waits on
+kernels, browsers and locks, or only adds its collection and fixtures (issue 28). Only an
+idle machine answers that: on a shared one, more workers take more of the others' CPU.
+Each count's figures are in ``tests_by_workers``; the ratio is the first count's.
+
 ``python -m benchmarks.bench_tests FILE ...`` times test files instead, one at a time in
 this checkout, each as ``make test`` runs it but on one process (``-p no:xdist -m "not
 slow"``): wall and CPU seconds with the load average before and after, in
@@ -105,12 +112,29 @@ def per_file(paths: list[str]) -> list[dict]:
     return rows
 
 
+def worker_counts(argv: list[str]) -> tuple[list[int], list[str]]:
+    """``--workers 2,3`` (or ``--workers=2,3``) taken off ``argv``: the worker counts
+    (default: the Makefile's, 2) and the rest of the arguments."""
+    rest, counts = list(argv), [2]
+    for i, a in enumerate(rest):
+        if a == "--workers" or a.startswith("--workers="):
+            value = a.partition("=")[2] if "=" in a else rest[i + 1]
+            del rest[i : i + (1 if "=" in a else 2)]
+            counts = [int(n) for n in value.split(",")]
+            if not counts or min(counts) < 1:
+                raise SystemExit(f"--workers: positive worker counts, not {value!r}")
+            break
+    return counts, rest
+
+
 def main(argv: list[str] | None = None) -> None:
+    counts, argv = worker_counts(argv or [])
     if argv:
         per_file(argv)
         return
     venv_bin = ROOT / ".venv" / "bin"
     make = ["make", "--no-print-directory", "STAMP=", f"BIN={venv_bin}"]
+    by_workers = {}
     with tempfile.TemporaryDirectory(prefix="bench-tests-") as tmp:
         clone = fresh_clone(Path(tmp))
         print(f"fresh clone of HEAD in {clone}", flush=True)
@@ -119,7 +143,11 @@ def main(argv: list[str] | None = None) -> None:
             ["git", "diff", "--stat"], cwd=clone, capture_output=True, text=True, check=False
         ).stdout.strip()
         print(f"make regen: {regen}; git diff after it: {diff or 'empty'}", flush=True)
-        test = timed([*make, "test"], clone)
+        for n in counts:  # each on a clone of its own: no execution reused
+            fresh = fresh_clone(Path(tmp) / f"workers-{n}")
+            by_workers[n] = timed([*make, "test", f"TEST_WORKERS={n}"], fresh)
+            print(f"make test TEST_WORKERS={n}: {by_workers[n]}", flush=True)
+    test = by_workers[counts[0]]
     ratio_wall = test["wall_s"] / regen["wall_s"]
     which = "task_clock_s" if test["task_clock_s"] and regen["task_clock_s"] else "cpu_s"
     ratio_cpu = test[which] / regen[which] if regen[which] else float("nan")
@@ -131,6 +159,7 @@ def main(argv: list[str] | None = None) -> None:
         "regen": regen,
         "regen_diff": diff,
         "test": test,
+        "tests_by_workers": {str(n): row for n, row in by_workers.items()},
         "ratio_wall": round(ratio_wall, 2),
         "ratio_cpu": round(ratio_cpu, 2),
         "ratio_cpu_of": which,
