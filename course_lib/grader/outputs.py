@@ -337,11 +337,12 @@ class CappedExecute(Execute):
             kc.context.setsockopt(zmq.RCVHWM, MAX_QUEUED)
             return kc
 
-        self.km.client = client
+        km = self.km
+        km.client = client
         try:
             return await super().async_start_new_kernel_client()
-        finally:
-            del self.km.client
+        finally:  # nbclient drops self.km when the start fails: the error it raised stands
+            del km.client
 
     start_new_kernel_client = run_sync(async_start_new_kernel_client)  # as above
 

@@ -178,6 +178,13 @@ def stalled_cells(graded_nb: Path) -> list[str]:
     return out
 
 
+KERNEL_LOST = ("DeadKernelError", "Kernel died", "Kernel didn't respond")
+"""Signs in nbgrader's log that the kernel died or never came up (nbclient's
+``wait_for_ready``: the grading machine, not the student's code, which has not run yet):
+such a submission is graded once more, and if it fails again it is not graded (the run
+exits non-zero with the reason), never scored from a kernel that was not there."""
+
+
 def _autograde(student: str, assignment: str) -> tuple[bool, str]:
     """nbgrader's autograde of one submission (retried if the db is busy; graded once
     more if a cell stalled, see :func:`stalled_cells`, or the kernel died)."""
@@ -192,10 +199,14 @@ def _autograde(student: str, assignment: str) -> tuple[bool, str]:
             time.sleep(1 + attempt)
             continue
         stalled = stalled_cells(graded_nb) if r.get("success") else []
-        died = "DeadKernelError" in log or "Kernel died" in log
+        died = any(sign in log for sign in KERNEL_LOST)
         if (stalled or died) and not regraded:
             regraded = True
-            why = f"cells {', '.join(stalled)} timed out unrun" if stalled else "the kernel died"
+            why = (
+                f"cells {', '.join(stalled)} timed out unrun"
+                if stalled
+                else "the kernel died or did not start"
+            )
             print(
                 f"autograde {student}/{assignment}: {why}; grading it once more",
                 file=sys.stderr,
