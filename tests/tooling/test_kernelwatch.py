@@ -7,6 +7,7 @@ tests/tooling/test_grading_outputs.py (grading, in the sandbox)."""
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import subprocess
 import sys
 import time
@@ -15,6 +16,14 @@ import pytest
 
 from course_lib import kernelwatch
 from course_lib.kernelwatch import Watch
+
+
+def _run(coro):
+    """``asyncio.run`` in a thread of its own: an earlier test in the same pytest worker
+    (nbclient's ``run_sync``, nest_asyncio) can leave this thread's event loop running,
+    where ``asyncio.run`` refuses ("cannot be called from a running event loop")."""
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        return pool.submit(asyncio.run, coro).result()
 
 BUSY = {"msg_type": "status", "content": {"execution_state": "busy"}}
 IDLE = {"msg_type": "status", "content": {"execution_state": "idle"}}
@@ -144,7 +153,7 @@ def test_stalled_waits_for_the_task_or_the_watch():
         assert "the request was not read" in why and not never.done()
         never.cancel()
 
-    asyncio.run(main())
+    _run(main())
 
 
 class FakeSocket:
@@ -176,11 +185,11 @@ def test_each_check_wakes_the_sockets_and_counts_a_waiting_reply():
         return w
 
     kc = FakeClient(shell=zmq.POLLIN | zmq.POLLOUT, iopub=0)
-    w = asyncio.run(main(kc))
+    w = _run(main(kc))
     reads = kc.shell_channel.socket.reads
     assert reads >= 1 and kc.iopub_channel.socket.reads == reads and w.woken == reads
     kc = FakeClient(shell=zmq.POLLOUT, iopub=zmq.POLLIN)  # only IOPub: no reply waits
-    assert asyncio.run(main(kc)).woken == 0 and kc.shell_channel.socket.reads >= 1
+    assert _run(main(kc)).woken == 0 and kc.shell_channel.socket.reads >= 1
     assert kernelwatch.wake(object()) is False  # a client without sockets: nothing
 
 

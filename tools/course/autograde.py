@@ -205,7 +205,9 @@ def _autograde(student: str, assignment: str) -> tuple[bool, str]:
             why = (
                 f"cells {', '.join(stalled)} timed out unrun"
                 if stalled
-                else "the kernel died or did not start"
+                else "the kernel did not start"
+                if "Kernel didn't respond" in log
+                else "the kernel died"
             )
             print(
                 f"autograde {student}/{assignment}: {why}; grading it once more",
