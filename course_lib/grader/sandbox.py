@@ -49,6 +49,8 @@ import shutil
 import sys
 from pathlib import Path
 
+from .state import alive
+
 KERNEL_NAME = "course-sandbox"
 MPL_CACHE_ENV = "COURSE_MPL_CACHE"
 # The data folder whose given files the kernel reads (:func:`course_lib.data.data_dir`
@@ -408,7 +410,7 @@ def join_pids_cgroup(limit: int = MAX_TASKS) -> Path | None:
         return None
     for old in base.glob(f"{CGROUP_PREFIX}*"):
         pid = old.name[len(CGROUP_PREFIX) :]
-        if pid.isdigit() and not _alive(int(pid)):  # (not one being made right now)
+        if pid.isdigit() and not alive(int(pid)):  # (not one being made right now)
             with contextlib.suppress(OSError):  # busy: a process of it still runs
                 old.rmdir()
     child = base / f"{CGROUP_PREFIX}{os.getpid()}"
@@ -421,16 +423,6 @@ def join_pids_cgroup(limit: int = MAX_TASKS) -> Path | None:
             child.rmdir()
         return None
     return child
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 _CLONE_NEWNS, _CLONE_NEWUSER = 0x00020000, 0x10000000
@@ -451,7 +443,7 @@ def bounded_mounts() -> dict[str, str] | None:
     base = Path(tempfile.gettempdir())
     for old in base.glob(f"{MOUNT_PREFIX}*"):  # the (empty) mount points of ended kernels
         pid = old.name[len(MOUNT_PREFIX) :].split("-")[0]
-        if pid.isdigit() and not _alive(int(pid)):
+        if pid.isdigit() and not alive(int(pid)):
             with contextlib.suppress(OSError):
                 old.rmdir()
     libc = ctypes.CDLL(None, use_errno=True)
