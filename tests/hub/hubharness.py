@@ -32,6 +32,8 @@ from pathlib import Path
 
 import pytest
 
+from tools.hubclass import new_password  # as `tools.hub user` makes them: never a formula start
+
 ROOT = Path(__file__).resolve().parents[2]
 VENV = ROOT / "build" / "hub" / "venv"
 EXCHANGE = Path("/srv/nbgrader/exchange")
@@ -228,11 +230,11 @@ def running_hub(
     hub = Hub(url=f"http://127.0.0.1:{port}", state=state, course_id=course_id, env=env)
     try:
         for i in range(n_students):
-            u = User(f"{PREFIX}{run}-s{i + 1}", secrets.token_urlsafe(12))
+            u = User(f"{PREFIX}{run}-s{i + 1}", new_password())
             hub.tool("user", u.name, "--password-stdin", input=u.password + "\n")
             hub.students.append(u)
         if instructor:
-            u = User(f"{PREFIX}{run}-prof", secrets.token_urlsafe(12), instructor=True)
+            u = User(f"{PREFIX}{run}-prof", new_password(), instructor=True)
             hub.tool("user", u.name, "--password-stdin", "--instructor", input=u.password + "\n")
             hub.instructor = u
             if notebooks:
