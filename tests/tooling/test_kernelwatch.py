@@ -25,6 +25,7 @@ def _run(coro):
     with concurrent.futures.ThreadPoolExecutor(1) as pool:
         return pool.submit(asyncio.run, coro).result()
 
+
 BUSY = {"msg_type": "status", "content": {"execution_state": "busy"}}
 IDLE = {"msg_type": "status", "content": {"execution_state": "idle"}}
 STREAM = {"msg_type": "stream", "content": {"name": "stdout", "text": "x"}}
