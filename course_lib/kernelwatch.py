@@ -76,7 +76,7 @@ IDLE_CPU_SHARE = 0.002
 #: but never less than two clock ticks (a reading moves in steps of one tick)
 _MIN_CPU_GROWTH = 0.02
 #: the environment variable that names a py-spy executable off the ``PATH`` (set by the
-#: one who runs the grader: never a place such as ``/tmp`` that others can write)
+#: one who runs the grader: never a folder that other users can write)
 PY_SPY_VARIABLE = "COURSE_PY_SPY"
 _DIAGNOSE_TIMEOUT = 20.0
 #: the three kinds (:attr:`Watch.kind`): the request not read; the kernel done (idle)
@@ -210,7 +210,7 @@ def py_spy() -> str | None:
     """The py-spy executable: the one ``$COURSE_PY_SPY`` names, else beside this Python
     (``pip install py-spy``) or on the ``PATH``; None if there is none. No fixed fallback
     in a shared folder: the grader runs it outside the sandbox, so a file that another
-    user could plant there (``/tmp/...``) would run as the instructor."""
+    user could plant there would run as the instructor."""
     named = os.environ.get(PY_SPY_VARIABLE)
     if named:
         return named if os.path.isfile(named) and os.access(named, os.X_OK) else None

@@ -260,7 +260,7 @@ def _wchan(pid: int) -> str:
 
 def test_py_spy_is_only_what_the_grader_names_or_installs(tmp_path, monkeypatch):
     """The grader runs py-spy outside the sandbox: a file planted in a shared folder
-    (``/tmp/pyspy/bin/py-spy`` was once a fallback) must never be what it runs."""
+    (a fixed fallback in a world-writable folder once was one) must never be what it runs."""
     planted = tmp_path / "py-spy"
     planted.write_text("#!/bin/sh\nexit 0\n")
     planted.chmod(0o755)
