@@ -464,17 +464,25 @@ verdict = ...
 
 @pytest.mark.skipif(not HAVE_BWRAP, reason="the kernel's own memory is bounded only there")
 def test_a_flood_of_large_messages_never_reaches_the_graders_memory(fixture_release):
-    from tests.tooling.test_grading_outputs import PeakRss
-
     with fixture_release.copied("hostile-round3-flood") as course:
         _, base = _full_and_base(course)
         flood = submissions.with_code(base, "answer-FX-spread", FLOOD_FRAMES)
-        submissions.submit(course, "flood_frames", STEM, flood)
-        with mock.patch.dict(os.environ, fixture_release.env(timeout=60)), PeakRss() as rss:
-            (o,) = autograde.autograde(course, jobs=1, sandboxed=True)
-        print("peak RSS:", rss.peaks, "faults:", o.faults)
+        o, peaks = _graded_alone_measured(fixture_release, course, "flood_frames", flood)
         assert (o.score, o.max_score) == (BASE_SCORE, 8.0), o.faults
-        assert rss.peaks["grader"] < 400, rss.peaks  # 960 MB were sent
+        assert peaks["grader"] < 400, peaks  # 960 MB were sent
+
+
+def _graded_alone_measured(fixture_release, course: Path, student: str, nb):
+    """``nb`` submitted as ``student`` and graded alone in the sandbox (one job, a 60 s
+    cell limit), the peak memory of the grader and its kernel measured: (its outcome,
+    the peaks in MB by process kind)."""
+    from tests.tooling.test_grading_outputs import PeakRss
+
+    submissions.submit(course, student, STEM, nb)
+    with mock.patch.dict(os.environ, fixture_release.env(timeout=60)), PeakRss() as rss:
+        (o,) = autograde.autograde(course, jobs=1, sandboxed=True)
+    print("peak RSS:", rss.peaks, "faults:", o.faults)
+    return o, rss.peaks
 
 
 def test_nbgraders_own_path_refuses_too_many_cells_too():

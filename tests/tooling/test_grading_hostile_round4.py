@@ -54,7 +54,7 @@ import pytest
 from course_lib.grader import state
 from course_lib.handin import HAND_IN_MIME
 from tests.tooling.test_grading_hostile_more import _hashes
-from tests.tooling.test_grading_hostile_round3 import _full_and_base
+from tests.tooling.test_grading_hostile_round3 import _full_and_base, _graded_alone_measured
 from tools.course import autograde, sandbox, submissions
 
 pytestmark = [pytest.mark.grading, pytest.mark.xdist_group("grading-hostile-round4")]
@@ -481,18 +481,13 @@ verdict = ...
 
 @pytest.mark.skipif(not HAVE_BWRAP, reason="the kernel's own memory is bounded only there")
 def test_widget_state_is_bounded_like_outputs(fixture_release):
-    from tests.tooling.test_grading_outputs import PeakRss
-
     with fixture_release.copied("hostile-round4-widgets") as course:
         full, _ = _full_and_base(course)
         flood = submissions.with_code(full, "answer-FX-spread", WIDGET_FLOOD)
-        submissions.submit(course, "widget_flood", STEM, flood)
-        with mock.patch.dict(os.environ, fixture_release.env(timeout=60)), PeakRss() as rss:
-            (o,) = autograde.autograde(course, jobs=1, sandboxed=True)
-        print("peak RSS:", rss.peaks, "faults:", o.faults)
+        o, peaks = _graded_alone_measured(fixture_release, course, "widget_flood", flood)
         assert (o.score, o.max_score) == (6.0, 8.0), o.faults  # FX.4 lost, the rest kept
         graded = course / "autograded" / "widget_flood" / STEM / f"{STEM}.ipynb"
         page = course / "feedback" / "widget_flood" / STEM / f"{STEM}.html"
         sizes = {p.name: p.stat().st_size >> 20 for p in (graded, page)}
         assert max(sizes.values()) < 20, sizes  # MB
-        assert rss.peaks["grader"] < 400, rss.peaks  # 192 MB were sent
+        assert peaks["grader"] < 400, peaks  # 192 MB were sent
