@@ -147,8 +147,8 @@ def execute(
         )
         try:
             client.execute()
-        except (CellTimeoutError, DeadKernelError) as exc:
-            if attempt == retries:
+        except (CellTimeoutError, DeadKernelError, RuntimeError) as exc:
+            if attempt == retries or not _retryable(exc):
                 raise
             lines = str(exc).strip().splitlines() or [""]
             seen = "".join(f"    {ln}\n" for ln in lines[1:]) if _stalled(exc) else ""
@@ -180,6 +180,15 @@ def _record_stall(name: str, what: str) -> None:
         stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
         with STALL_LOG.open("a", encoding="utf-8") as fh:
             fh.write(f"=== {stamp} {name} (pid {os.getpid()})\n{what.rstrip()}\n")
+
+
+def _retryable(exc: BaseException) -> bool:
+    """A timeout, a stall or a dead kernel; or a kernel that never came up (jupyter_client's
+    ``wait_for_ready`` raises a plain RuntimeError: "Kernel died before replying to
+    kernel_info", "Kernel didn't respond"), which is the machine's, not the notebook's."""
+    if type(exc) is not RuntimeError:  # CellTimeoutError, DeadKernelError (a subclass)
+        return True
+    return str(exc).startswith(("Kernel died before replying", "Kernel didn't respond"))
 
 
 def _stalled(exc: BaseException) -> bool:

@@ -389,3 +389,17 @@ def test_strict_nbval_on_the_execution_fails_what_nbval_fails(pytester, monkeypa
     )
     assert failed == ["Cell 1", "Cell 4", "Cell 5"] and "Cell outputs differ" in out
     assert "ZeroDivisionError" in out and "Unrun reference cell has outputs" in out
+
+
+def test_a_kernel_that_never_came_up_is_retried_and_a_cells_error_is_not():
+    """jupyter_client's wait_for_ready raises a plain RuntimeError when the kernel dies at
+    start (seen once in a fresh clone's handout build: 35 browser tests errored); that is
+    run again like a dead kernel, any other RuntimeError is not."""
+    from tools import nbtools as nbt
+
+    assert nbt._retryable(RuntimeError("Kernel died before replying to kernel_info"))
+    assert nbt._retryable(RuntimeError("Kernel didn't respond in 60 seconds"))
+    assert not nbt._retryable(RuntimeError("something the notebook's code raised"))
+    from nbclient.exceptions import CellTimeoutError, DeadKernelError
+
+    assert nbt._retryable(DeadKernelError("Kernel died")) and nbt._retryable(CellTimeoutError())
