@@ -19,6 +19,7 @@ import sys
 import tomllib
 from pathlib import Path
 
+import nbformat
 import numpy as np
 import pytest
 
@@ -90,14 +91,28 @@ def test_every_key_entry_is_verified_and_a_10_percent_change_is_caught():
     assert not loose, f"tolerances too loose to catch a 10 % change: {sorted(set(loose))}"
 
 
-def run_nbval(notebook: str, env_extra: dict[str, str]) -> subprocess.CompletedProcess:
+def run_nbval(notebook: str | Path, env_extra: dict[str, str]) -> subprocess.CompletedProcess:
+    """nbval (its own kernel) on ``notebook`` (a name in notebooks/, or a path), stopping
+    at the first failing cell."""
     env = {**os.environ, **env_extra}
     env.pop("PYTEST_XDIST_WORKER", None)
     cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p", "no:xdist",
+           "-c", str(ROOT / "pyproject.toml"), "--rootdir", str(ROOT),  # for a path too
            "--nbval", "--nbval-current-env", "-x",
            "--nbval-sanitize-with", str(ROOT / "tests" / "nbval_sanitize.cfg"),
            str(ROOT / "notebooks" / notebook)]  # fmt: skip
     return subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=ROOT)
+
+
+# Every mutant below fails 05 at one of its first three code cells (cell 0 prints the
+# ship's coefficients, cell 2 verifies [P22] K and p1) and stops there (-x): the control
+# runs those cells, the cells each mutant ran, unmutated.
+CONTROL_CELLS = 3
+
+
+def summary(r: subprocess.CompletedProcess) -> str:
+    """nbval's last line: ``1 failed, 2 passed in 5.53s`` (the seconds dropped)."""
+    return r.stdout.strip().splitlines()[-1].rsplit(" in ", 1)[0]
 
 
 def mutate_number(text: str, table: str, name: str, factor: float) -> str:
@@ -116,6 +131,8 @@ def test_perturbed_P22_key_fails_nbval(tmp_path, name, factor):
     r = run_nbval("05_ship_steering.ipynb", {"COURSE_LIB_ANSWERS": str(bad)})
     assert r.returncode != 0, r.stdout[-2000:]
     assert "AnswerMismatch" in r.stdout and f"[P22] {name}" in r.stdout
+    # the verify cell of [P22] failed (code cell 2), the two cells before it passed
+    assert summary(r) == "1 failed, 2 passed", r.stdout[-2000:]
 
 
 def test_perturbed_source_data_fails_nbval(tmp_path):
@@ -129,10 +146,28 @@ def test_perturbed_source_data_fails_nbval(tmp_path):
     r = run_nbval("05_ship_steering.ipynb", {"COURSE_LIB_DATA": str(data),
                                              "COURSE_LIB_ANSWERS": str(KEY)})  # fmt: skip
     assert r.returncode != 0, r.stdout[-2000:]
+    # cell 0 prints the coefficients: its stored output (the printed Nv) differs from
+    # this run's (the perturbed one)
+    assert summary(r) == "1 failed", r.stdout[-2000:]
+    assert "Cell 0: Cell outputs differ" in r.stdout, r.stdout[-2000:]
+    assert "Nv = -0.004235" in r.stdout and "Nv = -0.00385" in r.stdout, r.stdout[-2000:]
 
 
-def test_unperturbed_control_run_passes_the_same_way():
-    # The control experiment: the same subprocess command with the real key passes,
-    # so the failures above are caused by the mutation and nothing else.
-    r = run_nbval("05_ship_steering.ipynb", {"COURSE_LIB_ANSWERS": str(KEY)})
+def test_unperturbed_control_run_passes_the_same_way(tmp_path):
+    """The control experiment: the same subprocess command with the real key and data
+    passes every cell that the mutants above ran (through the first cell a mutant
+    fails at, code cell 2), so their failures are caused by the mutation and nothing
+    else. The cells after it are the mutants' neither: the whole of 05 passing nbval is
+    strict nbval's (make test's ``--nbval-executed`` run of 05) and the stored-outputs
+    check's, on the run's one execution of 05 (this control ran all of 05 in a kernel of
+    its own before: 14 s of CPU)."""
+    nb = nbformat.read(ROOT / "notebooks" / "05_ship_steering.ipynb", as_version=4)
+    code = [i for i, c in enumerate(nb.cells) if c.cell_type == "code"]
+    nb.cells = nb.cells[: code[CONTROL_CELLS - 1] + 1]
+    assert 'course_lib.verify("P22", "K", K_rate)' in nb.cells[-1].source
+    assert 'course_lib.verify("P22", "p1", p1)' in nb.cells[-1].source
+    head = tmp_path / "05_ship_steering.ipynb"
+    nbformat.write(nb, head)
+    r = run_nbval(head, {"COURSE_LIB_ANSWERS": str(KEY)})
     assert r.returncode == 0, r.stdout[-3000:]
+    assert summary(r) == f"{CONTROL_CELLS} passed", r.stdout[-2000:]
