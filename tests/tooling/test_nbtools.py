@@ -100,11 +100,19 @@ print('ran, first run:', first)"""
 )
 
 
-def _pause_before_the_second_cell(cell, cell_index):
+def _pause_before_the_second_cell():
+    """nbclient's on_cell_execute hook: 3 s before the second cell of the first run (the
+    signal's run); the rerun, which sets no signal, goes on at once."""
     import time
 
-    if cell_index == 1:
-        time.sleep(3.0)
+    paused = []
+
+    def hook(cell, cell_index):
+        if cell_index == 1 and not paused:
+            paused.append(cell_index)
+            time.sleep(3.0)
+
+    return hook
 
 
 # The other stall: the kernel runs the cell and says idle, but its reply never comes.
@@ -145,7 +153,7 @@ def test_a_stalled_kernel_is_caught_long_before_the_cell_limit(
     monkeypatch.setenv("NOTEBOOK_STALL_SECONDS", "5")
     nb = nbtools.execute(
         notebook(first_cell, "print('second cell')", "print('third cell')"),
-        tmp_path, name="stalls", timeout=120, on_cell_execute=hook,
+        tmp_path, name="stalls", timeout=120, on_cell_execute=hook and hook(),
     )  # fmt: skip
     said = retries_said(capfd.readouterr().err)
     assert len(said) == 1 and "stalls: KernelStalled" in said[0] and why in said[0], said
@@ -234,10 +242,12 @@ def test_a_cell_that_computes_past_the_busy_limit_is_no_stall(tmp_path, monkeypa
     assert printed(nb) == "computed\n" and retries_said(capfd.readouterr().err) == []
 
 
-def test_a_cell_that_runs_longer_than_the_stall_limit_is_no_stall(tmp_path, monkeypatch):
-    monkeypatch.setenv("NOTEBOOK_STALL_SECONDS", "5")  # it said "busy" at once
-    slow = nbtools.execute(notebook("import time; time.sleep(8); print('slow')"), tmp_path)
-    assert printed(slow) == "slow\n"
+def test_a_cell_that_runs_longer_than_the_stall_limit_is_no_stall(tmp_path, monkeypatch, capfd):
+    """Silent for 5 s under a limit of 3 s, but it said "busy" at once (and the busy limit
+    is 60 s): no stall, no rerun."""
+    monkeypatch.setenv("NOTEBOOK_STALL_SECONDS", "3")
+    slow = nbtools.execute(notebook("import time; time.sleep(5); print('slow')"), tmp_path)
+    assert printed(slow) == "slow\n" and retries_said(capfd.readouterr().err) == []
 
 
 def test_the_limit_comes_from_the_environment(monkeypatch):
