@@ -20,51 +20,55 @@ collect_ignore_glob = ["fixtures/*"]
 # the other runs the long runs that need no instructor execution (pasted editions, variant
 # runs, JupyterLab, grading on the fixture); strict nbval and the stored-outputs check of
 # each notebook come after the build, when they only read its executions.
-# Seconds: each group's wall time in a cold run (2026-12-21 16:29 UTC, a fresh clone, the
-# shared two-core machine at load 5 to 9: 862 s in all; `python -m benchmarks.timeline
-# --groups` prints a run's groups in this form). Every group over about 5 s is ranked:
-# one left to collection order can start late and make the tail.
+# Seconds: each group's wall time in a cold run, the mean of two fresh clones' runs on the
+# idle two-core machine (2026-12-21 18:47 and 19:45 UTC, 755 s and 766 s in all; `python
+# -m benchmarks.timeline --groups` prints a run's groups in this form). Every group over
+# about 5 s is ranked: one left to collection order can start late and make the tail
+# (grading-hostile-round4, 62 s, unranked, was the last group of both runs).
 LONGEST_FIRST = [
     # the handout build (8 notebooks, PDFs; none when build/test-handout-site/ has it) and
-    # its 39 page and PDF checks: 471 (the build's setup 214)
+    # its 39 page and PDF checks: 332 (the build's setup 174 at 19:45)
     "tests/browser/test_handouts.py",
     # runs of their own, independent of the instructor executions the build makes
-    "grading-shared",  # test_grading_trusted.py and test_grading_cases.py, one run: 107
-    "tests/key/test_08_variants.py",  # the 08 variant run: 78
-    "tests/key/test_01_variants.py",  # 78
-    "grading-hostile-round3",  # 66
-    "grading-fixture",  # 14 submissions in one run, a regrade, a re-release: 61
-    "tests/browser/test_jupyterlab.py",  # 57
-    "tests/tooling/test_nbtools.py",  # real kernels stalled on purpose: 56
-    "grading-05_ship_steering",  # two submissions of 05 in one run (executes 05): 52
-    "pasted-08_formation_nyquist",  # 49
-    "tests/key/test_mutation.py",  # 49
-    "pasted-03_submarine_pitch",  # 48
-    "grading-hostile-more",  # 16 hostile submissions in one run: 37
-    "tests/key/test_08_formation_nyquist.py",  # finer simulations of 08: 32
-    "grading-crash",  # two kill points, three grading runs each: 30
-    "tests/key/test_07_variants.py",  # 27
-    "tests/tooling/test_grading_variants.py",  # 26
-    "tests/browser/test_formgrader.py",  # 25
-    "tests/key/test_04_cables.py",  # 25
-    "grading-hostile-escape",  # 23
-    "tests/key/test_05_variants.py",  # 22
+    "grading-shared",  # test_grading_trusted.py and test_grading_cases.py, one run: 122
+    "tests/tooling/test_nbtools.py",  # real kernels stalled on purpose: 92
+    "tests/key/test_08_variants.py",  # the 08 variant run: 72
+    "grading-hostile-round3",  # 70
+    "grading-hostile-round4",  # 62
+    "grading-fixture",  # 14 submissions in one run, a regrade, a re-release: 49
+    "tests/browser/test_jupyterlab.py",  # 40
+    "tests/key/test_mutation.py",  # 34
+    "grading-hostile-more",  # 16 hostile submissions in one run: 34
+    "pasted-08_formation_nyquist",  # 34
+    "grading-crash",  # two kill points, three grading runs each: 28
+    "tests/key/test_08_formation_nyquist.py",  # finer simulations of 08: 28
+    "tests/browser/test_formgrader.py",  # 28
+    "grading-05_ship_steering",  # two submissions of 05 in one run (executes 05): 28
+    "tests/tooling/test_grading_variants.py",  # 27
+    "tests/key/test_07_variants.py",  # 26
+    "tests/key/test_01_variants.py",  # 21
+    "grading-hostile-escape",  # 20
     "tests/key/test_03_variants.py",  # 20
-    "tests/browser/test_lab_settings.py",  # 15
-    "pasted-05_ship_steering",  # 15
-    "pasted-01_dynamics_fundamentals",  # 13
-    "tests/key/test_04_variants.py",  # 13
-    "tests/unit/test_properties.py",  # 12
-    "pasted-04_cables",  # 11
+    "tests/key/test_05_variants.py",  # 19
+    "tests/tooling/test_grading_outputs.py",  # 18
+    "tests/key/test_04_cables.py",  # 16
+    "tests/unit/test_properties.py",  # 15
+    "tests/browser/test_lab_settings.py",  # 14
+    "pasted-03_submarine_pitch",  # 13
+    "tests/key/test_04_variants.py",  # 12
+    "tests/tooling/test_handouts.py",  # 11
+    "tests/unit/test_margins_properties.py",  # 11
     "pasted-07_lqr_lqg_ltr",  # 11
+    "pasted-01_dynamics_fundamentals",  # 10
+    "grading-kernel-start",  # 10
+    "pasted-05_ship_steering",  # 10
     "tests/key/test_02_variants.py",  # 10
-    "pasted-06_nyquist_stability",  # 10
-    "tests/tooling/test_handouts.py",  # 10
-    "tests/tooling/test_grading_references.py",  # 8
-    "tests/key/test_06_variants.py",  # 8
+    "tests/key/test_06_variants.py",  # 10
+    "tests/tooling/test_grading_package.py",  # 9
     "pasted-02_hydrodynamic_coefficients",  # 8
-    "tests/unit/test_margins_properties.py",  # 7
-    "tests/tooling/test_grading_package.py",  # 7
+    "tests/tooling/test_grading_references.py",  # 8
+    "pasted-04_cables",  # 6
+    "pasted-06_nyquist_stability",
     "pasted-00_fixture",
     "tests/tooling/test_grading_csv.py",  # 5
     # the rest (unit tests, doctests, cheap tooling) in collection order; strict nbval and
