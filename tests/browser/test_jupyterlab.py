@@ -6,6 +6,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import nbformat
 import pytest
 
 from tools import lab as labtool
@@ -15,17 +16,31 @@ from .labserver import TOKEN, run_all, running
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture
-def lab(tmp_path):
-    shutil.copy(ROOT / "notebooks" / "05_ship_steering.ipynb", tmp_path)
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory):
+    """One server for both tests (a server's start is about 4 s of CPU): 05 for the
+    first, :func:`equations_notebook` for the second, each test in a workspace of its own
+    (``/lab/workspaces/<name>/...``: JupyterLab reopens a workspace's last notebooks)."""
+    root = tmp_path_factory.mktemp("lab")
+    shutil.copy(ROOT / "notebooks" / "05_ship_steering.ipynb", root)
+    nbformat.write(equations_notebook(), root / "equations.ipynb")
     # No virtual scrolling of cells (windowingMode 'none'): output widgets stay in the DOM.
-    settings = (
-        tmp_path / ".jupyter" / "lab" / "user-settings" / "@jupyterlab" / "notebook-extension"
-    )
+    settings = root / ".jupyter" / "lab" / "user-settings" / "@jupyterlab" / "notebook-extension"
     settings.mkdir(parents=True)
     (settings / "tracker.jupyterlab-settings").write_text('{"windowingMode": "none"}')
-    with running(tmp_path, labtool.lab_args(tmp_path), cwd=tmp_path) as url:
+    with running(root, labtool.lab_args(root), cwd=root) as url:
         yield url
+
+
+def equations_notebook() -> nbformat.NotebookNode:
+    """An untagged label, an explicit tag, and a cell citing both."""
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [
+        nbformat.v4.new_markdown_cell("$$\nx = 1 \\label{eq:untagged}\n$$"),
+        nbformat.v4.new_markdown_cell("$$\ny = 2 \\tag{5.2}\\label{eq:tagged}\n$$"),
+        nbformat.v4.new_markdown_cell("see $\\eqref{eq:tagged}$ and $\\eqref{eq:untagged}$"),
+    ]
+    return nb
 
 
 def explorer_image(page) -> str | None:
@@ -38,7 +53,7 @@ def explorer_image(page) -> str | None:
 def test_run_all_and_move_a_slider(browser, lab, shots):
     ctx = browser.new_context(viewport={"width": 1300, "height": 1000})
     page = ctx.new_page()
-    page.goto(f"{lab}/lab/tree/05_ship_steering.ipynb?token={TOKEN}")
+    page.goto(f"{lab}/lab/workspaces/slider/tree/05_ship_steering.ipynb?token={TOKEN}")
     page.wait_for_selector(".jp-Notebook", timeout=90_000)
     page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=60_000)
     run_all(page, idle_s=90, run_s=240)
@@ -88,7 +103,7 @@ def test_run_all_and_move_a_slider(browser, lab, shots):
     assert errors == 0
 
 
-def test_tagged_equations_and_eqref_render(browser, tmp_path, shots):
+def test_tagged_equations_and_eqref_render(browser, lab, shots):
     """The equation markup the notebooks may use renders in JupyterLab (issue 22 item 6).
 
     JupyterLab 4's MathJax numbers no display by itself (its TeX input has no ``tags``
@@ -97,28 +112,18 @@ def test_tagged_equations_and_eqref_render(browser, tmp_path, shots):
     if that cell was typeset first: the lab typesets cells as they come into view, and
     make test saw "(5.2)" in one run and "(???)" in the next. So the notebooks cite no
     equation across cells (CONTRIBUTING), and this test asserts only what holds always."""
-    import nbformat
-
-    nb = nbformat.v4.new_notebook()
-    nb.cells = [
-        nbformat.v4.new_markdown_cell("$$\nx = 1 \\label{eq:untagged}\n$$"),
-        nbformat.v4.new_markdown_cell("$$\ny = 2 \\tag{5.2}\\label{eq:tagged}\n$$"),
-        nbformat.v4.new_markdown_cell("see $\\eqref{eq:tagged}$ and $\\eqref{eq:untagged}$"),
-    ]
-    nbformat.write(nb, tmp_path / "equations.ipynb")
-    with running(tmp_path / "state", labtool.lab_args(tmp_path), cwd=tmp_path) as url:
-        page = browser.new_context(viewport={"width": 1100, "height": 700}).new_page()
-        page.goto(f"{url}/lab/tree/equations.ipynb?token={TOKEN}")
-        page.wait_for_function(
-            "() => document.querySelectorAll('.jp-MarkdownCell mjx-container').length >= 4",
-            timeout=120_000,
-        )
-        texts = page.evaluate(
-            "() => [...document.querySelectorAll('.jp-MarkdownCell .jp-RenderedMarkdown')]"
-            ".map(e => e.innerText.replace(/\\s+/g, ''))"
-        )
-        page.screenshot(path=str(shots / "lab_equations.png"))
-        page.context.close()
+    page = browser.new_context(viewport={"width": 1100, "height": 700}).new_page()
+    page.goto(f"{lab}/lab/workspaces/equations/tree/equations.ipynb?token={TOKEN}")
+    page.wait_for_function(
+        "() => document.querySelectorAll('.jp-MarkdownCell mjx-container').length >= 4",
+        timeout=120_000,
+    )
+    texts = page.evaluate(
+        "() => [...document.querySelectorAll('.jp-MarkdownCell .jp-RenderedMarkdown')]"
+        ".map(e => e.innerText.replace(/\\s+/g, ''))"
+    )
+    page.screenshot(path=str(shots / "lab_equations.png"))
+    page.context.close()
     assert len(texts) == 3
     assert "(" not in texts[0]  # no automatic number
     assert "(5.2)" in texts[1]  # the explicit tag
