@@ -69,6 +69,34 @@ def key_value_strings() -> set[str]:
     return out
 
 
+RUN = re.compile(r"(?<![\d.])\d[\d.]*")  # a run of digits and dots, not inside another
+
+
+def numbers_in(text: str) -> set[str]:
+    """Every string ``v`` (a number as :func:`key_value_strings` writes it) that occurs in
+    ``text`` neither preceded by a digit or a dot nor followed by a digit: each run of
+    digits and dots that starts a number, and each of its prefixes that a dot follows.
+    One pass over ``text``, where a search per key value took 0.7 s a notebook."""
+    found = set()
+    for run in RUN.findall(text):
+        found.add(run)
+        found.update(run[:i] for i, ch in enumerate(run) if ch == "." and i)
+    return found
+
+
+def test_numbers_in_is_the_search_for_each_value():
+    text = 'x 12.345, 7.25. 0.5e3 -3.1416 1234 99.9x 4.56.7 [12.3"'
+    values = ["12.34", "12.345", "7.25", "0.5", "3.1416", "123", "1234", "99.9", "4.56", "12.3"]
+
+    def searched(v):
+        return re.search(rf"(?<![\d.]){re.escape(v)}(?!\d)", text) is not None
+
+    assert {v for v in values if searched(v)} == set(values) & numbers_in(text)
+    assert {"12.345", "7.25", "0.5", "3.1416", "1234", "99.9", "4.56", "12.3"} == {
+        v for v in values if searched(v)
+    }
+
+
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_student_notebook_has_no_solution(path):
     nb = nbformat.read(path, as_version=4)
@@ -84,7 +112,7 @@ def test_student_notebook_has_no_solution(path):
     leaked = sorted(solution_lines(nb) & code)
     assert not leaked, f"solution code in the student edition: {leaked[:3]}"
     given = given_numbers()
-    values = [v for v in key_value_strings() if re.search(rf"(?<![\d.]){re.escape(v)}(?!\d)", text)]
+    values = sorted(key_value_strings() & numbers_in(text))
     values = [v for v in values if v not in given]
     assert not values, f"answer-key values in the student edition: {values[:5]}"
 
