@@ -37,12 +37,18 @@ SEED = 20261214
 def setup(
     seed: int = SEED, *, student: str | None = None, variant_file: str | None = None
 ) -> np.random.Generator:
-    """Fix print options, figure style, the inline backend and the random seed.
+    """Fix print options, figure style, the inline backend and the random seeds.
 
     Parameters
     ----------
     seed : int, optional
-        Seed of the returned generator (and of ``random``), the course's by default.
+        Seed of the returned generator, of ``random`` and of sympy's own generators, the
+        course's by default. sympy draws on its generators (``sympy.core.random``, seeded
+        afresh at import) in some algorithms: multivariate factorisation picks
+        random evaluation points, and the assumptions system shuffles the facts it
+        checks. Seeded, a notebook takes the same path in every kernel, so its run time
+        does not vary between runs (03's ``factor`` of a polynomial in 12 symbols took
+        0.1 s for most draws and 60 s for one in 13).
     student, variant_file : str, optional
         A per-student variant (issue 25): ``variant_file`` (given data written by the
         instructor's release) becomes the active variant, checked to be ``student``'s.
@@ -62,6 +68,9 @@ def setup(
         raise ValueError(f"student {student!r}: give the variant_file of their given data")
     np.set_printoptions(precision=4, suppress=True, linewidth=100, floatmode="maxprec")
     random.seed(seed)
+    import sympy.core.random
+
+    sympy.core.random.seed(seed)
     import matplotlib
 
     try:
