@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import nbformat
-from jinja2 import pass_context
+from jinja2 import BytecodeCache, pass_context
 from nbconvert import HTMLExporter, TemplateExporter
 from nbconvert.filters.highlight import Highlight2HTML
 from nbconvert.filters.markdown_mistune import IPythonRenderer, MarkdownWithMath
@@ -274,12 +274,37 @@ FOCUSABLE = re.compile(
 NO_ALT = re.compile(r"<img (?![^>]*\balt=)")
 
 
+class CompiledTemplates(BytecodeCache):
+    """Jinja's compiled templates kept in memory for the process: every page has an
+    exporter (and a Jinja environment) of its own, which compiled the ten templates of
+    ``offline`` again (2.9 s of the build's 13 s of CPU for 16 pages). Jinja checks each
+    entry against its template's source, so an edited template is compiled again."""
+
+    def __init__(self) -> None:
+        self.code: dict[str, bytes] = {}
+
+    def load_bytecode(self, bucket) -> None:  # noqa: ANN001 (jinja2.bccache.Bucket)
+        if bucket.key in self.code:
+            bucket.bytecode_from_string(self.code[bucket.key])
+
+    def dump_bytecode(self, bucket) -> None:  # noqa: ANN001
+        self.code[bucket.key] = bucket.bytecode_to_string()
+
+
+COMPILED = CompiledTemplates()
+
+
 class HandoutExporter(HTMLExporter):
     """One page: the markdown of every cell goes through :class:`HandoutRenderer`."""
 
     def __init__(self, state: PageState, **kw):
         super().__init__(**kw)
         self.state = state
+
+    def _create_environment(self):  # type: ignore[no-untyped-def]
+        environment = super()._create_environment()
+        environment.bytecode_cache = COMPILED
+        return environment
 
     def from_notebook_node(self, nb, resources=None, **kw):  # type: ignore[override]
         """nbconvert's HTMLExporter without its BeautifulSoup pass over the finished page

@@ -790,3 +790,40 @@ def test_a_page_that_fails_to_print_fails_the_build(tmp_path, monkeypatch):
         printer.submit(page, page.stem, "Student")
     with pytest.raises(RuntimeError, match="cannot print 02_x.student.html"):
         printer.close()
+
+
+def test_pages_share_compiled_templates_and_an_edited_template_compiles_again(
+    tmp_path, monkeypatch
+):
+    """Every page's exporter has a Jinja environment of its own; the templates are
+    compiled once per process (:class:`tools.handout_render.CompiledTemplates`), and a
+    template whose source changed is compiled again, not served stale."""
+    from jinja2 import Environment
+
+    from tools import handout_render as hr
+
+    templates = tmp_path / "templates"
+    shutil.copytree(hr.TEMPLATES, templates)
+    monkeypatch.setattr(hr, "TEMPLATES", templates)
+    monkeypatch.setattr(hr, "COMPILED", hr.CompiledTemplates())
+    compiled: list[str] = []
+    real = Environment.compile
+
+    def counting(self, source, name=None, *a, **kw):
+        compiled.append(str(name))
+        return real(self, source, name, *a, **kw)
+
+    monkeypatch.setattr(Environment, "compile", counting)
+    nb = nb_with_title("# 01 · A title")
+    nb.cells.append(new_code_cell("x = 1"))
+    first = hr.render(nb, "01_x", "instructor", []).html
+    n = len(compiled)
+    assert n > 0 and "x=1" in "".join(re.sub(r"<[^>]+>", "", first).split())
+    assert hr.render(nb, "01_x", "instructor", []).html == first
+    assert len(compiled) == n, f"compiled again: {compiled[n:]}"
+    page = templates / "offline" / "index.html.j2"
+    text = page.read_text(encoding="utf-8")
+    assert "--handout-width: 60rem" in text
+    page.write_text(text.replace("--handout-width: 60rem", "--handout-width: 61rem"), "utf-8")
+    assert "--handout-width: 61rem" in hr.render(nb, "01_x", "instructor", []).html
+    assert len(compiled) > n
