@@ -8,7 +8,11 @@ Two sites are built once per content (``tests/browser/conftest.py``): the real n
 execution, ``tools.executed``, which strict nbval and the stored-outputs check read too) and the
 fixture notebooks of ``tests/handout_fixtures`` (converted to the handout conventions, with
 a slider; and one written the old way).
-Screenshots of every page, HTML and PDF, go to ``build/screenshots/``.
+The top of every page goes to ``build/screenshots/``; a page whose checks fail adds its
+whole length, and a PDF whose checks fail every page (``pdftoppm``), as the evidence.
+``make handouts-screenshots`` writes all of them for a person to look at (taken by every
+run, the whole pages cost 2 to 4 s of chromium's CPU each and the PDFs' pages 2 s of
+``pdftoppm`` per 40 pages: about 70 s of CPU of ``make test``).
 """
 
 from __future__ import annotations
@@ -373,13 +377,17 @@ def pdf_screenshots(pdf: Path, shots: Path) -> None:
         )
 
 
-def check_pdf(pdf: Path, problems: list[str], paper=PAPERS[""]) -> list[str]:
+def check_pdf(
+    pdf: Path, problems: list[str], paper=PAPERS[""], text: str | None = None
+) -> list[str]:
+    """The paper size, page count, footer and problems of ``pdf`` (``text``: its
+    ``pdf_text``, read here if not given)."""
     if not pdf.exists():
         return [f"{pdf.name} was not written"]
     if PDFTOTEXT is None:
         pytest.skip("pdftotext not found (Debian's poppler-utils)")
     n, (w, h) = pdf_pages(pdf)
-    text = pdf_text(pdf)
+    text = pdf_text(pdf) if text is None else text
     out = []
     if abs(w - paper[0]) > 1.5 or abs(h - paper[1]) > 1.5:  # chromium rounds to 1/100 in
         out.append(f"{pdf.name}: page {w} x {h} pt, not {paper[0]} x {paper[1]}")
@@ -446,13 +454,19 @@ def test_page_offline_math_sliders_size(browser, site, shots, name):
     page.evaluate("window.scrollTo(0, 0)")
     shot = Path(name).name
     page.screenshot(path=str(shots / shot.replace(".html", ".png")))
-    page.screenshot(path=str(shots / shot.replace(".html", ".full.png")), full_page=True)
     cut = cut_off_in_print(page)
     apparatus = page_problems(page, site, name)
     narrow = narrow_problems(page)
     page.emulate_media(media="screen")
     page.set_viewport_size({"width": 1100, "height": 900})
     scrolled = hidden_in_scroll_box(page)
+    players = expected_players(path, edition)
+    too_big = (site / name).stat().st_size > MAX_PAGE_BYTES
+    found = [scrolled, cut, apparatus, narrow, problems, broken, math, sliders, too_big]
+    if any(found) or n_players != players or (edition == "instructor" and not imgs):
+        page.evaluate("window.scrollTo(0, 0)")  # the evidence: the whole page
+        page.evaluate("window.scrollTo(0, 0)")
+        page.screenshot(path=str(shots / shot.replace(".html", ".full.png")), full_page=True)
     ctx.close()
     assert not scrolled, f"equations past the line at 1100 px that fit zoomed: {scrolled}"
     assert not cut, f"cut off at the right margin in print: {cut}"
@@ -463,9 +477,9 @@ def test_page_offline_math_sliders_size(browser, site, shots, name):
     if edition == "instructor":
         assert imgs, "an instructor page with no figure"
     assert not math, math
-    assert n_players == expected_players(path, edition)
+    assert n_players == players
     assert not sliders, sliders
-    assert (site / name).stat().st_size <= MAX_PAGE_BYTES
+    assert not too_big, f"{name}: {(site / name).stat().st_size} bytes"
 
 
 @pytest.mark.parametrize("name", _pages("pdf"))
@@ -482,16 +496,18 @@ def test_pdf_pages_and_problems(site, shots, name):
     bad = []
     for suffix, paper in PAPERS.items():
         pdf = site / name.replace(".html", f"{suffix}.pdf")
-        bad += check_pdf(pdf, probs, paper)
-        if not pdf.exists():
-            continue
-        outline = pdf_outline(pdf)
-        if len(outline) < len(sections):
-            bad.append(f"{pdf.name}: {len(outline)} bookmarks for {len(sections)} sections")
-        broken = broken_numbers(pdf_text(pdf), page_txt)
-        if broken:
-            bad.append(f"{pdf.name}: lines starting inside a number or name: {broken[:5]}")
-    pdf_screenshots(site / name.replace(".html", ".pdf"), shots)
+        text = pdf_text(pdf) if pdf.exists() and PDFTOTEXT is not None else None
+        found = check_pdf(pdf, probs, paper, text)
+        if text is not None:
+            outline = pdf_outline(pdf)
+            if len(outline) < len(sections):
+                found.append(f"{pdf.name}: {len(outline)} bookmarks for {len(sections)} sections")
+            broken = broken_numbers(text, page_txt)
+            if broken:
+                found.append(f"{pdf.name}: lines starting inside a number or name: {broken[:5]}")
+            if found:  # the evidence: every page of this PDF
+                pdf_screenshots(pdf, shots)
+        bad += found
     assert not bad, bad
 
 
