@@ -68,6 +68,21 @@ interact cell's reply after 30 s at load 10 and ran the notebook again, about 27
 125.9 s (cells 74.5 s, as before; frames 22.2 s, 31.7 s before), chromium 56.8 s (68.7 s;
 pages up to 4.1 MB, 5.2 MB before), build 11.8 s, executor workers 7.6 s, node 6.4 s,
 driver 2.8 s; without the retry about 188 s against 216 s. 432 s of wall time at that load.
+
+03's rare minute (131 s of kernel CPU in one fresh build, 145 s for its pasted edition in
+an idle make test, 9 to 14 s otherwise) was sympy's random generator: ``sp.factor`` of
+03's 12-symbol characteristic polynomial (P13.7) picks random evaluation points, 0.1 s
+for 37 of 40 sympy seeds and 57 to 63 s for the other three. 03 cancels the factor now
+and ``course_lib.setup()`` seeds sympy (``tests/tooling/test_handout_execution.py``).
+With that and the pages sharing Jinja's compiled templates, fresh, 2026-12-21 20:49-20:51
+UTC, load 3.9 rising to 5.6: 116.3 s of wall time (met, at that load), 128.0 s of CPU:
+kernels 72.4 s (cells with the kernels' start 53.0 s, 08 18.6 s; frames 15.6 s),
+chromium 38.7 s and its driver 2.0 s, build 5.8 s, executor workers 5.0 s, node 3.9 s;
+136.4 s of task-clock (``perf stat``). Again at 20:51-20:53, load 4.5 to 5.8: 121.1 s,
+128.2 s of CPU. Executions against their cells (wall): 1.05 (08) to 1.53 (02). The same
+benchmark at 20:28 (load 2.8 to 6.1) had every kind of work at about 1.6 times that CPU
+(212.5 s; 08's cells 31.0 s): on this shared machine the CPU seconds of the same work vary
+with what else runs, so compare runs made side by side.
 """
 
 from __future__ import annotations

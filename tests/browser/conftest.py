@@ -1,7 +1,9 @@
 """Browser tests: Playwright driving Debian's chromium (never a browser download).
 
 Skipped, with a message saying how to enable them, where /usr/bin/chromium is missing.
-Screenshots go to build/screenshots/ for a person to look at.
+Screenshots go to build/screenshots/ for a person to look at (the top of each page; a
+whole page or a PDF's pages where its checks failed; all of them: make
+handouts-screenshots).
 
 The two handout sites of ``test_handouts.py`` (the real notebooks, ``make handouts``'s
 code; the fixture notebooks of ``tests/handout_fixtures``) are built once per content and
