@@ -286,29 +286,6 @@ class _Transfer:
         return complex(self.c[0] @ x1 + self.d[0, 0]), complex(-(self.c[0] @ x2))
 
 
-def perturbed_eigvals(a: np.ndarray, factor: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
-    """Eigenvalues of ``a`` and an estimate of their round-off: ``factor`` times how far
-    each moves when ``a``, balanced (permuted and scaled, as the eigensolver does), is
-    perturbed by ``eps ||a||`` (a fixed random direction, the
-    eigenvalues paired by least total distance). Unlike the first-order bound
-    ``eps ||A|| / |y^H x|``, which a cluster of near-multiple eigenvalues inflates far
-    beyond their error (about ``eps^(1/k)`` of the cluster's scale), this measures it."""
-    if a.size == 0:
-        return np.zeros(0, dtype=complex), np.zeros(0)
-    a = scipy.linalg.matrix_balance(a)[0]  # as LAPACK's eigensolver balances it first
-    eig = np.linalg.eigvals(a)
-    rng = np.random.default_rng(20261221)
-    e = rng.standard_normal(a.shape) + (
-        1j * rng.standard_normal(a.shape) if np.iscomplexobj(a) else 0
-    )
-    nrm = float(np.linalg.norm(a))
-    moved = np.linalg.eigvals(a + np.finfo(float).eps * nrm * e / np.linalg.norm(e))
-    rows, cols = scipy.optimize.linear_sum_assignment(np.abs(eig[:, None] - moved[None, :]))
-    shift = np.empty(eig.size)
-    shift[rows] = np.abs(eig[rows] - moved[cols])
-    return eig, factor * np.maximum(shift, np.finfo(float).eps * nrm)
-
-
 def doubtful_poles(poles: np.ndarray, err: np.ndarray) -> np.ndarray:
     """The poles whose side of the imaginary axis their round-off ``err`` leaves in doubt."""
     return np.asarray(np.abs(poles.real) <= err)

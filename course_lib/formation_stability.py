@@ -35,7 +35,6 @@ from ._crossings import (
     doubtful_poles,
     gain_scale,
     minimal,
-    perturbed_eigvals,
     polish_poles,
     real_gain_crossings,
     unit_gain_crossings,
@@ -48,6 +47,7 @@ from .nyquist import (
     scaled_closed_loop,
     state_space_matrices,
 )
+from .nyquist_poles import _closed_loop_poles
 from .pid import PID
 
 __all__ = [
@@ -347,17 +347,30 @@ def _stable_gain(mats: Matrices, gain: float) -> bool:
     return bool(np.max(poles.real, initial=-np.inf) < 0)
 
 
+def _loop_poles(mats: Matrices, gain: float) -> tuple[np.ndarray, np.ndarray]:
+    """The poles of u = -gain y and a bound on each one's round-off, as the Nyquist test
+    finds them (:func:`course_lib.nyquist_poles._closed_loop_poles`): the eigenvalues of
+    the closed-loop matrix (:func:`course_lib.nyquist_poles.eig_uncertain`), or where one
+    of them is not clear of the axis by its bound, the pencil's, which never forms
+    ``gain B C`` (notebook 08's PI loop at gain 1.8e9: eig places a pole at
+    Re 189 +- 33, the pencil at Re 199.446 +- 2e-3). ValueError if ``I + gain D`` is
+    singular."""
+    acl = scaled_closed_loop(mats, gain)
+    poles, err = _closed_loop_poles(mats, np.array([gain]), acl[None], 0.0)
+    return poles[0], err[0]
+
+
 def _resolved_stable(views: tuple[Matrices, ...], gain: float) -> bool | None:
     """Whether u = -gain y is stable, as far as the closed-loop poles resolve it, in the
     first of the realisations ``views`` (the balanced minimal one, then the loop as
     given) that resolves them: the poles' signs, once those in doubt (within their
-    round-off of the axis, :func:`course_lib._crossings.perturbed_eigvals`: a companion
+    round-off of the axis, :func:`_loop_poles`: a companion
     form blurs a lightly damped pole by 1e-6 and more) are refined on ``1 + gain G(s)``
     (:func:`course_lib._crossings.polish_poles`, SISO); False if a pole beyond doubt is
     unstable; None if the doubt remains in every view."""
     for mats in views:
         try:
-            poles, err = perturbed_eigvals(scaled_closed_loop(mats, gain))
+            poles, err = _loop_poles(mats, gain)
         except ValueError:  # I + gain D singular
             return False
         polished = polish_poles(mats, gain, poles, err)
@@ -389,7 +402,7 @@ def _probe_stable(views: tuple[Matrices, ...], gain: float) -> bool:
     refinement), the answer would be a guess: :class:`UnresolvedLoop` is raised."""
     verdict = _resolved_stable(views, gain)
     if verdict is None:
-        poles, err = perturbed_eigvals(scaled_closed_loop(views[0], gain))
+        poles, err = _loop_poles(views[0], gain)
         near = doubtful_poles(poles, err)
         raise UnresolvedLoop(
             gain, float(np.min(np.abs(poles.real[near]))), float(np.max(err[near]))

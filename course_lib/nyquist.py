@@ -62,8 +62,8 @@ from .nyquist_poles import (
     _closed_loop_on_axis,
     _closed_loop_poles,
     _default_radius,
-    _eig_uncertain,
     _indent_radii,
+    eig_uncertain,
 )
 
 __all__ = [
@@ -239,8 +239,9 @@ def axis_poles(A: ArrayLike, tol: float = 1e-7) -> np.ndarray:
     """The imaginary-axis poles of A: centres of eigenvalue clusters on the axis.
 
     A is balanced first (an exact diagonal similarity), each eigenvalue's rounding error
-    is bounded (:func:`_eig_uncertain`), eigenvalues indistinguishable within those bounds
-    form one cluster (a repeated pole split by rounding), and a cluster is on the axis
+    is bounded (:func:`course_lib.nyquist_poles.eig_uncertain`), eigenvalues
+    indistinguishable within those bounds form one cluster (a repeated pole split by
+    rounding), and a cluster is on the axis
     when ``|Re c| <= tol |c|`` plus its uncertainty. So the answer does not depend on the
     realisation (a companion matrix of norm 1e20 gives the poles of its modal form).
 
@@ -267,7 +268,7 @@ def axis_poles(A: ArrayLike, tol: float = 1e-7) -> np.ndarray:
     if arr.size:
         arr = _balanced((arr, np.zeros((arr.shape[0], 0)), np.zeros((0, arr.shape[0])),
                         np.zeros((0, 0))))[0]  # fmt: skip
-    eig, unc = _eig_uncertain(arr[None])
+    eig, unc = eig_uncertain(arr[None])
     return _axis_clusters(eig[0], unc[0], tol)[0]
 
 
@@ -626,7 +627,7 @@ def det_nyquist_many(
     """
     mats = _balanced(state_space_matrices(sys))
     lams = np.asarray(lams, dtype=complex)
-    eig, unc = (x[0] for x in _eig_uncertain(mats[0][None]))
+    eig, unc = eig_uncertain(mats[0])
     acl = _closed_loop(*mats, lams)
     cl, cl_unc = _closed_loop_poles(mats, lams, acl, axis_tol)
     biggest = float(max(np.max(np.abs(eig), initial=0.0), np.max(np.abs(cl), initial=0.0)))
