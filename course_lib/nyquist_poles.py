@@ -70,6 +70,14 @@ With it the bound covered the true error (mpmath, 60 digits) of all 4732 eigenva
 near-multiple and lightly damped poles, state-scaled), at a median 11 to 25 times that
 error, at least 2.3 times it (a rule of the same kind with 4 missed 25 of 4800)."""
 
+EIG_LINK = 4.0
+"""Eigenvalues closer than ``EIG_LINK`` times the sum of their movements under the probes
+are one cluster (a repeated eigenvalue split by rounding, or eigenvalues a perturbation
+of the probe's size can mix). A double pole split to +-3.0e-8 by rounding moves only
+about as far (3.2e-8, not the 4 x that ``sqrt(16)`` predicts) under the probes in some
+random coordinates (seed 986 of ``tests/unit/test_properties.py``'s 5000 split axis
+poles), so the sum of the movements alone (factor 1) left its halves apart."""
+
 EIG_FLOOR = 16 * np.finfo(float).eps
 """No bound is below ``EIG_FLOOR ||A||_F`` (an eigenvalue the probes do not move)."""
 
@@ -115,15 +123,15 @@ def _error_from_probes(
 
     Each eigenvalue's movement ``m`` is the largest over the probes. It is scaled back to
     a perturbation of ``eps`` as ``m (eps / size)^(1/k)``, ``k`` the size of its cluster:
-    the eigenvalues linked by ``|l_i - l_j| <= m_i + m_j`` (single linkage), which a
-    perturbation of the probe's size can mix. A simple eigenvalue (``k = 1``) responds
+    the eigenvalues linked by ``|l_i - l_j| <= EIG_LINK (m_i + m_j)`` (single linkage),
+    which a perturbation of the probe's size can mix. A simple eigenvalue (``k = 1``) responds
     linearly; a ``k``-fold one split by rounding as the ``k``-th root. The result is
     multiplied by ``EIG_SAFETY``, and is at least ``EIG_FLOOR x nrm``."""
     moves = [_moved(eig, perturbed(j)) for j in range(EIG_PROBES)]
     shift = np.max(moves, axis=0)
     power = np.empty(eig.shape)
     for i, (e, m) in enumerate(zip(eig, shift, strict=True)):
-        close = np.abs(e[:, None] - e[None, :]) <= m[:, None] + m[None, :]
+        close = np.abs(e[:, None] - e[None, :]) <= EIG_LINK * (m[:, None] + m[None, :])
         _, labels = connected_components(close, directed=False)
         power[i] = 1.0 / np.bincount(labels)[labels]
     bound = EIG_SAFETY * shift * (np.finfo(float).eps / EIG_PROBE_SIZE) ** power
