@@ -65,10 +65,10 @@ EIG_SAFETY = 10.0
 """The response scaled back to a perturbation of ``eps ||A||_F`` is multiplied by this:
 a random direction of unit Frobenius norm moves a simple eigenvalue by about ``1/n`` of
 the worst direction's ``cond``, and the solver's backward error is a few ``eps ||A||``.
-With it the bound covered the true error (mpmath, 60 digits) of all 4732 eigenvalues of
-4 x 150 random systems of the test families (dense, companion, modal with defective,
-near-multiple and lightly damped poles, state-scaled), at a median 11 to 25 times that
-error, at least 2.3 times it (a rule of the same kind with 4 missed 25 of 4800)."""
+With it the bound covered the true error (mpmath, 60 digits) of all 9532 eigenvalues of
+2 x 4 x 150 random systems of the test families (dense, companion, modal with defective,
+near-multiple and lightly damped poles, state-scaled), at a median 10 to 25 times that
+error, at least 1.8 times it (a rule of the same kind with 4 missed 25 of 4800)."""
 
 EIG_LINK = 4.0
 """Eigenvalues closer than ``EIG_LINK`` times the sum of their movements under the probes
@@ -105,12 +105,16 @@ def _moved(eig: np.ndarray, moved: np.ndarray) -> np.ndarray:
     """How far each eigenvalue of a stack ``eig`` (k, n) moved to ``moved`` (k, n), the
     two paired one to one by least total distance (``linear_sum_assignment``): unlike
     the nearest moved eigenvalue, which two members of a cluster can share, this never
-    reads a cluster's spread as no movement."""
-    out = np.empty(eig.shape)
-    for i, (e, m) in enumerate(zip(eig, moved, strict=True)):
-        dist = np.abs(e[:, None] - m[None, :])
-        rows, cols = scipy.optimize.linear_sum_assignment(dist)
-        out[i, rows] = dist[rows, cols]
+    reads a cluster's spread as no movement. Where the nearest ones are all distinct
+    (the usual case) they are that pairing, and the assignment is solved only for the
+    other matrices of the stack."""
+    dist = np.abs(eig[..., :, None] - moved[..., None, :])
+    nearest = np.argmin(dist, axis=-1)
+    out = np.take_along_axis(dist, nearest[..., None], axis=-1)[..., 0]
+    shared = np.sort(nearest, axis=-1)
+    for i in np.flatnonzero(np.any(shared[:, 1:] == shared[:, :-1], axis=-1)):
+        rows, cols = scipy.optimize.linear_sum_assignment(dist[i])
+        out[i, rows] = dist[i, rows, cols]
     return out
 
 
@@ -124,15 +128,17 @@ def _error_from_probes(
     Each eigenvalue's movement ``m`` is the largest over the probes. It is scaled back to
     a perturbation of ``eps`` as ``m (eps / size)^(1/k)``, ``k`` the size of its cluster:
     the eigenvalues linked by ``|l_i - l_j| <= EIG_LINK (m_i + m_j)`` (single linkage),
-    which a perturbation of the probe's size can mix. A simple eigenvalue (``k = 1``) responds
-    linearly; a ``k``-fold one split by rounding as the ``k``-th root. The result is
+    which a perturbation of the probe's size can mix. A simple eigenvalue (``k = 1``)
+    responds linearly; a ``k``-fold one split by rounding as the ``k``-th root. The result is
     multiplied by ``EIG_SAFETY``, and is at least ``EIG_FLOOR x nrm``."""
     moves = [_moved(eig, perturbed(j)) for j in range(EIG_PROBES)]
     shift = np.max(moves, axis=0)
-    power = np.empty(eig.shape)
-    for i, (e, m) in enumerate(zip(eig, shift, strict=True)):
-        close = np.abs(e[:, None] - e[None, :]) <= EIG_LINK * (m[:, None] + m[None, :])
-        _, labels = connected_components(close, directed=False)
+    close = np.abs(eig[..., :, None] - eig[..., None, :]) <= EIG_LINK * (
+        shift[..., :, None] + shift[..., None, :]
+    )
+    power = np.ones(eig.shape)
+    for i in np.flatnonzero(np.sum(close, axis=(-2, -1)) > eig.shape[-1]):  # a link
+        _, labels = connected_components(close[i], directed=False)
         power[i] = 1.0 / np.bincount(labels)[labels]
     bound = EIG_SAFETY * shift * (np.finfo(float).eps / EIG_PROBE_SIZE) ** power
     return np.asarray(np.maximum(bound, EIG_FLOOR * nrm[:, None]))
@@ -155,7 +161,8 @@ def eig_uncertain(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     cluster inflates far beyond its error, this measures it. The bound is never below
     ``16 eps ||A||_F``. Against mpmath (60 digits) on random dense, companion, modal
     (near-multiple, defective and lightly damped poles, random coordinates) and
-    state-scaled matrices it covered every true error, at 1.2 to 700 times it.
+    state-scaled matrices it covered every true error (9532 eigenvalues), at a median 10 to
+    25 times it.
 
     Parameters
     ----------
