@@ -352,9 +352,10 @@ def _loop_poles(mats: Matrices, gain: float) -> tuple[np.ndarray, np.ndarray]:
     finds them (:func:`course_lib.nyquist_poles._closed_loop_poles`): the eigenvalues of
     the closed-loop matrix (:func:`course_lib.nyquist_poles.eig_uncertain`), or where one
     of them is not clear of the axis by its bound, the pencil's, which never forms
-    ``gain B C`` (notebook 08's PI loop at gain 1.8e9: eig places a pole at
-    Re 189 +- 33, the pencil at Re 199.446 +- 2e-3). ValueError if ``I + gain D`` is
-    singular."""
+    ``gain B C`` (notebook 08's PI loop at gain 1.8e9, in random coordinates: eig puts
+    a pole at Re 189, 33 from its 60-digit value, so no bound that covers its error
+    clears the axis; the pencil's is Re 199.446, bound 2e-3). ValueError if
+    ``I + gain D`` is singular."""
     acl = scaled_closed_loop(mats, gain)
     poles, err = _closed_loop_poles(mats, np.array([gain]), acl[None], 0.0)
     return poles[0], err[0]
@@ -364,8 +365,8 @@ def _resolved_stable(views: tuple[Matrices, ...], gain: float) -> bool | None:
     """Whether u = -gain y is stable, as far as the closed-loop poles resolve it, in the
     first of the realisations ``views`` (the balanced minimal one, then the loop as
     given) that resolves them: the poles' signs, once those in doubt (within their
-    round-off of the axis, :func:`_loop_poles`: a companion
-    form blurs a lightly damped pole by 1e-6 and more) are refined on ``1 + gain G(s)``
+    round-off of the axis, :func:`_loop_poles`: a companion form blurs a lightly damped
+    pole by 1e-6 and more) are refined on ``1 + gain G(s)``
     (:func:`course_lib._crossings.polish_poles`, SISO); False if a pole beyond doubt is
     unstable; None if the doubt remains in every view."""
     for mats in views:

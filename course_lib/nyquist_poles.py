@@ -53,8 +53,8 @@ small by chance): a double integrator in random 7-state coordinates, split to +-
 by rounding, moved by only 1.1e-8 under the first probe (in 10 of 2978 such random
 realisations; none with three). The former single-probe rule of
 ``formation_stability`` (one probe of ``eps ||A||``, times 10) missed the true error
-(mpmath) of 43 of 2366 eigenvalues of 150 random modal and state-scaled systems (the
-families of ``tests/unit/test_eig_uncertain.py``); three probes, none."""
+(mpmath) of 43 of 2366 eigenvalues of 150 random modal and state-scaled systems (built
+as ``tests/unit/test_eig_uncertain.py`` builds them); three probes, none."""
 
 EIG_PROBE_SIZE = 16 * np.finfo(float).eps
 """The probes' size, relative to ``||A||_F``: above the eigensolver's backward error (a
