@@ -58,8 +58,11 @@ as ``tests/unit/test_eig_uncertain.py`` builds them); three probes, none."""
 
 EIG_PROBE_SIZE = 16 * np.finfo(float).eps
 """The probes' size, relative to ``||A||_F``: above the eigensolver's backward error (a
-few ``eps ||A||``: a probe of ``eps`` measures mostly the solver's own noise), small
-enough that a simple eigenvalue's response stays linear (its error times 16)."""
+few ``eps ||A||``: a probe of ``eps`` is lost in the solver's own rounding), small
+enough that a simple eigenvalue's response stays linear (16 times its error), where it
+is not (eigenvalues closer than their movements) they count as a cluster. A probe of
+``100 eps``, unscaled (the Nyquist test's former bound), bounded the four asymptotic
+poles of notebook 08's PI loop at gain 1.8e9 by 2.4e2, 60 times their error."""
 
 EIG_SAFETY = 10.0
 """The response scaled back to a perturbation of ``eps ||A||_F`` is multiplied by this:
