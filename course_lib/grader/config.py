@@ -107,6 +107,9 @@ def configure(c, root: str | os.PathLike[str], cell_timeout: int = 120) -> None:
     c.SubmissionNotes.root = str(root)
     # the feedback page without nbconvert's BeautifulSoup round trip (half its time)
     c.GenerateFeedback.exporter_class = "course_lib.grader.feedback.FeedbackExporter"
+    # the page's notebook validated once, after its preprocessors (which only read the
+    # gradebook), not after each of them
+    c.FeedbackExporter.optimistic_validation = True
     c.GenerateFeedback.preprocessors = [
         GetGrades,
         RedactTests,

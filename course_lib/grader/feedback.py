@@ -30,9 +30,12 @@ submission or repaired in it (:mod:`course_lib.grader.state`).
 
 from __future__ import annotations
 
+import json
 import re
+from collections import OrderedDict
 from pathlib import Path
 
+import jinja2
 import nbformat
 from nbconvert.exporters import HTMLExporter, TemplateExporter
 from nbconvert.filters.highlight import Highlight2HTML
@@ -180,11 +183,22 @@ class FeedbackExporter(HTMLExporter):
     '<img alt="No description has been provided for this image" src="a.png"><img alt="x" src="b">'
     """
 
+    def _create_environment(self):
+        """nbconvert's Jinja environment, its compiled templates kept for the process
+        (:class:`_CompiledTemplates`): a grader makes one exporter per submission, and
+        each compiled the nine templates of the page again (0.1 to 0.2 s of CPU a
+        page of 05, py-spy)."""
+        environment = super()._create_environment()
+        environment.bytecode_cache = _COMPILED.setdefault(
+            bool(self.enable_async), _CompiledTemplates()
+        )
+        return environment
+
     def from_notebook_node(self, nb, resources=None, **kw):
         langinfo = nb.metadata.get("language_info", {})
         lexer = langinfo.get("pygments_lexer", langinfo.get("name", None))
         highlight_code = self.filters.get(
-            "highlight_code", Highlight2HTML(pygments_lexer=lexer, parent=self)
+            "highlight_code", CachedHighlight(pygments_lexer=lexer, parent=self)
         )
         resources = self._init_resources(resources)
         filter_data_type = WidgetsDataTypeFilter(
@@ -194,3 +208,66 @@ class FeedbackExporter(HTMLExporter):
         self.register_filter("filter_data_type", filter_data_type)
         html, resources = TemplateExporter.from_notebook_node(self, nb, resources, **kw)
         return _IMG_WITHOUT_ALT.sub(f'<img alt="{NO_ALT}"', html), resources
+
+
+class _CompiledTemplates(jinja2.BytecodeCache):
+    """Jinja's compiled templates kept in this process's memory, by template name and
+    file; Jinja itself uses one only for the same source (its checksum is stored with
+    it, and a template whose source changed is compiled again)."""
+
+    def __init__(self) -> None:
+        self._code: dict[str, bytes] = {}
+
+    def load_bytecode(self, bucket) -> None:
+        code = self._code.get(bucket.key)
+        if code is not None:
+            bucket.bytecode_from_string(code)
+
+    def dump_bytecode(self, bucket) -> None:
+        self._code[bucket.key] = bucket.bytecode_to_string()
+
+
+#: one cache per kind of environment (nbconvert's ``enable_async``: other code)
+_COMPILED: dict[bool, _CompiledTemplates] = {}
+
+#: the highlighted code kept per process (:class:`CachedHighlight`): at most this many
+#: characters of source and HTML together, and no source longer than a tenth of it
+HIGHLIGHT_CACHE_CHARS = 8_000_000
+_HIGHLIGHTED: OrderedDict[tuple[str, ...], str] = OrderedDict()
+_HIGHLIGHTED_CHARS = [0]
+
+
+class CachedHighlight(Highlight2HTML):
+    """nbconvert's ``highlight_code`` filter (pygments), its result kept for the same
+    input: the code cells of the submissions of one assignment are mostly the same
+    text (the given code, the tests' visible lines), and pygments took a tenth of a
+    grader's CPU on them (py-spy). The key is everything the result depends on: the
+    source, the language, the cell's ``magics_language`` and the formatter options.
+    The kept text is bounded (:data:`HIGHLIGHT_CACHE_CHARS`, least recently used out).
+
+    >>> h = CachedHighlight(pygments_lexer="python")
+    >>> h("x = 1") == Highlight2HTML(pygments_lexer="python")("x = 1") == h("x = 1")
+    True
+    """
+
+    def __call__(self, source, language=None, metadata=None):
+        magics = (metadata or {}).get("magics_language")
+        key = (
+            source,
+            str(language or self.pygments_lexer),
+            str(magics),
+            json.dumps(self.extra_formatter_options, sort_keys=True, default=repr),
+        )
+        html = _HIGHLIGHTED.get(key)
+        if html is not None:
+            _HIGHLIGHTED.move_to_end(key)
+            return html
+        html = super().__call__(source, language, metadata)
+        size = len(source) + len(html)
+        if size <= HIGHLIGHT_CACHE_CHARS // 10:
+            _HIGHLIGHTED[key] = html
+            _HIGHLIGHTED_CHARS[0] += size
+            while _HIGHLIGHTED_CHARS[0] > HIGHLIGHT_CACHE_CHARS:
+                (old_source, *_), old = _HIGHLIGHTED.popitem(last=False)
+                _HIGHLIGHTED_CHARS[0] -= len(old_source) + len(old)
+        return html

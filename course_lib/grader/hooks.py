@@ -294,6 +294,16 @@ def _prune_autograded(self) -> None:
             state.add_notes(Path(cd.root), student, assignment, lines)
 
 
+def _init_preprocessors(self) -> None:
+    """nbgrader's, with nbconvert's validation of the notebook once after the sanitizing
+    preprocessors rather than after each (``Exporter.optimistic_validation``: the same
+    check of the same notebook, four fewer schema validations a submission; they only
+    read the gradebook). The grading pass still validates after every preprocessor,
+    before the trusted grades are written."""
+    _ORIG["Autograde._init_preprocessors"](self)
+    self.exporter.optimistic_validation = bool(self._sanitizing)
+
+
 def _set_permissions(self, assignment_id: str, student_id: str) -> None:
     """nbgrader's chmod of every file follows links: the links go first."""
     _prune_autograded(self)
@@ -392,6 +402,8 @@ def install() -> None:
         cls.write_single_notebook = _write_single_notebook  # type: ignore[method-assign]
     _ORIG["Execute.setup_kernel"] = Execute.setup_kernel
     Execute.setup_kernel = _setup_kernel  # type: ignore[method-assign]
+    _ORIG["Autograde._init_preprocessors"] = Autograde._init_preprocessors
+    Autograde._init_preprocessors = _init_preprocessors  # type: ignore[method-assign]
     _ORIG["Autograde.set_permissions"] = Autograde.set_permissions
     Autograde.set_permissions = _set_permissions  # type: ignore[method-assign]
     Autograde.init_notebooks = _autograde_init_notebooks  # type: ignore[method-assign]
