@@ -312,7 +312,10 @@ class CappedExecute(Execute):
             if current["stop"] is not None:
                 await current["stop"]  # the cell ended, or the kernel was stopped
             state["current"] = None
-        if state["cells"].get(cell_index, {}).get("capped") and state["stopped"] is None:
+        lost, self._iopub_lost = getattr(self, "_iopub_lost", False), False
+        if lost and state["stopped"] is None:
+            await self._reconnect_iopub(cell)  # (drained too)
+        elif state["cells"].get(cell_index, {}).get("capped") and state["stopped"] is None:
             await self._drain()  # the next cell's messages must not queue behind the flood
         if state["stopped"] is not None and state["cells"].get(cell_index, {}).get("capped"):
             cell.outputs.append(_error("OutputLimit", state["stopped"]))
@@ -359,6 +362,9 @@ class CappedExecute(Execute):
 
     async def _async_poll_for_reply(self, msg_id, cell, timeout, poll_output, *tasks):
         msg = await self._watched_reply(msg_id, cell, timeout, poll_output, *tasks)
+        if "header" in msg and poll_output.cancelled():
+            # the reply came, the cell's IOPub idle did not (nbclient's iopub_timeout)
+            self._iopub_lost = True
         current = self._counts()["current"]
         if current is None:
             return msg
@@ -467,6 +473,29 @@ class CappedExecute(Execute):
                 ):
                     return
         self.log.warning("IOPub still flooded %s s after the cut", 6 * GRACE_SECONDS)
+
+    async def _reconnect_iopub(self, cell) -> None:
+        """A new IOPub socket after a cell whose IOPub messages stopped coming (its idle
+        never came), drained until a ``kernel_info`` request's idle comes through it
+        (:meth:`_drain`). A message larger than :data:`MAX_MESSAGE_BYTES` (one print of
+        20 MB) makes ZMQ end the socket's connection as a protocol error, for good: every
+        later cell lost its outputs, hand-ins included (a solved notebook scored 0, with
+        no fault said), and waited nbclient's ``iopub_timeout`` for its idle. The cell
+        gets a note (:data:`NOTE`) that its output did not all come."""
+        assert self.kc is not None
+        old, self.kc._iopub_channel = self.kc._iopub_channel, None
+        if old is not None:
+            old.close()
+        self.kc.iopub_channel  # noqa: B018 (connects a new socket, of the same class)
+        self.log.warning("a cell's IOPub output did not end: IOPub connected again")
+        if cell.cell_type == "code":
+            text = (
+                f"\n{NOTE}: this cell's output did not all reach the grader (a message "
+                f"larger than {MAX_MESSAGE_BYTES >> 20} MB, or too many at once). The "
+                "rest is not shown; the next cells are graded as usual.\n"
+            )
+            cell.outputs.append(v4.new_output("stream", name="stderr", text=text))
+        await self._drain()
 
     async def _stop_deaf(self, msg_id: str) -> None:
         """Stop the kernel unless it replies to ``msg_id`` within :data:`GRACE_SECONDS`."""
