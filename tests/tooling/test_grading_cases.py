@@ -141,6 +141,9 @@ def _careless(c: Path, full):
     return out
 
 
+BIG_PRINT = 'print("x" * (20 << 20))  # 20 MB in one message'
+
+
 class Case:
     """This module's submissions in the shared course (its ``full`` is the shared run's)."""
 
@@ -182,6 +185,11 @@ class Case:
         )
         runtime = submissions.with_code(full, "answer-FX-total", code, append=True)
         submissions.submit(c, "runtime", A, runtime)
+        # one print larger than a message the grader takes (outputs.MAX_MESSAGE_BYTES):
+        # ZMQ ended the IOPub connection for good, and every later cell lost its output
+        # and its hand-in (this solved notebook scored 0, with no fault said)
+        big = submissions.with_code(full, "answer-FX-total", BIG_PRINT, append=True)
+        submissions.submit(c, "big_print", A, big)
         for student, text in _careless(c, full).items():
             submissions.submit(c, student, A, raw=text.encode())
         submissions.submit(c, "notjson", A, raw=b"{ not a notebook")
@@ -278,6 +286,17 @@ def test_careless_submissions_are_graded_with_the_repairs_said(case, student, wo
     assert all(w in text for w in words), text
     html = (case.course / "feedback" / student / A / f"{A}.html").read_text()
     assert all(w in html for w in words)
+
+
+def test_a_print_too_large_for_the_grader_loses_only_its_own_output(case):
+    """The cells after it keep their outputs and hand-ins; the cell says what it lost."""
+    o = case.out["big_print"]
+    assert o.score == o.max_score > 0, o.faults
+    graded = nbformat.read(case.course / "autograded" / "big_print" / A / f"{A}.ipynb", 4)
+    cell = next(x for x in graded.cells if x.metadata.get("nbgrader", {}).get("grade_id")
+                == "answer-FX-total")  # fmt: skip
+    assert [out.get("name") for out in cell.outputs] == ["stderr"], cell.outputs
+    assert "did not all reach the grader" in cell.outputs[0]["text"]
 
 
 def test_a_submission_that_cannot_be_graded_fails_the_run(case, capsys):
