@@ -196,6 +196,13 @@ def _autograde(student: str, assignment: str) -> tuple[bool, str]:
         r = _API.autograde(assignment, student, force=True, create=True)
         log = (r.get("log") or "") + (r.get("error") or "")
         if not r.get("success") and "database is locked" in log and attempt < 2:
+            # (the whole submission again, its kernel too: said, so a run's log shows it)
+            print(
+                f"autograde {student}/{assignment}: the gradebook was locked; grading it "
+                "once more",
+                file=sys.stderr,
+                flush=True,
+            )
             time.sleep(1 + attempt)
             continue
         stalled = stalled_cells(graded_nb) if r.get("success") else []
