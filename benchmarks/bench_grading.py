@@ -12,7 +12,12 @@
 Each of 1 and 2 is also given in CPU seconds (this process and every descendant: the
 graders, their sandboxed kernels, the fork server;
 :class:`benchmarks.timing.ProcessTreeCPU`): on a shared machine the wall ratio means
-little, CPU / (N x t_run CPU) is the figure to compare.
+little, CPU / (N x t_run CPU) is the figure to compare. t_run is measured again after
+the grading and the mean of both taken (the load drifts in a long run: one t_run
+measured 7.9 s of CPU, another 9.1 s, at load 5 to 8), and the grading's CPU is split
+by kind of process (:func:`kind`): the kernels, whose work is the notebook's own run,
+against t_run's kernel, and what grading adds per submission (graders, the sandbox's
+launcher and bwrap, this runner).
 
 ``--n`` (or ``BENCH_GRADING_N``; default 100) sets N, ``BENCH_GRADING_NOTEBOOK`` (default
 ``05_ship_steering``) the notebook. The load average is printed before and after: the
@@ -44,19 +49,38 @@ FIXTURE = ROOT / "tests" / "fixtures" / "course"
 WRONG_EVERY = 10  # one submission in ten has one wrong answer
 
 
-def _own_run(path: Path, env: dict[str, str]) -> tuple[float, float]:
-    """Wall time and CPU seconds (this process and the kernel) of one run of the
-    notebook (t_run), in its own folder."""
+def kind(cmdline: str, comm: str) -> str:
+    """The kind of a process of the benchmark, for :meth:`ProcessTreeCPU.by_kind`: a
+    notebook's kernel (sandboxed or not), the sandbox's launcher and bwrap, a grader
+    (the fork server and its children), or this runner.
+
+    >>> kind("python -c import resource ... ipykernel_launcher -f k.json", "python")
+    'kernel'
+    >>> kind("python -B -c from multiprocessing.forkserver import main", "python")
+    'grader'
+    """
+    if "ipykernel_launcher" in cmdline:
+        return "kernel"
+    if comm == "bwrap" or "course_lib.grader.sandbox" in cmdline:
+        return "sandbox"
+    if "multiprocessing" in cmdline:
+        return "grader"
+    return "runner"
+
+
+def _own_run(path: Path, env: dict[str, str]) -> tuple[float, float, float]:
+    """Wall time, CPU seconds (this process and the kernel) and the kernel's CPU
+    seconds of one run of the notebook (t_run), in its own folder."""
     from nbconvert.preprocessors import ExecutePreprocessor
 
     nb = nbformat.read(path, as_version=4)
-    with mock.patch.dict(os.environ, env), ProcessTreeCPU(include_self=True) as cpu:
+    with mock.patch.dict(os.environ, env), ProcessTreeCPU(include_self=True, kind=kind) as cpu:
         t0 = time.perf_counter()
         ExecutePreprocessor(timeout=900, kernel_name="python3").preprocess(
             nb, {"metadata": {"path": str(path.parent)}}
         )
         wall = time.perf_counter() - t0
-    return wall, cpu.seconds
+    return wall, cpu.seconds, cpu.by_kind().get("kernel", 0.0)
 
 
 def _written(course: Path) -> str:
@@ -125,9 +149,10 @@ def main(argv: list[str] | None = None) -> None:
         path = ROOT / "notebooks" / f"{stem}.ipynb"
         path = path if path.exists() else FIXTURE / f"{stem}.ipynb"
         sandboxed = sandbox.available() is not None
-        own, own_cpu = _own_run(path, env)
+        own, own_cpu, own_kernel = _own_run(path, env)
         report(f"{stem}: t_run, the notebook's own run (ExecutePreprocessor)", own)
-        print(f"  t_run CPU {own_cpu:.2f} s (this process and its kernel)")
+        print(f"  t_run CPU {own_cpu:.2f} s (this process and its kernel; the kernel "
+              f"{own_kernel:.2f} s)")  # fmt: skip
         full = submissions.solved(course, stem)
         wrong, wrong_test = submissions.one_wrong(course, stem)
         lost = _points(course, stem)[wrong_test]
@@ -137,11 +162,17 @@ def main(argv: list[str] | None = None) -> None:
             submissions.submit(course, f"s{i:03d}", stem, wrong if bad else full)
             expected[f"s{i:03d}"] = lost if bad else 0.0
         cores = os.cpu_count() or 1
-        with mock.patch.dict(os.environ, env), ProcessTreeCPU(include_self=True) as tree:
+        with mock.patch.dict(os.environ, env), ProcessTreeCPU(include_self=True, kind=kind) as tree:
             t0 = time.perf_counter()
             out = autograde.autograde(course, sandboxed=sandboxed)
             total = time.perf_counter() - t0
-        cpu = tree.seconds
+        cpu, parts = tree.seconds, tree.by_kind()
+        # the load drifts over a long run: t_run once more after it, the floor from both
+        again, again_cpu, again_kernel = _own_run(path, env)
+        print(f"  t_run again after grading: {again:.2f} s, CPU {again_cpu:.2f} s (kernel "
+              f"{again_kernel:.2f} s)")  # fmt: skip
+        own, own_cpu = (own + again) / 2, (own_cpu + again_cpu) / 2
+        own_kernel = (own_kernel + again_kernel) / 2
         got = {o.student: (o.max_score or 0) - (o.score or 0) for o in out}
         if got != expected:
             keep = True  # the course folder stays for a look: it is the evidence
@@ -158,7 +189,15 @@ def main(argv: list[str] | None = None) -> None:
         print(f"  {total / floor:.2f} x the floor N t_run / cores = {floor:.1f} s (target 1.25)")
         # on a shared, loaded machine only CPU means something: CPU / (N x t_run CPU)
         print(f"  CPU {cpu:.1f} s = {cpu / (n * own_cpu):.2f} x N x t_run CPU "
-              f"({n} x {own_cpu:.2f} s; graders, kernels, fork server, this runner)")  # fmt: skip
+              f"({n} x {own_cpu:.2f} s, the mean of both runs; graders, kernels, fork "
+              "server, this runner)")  # fmt: skip
+        # where it went: the kernels (the notebook's own work) against t_run's kernel,
+        # and what grading adds (graders, sandbox launchers, this runner) per submission
+        ranked = sorted(parts.items(), key=lambda kv: -kv[1])
+        kinds = ", ".join(f"{k} {v / n:.2f} s" for k, v in ranked)
+        client = own_cpu - own_kernel
+        print(f"  by kind, per submission: {kinds}; t_run's kernel {own_kernel:.2f} s, its "
+              f"client {client:.2f} s")  # fmt: skip
         before = _written(course)
         report(f"{stem}: make autograde, nothing new among {n}", _cli(course, env, sandboxed),
                target=5.0)  # fmt: skip
