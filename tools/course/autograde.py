@@ -198,8 +198,7 @@ def _autograde(student: str, assignment: str) -> tuple[bool, str]:
         if not r.get("success") and "database is locked" in log and attempt < 2:
             # (the whole submission again, its kernel too: said, so a run's log shows it)
             print(
-                f"autograde {student}/{assignment}: the gradebook was locked; grading it "
-                "once more",
+                f"autograde {student}/{assignment}: the gradebook was locked; grading it once more",
                 file=sys.stderr,
                 flush=True,
             )
