@@ -333,6 +333,7 @@ def autograde(
         todo: list[tuple[str, str, str]] = []
         failed: list[Outcome] = []  # newly found not gradeable
         inputs: dict[str, str] = {}  # assignment: inputs_digest
+        last: dict[tuple[str, str], float] = {}  # how long each took when last graded
         for student, assignment in submissions(course):
             if students is not None and student not in students:
                 continue
@@ -350,6 +351,7 @@ def autograde(
             if rec is not None:
                 o.update(rec)
                 continue
+            last[(student, assignment)] = _last_seconds(course, student, assignment)
             reason, dropped, _ = _precheck(course, student, assignment)
             if reason:  # no grader process for it; recorded, so not looked at again
                 o.update({"hash": digest, "inputs": mine, "done": True,
@@ -359,8 +361,30 @@ def autograde(
             else:
                 todo.append((student, assignment, digest))
         if todo:
-            _grade_all(course, todo, jobs, env, outcomes, inputs)
+            _grade_all(course, longest_first(todo, last), jobs, env, outcomes, inputs)
         return _finish(course, outcomes, todo, failed)
+
+
+def _last_seconds(course: Path, student: str, assignment: str) -> float:
+    """How long the submission's grading took when it was last graded (its completion
+    marker, written by this tool), else 0."""
+    try:
+        return float((state.marker(course, student, assignment) or {}).get("seconds") or 0.0)
+    except (TypeError, ValueError):
+        return 0.0
+
+
+def longest_first(todo: list[tuple[str, str, str]], seconds: dict) -> list[tuple[str, str, str]]:
+    """The submissions to grade (student, assignment, hash), those that took longest
+    when last graded first (``seconds``: (student, assignment) -> s), the others after
+    them in their order: a regrade (``--force``, a new release) then ends on short
+    ones, and no core idles through a long one at the end of the run.
+
+    >>> todo = [("a", "X", "h1"), ("b", "X", "h2"), ("c", "X", "h3")]
+    >>> longest_first(todo, {("b", "X"): 30.0, ("c", "X"): 5.0})
+    [('b', 'X', 'h2'), ('c', 'X', 'h3'), ('a', 'X', 'h1')]
+    """
+    return sorted(todo, key=lambda t: -seconds.get((t[0], t[1]), 0.0))
 
 
 def _grade_all(
