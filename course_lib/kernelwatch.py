@@ -14,7 +14,12 @@ kinds, each found from what a working kernel does:
    before it runs the cell).
 2. **The reply did not come**: the kernel said ``idle`` for the request (it is done) and
    its ``execute_reply`` did not come within :func:`stall_seconds` (the two are sent
-   together).
+   together). The kernel's word is not taken for its state: the code it runs can send
+   that ``idle`` itself (it has the session's key). So the client then asks the kernel
+   for its ``kernel_info`` (:func:`confirm`), which its shell answers only once the
+   cell's code has ended: a kernel that answers is done (its reply was lost); one that
+   does not is still running the cell, and the watch forgets every ``idle`` it says for
+   this request (:meth:`Watch.refute_idle`): kind 3 and the cell's time limit apply.
 3. **Busy and doing nothing**: the kernel said ``busy``, not ``idle``, for longer than
    :func:`busy_seconds`, and the CPU time of its processes (all threads, and every
    process below it: in the grading sandbox the kernel runs under ``bwrap``, in a pid
@@ -53,7 +58,9 @@ __all__ = [
     "IDLE_CPU_SHARE",
     "STALL_SECONDS",
     "Watch",
+    "answered",
     "busy_seconds",
+    "confirm",
     "cpu_seconds",
     "diagnose",
     "kernel_pid",
@@ -333,6 +340,7 @@ class Watch:
         self.start = self.clock()
         self.heard_at: float | None = None  # the first message for the request
         self.idle_at: float | None = None  # the kernel said it is done with it
+        self.refuted = False  # it said so, and its shell did not answer (:meth:`refute_idle`)
         self.samples: list[tuple[float, float]] = []  # (time, CPU s) while busy
 
     def saw(self, msg: dict[str, Any]) -> None:
@@ -341,7 +349,15 @@ class Watch:
         self.heard_at = self.heard_at if self.heard_at is not None else now
         content = msg.get("content") or {}
         if msg.get("msg_type") == "status" and content.get("execution_state") == "idle":
-            self.idle_at = now
+            self.idle_at = None if self.refuted else now
+
+    def refute_idle(self) -> None:
+        """The kernel said ``idle`` for the request, and its shell did not answer a
+        ``kernel_info`` request (:func:`confirm`): it is still running the cell. Its
+        ``idle`` is forgotten, and every later one for this request is ignored: the cell
+        is watched as a busy one (kind 3: the CPU readings were taken meanwhile)."""
+        self.refuted = True
+        self.idle_at = None
 
     def check(self) -> str | None:
         """Why the kernel has stalled on the request (one sentence), or None; which kind
@@ -355,12 +371,14 @@ class Watch:
                 why = f"the kernel sent nothing for {self.stall:g} s (the request was not read)"
                 return why, UNREAD
             return None, None
+        # the CPU is read even after an idle (the kernel's word): if its shell then does
+        # not answer, the readings show at once whether it computes (:meth:`refute_idle`)
+        blocked = self._idle_while_busy(now)
         if self.idle_at is not None:
             if now - self.idle_at > self.stall:
                 why = f"the kernel was done but its reply did not come in {self.stall:g} s"
                 return why, NO_REPLY
             return None, None
-        blocked = self._idle_while_busy(now)
         return blocked, (BLOCKED if blocked else None)
 
     def _idle_while_busy(self, now: float) -> str | None:
@@ -450,6 +468,75 @@ def wake(kc: Any) -> bool:
     return waiting
 
 
+async def confirm(
+    kc: Any, task: Any, seconds: float, every: float = 1.0
+) -> tuple[str | None, bool | None]:
+    """After a stall of kind :data:`NO_REPLY` (the kernel said idle, no reply came): ask
+    the kernel for its ``kernel_info`` on the shell channel and wait up to ``seconds``
+    for ``task`` (the cell's wait for its reply), waking the client's sockets every
+    ``every`` seconds (:func:`wake`).
+
+    The kernel's shell answers that request only once the cell's code has ended, so the
+    answer is the kernel's real state, where its ``idle`` was only its word (the code
+    it runs can send one: it has the session's key).
+
+    Parameters
+    ----------
+    kc : jupyter_client.AsyncKernelClient
+        The client of the stalled kernel.
+    task : asyncio.Future
+        What the client waits for.
+    seconds : float
+        How long to wait after the request.
+    every : float
+        Seconds between two wakes of the sockets.
+
+    Returns
+    -------
+    came : str or None
+        How the cell's reply came (see :func:`nudged`), or None if it did not.
+    answered : bool or None
+        Whether the kernel answered the ``kernel_info`` request (:func:`answered`): True
+        (it is done, its reply was lost), False (it is still running the cell), None
+        (the client keeps no record of its replies, or could not send).
+    """
+    waiting = _readable(kc)
+    try:
+        asked = kc.kernel_info()
+    except Exception:  # noqa: BLE001 (a client that cannot send: no nudge)
+        return None, None
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + seconds
+    while not task.done() and (left := deadline - loop.time()) > 0:
+        await asyncio.wait({task}, timeout=min(every, left))
+        wake(kc)
+    if not task.done():
+        return None, answered(kc, asked)
+    where = {
+        True: "it was waiting in the client's shell socket, unseen by its poll",
+        False: "it was not in the client's shell socket before: the kernel held it",
+        None: "the client's shell socket could not be read",
+    }[waiting]
+    return f"it came after a kernel_info request ({where}; no rerun)", True
+
+
+def answered(kc: Any, msg_id: Any) -> bool | None:
+    """Whether the client's shell channel has received a reply to the request
+    ``msg_id``: its channel's ``replied`` (the parents of the replies it received, which
+    :class:`course_lib.grader.outputs.CappedExecute`'s channels keep), or None when it
+    keeps none.
+
+    >>> class Channel: replied = ["a", "b"]
+    >>> class Client: shell_channel = Channel()
+    >>> answered(Client(), "b"), answered(Client(), "c"), answered(object(), "b")
+    (True, False, None)
+    """
+    replied = getattr(getattr(kc, "shell_channel", None), "replied", None)
+    if replied is None or not isinstance(msg_id, str):
+        return None
+    return msg_id in replied
+
+
 async def nudged(kc: Any, task: Any, seconds: float) -> str | None:
     """After a stall of kind :data:`NO_REPLY`: send the kernel a ``kernel_info``
     request on the shell channel and wait up to ``seconds`` for ``task`` (the cell's
@@ -472,20 +559,7 @@ async def nudged(kc: Any, task: Any, seconds: float) -> str | None:
         waiting in the client's own socket before the request (then the client's poll
         missed it; else the kernel had not sent it).
     """
-    waiting = _readable(kc)
-    try:
-        kc.kernel_info()
-    except Exception:  # noqa: BLE001 (a client that cannot send: no nudge)
-        return None
-    done, _ = await asyncio.wait({task}, timeout=seconds)
-    if not done:
-        return None
-    where = {
-        True: "it was waiting in the client's shell socket, unseen by its poll",
-        False: "it was not in the client's shell socket before: the kernel held it",
-        None: "the client's shell socket could not be read",
-    }[waiting]
-    return f"it came after a kernel_info request ({where}; no rerun)"
+    return (await confirm(kc, task, seconds))[0]
 
 
 def _readable(kc: Any, channel: str = "shell_channel") -> bool | None:

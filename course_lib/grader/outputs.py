@@ -40,7 +40,11 @@ used any CPU for ``NOTEBOOK_STALL_SECONDS`` (30; the kernel's processes are foun
 the one nbgrader started, through bwrap's pid namespace). Each check also wakes the
 client's sockets (:func:`course_lib.kernelwatch.wake`: a reply waiting unseen in them
 was the lost replies' cause), and a lost reply is nudged with a ``kernel_info`` request
-before it counts. A stalled cell then ends as a timed-out one does, only sooner than
+before it counts. A kernel's ``idle`` is its word only (the student's code can send one):
+a stall of that kind counts only if the kernel also answers a ``kernel_info`` request,
+which its shell does once the cell's code has ended; one that does not is still
+running the cell, and is watched as a busy one from then on (its ``idle`` ignored).
+A stalled cell then ends as a timed-out one does, only sooner than
 its limit (``COURSE_CELL_TIMEOUT``): the kernel is interrupted (unless it had said idle)
 and the cell gets nbgrader's ``CellTimeoutError``, whose text says how the kernel
 stalled (the feedback shows it; the grading log gets what the kernel was doing). A cell
@@ -61,6 +65,7 @@ feedback shows them all. A kernel that died or was stopped before runs no hidden
 from __future__ import annotations
 
 import asyncio
+import collections
 import contextlib
 import copy
 import json
@@ -105,6 +110,13 @@ MAX_MESSAGE_BYTES = 16 << 20
 MAX_QUEUED = 32
 #: the start of the note that replaces a cell's excess output
 NOTE = "[grading] output cut here"
+#: the note of a cell whose kernel said it was done with it while it still ran it (the
+#: outputs that came after that are not kept: nbclient ends a cell's outputs at its idle)
+FALSE_IDLE = (
+    "[grading] the kernel said that this cell was done, and did not answer while it was "
+    "(its code can send that message): it was watched as a running cell from then on, "
+    "and what it printed after that is not kept\n"
+)
 #: what the last step sends for one method test (its cell names the function)
 LATER_CODE = (
     "from course_lib.handin import run_later as _run_later\n"
@@ -359,6 +371,8 @@ class CappedExecute(Execute):
 
     async def _async_poll_for_reply(self, msg_id, cell, timeout, poll_output, *tasks):
         msg = await self._watched_reply(msg_id, cell, timeout, poll_output, *tasks)
+        if self._stall_watch().refuted:  # said (and the retry of lost requests skips it)
+            cell.outputs.append(v4.new_output("stream", name="stderr", text=FALSE_IDLE))
         current = self._counts()["current"]
         if current is None:
             return msg
@@ -382,10 +396,19 @@ class CappedExecute(Execute):
         try:
             why = await kernelwatch.stalled(wait, watch, kc=self.kc)
             if why is not None and watch.kind == kernelwatch.NO_REPLY:
-                came = await kernelwatch.nudged(self.kc, wait, watch.stall)
+                came, answered = await kernelwatch.confirm(self.kc, wait, watch.stall)
                 if came:
                     self.log.warning("The kernel stalled: %s; %s", why, came)
                     why = None
+                elif answered is False:  # its idle was its word only: still busy
+                    self.log.warning(
+                        "The kernel said it was done with cell %s, and did not answer a "
+                        "kernel_info request in %g s: it is still running it (its idle "
+                        "is ignored)", (self._counts()["current"] or {}).get("index", "?"),
+                        watch.stall,
+                    )  # fmt: skip
+                    watch.refute_idle()
+                    why = await kernelwatch.stalled(wait, watch, kc=self.kc)
         except asyncio.CancelledError:  # nbclient's poll found the kernel dead
             wait.cancel()
             raise
@@ -616,12 +639,21 @@ class _Checked(AsyncZMQSocketChannel):
     Signature") or badly signed, and nbclient on one of the wrong shape (a list for a
     header): the kernel's code ended its own grading, and the grade was lost."""
 
+    #: the parents of the last replies received (:func:`course_lib.kernelwatch.answered`:
+    #: whether the kernel answered a ``kernel_info`` request, its real state)
+    replied: Any = None
+
     async def _recv(self, **kwargs: Any) -> dict[str, Any]:  # type: ignore[override]
         try:
             msg = await super()._recv(**kwargs)
         except Exception:  # noqa: BLE001 (the socket's own failures recur at its poll)
             return _ignored()
-        return msg if _well_formed(msg) else _ignored()
+        if not _well_formed(msg):
+            return _ignored()
+        if self.replied is None:
+            self.replied = collections.deque(maxlen=64)
+        self.replied.append(msg["parent_header"].get("msg_id"))
+        return msg
 
 
 def _ignored() -> dict[str, Any]:

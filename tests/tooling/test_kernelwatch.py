@@ -194,6 +194,52 @@ def test_each_check_wakes_the_sockets_and_counts_a_waiting_reply():
     assert kernelwatch.wake(object()) is False  # a client without sockets: nothing
 
 
+def test_an_idle_that_the_kernel_does_not_confirm_is_forgotten():
+    """The student's code can send the kernel's idle (issue 20, round 5): when the shell
+    then does not answer (:func:`kernelwatch.confirm`), the watch forgets it, ignores the
+    next ones, and the CPU read meanwhile shows at once that it computes nothing."""
+    clock = Clock()
+    w = watch(clock, cpu=lambda pid: 5.0)
+    w.saw(BUSY)
+    assert run_for(w, clock, 40) == []
+    w.saw(IDLE)  # its word
+    said = run_for(w, clock, 31)
+    assert said == ["the kernel was done but its reply did not come in 30 s"], said
+    w.refute_idle()
+    w.saw(IDLE)  # said again: ignored
+    said = run_for(w, clock, 1)
+    assert said and said[0].startswith("the kernel was busy for 72 s and computed nothing")
+    assert w.kind == kernelwatch.BLOCKED
+    w.begin()  # the next request is heard again
+    w.saw(BUSY)
+    w.saw(IDLE)
+    assert w.idle_at is not None and not w.refuted
+
+
+class ShellRecord:
+    """A client whose shell channel records the parents of the replies it received."""
+
+    def __init__(self, replied=()):
+        self.shell_channel = type("C", (), {"replied": list(replied)})()
+
+    def kernel_info(self):
+        return "asked-1"
+
+
+def test_confirm_says_whether_the_kernel_answered():
+    async def main(kc, finish: bool):
+        task = asyncio.ensure_future(asyncio.sleep(0 if finish else 3600))
+        got = await kernelwatch.confirm(kc, task, seconds=0.05, every=0.01)
+        task.cancel()
+        return got
+
+    assert _run(main(ShellRecord(), False)) == (None, False)  # busy: no answer
+    assert _run(main(ShellRecord(["asked-1"]), False)) == (None, True)  # answered: done
+    came, answered = _run(main(ShellRecord(), True))  # the cell's reply itself came
+    assert came.startswith("it came after a kernel_info request") and answered is True
+    assert kernelwatch.answered(object(), "asked-1") is None  # a client without a record
+
+
 # --- readings of real processes ---------------------------------------------------------
 SPIN_CHILD = """
 import subprocess, sys, time
