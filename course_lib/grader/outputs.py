@@ -117,6 +117,13 @@ FALSE_IDLE = (
     "(its code can send that message): it was watched as a running cell from then on, "
     "and what it printed after that is not kept\n"
 )
+#: the deepest nesting of lists and dicts that a message's content may have: nbformat
+#: makes an output's data into its nodes one Python call a level (two frames), so
+#: 900 levels of ``application/json`` (which the kernel's JSON writer sends) ended
+#: nbgrader with ``RecursionError``: the submission's grade was lost
+MAX_DEPTH = 64
+#: what stands for an output nested deeper than that
+DEEP = f"[grading] an output nested more than {MAX_DEPTH} levels deep was dropped"
 #: what the last step sends for one method test (its cell names the function)
 LATER_CODE = (
     "from course_lib.handin import run_later as _run_later\n"
@@ -650,6 +657,10 @@ class _Checked(AsyncZMQSocketChannel):
             return _ignored()
         if not _well_formed(msg):
             return _ignored()
+        if _deeper_than(msg["content"], MAX_DEPTH):
+            msg = _flattened(msg)
+            if msg is None:
+                return _ignored()
         if self.replied is None:
             self.replied = collections.deque(maxlen=64)
         self.replied.append(msg["parent_header"].get("msg_id"))
@@ -697,6 +708,47 @@ def _well_formed(msg: dict[str, Any]) -> bool:
     if kind == "execute_reply":
         return isinstance(c.get("status"), str)
     return True
+
+
+def _deeper_than(obj: Any, limit: int) -> bool:
+    """Whether lists and dicts in ``obj`` nest more than ``limit`` levels deep (walked
+    without recursion: the depth is the kernel's choice).
+
+    >>> deep = 1
+    >>> for _ in range(10_000):
+    ...     deep = [deep]
+    >>> _deeper_than({"data": deep}, 64), _deeper_than({"data": [[1], {"a": [2]}]}, 64)
+    (True, False)
+    """
+    todo = [(obj, 0)]
+    while todo:
+        value, depth = todo.pop()
+        if isinstance(value, dict):
+            children = value.values()
+        elif isinstance(value, list):
+            children = value
+        else:
+            continue
+        if depth >= limit:
+            return True
+        todo.extend((child, depth + 1) for child in children)
+    return False
+
+
+def _flattened(msg: dict[str, Any]) -> dict[str, Any] | None:
+    """A message whose content nests too deeply (:data:`MAX_DEPTH`): an output becomes
+    the note :data:`DEEP` (its display id kept, if it had a plain one); any other
+    message is dropped (None)."""
+    kind, content = msg.get("msg_type"), msg["content"]
+    if kind not in ("display_data", "execute_result", "update_display_data"):
+        return None
+    new: dict[str, Any] = {"data": {"text/plain": DEEP}, "metadata": {}}
+    display_id = (content.get("transient") or {}).get("display_id")
+    if isinstance(display_id, str):
+        new["transient"] = {"display_id": display_id}
+    if kind == "execute_result":
+        new["execution_count"] = content.get("execution_count")
+    return {**msg, "content": new}
 
 
 def _error(ename: str, why: str) -> Any:
