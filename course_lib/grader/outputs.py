@@ -174,12 +174,24 @@ class CappedExecute(Execute):
 
     def preprocess(self, nb, resources=None, km=None):
         """nbconvert's, then (the kernel has ended) every file of the kernel's folder that
-        was written after the last cell removed (:mod:`course_lib.grader.lastwrites`)."""
+        was written after the last cell removed (:mod:`course_lib.grader.lastwrites`).
+        The graded notebook keeps no widget state (:meth:`set_widgets_metadata`), not
+        even one the submission brought in its metadata."""
         self._before_last_step = None
+        nb.metadata.pop("widgets", None)
         try:
             return super().preprocess(nb, resources, km)
         finally:
             self._remove_late_writes(resources)
+
+    def set_widgets_metadata(self) -> None:
+        """No widget state in the graded notebook (nbclient's would save it in the
+        notebook's metadata). A page made from a notebook with widget state (the
+        feedback, the Formgrader's view) loads the widget manager from a CDN when it is
+        opened, and it the module each widget's model names: an npm package of the
+        student's own would run in the instructor's browser, on the Formgrader's origin.
+        Its outputs stay (a widget shows as nothing without its state)."""
+        self.nb.metadata.pop("widgets", None)
 
     def preprocess_cell(self, cell, resources, index):
         out = super().preprocess_cell(cell, resources, index)
