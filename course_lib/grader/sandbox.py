@@ -588,6 +588,83 @@ def _filter_fd() -> int | None:
     return fd
 
 
+#: the most bytes of the kernel's standard output and error that reach the grader's
+#: (its log, the instructor's terminal); the rest is dropped
+STREAM_BYTES = 1 << 20
+_KEPT_CONTROLS = frozenset("\n\t")
+
+
+def printable(text: str) -> str:
+    """``text`` with each control character but newline and tab written out as an
+    escape: what the kernel writes to its standard streams reaches the instructor's
+    terminal, where escape sequences would rewrite the screen (a grading run's summary),
+    the window's title or the clipboard (OSC 52).
+
+    >>> printable("ok\\n\\x1b[2J\\x9b31m\\x07 done\\n")
+    'ok\\n\\\\x1b[2J\\\\x9b31m\\\\x07 done\\n'
+    """
+    import unicodedata
+
+    return "".join(
+        ch
+        if ch in _KEPT_CONTROLS or unicodedata.category(ch) not in ("Cc", "Cf")
+        else f"\\x{ord(ch):02x}"
+        if ord(ch) < 0x100
+        else f"\\u{ord(ch):04x}"
+        for ch in text
+    )
+
+
+def _forward(read_fd: int, out_fd: int) -> None:
+    """Copy what comes through ``read_fd`` to ``out_fd``, made :func:`printable`, at most
+    :data:`STREAM_BYTES` (then read and dropped), until every writer has closed it."""
+    import codecs
+
+    decoder = codecs.getincrementaldecoder("utf-8")("replace")
+    left = STREAM_BYTES
+    while block := os.read(read_fd, 1 << 16):
+        if left <= 0:
+            continue
+        text = printable(decoder.decode(block)).encode("utf-8", "replace")[:left]
+        left -= len(text)
+        if left <= 0:
+            text += b"\n[grading] the kernel's output beyond this was dropped\n"
+        with contextlib.suppress(OSError):
+            os.write(out_fd, text)
+
+
+def guard_streams() -> None:
+    """The kernel's standard input becomes ``/dev/null``, and its standard output and
+    error a pipe read by a process of this launcher's (forked here; it ends when the
+    kernel and bwrap have), which copies what comes to this launcher's standard error
+    (the grader's) made :func:`printable`, at most :data:`STREAM_BYTES`.
+
+    They were the grader's own: ipykernel echoes every write to the kernel's file
+    descriptors 1 and 2 to them (and keeps them open), and the kernel could open bwrap's
+    (``/proc/1/fd/2``): a submission wrote escape sequences to the terminal of the
+    instructor who ran ``make autograde`` (cleared it, set its title; OSC 52 puts text
+    into the clipboard of a terminal that allows it)."""
+    null = os.open(os.devnull, os.O_RDONLY)
+    os.dup2(null, 0)
+    os.close(null)
+    out = os.dup(2)
+    read_fd, write_fd = os.pipe()
+    if os.fork() == 0:  # the forwarder: neither bwrap nor the kernel
+        try:
+            os.close(write_fd)
+            for fd in (0, 1):
+                with contextlib.suppress(OSError):
+                    os.dup2(os.open(os.devnull, os.O_RDWR), fd)
+            _forward(read_fd, out)
+        finally:
+            os._exit(0)
+    os.close(read_fd)
+    os.close(out)
+    os.dup2(write_fd, 1)
+    os.dup2(write_fd, 2)
+    os.close(write_fd)
+
+
 def main(argv: list[str]) -> int:
     if len(argv) != 2 or argv[0] != "-f":
         print("usage: python -m course_lib.grader.sandbox -f CONNECTION_FILE", file=sys.stderr)
@@ -601,6 +678,7 @@ def main(argv: list[str]) -> int:
     fd = _filter_fd()
     if fd is not None:  # applied by bwrap to the kernel (and what it runs), not to itself
         cmd[1:1] = ["--seccomp", str(fd)]
+    guard_streams()
     limit_memory(memory_mb())
     # bwrap's own environment is empty, not the grader's: bwrap stays in the sandbox as
     # its process 1, whose /proc/1/environ the kernel can read (--clearenv clears only
