@@ -1,6 +1,8 @@
 """nbgrader in JupyterLab (``make lab-instructor``): the Formgrader lists the course's
-assignments, nbgrader's lab extension is loaded, and a released notebook opens as a
-student sees it (stubs, no solution)."""
+assignments, nbgrader's lab extension is loaded, a released notebook opens as a
+student sees it (stubs, no solution; its Markdown rendered and its kernel up), and the
+Formgrader shows a graded hostile submission to the instructor without running or
+fetching anything the student sent (scripts in Markdown and outputs, a remote image)."""
 
 from __future__ import annotations
 
@@ -11,15 +13,36 @@ import tempfile
 from pathlib import Path
 from unittest import mock
 
+import nbformat
 import pytest
 
 from tools import lab as labtool
-from tools.course import key, release
+from tools.course import autograde, key, release, sandbox, submissions
 
 from .labserver import TOKEN, running
 
 ROOT = Path(__file__).resolve().parents[2]
 FIXTURE = ROOT / "tests" / "fixtures" / "course"
+STEM = "00_fixture"
+#: the student whose submission the instructor opens in the Formgrader
+MALLORY = "mallory"
+#: FX.4 solved, with outputs of every kind a browser would run
+ACTIVE_OUTPUTS = """
+from IPython.display import display
+display({"application/javascript": "window.red40js = 1",
+         "text/html": "<b>html</b><script>window.red40html = 1</script>"
+                      "<img src=x onerror='window.red40img = 1'>",
+         "image/svg+xml": "<svg xmlns='http://www.w3.org/2000/svg' onload='window.red40svg = 1'/>",
+         "text/plain": "outputs"}, raw=True)
+spread = float(np.std(x))
+verdict = "wide" if spread > 0.5 else "narrow"
+"""
+#: a Markdown cell of the student's own, put first
+ACTIVE_MARKDOWN = (
+    "**Mallory's notes** <script>window.red40md = 1</script>"
+    "<img src=x onerror='window.red40mdimg = 1'> ![beacon](http://198.51.100.7/seen.png)"
+)
+FLAGS = ["red40js", "red40html", "red40img", "red40svg", "red40md", "red40mdimg"]
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +54,12 @@ def course():
     c = tmp / "course"
     with mock.patch.dict(os.environ, env):
         status = release.release(c, [FIXTURE / "00_fixture.ipynb"], 10, FIXTURE / "points.toml")
-    assert status == {"00_fixture": "ok"}
+        assert status == {STEM: "ok"}
+        nb = submissions.with_code(submissions.solved(c, STEM), "answer-FX-spread", ACTIVE_OUTPUTS)
+        nb.cells.insert(0, nbformat.v4.new_markdown_cell(ACTIVE_MARKDOWN))
+        submissions.submit(c, MALLORY, STEM, nb)
+        (o,) = autograde.autograde(c, jobs=1, sandboxed=sandbox.available() is not None)
+    assert (o.score, o.max_score) == (8.0, 8.0), o.faults
     yield c, env
     shutil.rmtree(tmp, ignore_errors=True)
 
@@ -73,13 +101,68 @@ def test_nbgrader_lab_extension_is_loaded(browser, lab):
 def test_released_notebook_opens_as_a_student(browser, lab, shots):
     ctx = browser.new_context(viewport={"width": 1300, "height": 1000})
     page = ctx.new_page()
-    page.goto(f"{lab}/lab/tree/release/00_fixture/00_fixture.ipynb?token={TOKEN}")
+    page.goto(f"{lab}/lab/tree/release/{STEM}/{STEM}.ipynb?token={TOKEN}")
     page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=120_000)
     page.wait_for_function(
         "() => document.body.innerText.includes('YOUR CODE HERE')", timeout=60_000
     )
+    # the first Markdown cell rendered, and the kernel up: what the student sees once the
+    # notebook has opened (the first screenshot showed blank Markdown, "No Kernel")
+    page.wait_for_function(
+        "() => [...document.querySelectorAll('.jp-RenderedMarkdown')]"
+        ".some(e => e.innerText.includes('Fixture'))",
+        timeout=60_000,
+    )
+    page.wait_for_function(
+        "() => (document.querySelector('#jp-main-statusbar') || {innerText: ''})"
+        ".innerText.includes('| Idle')",
+        timeout=120_000,
+    )
     page.screenshot(path=str(shots / "released_notebook.png"))
     text = page.inner_text(".jp-Notebook")
+    status = page.inner_text("#jp-main-statusbar")
     ctx.close()
     assert "total = ...  # float, m" in text.replace("\u00a0", " ")
     assert "np.sum(x)" not in text and "BEGIN SOLUTION" not in text
+    assert "Problem FX." in text  # Markdown, rendered
+    assert "Python 3 (ipykernel) | Idle" in status, status
+
+
+def _submission_id(course: Path) -> str:
+    from nbgrader.api import Gradebook
+
+    with Gradebook(f"sqlite:///{course / 'gradebook.db'}") as gb:
+        return gb.find_submission_notebook(STEM, STEM, MALLORY).id
+
+
+def test_formgrader_shows_a_hostile_submission_inert(browser, lab, course, shots):
+    ctx = browser.new_context(viewport={"width": 1300, "height": 1000})
+    page = ctx.new_page()
+    asked: list[str] = []
+    page.on("request", lambda r: asked.append(r.url))
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.goto(f"{lab}/formgrader/submissions/{_submission_id(course[0])}/?token={TOKEN}")
+    page.wait_for_function(
+        "() => document.body.innerText.includes('notes') "
+        "&& document.body.innerText.includes('outputs')",
+        timeout=120_000,
+    )
+    page.wait_for_load_state("networkidle")
+    # offline (here) nbgrader's page finds no MathJax (cdnjs): its script stops with
+    # "MathJax is not defined" and the scores and comments are never filled in
+    print("page errors:", errors)
+    boxes = "[...document.querySelectorAll('input.score, textarea.comment')]"
+    shown = page.evaluate(f"() => {boxes}.map(e => e.placeholder)")
+    print("score and comment placeholders:", shown)
+    page.screenshot(path=str(shots / "formgrader_hostile_submission.png"), full_page=True)
+    ran = page.evaluate(f"() => {FLAGS!r}.filter(k => window[k] !== undefined)")
+    text = page.inner_text("body")
+    ctx.close()
+    assert ran == [], ran  # no script of the student's ran in the instructor's browser
+    away = sorted({u for u in asked if not u.startswith(("http://127.0.0.1", "data:"))})
+    print("fetched from elsewhere:", away)  # nbgrader's own: jQuery, require.js, MathJax
+    theirs = [u for u in away if "198.51.100.7" in u or "unpkg.com" in u or "red40" in u]
+    assert theirs == [], theirs  # nothing the student chose: a beacon, a widget's module
+    assert "Mallory's notes" in text and "[image removed: remote URL]" in text
