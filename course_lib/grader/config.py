@@ -39,11 +39,28 @@ def _sandbox_kernel(c, root: Path) -> None:
     os.environ.setdefault(MPL_CACHE_ENV, str(root / ".jupyter" / "mplcache"))
     os.environ[DATA_ENV] = str(data_dir().resolve())  # what each kernel's launcher binds
     # Unix sockets in a folder of their own (the sandbox has no network, not even
-    # loopback); an absolute path, so nbgrader and the kernel agree on it.
-    run = os.environ.get("COURSE_KERNEL_RUN") or str(root / ".run")
+    # loopback); an absolute path, so nbgrader and the kernel agree on it. One folder a
+    # grading process: the sandbox binds it read-write (the kernel makes its sockets
+    # there), and parallel nbgrader processes sharing one (the hub's "Autograde all",
+    # -j 2) let a kernel connect to another's IOPub and read the other student's cells
+    # as they ran, the hidden cases of the method tests' last step among them
+    run = os.environ.get("COURSE_KERNEL_RUN") or _own_run_folder(root / ".run")
     os.makedirs(run, mode=0o700, exist_ok=True)
     c.KernelManager.transport = "ipc"
     c.KernelManager.ip = os.path.join(run, "kernel")
+
+
+def _own_run_folder(top: Path) -> str:
+    """``top/<this process's pid>``, the folders of ended processes removed first."""
+    import shutil
+
+    from .state import alive
+
+    if top.is_dir():
+        for old in top.iterdir():
+            if old.name.isdigit() and int(old.name) != os.getpid() and not alive(int(old.name)):
+                shutil.rmtree(old, ignore_errors=True)
+    return str(top / str(os.getpid()))
 
 
 def configure(c, root: str | os.PathLike[str], cell_timeout: int = 120) -> None:
