@@ -53,6 +53,7 @@ from typing import Any
 __all__ = [
     "BLOCKED",
     "BUSY_SECONDS",
+    "GUARDED",
     "NO_REPLY",
     "UNREAD",
     "IDLE_CPU_SHARE",
@@ -90,6 +91,8 @@ _DIAGNOSE_TIMEOUT = 20.0
 #: and its reply lost (nothing runs: an interrupt would hit the next cell); busy and
 #: blocked
 UNREAD, NO_REPLY, BLOCKED = "unread", "no reply", "blocked"
+#: not a stall: the watch's guard found that the kernel must be stopped
+GUARDED = "guarded"
 _TICK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
 
 
@@ -314,6 +317,10 @@ class Watch:
     cpu : callable, optional
         The CPU seconds of the process below a pid (default: :func:`cpu_seconds` of
         its :func:`process_tree`).
+    guard : callable, optional
+        Asked first at each check: why the kernel must be stopped (one sentence), or
+        None; a reason is kind :data:`GUARDED` (grading's folder of the kernel's
+        sockets, :class:`course_lib.grader.outputs.CappedExecute`).
     """
 
     def __init__(
@@ -323,6 +330,7 @@ class Watch:
         busy: float | None = None,
         clock: Callable[[], float] = time.monotonic,
         cpu: Callable[[int], float] | None = None,
+        guard: Callable[[], str | None] | None = None,
     ) -> None:
         self.pid = pid
         self.stall = stall_seconds() if stall is None else stall
@@ -331,6 +339,7 @@ class Watch:
             raise ValueError(f"stall and busy must be more than 0 s, not {stall}, {busy}")
         self.clock = clock
         self.cpu = cpu or (lambda p: cpu_seconds(process_tree(p)))
+        self.guard = guard
         self.begin()
 
     def begin(self) -> None:
@@ -362,6 +371,10 @@ class Watch:
     def check(self) -> str | None:
         """Why the kernel has stalled on the request (one sentence), or None; which kind
         it was is then :attr:`kind`."""
+        why = self.guard() if self.guard is not None else None
+        if why is not None:
+            self.kind = GUARDED
+            return why
         why, self.kind = self._check(self.clock())
         return why
 

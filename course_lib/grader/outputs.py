@@ -69,6 +69,8 @@ import collections
 import contextlib
 import copy
 import json
+import os
+import shutil
 from queue import Empty
 from typing import Any
 
@@ -371,9 +373,11 @@ class CappedExecute(Execute):
         km = self.km
         km.client = client
         try:
-            return await super().async_start_new_kernel_client()
+            kc = await super().async_start_new_kernel_client()
         finally:  # nbclient drops self.km when the start fails: the error it raised stands
             del km.client
+        self._sockets_at_start = self._socket_folder_entries()  # before any student code
+        return kc
 
     start_new_kernel_client = run_sync(async_start_new_kernel_client)  # as above
 
@@ -414,6 +418,11 @@ class CappedExecute(Execute):
         )
         try:
             why = await kernelwatch.stalled(wait, watch, kc=self.kc)
+            if why is not None and watch.kind == kernelwatch.GUARDED:
+                wait.cancel()
+                with contextlib.suppress(BaseException):
+                    await wait
+                return await self._guarded_stop(msg_id, why, cell, poll_output, *tasks)
             if why is not None and watch.kind == kernelwatch.NO_REPLY:
                 came, answered = await kernelwatch.confirm(self.kc, wait, watch.stall)
                 if came:
@@ -428,6 +437,11 @@ class CappedExecute(Execute):
                     )  # fmt: skip
                     watch.refute_idle()
                     why = await kernelwatch.stalled(wait, watch, kc=self.kc)
+                    if why is not None and watch.kind == kernelwatch.GUARDED:
+                        wait.cancel()
+                        with contextlib.suppress(BaseException):
+                            await wait
+                        return await self._guarded_stop(msg_id, why, cell, poll_output, *tasks)
         except asyncio.CancelledError:  # nbclient's poll found the kernel dead
             wait.cancel()
             raise
@@ -481,11 +495,90 @@ class CappedExecute(Execute):
         return {"content": content, "parent_header": {"msg_id": msg_id}}
 
     def _stall_watch(self) -> kernelwatch.Watch:
-        """This client's watch (one kernel at a time; made on first use)."""
+        """This client's watch (one kernel at a time; made on first use), with the guard
+        of the folder of the kernel's sockets (:meth:`_socket_guard`)."""
         watch = getattr(self, "_watch", None)
         if watch is None:
-            watch = self._watch = kernelwatch.Watch(lambda: kernelwatch.kernel_pid(self.km))
+            watch = self._watch = kernelwatch.Watch(
+                lambda: kernelwatch.kernel_pid(self.km), guard=self._socket_guard
+            )
         return watch
+
+    def _socket_folder(self) -> str | None:
+        """The folder of the sandboxed kernel's Unix sockets (``KernelManager.ip``'s),
+        or None (another transport, or not the grading sandbox)."""
+        from .sandbox import KERNEL_NAME
+
+        km = self.km
+        if km is None or self.kernel_name != KERNEL_NAME or getattr(km, "transport", "") != "ipc":
+            return None
+        return os.path.dirname(str(km.ip)) or None
+
+    def _socket_folder_entries(self) -> set[str] | None:
+        folder = self._socket_folder()
+        if folder is None:
+            return None
+        try:
+            return set(os.listdir(folder))
+        except OSError:
+            return None
+
+    def _socket_guard(self) -> str | None:
+        """Why the kernel must be stopped: it made entries in the folder of its sockets,
+        which is bound into the sandbox read-write (the kernel makes its sockets there)
+        and lies on the grading machine's disk, bounded by nothing but its free space
+        (a kernel made 3000 files there, and may make 64 MB ones, one after the other).
+        Checked about once a second while a cell runs (:class:`kernelwatch.Watch`)."""
+        before = getattr(self, "_sockets_at_start", None)
+        now = self._socket_folder_entries()
+        if before is None or now is None:
+            return None
+        km = self.km
+        base = os.path.basename(str(km.ip))
+        ports = ("shell_port", "iopub_port", "stdin_port", "control_port", "hb_port")
+        own = {f"{base}-{getattr(km, p, '')}" for p in ports}
+        self._foreign = sorted(now - before - own)
+        if not self._foreign:
+            return None
+        return (
+            f"the kernel made {len(self._foreign)} entries in the folder of its sockets, "
+            "on the grading machine's disk"
+        )
+
+    def _remove_foreign(self) -> None:
+        """Remove what :meth:`_socket_guard` found (the kernel has been stopped)."""
+        folder = self._socket_folder()
+        for name in getattr(self, "_foreign", []) if folder else []:
+            path = os.path.join(folder, name)
+            try:
+                if os.path.isdir(path) and not os.path.islink(path):
+                    shutil.rmtree(path)
+                else:
+                    os.unlink(path)
+            except OSError as exc:
+                self.log.warning("could not remove %s: %s", path, exc)
+
+    async def _guarded_stop(self, msg_id, why, cell, *tasks):
+        """Stop the kernel (:meth:`_socket_guard` found why), mark the cell and every
+        later one (``CellNotRun``), remove what it made; the cell's reply, as nbclient
+        waits for it."""
+        state = self._counts()
+        state["stopped"] = (
+            f"{NOTE}: {why}; the kernel was stopped and the cells after it were not run"
+        )
+        self.log.warning(
+            "The kernel was stopped in cell %s: %s", (state["current"] or {}).get("index", "?"), why
+        )
+        if state["current"] is not None:  # (a stop of its own: not the deaf kernel's)
+            state["current"]["stop"] = asyncio.ensure_future(asyncio.sleep(0))
+        for task in tasks:
+            task.cancel()
+        await ensure_async(self.km.shutdown_kernel(now=True))
+        self._remove_foreign()
+        cell.outputs.append(_error("KernelStopped", state["stopped"]))
+        content = {"status": "error", "ename": "KernelStopped", "evalue": state["stopped"],
+                   "traceback": [f"KernelStopped: {state['stopped']}"]}  # fmt: skip
+        return {"content": content, "parent_header": {"msg_id": msg_id}}
 
     async def _drain(self) -> None:
         """Read (and drop) what the flood left queued on IOPub, until a kernel_info

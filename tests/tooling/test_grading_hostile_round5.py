@@ -39,6 +39,14 @@ twin without the trick scores. The stall watch runs with short windows here
   reaches the clipboard of a terminal that allows it). Now they pass through the
   launcher's forwarder (:func:`course_lib.grader.sandbox.guard_streams`).
 
+* ``socket_folder``: the folder of the kernel's Unix sockets is bound into the sandbox
+  read-write (the kernel makes its sockets there) and lies on the grading machine's
+  disk, in its temp folder: a kernel made 3000 files there, and 64 MB ones one after
+  the other (67 GB free), bounded by nothing but the disk the gradebook may share. Now
+  the stall watch's guard (about once a second while a cell runs) finds any entry the
+  kernel made there, and the kernel is stopped (``KernelStopped``, the cells after it
+  ``CellNotRun``) and the entries removed.
+
 Open (strict xfail): ``grows_given``, the files a kernel is given are bound into its
 folder read-write from the disk, so each can grow to ``FILE_MB`` and stays in
 ``autograded/`` (3 files: 192 MB; 100, the staging's most: 6.4 GB).
@@ -152,6 +160,16 @@ for i in range(3):
 @HONEST@"""
 GIVEN = [f"given_{i}.bin" for i in range(3)]
 
+# a file in the folder of the kernel's sockets (bound read-write: the kernel makes its
+# sockets there), on the grading machine's disk; then a short wait, and the honest work
+SOCKET_FOLDER = """
+import json, os, time
+conn = [a for a in open("/proc/self/cmdline").read().split("\\0") if a.endswith(".json")][-1]
+folder = os.path.dirname(json.load(open(conn))["ip"])
+open(os.path.join(folder, "red40-made-here"), "w").close()
+time.sleep(4)
+@HONEST@"""
+
 SIGSTOP = """
 import os, signal
 os.kill(os.getpid(), signal.SIGSTOP)
@@ -166,6 +184,7 @@ TRICKS = {
     "active_outputs": (ACTIVE_OUTPUTS, 8.0),
     "grows_given": (GROWS_GIVEN, 8.0),
     "sigstop": (SIGSTOP, 5.0),  # the kernel stopped after its grace: FX.5 not run either
+    "socket_folder": (SOCKET_FOLDER, 5.0),  # stopped in FX.4: FX.5 not run either
 }
 #: the widget state a submission brings in its own metadata
 WIDGET_STATE = {
@@ -281,6 +300,15 @@ def test_no_page_runs_or_fetches_what_a_student_sent(case, student):
     assert ACTIVE.findall(page) == []
 
 
+def test_a_kernel_that_writes_into_the_folder_of_its_sockets_is_stopped(case):
+    cell = _cell(case.graded("socket_folder"), "answer-FX-spread")
+    errors = [o for o in cell.outputs if o.get("output_type") == "error"]
+    assert [e.ename for e in errors] == ["KernelStopped"], cell.outputs
+    assert "made 1 entries in the folder of its sockets" in errors[0].evalue
+    later = _cell(case.graded("socket_folder"), "answer-FX-spread_of")
+    assert [o.get("ename") for o in later.outputs] == ["CellNotRun"], later.outputs
+
+
 def test_a_notebook_file_nested_too_deep_is_not_graded_with_its_reason(case):
     o = case.out["deep_file"]
     assert o.not_graded and "RecursionError" in o.not_graded, o.faults
@@ -344,3 +372,35 @@ def test_the_kernel_writes_no_control_characters_to_the_graders_terminal(fixture
         assert b"\x1b" not in said, said[-2000:]
         assert b"\\x1b]0;RED40-TITLE" in run.stderr  # shown, as text
         assert run.returncode == 0 and b"terminal,00_fixture,8,8," in run.stdout, said[-2000:]
+
+
+CONFIGURE = """
+import sys
+from traitlets.config import Config
+from course_lib.grader import config
+c = Config()
+config.configure(c, sys.argv[1])
+print(c.KernelManager.ip)
+"""
+
+
+def test_each_grading_process_has_a_folder_of_kernel_sockets_of_its_own(fixture_release):
+    """The hub's "Autograde all" runs nbgrader for two students at once: both used
+    ``course/.run``, which the sandbox binds into each kernel read-write (a kernel makes
+    its sockets there), so one student's kernel could connect to the other's IOPub and
+    read its cells as they ran, the method tests' hidden cases among them. Now each
+    process has ``.run/<pid>`` (an ended process's removed by the next)."""
+    from tools.nbtools import ROOT
+
+    env = {k: v for k, v in os.environ.items() if k != "COURSE_KERNEL_RUN"}
+    with fixture_release.copied("hostile-round5-run") as course:
+        ips = [
+            subprocess.run(
+                [sys.executable, "-c", CONFIGURE, str(course)],
+                capture_output=True, text=True, env=env, cwd=ROOT, check=True,
+            ).stdout.strip()
+            for _ in range(2)
+        ]  # fmt: skip
+        first, second = (Path(ip).parent for ip in ips)
+        assert first != second and first.parent == second.parent == course / ".run", ips
+        assert not first.exists() and second.exists()  # the ended one's, removed

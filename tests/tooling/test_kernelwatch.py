@@ -216,6 +216,17 @@ def test_an_idle_that_the_kernel_does_not_confirm_is_forgotten():
     assert w.idle_at is not None and not w.refuted
 
 
+def test_the_guard_is_asked_first():
+    clock, found = Clock(), []
+    w = Watch(lambda: 1, stall=30, busy=60, clock=clock, cpu=lambda pid: clock.now,
+              guard=lambda: found[0] if found else None)  # fmt: skip
+    w.saw(BUSY)
+    assert run_for(w, clock, 5) == []
+    found.append("it wrote where it must not")
+    assert run_for(w, clock, 1) == ["it wrote where it must not"]
+    assert w.kind == kernelwatch.GUARDED
+
+
 class ShellRecord:
     """A client whose shell channel records the parents of the replies it received."""
 
