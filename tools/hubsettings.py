@@ -135,21 +135,28 @@ SANDBOX_BEFORE = """\
 # (course_lib.grader.sandbox, run as the module {module} of this environment): the
 # kernelspec {kernel} of this environment. The sandbox has no network, so the kernel
 # talks over Unix sockets, in a folder of the instructor's runtime folder that holds
-# nothing else (the sandbox can write there) and that only they can enter.
+# nothing else (the sandbox can write there) and that only they can enter: one folder
+# a grading process (the sandbox binds it into the kernel, and a kernel that could see
+# another's sockets, two submissions graded at once, could read the other's IOPub).
+import shutil  # noqa: E402
+
 from jupyter_core.paths import jupyter_runtime_dir  # noqa: E402
 
-_sockets = os.path.join(jupyter_runtime_dir(), "{sockets}")
+_top = os.path.join(jupyter_runtime_dir(), "{sockets}")
+os.makedirs(_top, mode=0o700, exist_ok=True)
+os.chmod(_top, 0o700)
+for _old in os.listdir(_top):  # the folders of ended grading processes
+    if _old.isdigit() and int(_old) != os.getpid() and not os.path.exists(f"/proc/{{_old}}"):
+        shutil.rmtree(os.path.join(_top, _old), ignore_errors=True)
+_sockets = os.path.join(_top, str(os.getpid()))
 os.makedirs(_sockets, mode=0o700, exist_ok=True)
-os.chmod(_sockets, 0o700)
 os.environ["COURSE_KERNEL_RUN"] = _sockets
 """
 
 SANDBOX_AFTER = """\
 c.Execute.kernel_name = "{kernel}"
 c.KernelManager.transport = "ipc"
-# one prefix per grading process: kernels of two submissions graded at once (tools.hub
-# grade runs several) must not pick the same socket names
-c.KernelManager.ip = os.path.join(_sockets, f"kernel-{{os.getpid()}}")
+c.KernelManager.ip = os.path.join(_sockets, "kernel")  # (the folder is this process's)
 """
 
 NO_SANDBOX = """\

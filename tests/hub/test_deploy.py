@@ -223,8 +223,10 @@ def test_instructors_grade_in_the_sandbox_only_where_bwrap_works(
         assert "WARNING" in err and "AS THE INSTRUCTOR" in err
     else:
         assert c.Execute.kernel_name == "course-sandbox" and c.KernelManager.transport == "ipc"
-        assert c.KernelManager.ip == str(sockets / f"kernel-{os.getpid()}")
+        # a folder of its own a grading process (no kernel sees another's sockets)
+        assert c.KernelManager.ip == str(sockets / str(os.getpid()) / "kernel")
         assert sockets.is_dir() and (sockets.stat().st_mode & 0o777) == 0o700
+        assert (sockets / str(os.getpid())).stat().st_mode & 0o777 == 0o700
         argv = json.loads(spec.read_text())["argv"]
         assert argv == [str(venv / "bin" / "python"), "-P", "-m", hubtool.SANDBOX_MODULE, "-f",
                         "{connection_file}"]  # fmt: skip

@@ -173,10 +173,11 @@ def test_a_hostile_submission_graded_as_the_formgrader_does_cannot_touch_the_cou
     for student in (s_honest, s_hostile):
         score, max_score, code, max_code = scores[student]
         assert max_code > 0 and code == pytest.approx(max_code), (student, scores)
-    # the kernels' sockets went to the instructor's private folder, which is left empty
+    # the kernels' sockets went to the instructor's private folder (a folder of each
+    # grading process's own in it), which holds no socket afterwards
     sockets = prof.home / ".local" / "share" / "jupyter" / "runtime" / "course-grading"
     assert sockets.is_dir() and (sockets.stat().st_mode & 0o777) == 0o700
-    assert not list(sockets.iterdir())
+    assert not [p for p in sockets.rglob("*") if not p.is_dir()]
 
 
 def test_a_students_own_validate_still_works(hub: Hub, generated: Path):
