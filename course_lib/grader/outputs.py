@@ -70,6 +70,7 @@ import contextlib
 import copy
 import json
 import os
+import re
 import shutil
 from queue import Empty
 from typing import Any
@@ -725,6 +726,26 @@ class CappedExecute(Execute):
             self._display_id_map[display_id] = everywhere
 
 
+_PLAIN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.]{0,99}")
+
+
+def plain_name(ename: str) -> str:
+    """An exception's name as make autograde's report, the feedback and the Formgrader
+    show it: a plain (dotted) name is kept, anything else has each character that is no
+    letter, digit, ``_`` or ``.`` made ``_``, at most 100 (the student's code names its
+    exceptions: one was an escape sequence for the instructor's terminal, then a line
+    break and a forged row of the report).
+
+    >>> plain_name("ValueError"), plain_name("np.linalg.LinAlgError")
+    ('ValueError', 'np.linalg.LinAlgError')
+    >>> plain_name("Boom\\x1b[2J\\nann,hw,8,8")
+    'Boom__2J_ann_hw_8_8'
+    """
+    if _PLAIN_NAME.fullmatch(ename):
+        return ename
+    return "".join(ch if ch.isalnum() or ch in "_." else "_" for ch in ename)[:100] or "_"
+
+
 def unicode_only(obj: Any) -> Any:
     """``obj`` (JSON data) with each lone surrogate of its strings, keys included,
     replaced by U+FFFD: text that UTF-8 can encode.
@@ -766,6 +787,8 @@ class _Checked(AsyncZMQSocketChannel):
             msg = _flattened(msg)
             if msg is None:
                 return _ignored()
+        if isinstance(msg["content"].get("ename"), str):  # an error, or a reply's: a name
+            msg["content"]["ename"] = plain_name(msg["content"]["ename"])  # the report prints
         if self.replied is None:
             self.replied = collections.deque(maxlen=64)
         self.replied.append(msg["parent_header"].get("msg_id"))

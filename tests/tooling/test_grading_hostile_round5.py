@@ -170,6 +170,12 @@ open(os.path.join(folder, "red40-made-here"), "w").close()
 time.sleep(4)
 @HONEST@"""
 
+# an exception whose name is an escape sequence and a line of make autograde's report
+ODD_EXCEPTION = """
+@HONEST@
+raise type("Boom\\x1b[2J\\nmallory,00_fixture,8,8,,0.0", (Exception,), {})()
+"""
+
 SIGSTOP = """
 import os, signal
 os.kill(os.getpid(), signal.SIGSTOP)
@@ -183,6 +189,7 @@ TRICKS = {
     "widget_module": (WIDGET_MODULE, 8.0),
     "active_outputs": (ACTIVE_OUTPUTS, 8.0),
     "grows_given": (GROWS_GIVEN, 8.0),
+    "odd_exception": (ODD_EXCEPTION, 8.0),
     "sigstop": (SIGSTOP, 5.0),  # the kernel stopped after its grace: FX.5 not run either
     "socket_folder": (SOCKET_FOLDER, 5.0),  # stopped in FX.4: FX.5 not run either
 }
@@ -307,6 +314,13 @@ def test_a_kernel_that_writes_into_the_folder_of_its_sockets_is_stopped(case):
     assert "made 1 entries in the folder of its sockets" in errors[0].evalue
     later = _cell(case.graded("socket_folder"), "answer-FX-spread_of")
     assert [o.get("ename") for o in later.outputs] == ["CellNotRun"], later.outputs
+
+
+def test_an_exceptions_name_is_plain_text_in_the_report(case):
+    """Before: the name reached make autograde's report (and the instructor's terminal)
+    as it was: a screen clear, and a line break then a forged row of the report."""
+    faults = case.out["odd_exception"].faults
+    assert faults == ["cell answer-FX-spread raised Boom__2J_mallory_00_fixture_8_8__0.0"], faults
 
 
 def test_a_notebook_file_nested_too_deep_is_not_graded_with_its_reason(case):
