@@ -47,6 +47,16 @@ twin without the trick scores. The stall watch runs with short windows here
   kernel made there, and the kernel is stopped (``KernelStopped``, the cells after it
   ``CellNotRun``) and the entries removed.
 
+* ``odd_exception``: an exception named ``"Boom\\x1b[2J\\nmallory,00_fixture,8,8,,0.0"``
+  reached make autograde's report as it was (a screen clear, then a forged row); now
+  every exception name is plain text on arrival
+  (:func:`course_lib.grader.outputs.plain_name`).
+* one folder of kernel sockets for every nbgrader process run without
+  ``COURSE_KERNEL_RUN`` (the hub's "Autograde all" runs two at once; the hub's own
+  settings had one folder too): a kernel read another's IOPub, the code of the method
+  tests' last step with its hidden cases among what it saw. Now one a process
+  (:func:`test_each_grading_process_has_a_folder_of_kernel_sockets_of_its_own`).
+
 Open (strict xfail): ``grows_given``, the files a kernel is given are bound into its
 folder read-write from the disk, so each can grow to ``FILE_MB`` and stays in
 ``autograded/`` (3 files: 192 MB; 100, the staging's most: 6.4 GB).
