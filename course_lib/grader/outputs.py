@@ -40,7 +40,11 @@ used any CPU for ``NOTEBOOK_STALL_SECONDS`` (30; the kernel's processes are foun
 the one nbgrader started, through bwrap's pid namespace). Each check also wakes the
 client's sockets (:func:`course_lib.kernelwatch.wake`: a reply waiting unseen in them
 was the lost replies' cause), and a lost reply is nudged with a ``kernel_info`` request
-before it counts. A stalled cell then ends as a timed-out one does, only sooner than
+before it counts. A kernel's ``idle`` is its word only (the student's code can send one):
+a stall of that kind counts only if the kernel also answers a ``kernel_info`` request,
+which its shell does once the cell's code has ended; one that does not is still
+running the cell, and is watched as a busy one from then on (its ``idle`` ignored).
+A stalled cell then ends as a timed-out one does, only sooner than
 its limit (``COURSE_CELL_TIMEOUT``): the kernel is interrupted (unless it had said idle)
 and the cell gets nbgrader's ``CellTimeoutError``, whose text says how the kernel
 stalled (the feedback shows it; the grading log gets what the kernel was doing). A cell
@@ -61,9 +65,13 @@ feedback shows them all. A kernel that died or was stopped before runs no hidden
 from __future__ import annotations
 
 import asyncio
+import collections
 import contextlib
 import copy
 import json
+import os
+import re
+import shutil
 from queue import Empty
 from typing import Any
 
@@ -105,6 +113,20 @@ MAX_MESSAGE_BYTES = 16 << 20
 MAX_QUEUED = 32
 #: the start of the note that replaces a cell's excess output
 NOTE = "[grading] output cut here"
+#: the note of a cell whose kernel said it was done with it while it still ran it (the
+#: outputs that came after that are not kept: nbclient ends a cell's outputs at its idle)
+FALSE_IDLE = (
+    "[grading] the kernel said that this cell was done, and did not answer while it was "
+    "(its code can send that message): it was watched as a running cell from then on, "
+    "and what it printed after that is not kept\n"
+)
+#: the deepest nesting of lists and dicts that a message's content may have: nbformat
+#: makes an output's data into its nodes one Python call a level (two frames), so
+#: 900 levels of ``application/json`` (which the kernel's JSON writer sends) ended
+#: nbgrader with ``RecursionError``: the submission's grade was lost
+MAX_DEPTH = 64
+#: what stands for an output nested deeper than that
+DEEP = f"[grading] an output nested more than {MAX_DEPTH} levels deep was dropped"
 #: what the last step sends for one method test (its cell names the function)
 LATER_CODE = (
     "from course_lib.handin import run_later as _run_later\n"
@@ -155,12 +177,24 @@ class CappedExecute(Execute):
 
     def preprocess(self, nb, resources=None, km=None):
         """nbconvert's, then (the kernel has ended) every file of the kernel's folder that
-        was written after the last cell removed (:mod:`course_lib.grader.lastwrites`)."""
+        was written after the last cell removed (:mod:`course_lib.grader.lastwrites`).
+        The graded notebook keeps no widget state (:meth:`set_widgets_metadata`), not
+        even one the submission brought in its metadata."""
         self._before_last_step = None
+        nb.metadata.pop("widgets", None)
         try:
             return super().preprocess(nb, resources, km)
         finally:
             self._remove_late_writes(resources)
+
+    def set_widgets_metadata(self) -> None:
+        """No widget state in the graded notebook (nbclient's would save it in the
+        notebook's metadata). A page made from a notebook with widget state (the
+        feedback, the Formgrader's view) loads the widget manager from a CDN when it is
+        opened, and it the module each widget's model names: an npm package of the
+        student's own would run in the instructor's browser, on the Formgrader's origin.
+        Its outputs stay (a widget shows as nothing without its state)."""
+        self.nb.metadata.pop("widgets", None)
 
     def preprocess_cell(self, cell, resources, index):
         out = super().preprocess_cell(cell, resources, index)
@@ -343,9 +377,11 @@ class CappedExecute(Execute):
         km = self.km
         km.client = client
         try:
-            return await super().async_start_new_kernel_client()
+            kc = await super().async_start_new_kernel_client()
         finally:  # nbclient drops self.km when the start fails: the error it raised stands
             del km.client
+        self._sockets_at_start = self._socket_folder_entries()  # before any student code
+        return kc
 
     start_new_kernel_client = run_sync(async_start_new_kernel_client)  # as above
 
@@ -365,6 +401,8 @@ class CappedExecute(Execute):
         if "header" in msg and poll_output.cancelled():
             # the reply came, the cell's IOPub idle did not (nbclient's iopub_timeout)
             self._iopub_lost = True
+        if self._stall_watch().refuted:  # said (and the retry of lost requests skips it)
+            cell.outputs.append(v4.new_output("stream", name="stderr", text=FALSE_IDLE))
         current = self._counts()["current"]
         if current is None:
             return msg
@@ -387,11 +425,30 @@ class CappedExecute(Execute):
         )
         try:
             why = await kernelwatch.stalled(wait, watch, kc=self.kc)
+            if why is not None and watch.kind == kernelwatch.GUARDED:
+                wait.cancel()
+                with contextlib.suppress(BaseException):
+                    await wait
+                return await self._guarded_stop(msg_id, why, cell, poll_output, *tasks)
             if why is not None and watch.kind == kernelwatch.NO_REPLY:
-                came = await kernelwatch.nudged(self.kc, wait, watch.stall)
+                came, answered = await kernelwatch.confirm(self.kc, wait, watch.stall)
                 if came:
                     self.log.warning("The kernel stalled: %s; %s", why, came)
                     why = None
+                elif answered is False:  # its idle was its word only: still busy
+                    self.log.warning(
+                        "The kernel said it was done with cell %s, and did not answer a "
+                        "kernel_info request in %g s: it is still running it (its idle "
+                        "is ignored)", (self._counts()["current"] or {}).get("index", "?"),
+                        watch.stall,
+                    )  # fmt: skip
+                    watch.refute_idle()
+                    why = await kernelwatch.stalled(wait, watch, kc=self.kc)
+                    if why is not None and watch.kind == kernelwatch.GUARDED:
+                        wait.cancel()
+                        with contextlib.suppress(BaseException):
+                            await wait
+                        return await self._guarded_stop(msg_id, why, cell, poll_output, *tasks)
         except asyncio.CancelledError:  # nbclient's poll found the kernel dead
             wait.cancel()
             raise
@@ -445,11 +502,90 @@ class CappedExecute(Execute):
         return {"content": content, "parent_header": {"msg_id": msg_id}}
 
     def _stall_watch(self) -> kernelwatch.Watch:
-        """This client's watch (one kernel at a time; made on first use)."""
+        """This client's watch (one kernel at a time; made on first use), with the guard
+        of the folder of the kernel's sockets (:meth:`_socket_guard`)."""
         watch = getattr(self, "_watch", None)
         if watch is None:
-            watch = self._watch = kernelwatch.Watch(lambda: kernelwatch.kernel_pid(self.km))
+            watch = self._watch = kernelwatch.Watch(
+                lambda: kernelwatch.kernel_pid(self.km), guard=self._socket_guard
+            )
         return watch
+
+    def _socket_folder(self) -> str | None:
+        """The folder of the sandboxed kernel's Unix sockets (``KernelManager.ip``'s),
+        or None (another transport, or not the grading sandbox)."""
+        from .sandbox import KERNEL_NAME
+
+        km = self.km
+        if km is None or self.kernel_name != KERNEL_NAME or getattr(km, "transport", "") != "ipc":
+            return None
+        return os.path.dirname(str(km.ip)) or None
+
+    def _socket_folder_entries(self) -> set[str] | None:
+        folder = self._socket_folder()
+        if folder is None:
+            return None
+        try:
+            return set(os.listdir(folder))
+        except OSError:
+            return None
+
+    def _socket_guard(self) -> str | None:
+        """Why the kernel must be stopped: it made entries in the folder of its sockets,
+        which is bound into the sandbox read-write (the kernel makes its sockets there)
+        and lies on the grading machine's disk, bounded by nothing but its free space
+        (a kernel made 3000 files there, and may make 64 MB ones, one after the other).
+        Checked about once a second while a cell runs (:class:`kernelwatch.Watch`)."""
+        before = getattr(self, "_sockets_at_start", None)
+        now = self._socket_folder_entries()
+        if before is None or now is None:
+            return None
+        km = self.km
+        base = os.path.basename(str(km.ip))
+        ports = ("shell_port", "iopub_port", "stdin_port", "control_port", "hb_port")
+        own = {f"{base}-{getattr(km, p, '')}" for p in ports}
+        self._foreign = sorted(now - before - own)
+        if not self._foreign:
+            return None
+        return (
+            f"the kernel made {len(self._foreign)} entries in the folder of its sockets, "
+            "on the grading machine's disk"
+        )
+
+    def _remove_foreign(self) -> None:
+        """Remove what :meth:`_socket_guard` found (the kernel has been stopped)."""
+        folder = self._socket_folder()
+        for name in getattr(self, "_foreign", []) if folder else []:
+            path = os.path.join(folder, name)
+            try:
+                if os.path.isdir(path) and not os.path.islink(path):
+                    shutil.rmtree(path)
+                else:
+                    os.unlink(path)
+            except OSError as exc:
+                self.log.warning("could not remove %s: %s", path, exc)
+
+    async def _guarded_stop(self, msg_id, why, cell, *tasks):
+        """Stop the kernel (:meth:`_socket_guard` found why), mark the cell and every
+        later one (``CellNotRun``), remove what it made; the cell's reply, as nbclient
+        waits for it."""
+        state = self._counts()
+        state["stopped"] = (
+            f"{NOTE}: {why}; the kernel was stopped and the cells after it were not run"
+        )
+        self.log.warning(
+            "The kernel was stopped in cell %s: %s", (state["current"] or {}).get("index", "?"), why
+        )
+        if state["current"] is not None:  # (a stop of its own: not the deaf kernel's)
+            state["current"]["stop"] = asyncio.ensure_future(asyncio.sleep(0))
+        for task in tasks:
+            task.cancel()
+        await ensure_async(self.km.shutdown_kernel(now=True))
+        self._remove_foreign()
+        cell.outputs.append(_error("KernelStopped", state["stopped"]))
+        content = {"status": "error", "ename": "KernelStopped", "evalue": state["stopped"],
+                   "traceback": [f"KernelStopped: {state['stopped']}"]}  # fmt: skip
+        return {"content": content, "parent_header": {"msg_id": msg_id}}
 
     async def _drain(self) -> None:
         """Read (and drop) what the flood left queued on IOPub, until a kernel_info
@@ -619,6 +755,26 @@ class CappedExecute(Execute):
             self._display_id_map[display_id] = everywhere
 
 
+_PLAIN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.]{0,99}")
+
+
+def plain_name(ename: str) -> str:
+    """An exception's name as make autograde's report, the feedback and the Formgrader
+    show it: a plain (dotted) name is kept, anything else has each character that is no
+    letter, digit, ``_`` or ``.`` made ``_``, at most 100 (the student's code names its
+    exceptions: one was an escape sequence for the instructor's terminal, then a line
+    break and a forged row of the report).
+
+    >>> plain_name("ValueError"), plain_name("np.linalg.LinAlgError")
+    ('ValueError', 'np.linalg.LinAlgError')
+    >>> plain_name("Boom\\x1b[2J\\nann,hw,8,8")
+    'Boom__2J_ann_hw_8_8'
+    """
+    if _PLAIN_NAME.fullmatch(ename):
+        return ename
+    return "".join(ch if ch.isalnum() or ch in "_." else "_" for ch in ename)[:100] or "_"
+
+
 def unicode_only(obj: Any) -> Any:
     """``obj`` (JSON data) with each lone surrogate of its strings, keys included,
     replaced by U+FFFD: text that UTF-8 can encode.
@@ -645,12 +801,27 @@ class _Checked(AsyncZMQSocketChannel):
     Signature") or badly signed, and nbclient on one of the wrong shape (a list for a
     header): the kernel's code ended its own grading, and the grade was lost."""
 
+    #: the parents of the last replies received (:func:`course_lib.kernelwatch.answered`:
+    #: whether the kernel answered a ``kernel_info`` request, its real state)
+    replied: Any = None
+
     async def _recv(self, **kwargs: Any) -> dict[str, Any]:  # type: ignore[override]
         try:
             msg = await super()._recv(**kwargs)
         except Exception:  # noqa: BLE001 (the socket's own failures recur at its poll)
             return _ignored()
-        return msg if _well_formed(msg) else _ignored()
+        if not _well_formed(msg):
+            return _ignored()
+        if _deeper_than(msg["content"], MAX_DEPTH):
+            msg = _flattened(msg)
+            if msg is None:
+                return _ignored()
+        if isinstance(msg["content"].get("ename"), str):  # an error, or a reply's: a name
+            msg["content"]["ename"] = plain_name(msg["content"]["ename"])  # the report prints
+        if self.replied is None:
+            self.replied = collections.deque(maxlen=64)
+        self.replied.append(msg["parent_header"].get("msg_id"))
+        return msg
 
 
 def _ignored() -> dict[str, Any]:
@@ -694,6 +865,47 @@ def _well_formed(msg: dict[str, Any]) -> bool:
     if kind == "execute_reply":
         return isinstance(c.get("status"), str)
     return True
+
+
+def _deeper_than(obj: Any, limit: int) -> bool:
+    """Whether lists and dicts in ``obj`` nest more than ``limit`` levels deep (walked
+    without recursion: the depth is the kernel's choice).
+
+    >>> deep = 1
+    >>> for _ in range(10_000):
+    ...     deep = [deep]
+    >>> _deeper_than({"data": deep}, 64), _deeper_than({"data": [[1], {"a": [2]}]}, 64)
+    (True, False)
+    """
+    todo = [(obj, 0)]
+    while todo:
+        value, depth = todo.pop()
+        if isinstance(value, dict):
+            children = value.values()
+        elif isinstance(value, list):
+            children = value
+        else:
+            continue
+        if depth >= limit:
+            return True
+        todo.extend((child, depth + 1) for child in children)
+    return False
+
+
+def _flattened(msg: dict[str, Any]) -> dict[str, Any] | None:
+    """A message whose content nests too deeply (:data:`MAX_DEPTH`): an output becomes
+    the note :data:`DEEP` (its display id kept, if it had a plain one); any other
+    message is dropped (None)."""
+    kind, content = msg.get("msg_type"), msg["content"]
+    if kind not in ("display_data", "execute_result", "update_display_data"):
+        return None
+    new: dict[str, Any] = {"data": {"text/plain": DEEP}, "metadata": {}}
+    display_id = (content.get("transient") or {}).get("display_id")
+    if isinstance(display_id, str):
+        new["transient"] = {"display_id": display_id}
+    if kind == "execute_result":
+        new["execution_count"] = content.get("execution_count")
+    return {**msg, "content": new}
 
 
 def _error(ename: str, why: str) -> Any:
