@@ -72,6 +72,7 @@ import json
 import os
 import re
 import shutil
+from collections.abc import Iterable
 from queue import Empty
 from typing import Any
 
@@ -555,7 +556,9 @@ class CappedExecute(Execute):
     def _remove_foreign(self) -> None:
         """Remove what :meth:`_socket_guard` found (the kernel has been stopped)."""
         folder = self._socket_folder()
-        for name in getattr(self, "_foreign", []) if folder else []:
+        if folder is None:
+            return
+        for name in getattr(self, "_foreign", []):
             path = os.path.join(folder, name)
             try:
                 if os.path.isdir(path) and not os.path.islink(path):
@@ -813,9 +816,10 @@ class _Checked(AsyncZMQSocketChannel):
         if not _well_formed(msg):
             return _ignored()
         if _deeper_than(msg["content"], MAX_DEPTH):
-            msg = _flattened(msg)
-            if msg is None:
+            flat = _flattened(msg)
+            if flat is None:
                 return _ignored()
+            msg = flat
         if isinstance(msg["content"].get("ename"), str):  # an error, or a reply's: a name
             msg["content"]["ename"] = plain_name(msg["content"]["ename"])  # the report prints
         if self.replied is None:
@@ -880,6 +884,7 @@ def _deeper_than(obj: Any, limit: int) -> bool:
     todo = [(obj, 0)]
     while todo:
         value, depth = todo.pop()
+        children: Iterable[Any]
         if isinstance(value, dict):
             children = value.values()
         elif isinstance(value, list):
