@@ -16,11 +16,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import nbformat
-from jinja2 import BytecodeCache, pass_context
+from jinja2 import pass_context
 from nbconvert import HTMLExporter, TemplateExporter
 from nbconvert.filters.highlight import Highlight2HTML
 from nbconvert.filters.markdown_mistune import IPythonRenderer, MarkdownWithMath
 from nbconvert.filters.widgetsdatatypefilter import WidgetsDataTypeFilter
+
+from course_lib.grader import compiled
 
 from . import handout_cells as hc
 from .nbtools import ROOT
@@ -274,24 +276,9 @@ FOCUSABLE = re.compile(
 NO_ALT = re.compile(r"<img (?![^>]*\balt=)")
 
 
-class CompiledTemplates(BytecodeCache):
-    """Jinja's compiled templates kept in memory for the process: every page has an
-    exporter (and a Jinja environment) of its own, which compiled the ten templates of
-    ``offline`` again (2.9 s of the build's 13 s of CPU for 16 pages). Jinja checks each
-    entry against its template's source, so an edited template is compiled again."""
-
-    def __init__(self) -> None:
-        self.code: dict[str, bytes] = {}
-
-    def load_bytecode(self, bucket) -> None:  # noqa: ANN001 (jinja2.bccache.Bucket)
-        if bucket.key in self.code:
-            bucket.bytecode_from_string(self.code[bucket.key])
-
-    def dump_bytecode(self, bucket) -> None:  # noqa: ANN001
-        self.code[bucket.key] = bucket.bytecode_to_string()
-
-
-COMPILED = CompiledTemplates()
+# Jinja's compiled templates, shared by every page's exporter (each has an environment of
+# its own, which compiled the ten templates of ``offline`` again: 2.9 s of 13 s of CPU)
+COMPILED = compiled.shared()
 
 
 class HandoutExporter(HTMLExporter):

@@ -18,6 +18,9 @@ repair
     Careless cells (duplicated, renamed, stripped, deleted) repaired before grading.
 feedback
     Feedback without the hidden tests, with the notes of what grading dropped.
+compiled
+    Jinja's compiled templates kept per process, for every nbconvert exporter (the
+    feedback pages here, the handout pages of ``tools.handout_render``).
 state
     Notes, completion markers, temporary names and the leftovers of a killed run.
 sandbox

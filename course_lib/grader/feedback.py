@@ -35,7 +35,6 @@ import re
 from collections import OrderedDict
 from pathlib import Path
 
-import jinja2
 import nbformat
 from nbconvert.exporters import HTMLExporter, TemplateExporter
 from nbconvert.filters.highlight import Highlight2HTML
@@ -43,7 +42,7 @@ from nbconvert.filters.widgetsdatatypefilter import WidgetsDataTypeFilter
 from nbgrader.preprocessors import ClearHiddenTests, NbGraderPreprocessor
 from traitlets import Unicode
 
-from . import state
+from . import compiled, state
 
 __all__ = ["FeedbackExporter", "RedactTests", "SubmissionNotes"]
 
@@ -185,13 +184,9 @@ class FeedbackExporter(HTMLExporter):
 
     def _create_environment(self):
         """nbconvert's Jinja environment, its compiled templates kept for the process
-        (:class:`_CompiledTemplates`): a grader makes one exporter per submission, and
-        each compiled the nine templates of the page again (0.1 to 0.2 s of CPU a
-        page of 05, py-spy)."""
+        (:mod:`course_lib.grader.compiled`): a grader makes one exporter per submission."""
         environment = super()._create_environment()
-        environment.bytecode_cache = _COMPILED.setdefault(
-            bool(self.enable_async), _CompiledTemplates()
-        )
+        environment.bytecode_cache = compiled.shared(self.enable_async)
         return environment
 
     def from_notebook_node(self, nb, resources=None, **kw):
@@ -209,26 +204,6 @@ class FeedbackExporter(HTMLExporter):
         html, resources = TemplateExporter.from_notebook_node(self, nb, resources, **kw)
         return _IMG_WITHOUT_ALT.sub(f'<img alt="{NO_ALT}"', html), resources
 
-
-class _CompiledTemplates(jinja2.BytecodeCache):
-    """Jinja's compiled templates kept in this process's memory, by template name and
-    file; Jinja itself uses one only for the same source (its checksum is stored with
-    it, and a template whose source changed is compiled again)."""
-
-    def __init__(self) -> None:
-        self._code: dict[str, bytes] = {}
-
-    def load_bytecode(self, bucket) -> None:
-        code = self._code.get(bucket.key)
-        if code is not None:
-            bucket.bytecode_from_string(code)
-
-    def dump_bytecode(self, bucket) -> None:
-        self._code[bucket.key] = bucket.bytecode_to_string()
-
-
-#: one cache per kind of environment (nbconvert's ``enable_async``: other code)
-_COMPILED: dict[bool, _CompiledTemplates] = {}
 
 #: the highlighted code kept per process (:class:`CachedHighlight`): at most this many
 #: characters of source and HTML together, and no source longer than a tenth of it

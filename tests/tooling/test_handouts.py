@@ -17,6 +17,7 @@ import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_output
 
 import course_lib.notebook as cn
+from course_lib.grader.compiled import CompiledTemplates
 from tools import handout_cells, handout_nav, handouts, lint
 
 NODE = shutil.which("node")
@@ -796,7 +797,7 @@ def test_pages_share_compiled_templates_and_an_edited_template_compiles_again(
     tmp_path, monkeypatch
 ):
     """Every page's exporter has a Jinja environment of its own; the templates are
-    compiled once per process (:class:`tools.handout_render.CompiledTemplates`), and a
+    compiled once per process (:mod:`course_lib.grader.compiled`), and a
     template whose source changed is compiled again, not served stale."""
     from jinja2 import Environment
 
@@ -805,7 +806,7 @@ def test_pages_share_compiled_templates_and_an_edited_template_compiles_again(
     templates = tmp_path / "templates"
     shutil.copytree(hr.TEMPLATES, templates)
     monkeypatch.setattr(hr, "TEMPLATES", templates)
-    monkeypatch.setattr(hr, "COMPILED", hr.CompiledTemplates())
+    monkeypatch.setattr(hr, "COMPILED", CompiledTemplates())
     compiled: list[str] = []
     real = Environment.compile
 
