@@ -21,7 +21,7 @@ import control as ct
 import numpy as np
 import pytest
 import scipy.linalg
-from hypothesis import HealthCheck, Phase, assume, event, given, settings
+from hypothesis import HealthCheck, Phase, assume, event, example, given, settings
 from hypothesis import strategies as st
 
 from course_lib import _crossings
@@ -213,6 +213,8 @@ def _blurred(mats: Mats, other: Mats, gain: float) -> bool:
 def _clear(mats: Mats, lam: complex) -> bool:
     """The undelayed loop is stable with a margin and |lam D| is not near 1."""
     a = np.linalg.eigvals(mats[0])
+    if np.max(np.abs(np.linalg.eigvals(lam * mats[3])), initial=0.0) >= 0.999:
+        return False
     return _max_real(mats, lam) < -1e-6 * max(1.0, float(np.max(np.abs(a))))
 
 
@@ -394,6 +396,13 @@ def test_max_stable_gain_with_a_zero_near_the_origin(z) -> None:
 
 
 _TF_CASES = json.loads((Path(__file__).parent / "cases" / "max_stable_gain_tf.json").read_text())
+_MORE = json.loads(
+    (Path(__file__).parent / "cases" / "max_stable_gain_more_examples.json").read_text()
+)
+
+
+def _case_mats(entry: dict) -> Mats:
+    return tuple(np.array(entry[k], dtype=float) for k in "ABCD")  # type: ignore[return-value]
 
 
 @pytest.mark.parametrize("case", _TF_CASES["cases"], ids=lambda c: c["name"])
@@ -478,6 +487,13 @@ def with_fixed_modes(draw: st.DrawFn) -> tuple[Mats, Mats, bool]:
 
 @settings(max_examples=20, **SETTINGS)
 @given(case=with_fixed_modes())
+@example(  # found at 200 examples: |lam D| = 22.7, the test divided by a margin of 0
+    case=(
+        _case_mats(_MORE["fixed_modes"]["plant"]),
+        _case_mats(_MORE["fixed_modes"]["aug"]),
+        _MORE["fixed_modes"]["unstable"],
+    )
+)
 def test_fixed_modes_against_closed_loop_eigenvalues(case) -> None:
     """g* of the augmented loop against its own closed-loop eigenvalues on a gain sweep
     (0 with an unstable fixed mode: it never moves); the same g* and delay margin as the
@@ -505,7 +521,11 @@ def test_fixed_modes_against_closed_loop_eigenvalues(case) -> None:
         for k in scale * np.geomspace(1e-6, 1e6, 49):
             assert _max_real(aug, k) < 1e-10 * _closed_loop_norm(aug, k), k
     lam = 0.5 * min(g, 2 * scale) if g > 0 else None
-    if lam is not None and _clear(plant, lam):
+    if lam is not None and abs(lam * plant[3][0, 0]) >= 1:
+        # a chain of roots at high frequency, in the right half plane for every delay
+        event("delay margin 0: |lam D| >= 1")
+        assert fs.delay_margin(aug, lam) == fs.delay_margin(plant, lam) == 0.0
+    elif lam is not None and _clear(plant, lam):
         # compared as 1 / delay margin (a frequency, continuous where the margin is not):
         # where |lam G(0)| = 1 to round-off the loop crosses 1 at a frequency near 0 or not
         # at all, a margin of 4.6e8 s against inf for 1.0000005 / (s + 1) at lam = 1 / 1.0000005
