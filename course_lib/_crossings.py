@@ -276,14 +276,16 @@ class _Transfer:
         """G(jw) at each w, shape (len(w), p, m)."""
         return self(1j * np.asarray(w, dtype=float))
 
-    def value_and_slope(self, s: complex) -> tuple[complex, complex]:
-        """G(s) and dG/ds = -C (sI - A)^-2 B of a SISO G at one point (nan at a pole)."""
+    def value_and_slope(self, s: complex) -> tuple[np.ndarray, np.ndarray]:
+        """G(s) and dG/ds = -C (sI - A)^-2 B at one point, shape (p, m) each (nan at a
+        pole)."""
         m_ = s * np.eye(self.t.shape[0]) - self.t
         if not np.all(np.diag(m_)):
-            return complex("nan"), complex("nan")
-        x1 = scipy.linalg.solve_triangular(m_, self.b[:, 0], check_finite=False)
+            nan = np.full(self.d.shape, np.nan, dtype=complex)
+            return nan, nan
+        x1 = scipy.linalg.solve_triangular(m_, self.b, check_finite=False)
         x2 = scipy.linalg.solve_triangular(m_, x1, check_finite=False)
-        return complex(self.c[0] @ x1 + self.d[0, 0]), complex(-(self.c[0] @ x2))
+        return np.asarray(self.c @ x1 + self.d), np.asarray(-(self.c @ x2))
 
 
 def doubtful_poles(poles: np.ndarray, err: np.ndarray) -> np.ndarray:
@@ -294,26 +296,27 @@ def doubtful_poles(poles: np.ndarray, err: np.ndarray) -> np.ndarray:
 def polish_poles(
     mats: Matrices, gain: float, poles: np.ndarray, err: np.ndarray
 ) -> np.ndarray | None:
-    """The closed-loop poles of a SISO ``u = -gain y``, the doubtful ones
-    (:func:`doubtful_poles`) refined by Newton's method on ``1 + gain G(s)``.
+    """The closed-loop poles of ``u = -gain y``, the doubtful ones (:func:`doubtful_poles`)
+    refined by Newton's method on ``det[I + gain G(s)]`` (``1 + gain G(s)`` when SISO).
 
     The eigenvalues of a companion-form (transfer-function) realisation are backward
     stable only with respect to the matrix: a lightly damped pole is moved by
     ``eps ||A|| / |y^H x|``, 1e-6 to 1e-2 on a 25- to 30-state plant, which can put it on
     the wrong side of the axis. ``G(s)`` itself, from a Schur form, is accurate at every
-    point, so its zeros locate the poles to the accuracy of the transfer function.
+    point, so its zeros locate the poles to the accuracy of the transfer function. So it
+    is at a high gain in any realisation: at gain 5e11 a pole of a modal 2 x 2 loop at
+    -4.9e-13 (a zero of G at 4.9e-13, its crossing at 1.01e12) has an eigenvalue
+    round-off of 4e-3 (``eps ||gain B C||``), which the refinement resolves.
 
     Returns
     -------
     ndarray or None
-        The poles, refined where needed; None if the loop is not SISO, a refinement does
-        not converge, or two refined poles coincide (then the eigenvalues decide alone).
+        The poles, refined where needed; None if a refinement does not converge, or two
+        refined poles coincide (then the eigenvalues decide alone).
     """
     near = doubtful_poles(poles, err)
     if not np.any(near):
         return poles
-    if mats[1].shape[1] != 1:
-        return None
     tf, out = _Transfer(mats), np.array(poles, dtype=complex)
     for i in np.flatnonzero(near):
         root = _newton_pole(tf, gain, complex(poles[i]), float(err[i]))
@@ -329,21 +332,49 @@ def polish_poles(
 
 
 def _newton_pole(tf: _Transfer, gain: float, s0: complex, err: float) -> complex | None:
-    """A zero of ``1 + gain G(s)`` by Newton from ``s0``, within ``10 err`` of it; None if
-    the iteration leaves that disc or does not converge in 30 steps."""
+    """A zero of ``F(s) = det[I + gain G(s)]`` by Newton from ``s0``, within ``10 err`` of
+    it, whose side of the imaginary axis the round-off of ``gain G(s)`` cannot change
+    (:func:`_root_error`); None if the iteration leaves that disc, does not converge in 30
+    steps, or the root is within its error of the axis. The step ``F / F'`` is
+    ``1 / tr[(I + gain G)^-1 gain G']`` (Jacobi's formula): ``(1 + gain G) / (gain G')``
+    for a SISO loop."""
     s = s0
     for _ in range(30):
-        g, dg = tf.value_and_slope(s)
-        h, dh = 1.0 + gain * g, gain * dg
-        if not (np.isfinite(h) and np.isfinite(dh)) or dh == 0:
+        rate, bound = _newton_rate(tf, gain, s)
+        if rate is None or rate == 0:
             return None
-        step = h / dh
+        step = 1.0 / rate
         s -= step
         if abs(s - s0) > 10 * err + 1e-12 * abs(s0):
             return None
         if abs(step) <= 1e-14 * max(1.0, abs(s)):
-            return s
+            return s if abs(s.real) > bound else None
     return None
+
+
+def _newton_rate(tf: _Transfer, gain: float, s: complex) -> tuple[complex | None, float]:
+    """``F'(s) / F(s)`` of ``F = det[I + gain G]`` and the error of a root near ``s`` due to
+    the round-off of ``I + gain G``: ``e ||(I + gain G)^-1|| / |F' / F|`` (near a simple
+    root both factors grow as ``1 / |s - root|``: their ratio is the root's condition),
+    ``e = 10 (n + 1) eps gain (||C|| ||x|| + ||D||)``, ``x = (sI - A)^-1 B`` (the terms
+    that cancel in ``C x``). (None, inf) at a pole of G or a singular ``I + gain G``."""
+    g, dg = tf.value_and_slope(s)
+    if not (np.all(np.isfinite(g)) and np.all(np.isfinite(dg))):
+        return None, np.inf
+    f = np.eye(g.shape[0]) + gain * g
+    try:
+        inv = np.linalg.inv(f)
+    except np.linalg.LinAlgError:
+        return None, np.inf
+    rate = complex(np.trace(inv @ (gain * dg)))
+    if not np.isfinite(rate) or rate == 0:
+        return None, np.inf
+    n = tf.t.shape[0]
+    m_ = s * np.eye(n) - tf.t
+    x = scipy.linalg.solve_triangular(m_, tf.b, check_finite=False)
+    size = np.linalg.norm(tf.c) * np.linalg.norm(x) + np.linalg.norm(tf.d)
+    e = 10 * (n + 1) * np.finfo(float).eps * gain * size
+    return rate, float(e * np.linalg.norm(inv, 2) / abs(rate))
 
 
 def _roots_near(f: Callable[[np.ndarray], np.ndarray], w0: float, r: float) -> list[float]:
@@ -515,9 +546,14 @@ def _siso_real_candidates(mats: Matrices) -> np.ndarray:
 
     found: set[float] = set()
     eig, err = _eig_errors(system, descriptor)
-    real = _is_real(mats)  # then a window at -w0 finds the k of the one at w0
+    # real: a window at -w0 finds the k of the one at w0, and the point w = 0 is left to
+    # _dc_gain (real arithmetic, exact k = -1 / G(0)): G(0) from the complex Schur form is
+    # off by round-off of the unitary mixing, 1.9e-4 of a G(0) of -9.9e-13 on a 4-state
+    # modal plant, whose spurious crossing at 1.011003e12 beside the true 1.0111915e12
+    # left an interval no pole computation resolves (g* came out 1.5e-4 off)
+    real = _is_real(mats)
     for w0, r in zip(*_near_axis(eig, _scale(a), err), strict=True):
-        if w0 >= 0 or not real:
+        if w0 > 0 or not real:
             found.update(_roots_near(phase_sine, float(w0), float(r)))
     gw = tf.jw(_distinct(found))[:, 0, 0] if found else np.zeros(0, complex)
     real_negative = (gw.real < 0) & (np.abs(gw.imag) <= CHECK_TOL * np.abs(gw))
@@ -546,9 +582,33 @@ def _mimo_real_candidates(mats: Matrices) -> np.ndarray:
     k0, bk, bc, ck, cc, dk, dc, i_nm, z_xw, z_wx, z_ww, _ = _kron_parts(mats)
     p0 = np.block([[k0, z_xw, z_xw], [-ck, i_nm, z_ww], [-cc, z_ww, i_nm]])
     p1 = np.block([[np.zeros_like(k0), -bk, -bc], [z_wx, dk, z_ww], [z_wx, z_ww, dc]])
-    ks = _eigvals(p0, -p1)
+    ks, err = _eig_errors(p0, -p1)
     keep = (ks.real > 0) & (np.abs(ks.imag) <= WINDOW_TOL * np.abs(ks))
-    return np.asarray(ks[keep].real)
+    ks, err = ks[keep].real, err[keep]
+    if not _is_real(mats):
+        return np.asarray(ks)
+    # a real pole through s = 0: det[I + k G(0)] = 0, k = -1 / mu for the real negative
+    # eigenvalues mu of G(0) (real arithmetic); a pencil candidate within its round-off of
+    # one is that crossing (the pencil put the crossing at 1.0111915e12 of a 2 x 2 modal
+    # loop at 1.0111899e12, 1.6e-6 low)
+    dc = _dc_crossings(mats)
+    same = np.any(np.abs(ks[:, None] - dc[None, :]) <= 10 * err[:, None] + 1e-9 * dc, axis=1)
+    return np.concatenate([ks[~same], dc])
+
+
+def _dc_crossings(mats: Matrices) -> np.ndarray:
+    """Gains k > 0 with ``det[I + k G(0)] = 0`` of a real loop, ``G(0) = D - C A^-1 B`` in
+    real arithmetic (none with a pole at 0)."""
+    a, b, c, d = (np.real(x) for x in mats)
+    try:
+        g0 = d - c @ np.linalg.solve(a, b)
+    except np.linalg.LinAlgError:
+        return np.zeros(0)
+    if not np.all(np.isfinite(g0)):
+        return np.zeros(0)
+    mu = np.linalg.eigvals(g0)
+    mu = mu[(mu.real < 0) & (np.abs(mu.imag) <= WINDOW_TOL * np.abs(mu))]
+    return np.asarray(-1.0 / mu.real)
 
 
 def real_gain_crossings(mats: Matrices, reduced: bool = False) -> np.ndarray:

@@ -366,8 +366,8 @@ def _resolved_stable(views: tuple[Matrices, ...], gain: float) -> bool | None:
     first of the realisations ``views`` (the balanced minimal one, then the loop as
     given) that resolves them: the poles' signs, once those in doubt (within their
     round-off of the axis, :func:`_loop_poles`: a companion form blurs a lightly damped
-    pole by 1e-6 and more) are refined on ``1 + gain G(s)``
-    (:func:`course_lib._crossings.polish_poles`, SISO); False if a pole beyond doubt is
+    pole by 1e-6 and more) are refined on ``det[I + gain G(s)]``
+    (:func:`course_lib._crossings.polish_poles`); False if a pole beyond doubt is
     unstable; None if the doubt remains in every view."""
     for mats in views:
         try:
@@ -375,7 +375,7 @@ def _resolved_stable(views: tuple[Matrices, ...], gain: float) -> bool | None:
         except ValueError:  # I + gain D singular
             return False
         polished = polish_poles(mats, gain, poles, err)
-        if polished is not None:  # refined on 1 + gain G(s) where in doubt
+        if polished is not None:  # refined on det[I + gain G(s)] where in doubt
             return bool(np.all(polished.real < 0))
         if np.any((poles.real > 0) & ~doubtful_poles(poles, err)):
             return False
@@ -509,7 +509,7 @@ def max_stable_gain(loop: StateSpaceLike, g_max: float | None = None, tol: float
     ------
     UnresolvedLoop
         Neither the balanced minimal realisation nor the loop as given resolves the
-        closed-loop poles (even refined on ``1 + g G(s)``) at a gain between two
+        closed-loop poles (even refined on ``det[I + g G(s)]``) at a gain between two
         crossings, so stable cannot be told from unstable there: a guess is never
         returned. (Balancing a 30-state companion form has been seen to blur its
         eigenvalues by 0.35, the form as given by 1e-10: both are tried.)

@@ -421,6 +421,32 @@ def test_max_stable_gain_of_high_order_transfer_functions(case) -> None:
     assert fs.max_stable_gain(tf) == pytest.approx(g, rel=1e-6)
 
 
+def test_max_stable_gain_at_a_dc_crossing_near_the_top_of_the_gain_range() -> None:
+    """The MIMO example found at 200 examples (see the case file's provenance): a real pole
+    of m1 crosses s = 0 at k0 = -1 / G(0) = 1.0111915e12, G(0) computed here in exact
+    rational arithmetic from the float entries. Before the fix the diagonal 2 x 2 loop was
+    refused (UnresolvedLoop: a pole at -4.9e-13, eigenvalue round-off 4e-3 at gain 5e11),
+    and m1's own g* was 1.5e-4 off (a spurious crossing from G(0) by complex Schur)."""
+    from fractions import Fraction
+
+    case = _MORE["mimo"]
+    m1, m2 = _case_mats(case["m1"]), _case_mats(case["m2"])
+    # A is block diagonal with companion blocks [[0, 1], [-q, -p]]: A^-1 b block by block
+    x: list[Fraction] = []
+    for i in (0, 2):
+        q, p = Fraction(-m1[0][i + 1, i]), Fraction(-m1[0][i + 1, i + 1])
+        b0, b1 = Fraction(m1[1][i, 0]), Fraction(m1[1][i + 1, 0])
+        x += [-(b1 + p * b0) / q, b0]
+    assert np.count_nonzero(m1[0]) == 6  # no coupling between the blocks
+    g0 = Fraction(m1[3][0, 0]) - sum(Fraction(ci) * xi for ci, xi in zip(m1[2][0], x, strict=True))
+    k0 = float(-1 / g0)
+    assert k0 == pytest.approx(case["k0"], rel=1e-15)
+    assert fs.max_stable_gain(m1) == pytest.approx(k0, rel=1e-9)
+    diag = tuple(scipy.linalg.block_diag(x_, y) for x_, y in zip(m1, m2, strict=True))
+    assert fs.max_stable_gain(diag) == pytest.approx(k0, rel=1e-9)
+    assert np.isinf(fs.max_stable_gain(m2))
+
+
 # ---- fixed (uncontrollable, unobservable) modes ---------------------------------------
 
 
