@@ -71,6 +71,8 @@ def modal_plant(
     # scale the output to a peak |G| (on a sweep) of 0.3 .. 5: crossings are likely
     w = np.geomspace(1e-3, 1e3, 600)
     resp = np.abs(_freq((a, b, c, d), 1j * w))
+    # not G = 0 to round-off (residues that cancel): scaled to a peak of 1, C was 1e300
+    assume(float(resp.max()) > 1e-9 * float(np.abs(c).max()))
     c = c * draw(_log_uniform(0.3, 5.0)) / max(float(resp.max()), 1e-300)
     mats: Mats = (a, b, c, d)
     order = draw(st.integers(0, min(max_pade, max_order + 10 - a.shape[0])))
@@ -445,6 +447,27 @@ def test_max_stable_gain_at_a_dc_crossing_near_the_top_of_the_gain_range() -> No
     diag = tuple(scipy.linalg.block_diag(x_, y) for x_, y in zip(m1, m2, strict=True))
     assert fs.max_stable_gain(diag) == pytest.approx(k0, rel=1e-9)
     assert np.isinf(fs.max_stable_gain(m2))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="WRONG ANSWER, not fixed: minimal() decides ranks relative to the norm of the "
+    "whole [[A, B], [C, D]]; a channel of scale 1e100+ (here G1 = 0 from residues "
+    "-+1e100) swamps the other channel's modes, all are removed as fixed, g* = inf",
+)
+@pytest.mark.parametrize("big", [1e100, 1e300])
+def test_max_stable_gain_beside_a_channel_of_huge_scale(big) -> None:
+    """Found at 200 examples of the MIMO test (frozen): m1 = (-I, [1, 1], [-big, big], 0),
+    G1 = 0 exactly (the generator had scaled cancelling residues up to a peak of 1, C by
+    1e300; now it rejects such a draw), beside m2 with g* = -1 / G2(0) = 1 / 1.0000005
+    (a real pole through s = 0 exactly there). The diagonal loop's g* is m2's; it gives
+    inf at big = 1e100 and 1e300 (at 1e10 and 1e30: UnresolvedLoop, a refusal)."""
+    m1 = (-np.eye(2), np.ones((2, 1)), np.array([[-big, big]]), np.zeros((1, 1)))
+    m2 = (-np.eye(2), np.ones((2, 1)), np.full((1, 2), -0.50000025), np.zeros((1, 1)))
+    assert fs.max_stable_gain(m2) == pytest.approx(1 / 1.0000005, rel=1e-9)
+    diag = tuple(scipy.linalg.block_diag(x, y) for x, y in zip(m1, m2, strict=True))
+    assert fs.max_stable_gain(diag) == pytest.approx(1 / 1.0000005, rel=1e-6)
 
 
 # ---- fixed (uncontrollable, unobservable) modes ---------------------------------------
