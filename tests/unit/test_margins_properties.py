@@ -21,7 +21,7 @@ import control as ct
 import numpy as np
 import pytest
 import scipy.linalg
-from hypothesis import HealthCheck, Phase, assume, event, given, settings
+from hypothesis import HealthCheck, Phase, assume, event, example, given, settings
 from hypothesis import strategies as st
 
 from course_lib import _crossings
@@ -71,6 +71,8 @@ def modal_plant(
     # scale the output to a peak |G| (on a sweep) of 0.3 .. 5: crossings are likely
     w = np.geomspace(1e-3, 1e3, 600)
     resp = np.abs(_freq((a, b, c, d), 1j * w))
+    # not G = 0 to round-off (residues that cancel): scaled to a peak of 1, C was 1e300
+    assume(float(resp.max()) > 1e-9 * float(np.abs(c).max()))
     c = c * draw(_log_uniform(0.3, 5.0)) / max(float(resp.max()), 1e-300)
     mats: Mats = (a, b, c, d)
     order = draw(st.integers(0, min(max_pade, max_order + 10 - a.shape[0])))
@@ -213,6 +215,8 @@ def _blurred(mats: Mats, other: Mats, gain: float) -> bool:
 def _clear(mats: Mats, lam: complex) -> bool:
     """The undelayed loop is stable with a margin and |lam D| is not near 1."""
     a = np.linalg.eigvals(mats[0])
+    if np.max(np.abs(np.linalg.eigvals(lam * mats[3])), initial=0.0) >= 0.999:
+        return False
     return _max_real(mats, lam) < -1e-6 * max(1.0, float(np.max(np.abs(a))))
 
 
@@ -394,6 +398,13 @@ def test_max_stable_gain_with_a_zero_near_the_origin(z) -> None:
 
 
 _TF_CASES = json.loads((Path(__file__).parent / "cases" / "max_stable_gain_tf.json").read_text())
+_MORE = json.loads(
+    (Path(__file__).parent / "cases" / "max_stable_gain_more_examples.json").read_text()
+)
+
+
+def _case_mats(entry: dict) -> Mats:
+    return tuple(np.array(entry[k], dtype=float) for k in "ABCD")  # type: ignore[return-value]
 
 
 @pytest.mark.parametrize("case", _TF_CASES["cases"], ids=lambda c: c["name"])
@@ -410,6 +421,53 @@ def test_max_stable_gain_of_high_order_transfer_functions(case) -> None:
     tf = _transfer_function(scaled)
     assert _same_response(scaled, tf, np.zeros(0))
     assert fs.max_stable_gain(tf) == pytest.approx(g, rel=1e-6)
+
+
+def test_max_stable_gain_at_a_dc_crossing_near_the_top_of_the_gain_range() -> None:
+    """The MIMO example found at 200 examples (see the case file's provenance): a real pole
+    of m1 crosses s = 0 at k0 = -1 / G(0) = 1.0111915e12, G(0) computed here in exact
+    rational arithmetic from the float entries. Before the fix the diagonal 2 x 2 loop was
+    refused (UnresolvedLoop: a pole at -4.9e-13, eigenvalue round-off 4e-3 at gain 5e11),
+    and m1's own g* was 1.5e-4 off (a spurious crossing from G(0) by complex Schur)."""
+    from fractions import Fraction
+
+    case = _MORE["mimo"]
+    m1, m2 = _case_mats(case["m1"]), _case_mats(case["m2"])
+    # A is block diagonal with companion blocks [[0, 1], [-q, -p]]: A^-1 b block by block
+    x: list[Fraction] = []
+    for i in (0, 2):
+        q, p = Fraction(-m1[0][i + 1, i]), Fraction(-m1[0][i + 1, i + 1])
+        b0, b1 = Fraction(m1[1][i, 0]), Fraction(m1[1][i + 1, 0])
+        x += [-(b1 + p * b0) / q, b0]
+    assert np.count_nonzero(m1[0]) == 6  # no coupling between the blocks
+    g0 = Fraction(m1[3][0, 0]) - sum(Fraction(ci) * xi for ci, xi in zip(m1[2][0], x, strict=True))
+    k0 = float(-1 / g0)
+    assert k0 == pytest.approx(case["k0"], rel=1e-15)
+    assert fs.max_stable_gain(m1) == pytest.approx(k0, rel=1e-9)
+    diag = tuple(scipy.linalg.block_diag(x_, y) for x_, y in zip(m1, m2, strict=True))
+    assert fs.max_stable_gain(diag) == pytest.approx(k0, rel=1e-9)
+    assert np.isinf(fs.max_stable_gain(m2))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="WRONG ANSWER, not fixed: minimal() decides ranks relative to the norm of the "
+    "whole [[A, B], [C, D]]; a channel of scale 1e100+ (here G1 = 0 from residues "
+    "-+1e100) swamps the other channel's modes, all are removed as fixed, g* = inf",
+)
+@pytest.mark.parametrize("big", [1e100, 1e300])
+def test_max_stable_gain_beside_a_channel_of_huge_scale(big) -> None:
+    """Found at 200 examples of the MIMO test (frozen): m1 = (-I, [1, 1], [-big, big], 0),
+    G1 = 0 exactly (the generator had scaled cancelling residues up to a peak of 1, C by
+    1e300; now it rejects such a draw), beside m2 with g* = -1 / G2(0) = 1 / 1.0000005
+    (a real pole through s = 0 exactly there). The diagonal loop's g* is m2's; it gives
+    inf at big = 1e100 and 1e300 (at 1e10 and 1e30: UnresolvedLoop, a refusal)."""
+    m1 = (-np.eye(2), np.ones((2, 1)), np.array([[-big, big]]), np.zeros((1, 1)))
+    m2 = (-np.eye(2), np.ones((2, 1)), np.full((1, 2), -0.50000025), np.zeros((1, 1)))
+    assert fs.max_stable_gain(m2) == pytest.approx(1 / 1.0000005, rel=1e-9)
+    diag = tuple(scipy.linalg.block_diag(x, y) for x, y in zip(m1, m2, strict=True))
+    assert fs.max_stable_gain(diag) == pytest.approx(1 / 1.0000005, rel=1e-6)
 
 
 # ---- fixed (uncontrollable, unobservable) modes ---------------------------------------
@@ -478,6 +536,13 @@ def with_fixed_modes(draw: st.DrawFn) -> tuple[Mats, Mats, bool]:
 
 @settings(max_examples=20, **SETTINGS)
 @given(case=with_fixed_modes())
+@example(  # found at 200 examples: |lam D| = 22.7, the test divided by a margin of 0
+    case=(
+        _case_mats(_MORE["fixed_modes"]["plant"]),
+        _case_mats(_MORE["fixed_modes"]["aug"]),
+        _MORE["fixed_modes"]["unstable"],
+    )
+)
 def test_fixed_modes_against_closed_loop_eigenvalues(case) -> None:
     """g* of the augmented loop against its own closed-loop eigenvalues on a gain sweep
     (0 with an unstable fixed mode: it never moves); the same g* and delay margin as the
@@ -505,7 +570,11 @@ def test_fixed_modes_against_closed_loop_eigenvalues(case) -> None:
         for k in scale * np.geomspace(1e-6, 1e6, 49):
             assert _max_real(aug, k) < 1e-10 * _closed_loop_norm(aug, k), k
     lam = 0.5 * min(g, 2 * scale) if g > 0 else None
-    if lam is not None and _clear(plant, lam):
+    if lam is not None and abs(lam * plant[3][0, 0]) >= 1:
+        # a chain of roots at high frequency, in the right half plane for every delay
+        event("delay margin 0: |lam D| >= 1")
+        assert fs.delay_margin(aug, lam) == fs.delay_margin(plant, lam) == 0.0
+    elif lam is not None and _clear(plant, lam):
         # compared as 1 / delay margin (a frequency, continuous where the margin is not):
         # where |lam G(0)| = 1 to round-off the loop crosses 1 at a frequency near 0 or not
         # at all, a margin of 4.6e8 s against inf for 1.0000005 / (s + 1) at lam = 1 / 1.0000005
