@@ -16,6 +16,7 @@ exchange's disk, which every submission of the class and its audit log share:
 from __future__ import annotations
 
 import base64
+import concurrent.futures
 import importlib.util
 import json
 import sys
@@ -44,6 +45,14 @@ def service(tmp_path, monkeypatch):
 
 
 def _post(service, body: dict) -> tuple[int, dict]:
+    """One request to the service, in a thread of its own: tornado's test case runs an
+    event loop of its own, which asyncio refuses in a thread where another loop runs (an
+    xdist worker in which an earlier test left one running: three failures of make test)."""
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        return pool.submit(_post_here, service, body).result()
+
+
+def _post_here(service, body: dict) -> tuple[int, dict]:
     class Case(AsyncHTTPTestCase):
         def get_app(self):
             return service.app()
