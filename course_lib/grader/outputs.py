@@ -426,11 +426,6 @@ class CappedExecute(Execute):
         )
         try:
             why = await kernelwatch.stalled(wait, watch, kc=self.kc)
-            if why is not None and watch.kind == kernelwatch.GUARDED:
-                wait.cancel()
-                with contextlib.suppress(BaseException):
-                    await wait
-                return await self._guarded_stop(msg_id, why, cell, poll_output, *tasks)
             if why is not None and watch.kind == kernelwatch.NO_REPLY:
                 came, answered = await kernelwatch.confirm(self.kc, wait, watch.stall)
                 if came:
@@ -445,11 +440,11 @@ class CappedExecute(Execute):
                     )  # fmt: skip
                     watch.refute_idle()
                     why = await kernelwatch.stalled(wait, watch, kc=self.kc)
-                    if why is not None and watch.kind == kernelwatch.GUARDED:
-                        wait.cancel()
-                        with contextlib.suppress(BaseException):
-                            await wait
-                        return await self._guarded_stop(msg_id, why, cell, poll_output, *tasks)
+            if why is not None and watch.kind == kernelwatch.GUARDED:  # at either wait
+                wait.cancel()
+                with contextlib.suppress(BaseException):
+                    await wait
+                return await self._guarded_stop(msg_id, why, cell, poll_output, *tasks)
         except asyncio.CancelledError:  # nbclient's poll found the kernel dead
             wait.cancel()
             raise
