@@ -591,23 +591,26 @@ def _filter_fd() -> int | None:
 #: the most bytes of the kernel's standard output and error that reach the grader's
 #: (its log, the instructor's terminal); the rest is dropped
 STREAM_BYTES = 1 << 20
-_KEPT_CONTROLS = frozenset("\n\t")
 
 
-def printable(text: str) -> str:
+def printable(text: str, keep: str = "\n\t") -> str:
     """``text`` with each control character but newline and tab written out as an
     escape: what the kernel writes to its standard streams reaches the instructor's
     terminal, where escape sequences would rewrite the screen (a grading run's summary),
-    the window's title or the clipboard (OSC 52).
+    the window's title or the clipboard (OSC 52). ``keep``: the control characters kept
+    as they are (``""`` for one line of a report, where a newline would start a forged
+    row).
 
     >>> printable("ok\\n\\x1b[2J\\x9b31m\\x07 done\\n")
     'ok\\n\\\\x1b[2J\\\\x9b31m\\\\x07 done\\n'
+    >>> printable("a\\nb", keep="")
+    'a\\\\x0ab'
     """
     import unicodedata
 
     return "".join(
         ch
-        if ch in _KEPT_CONTROLS or unicodedata.category(ch) not in ("Cc", "Cf")
+        if ch in keep or unicodedata.category(ch) not in ("Cc", "Cf")
         else f"\\x{ord(ch):02x}"
         if ord(ch) < 0x100
         else f"\\u{ord(ch):04x}"

@@ -162,3 +162,20 @@ def test_autograde_writes_hostile_ids_and_reasons_as_text(fixture_release):
         assert all(r[4].startswith("'=HYPERLINK(A1)") for r in report[1:])
         assert sorted(r[3] for r in grades[1:]) == sorted("'" + s for s in students)
         assert all(float(r[9]) == 0.0 and float(r[10]) == 8.0 for r in grades[1:])
+
+
+def test_the_printed_report_holds_no_control_character_of_a_student(tmp_path, capsys):
+    """``make autograde``'s lines reach the instructor's terminal: a student's folder name
+    and a fault with an escape sequence and a line break print as one line of text each
+    (a forged row, a cleared screen before), the report file keeps the text itself."""
+    hostile = "Boom\x1b[2J\nmallory,hw,8,8"
+    outcomes = [
+        incremental.Outcome("eve\x1b]0;pwned\x07", "hw", 0.0, 8.0, [hostile], 1.0),
+        incremental.Outcome("ann", "hw", not_graded="kernel lost\x1b[31m\nann,hw,8,8"),
+    ]
+    assert incremental.print_outcomes(tmp_path, outcomes) == 1
+    out, err = capsys.readouterr()
+    rows = out.splitlines()[:-1]  # the summary line last
+    assert len(rows) == 2 and not any(ch in out + err for ch in "\x1b\x07")
+    assert rows[0].startswith("eve\\x1b]0;pwned\\x07,hw,0,8,Boom\\x1b[2J\\x0amallory,hw,8,8,")
+    assert err.splitlines()[0] == "NOT GRADED ann/hw: kernel lost\\x1b[31m\\x0aann,hw,8,8"

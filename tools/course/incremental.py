@@ -38,6 +38,7 @@ from pathlib import Path
 
 from course_lib.grader import state
 from course_lib.grader.csvsafe import text_cell
+from course_lib.grader.sandbox import printable
 from course_lib.grader.staging import _bad_name
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -264,16 +265,21 @@ def done_outcomes(course: Path) -> list[Outcome] | None:
 
 
 def print_outcomes(course: Path, outcomes: list[Outcome]) -> int:
-    """The run's lines (stdout), what could not be graded (stderr); the exit status."""
+    """The run's lines (stdout), what could not be graded (stderr); the exit status.
+    Each line is made :func:`~course_lib.grader.sandbox.printable` with no control
+    character kept: a student's folder name, a fault or a reason holds text of the
+    student's (an escape sequence for the instructor's terminal, a line break and a
+    forged row)."""
     for o in outcomes:
-        print(",".join(o.row()))
+        print(printable(",".join(o.row()), keep=""))
     print(
         f"{len(outcomes)} submissions; report {course / REPORT}, "
         f"grades {course / 'grades.csv'}, feedback {course / 'feedback'}"
     )
     failed = [o for o in outcomes if o.not_graded]
     for o in failed:
-        print(f"NOT GRADED {o.student}/{o.assignment}: {o.not_graded}", file=sys.stderr)
+        line = f"NOT GRADED {o.student}/{o.assignment}: {o.not_graded}"
+        print(printable(line, keep=""), file=sys.stderr)
     if failed:
         print(f"{len(failed)} submissions could not be graded (above)", file=sys.stderr)
     return 1 if failed else 0
