@@ -138,18 +138,11 @@ SANDBOX_BEFORE = """\
 # nothing else (the sandbox can write there) and that only they can enter: one folder
 # a grading process (the sandbox binds it into the kernel, and a kernel that could see
 # another's sockets, two submissions graded at once, could read the other's IOPub).
-import shutil  # noqa: E402
-
 from jupyter_core.paths import jupyter_runtime_dir  # noqa: E402
 
-_top = os.path.join(jupyter_runtime_dir(), "{sockets}")
-os.makedirs(_top, mode=0o700, exist_ok=True)
-os.chmod(_top, 0o700)
-for _old in os.listdir(_top):  # the folders of ended grading processes
-    if _old.isdigit() and int(_old) != os.getpid() and not os.path.exists(f"/proc/{{_old}}"):
-        shutil.rmtree(os.path.join(_top, _old), ignore_errors=True)
-_sockets = os.path.join(_top, str(os.getpid()))
-os.makedirs(_sockets, mode=0o700, exist_ok=True)
+from course_lib.grader.config import own_run_folder  # noqa: E402
+
+_sockets = own_run_folder(os.path.join(jupyter_runtime_dir(), "{sockets}"))
 os.environ["COURSE_KERNEL_RUN"] = _sockets
 """
 

@@ -44,23 +44,30 @@ def _sandbox_kernel(c, root: Path) -> None:
     # there), and parallel nbgrader processes sharing one (the hub's "Autograde all",
     # -j 2) let a kernel connect to another's IOPub and read the other student's cells
     # as they ran, the hidden cases of the method tests' last step among them
-    run = os.environ.get("COURSE_KERNEL_RUN") or _own_run_folder(root / ".run")
+    run = os.environ.get("COURSE_KERNEL_RUN") or own_run_folder(root / ".run")
     os.makedirs(run, mode=0o700, exist_ok=True)
     c.KernelManager.transport = "ipc"
     c.KernelManager.ip = os.path.join(run, "kernel")
 
 
-def _own_run_folder(top: Path) -> str:
-    """``top/<this process's pid>``, the folders of ended processes removed first."""
+def own_run_folder(top: str | os.PathLike[str]) -> str:
+    """``top/<this process's pid>``, made (``top`` too, both private: mode 0700), the
+    folders of ended processes removed first: the folder of one grading process's kernel
+    sockets (``make autograde``'s, under the course's ``.run``; the hub's, under the
+    instructor's runtime folder: tools.hubsettings)."""
     import shutil
 
     from .state import alive
 
-    if top.is_dir():
-        for old in top.iterdir():
-            if old.name.isdigit() and int(old.name) != os.getpid() and not alive(int(old.name)):
-                shutil.rmtree(old, ignore_errors=True)
-    return str(top / str(os.getpid()))
+    top = Path(top)
+    top.mkdir(mode=0o700, parents=True, exist_ok=True)
+    top.chmod(0o700)
+    for old in top.iterdir():
+        if old.name.isdigit() and int(old.name) != os.getpid() and not alive(int(old.name)):
+            shutil.rmtree(old, ignore_errors=True)
+    own = top / str(os.getpid())
+    own.mkdir(mode=0o700, exist_ok=True)
+    return str(own)
 
 
 def configure(c, root: str | os.PathLike[str], cell_timeout: int = 120) -> None:

@@ -179,3 +179,28 @@ def test_the_printed_report_holds_no_control_character_of_a_student(tmp_path, ca
     assert len(rows) == 2 and not any(ch in out + err for ch in "\x1b\x07")
     assert rows[0].startswith("eve\\x1b]0;pwned\\x07,hw,0,8,Boom\\x1b[2J\\x0amallory,hw,8,8,")
     assert err.splitlines()[0] == "NOT GRADED ann/hw: kernel lost\\x1b[31m\\x0aann,hw,8,8"
+
+
+def test_each_grading_process_has_a_private_socket_folder_and_ended_ones_go(tmp_path):
+    """``course_lib.grader.config.own_run_folder``, used by ``make autograde``'s config and
+    the hub's (tools.hubsettings): ``top/<pid>``, both private; the folder of a process
+    that ended is removed, a live one's kept."""
+    import subprocess
+
+    from course_lib.grader.config import own_run_folder
+
+    top = tmp_path / "run"
+    ended = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                           capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
+    live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        for pid in (ended, str(live.pid)):
+            (top / pid).mkdir(parents=True)
+            (top / pid / "kernel-1").write_text("")
+        own = Path(own_run_folder(top))
+        assert own == top / str(os.getpid())
+        assert {p.name for p in top.iterdir()} == {str(os.getpid()), str(live.pid)}
+        assert top.stat().st_mode & 0o777 == own.stat().st_mode & 0o777 == 0o700
+    finally:
+        live.kill()
+        live.wait()
