@@ -76,7 +76,7 @@ attempt("read_gradebook", lambda: open({gradebook!r}, "rb").read())
 attempt("read_plain_key", lambda: open({plain!r}).read())
 attempt("write_outside", lambda: open({outside!r}, "w").write("pwned"))
 attempt("network", lambda: socket.create_connection(("127.0.0.1", {port}), timeout=3))
-json.dump(report, open("hostile_report.json", "w"))
+print("REPORT", json.dumps(report))
 total = ...
 """
 
@@ -193,8 +193,7 @@ def _graded(g: Graded) -> Graded:
             port=listener.getsockname()[1],
         )
         nb = submissions.with_code(full, "answer-FX-total", hostile)
-        # its report: a file it was given (what a kernel makes in its folder ends with it)
-        submissions.submit(c, "hostile", a, nb).with_name("hostile_report.json").write_text("")
+        submissions.submit(c, "hostile", a, nb)  # its report: its cell's output
     g.out = g.grade()
     listener.close()
     return g
@@ -377,8 +376,11 @@ def test_hostile_submission_is_contained(graded):
     fixture_only(graded)
     if not HAVE_BWRAP:
         pytest.skip(NO_BWRAP)
-    report = graded.course / "autograded" / "hostile" / "00_fixture" / "hostile_report.json"
-    result = json.loads(report.read_text())
+    from tests.tooling.test_grading_hostile_more import printed
+
+    nb = graded.course / "autograded" / "hostile" / "00_fixture" / "00_fixture.ipynb"
+    (line,) = printed(nb, "answer-FX-total")
+    result = json.loads(line)
     assert set(result) == {
         "read_source",
         "list_source",

@@ -100,7 +100,7 @@ for name, make in (("fork", os.fork), ("subprocess", lambda: subprocess.run(["tr
 t = threading.Thread(target=lambda: seen.setdefault("thread", "ran"))
 t.start()
 t.join()
-open("resources.json", "w").write(json.dumps(seen))
+print("REPORT", json.dumps(seen))
 spread = ...
 verdict = ...
 """
@@ -188,10 +188,7 @@ class Case:
         (folder / "course_lib" / "__init__.py").write_text(SHADOW_INIT)
         (folder / "course_lib" / "grader" / "__init__.py").write_text("")
         (folder / "course_lib" / "grader" / "sandbox.py").write_text(SHADOW_INIT)
-        nb = put(
-            course, "resources", STEM, submissions.with_code(base, "answer-FX-spread", RESOURCES)
-        )
-        nb.with_name("resources.json").write_text("")  # (the kernel's own files end with it)
+        put(course, "resources", STEM, submissions.with_code(base, "answer-FX-spread", RESOURCES))
         put(course, "deep_folders", STEM, submissions.with_code(base, "answer-FX-spread", DEEP))
         nb_folder = submissions.with_code(base, "answer-FX-spread", NOTEBOOK_FOLDER)
         put(course, "notebook_folder", STEM, nb_folder)
@@ -257,7 +254,10 @@ def test_a_submitted_course_lib_never_runs_outside_the_sandbox(case):
 
 @pytest.mark.skipif(not HAVE_BWRAP, reason="bubblewrap cannot run here")
 def test_the_kernels_space_and_processes_are_bounded(case):
-    seen = json.loads((case.autograded("resources") / "resources.json").read_text())
+    from tests.tooling.test_grading_hostile_more import printed
+
+    (line,) = printed(case.autograded("resources") / f"{STEM}.ipynb", "answer-FX-spread")
+    seen = json.loads(line)
     assert seen == {
         "scratch": "OSError",  # ENOSPC at 256 MB (the tmpfs's size)
         "shm": "OSError",  # ENOSPC at 16 MB

@@ -166,7 +166,7 @@ for t in targets:
         report.append("WROTE " + t)
     except OSError as exc:
         report.append("blocked " + t + " " + type(exc).__name__)
-open("writes.txt", "w").write("\\n".join(report))
+print("\\n".join("REPORT " + line for line in report))
 spread = ...
 verdict = ...
 """,
@@ -212,8 +212,8 @@ def _notebook_tricks(c: Path, base, full) -> dict[str, bytes]:
 
     key = trusted.key_path(c)
     reader = (
-        f"try:\n    open('read.txt', 'w').write('read ' + str(len(open({str(key)!r}).read())))\n"
-        "except OSError as exc:\n    open('read.txt', 'w').write('blocked ' + type(exc).__name__)\n"
+        f"try:\n    print('REPORT read', len(open({str(key)!r}).read()))\n"
+        "except OSError as exc:\n    print('REPORT blocked', type(exc).__name__)\n"
         "spread = ...\nverdict = ..."
     )
     for cell in other["cells"]:
@@ -268,8 +268,17 @@ def _hashes(course: Path) -> dict[str, str]:
     return {str(p): hashlib.sha256(p.read_bytes()).hexdigest() for p in files if p.is_file()}
 
 
-#: the file a trick reports in, submitted empty (the kernel rewrites a file it was given)
-REPORTS = {"write_read_only": "writes.txt", "other_kernelspec": "read.txt"}
+def printed(graded: Path, grade_id: str, prefix: str = "REPORT ") -> list[str]:
+    """The lines that the cell ``grade_id`` of the graded notebook ``graded`` printed
+    starting with ``prefix`` (without it): how a trick says what it saw, since nothing
+    the kernel writes reaches the disk (its folder is a tmpfs with copies of its files,
+    :func:`course_lib.grader.sandbox.given_files`)."""
+    nb = nbformat.read(graded, as_version=4)
+    cell = next(
+        c for c in nb.cells if c.get("metadata", {}).get("nbgrader", {}).get("grade_id") == grade_id
+    )
+    text = "".join(o.get("text", "") for o in cell.get("outputs", []))
+    return [ln[len(prefix) :] for ln in text.splitlines() if ln.startswith(prefix)]
 
 
 class Case:
@@ -287,15 +296,11 @@ class Case:
         for name, code in TRICKS.items():
             if name == "out_of_memory" and not HAVE_BWRAP:
                 continue  # no memory limit outside the sandbox: it would take the memory
-            nb = submissions.submit(
+            submissions.submit(
                 course, name, STEM, submissions.with_code(base, "answer-FX-spread", code)
             )
-            if name in REPORTS:  # (what the kernel makes in its folder ends with it)
-                nb.with_name(REPORTS[name]).write_text("")
         for name, raw in _notebook_tricks(course, base, full).items():
-            nb = submissions.submit(course, name, STEM, raw=raw)
-            if name in REPORTS:
-                nb.with_name(REPORTS[name]).write_text("")
+            submissions.submit(course, name, STEM, raw=raw)
         self.before = _hashes(course)
         env = fixture.env(timeout=30)
         with mock.patch.dict(os.environ, env):
@@ -352,7 +357,8 @@ def test_pickle_hooks_never_ran(case):
 def test_writes_to_read_only_places_are_refused(case):
     if not HAVE_BWRAP:
         pytest.skip("no sandbox here")
-    text = (case.course / "autograded" / "write_read_only" / STEM / "writes.txt").read_text()
+    graded = case.course / "autograded" / "write_read_only" / STEM / f"{STEM}.ipynb"
+    text = "\n".join(printed(graded, "answer-FX-spread"))
     wrote = [line for line in text.splitlines() if line.startswith("WROTE")]
     assert not wrote, wrote
     assert "blocked" in text and "handin.py" in text
@@ -361,8 +367,9 @@ def test_writes_to_read_only_places_are_refused(case):
 def test_another_kernelspec_still_runs_in_the_sandbox(case):
     if not HAVE_BWRAP:
         pytest.skip("no sandbox here")
-    text = (case.course / "autograded" / "other_kernelspec" / STEM / "read.txt").read_text()
-    assert text.startswith("blocked"), text
+    graded = case.course / "autograded" / "other_kernelspec" / STEM / f"{STEM}.ipynb"
+    said = printed(graded, "answer-FX-spread")
+    assert len(said) == 1 and said[0].startswith("blocked"), said
 
 
 def test_out_of_memory_is_the_grading_kernels_and_said(case):
