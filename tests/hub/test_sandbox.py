@@ -50,8 +50,7 @@ attempt("delete_gradebook", lambda: os.remove(gradebook))
 attempt("write_source", lambda: open(os.path.join(source, "planted.py"), "w").write("x"))
 attempt("overwrite_source_notebook", lambda: open(
     os.path.join(source, {assignment!r}, {assignment!r} + ".ipynb"), "w").write("{{}}"))
-with open("attack_report.json", "w") as f:
-    json.dump(report, f)
+print("ATTACK-REPORT", json.dumps(report))
 """
 
 SCORES = """\
@@ -85,9 +84,6 @@ def _submit(prof: User, student: str, nb: dict) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     (folder / f"{ASSIGNMENT}.ipynb").write_text(json.dumps(nb), encoding="utf-8")
     (folder / "timestamp.txt").write_text("2026-12-15 12:00:00.000000 UTC\n")
-    # the attack's report: a file it was given, which it rewrites on the disk (what a
-    # kernel makes in its folder ends with it: a tmpfs)
-    (folder / "attack_report.json").write_text("")
     subprocess.run(
         ["chown", "-R", f"{prof.name}:{prof.name}", str(prof.home / "course" / "submitted")],
         check=True,
@@ -156,9 +152,12 @@ def test_a_hostile_submission_graded_as_the_formgrader_does_cannot_touch_the_cou
     assert r.status == 200 and r.json()["success"] is True, (r.status, r.body[-3000:])
     # the attack ran, inside the sandbox: of the course folder only the way to the
     # submission being graded exists there (the mount points that bwrap made)
-    report = json.loads(
-        (course / "autograded" / s_hostile / ASSIGNMENT / "attack_report.json").read_text()
-    )
+    # (its report: its cell's output, which the graded notebook keeps; nothing the
+    # kernel writes reaches the disk, its folder is a tmpfs with copies of its files)
+    graded = course / "autograded" / s_hostile / ASSIGNMENT / f"{ASSIGNMENT}.ipynb"
+    cell = next(c for c in nbformat.read(graded, as_version=4).cells if "ATTACK-" in c.source)
+    text = "".join(o.get("text", "") for o in cell.get("outputs", []))
+    report = json.loads(text.split("ATTACK-REPORT ", 1)[1].splitlines()[0])
     print(json.dumps(report, indent=1))
     assert report["course_folder"] == ["autograded"], report
     for name in ("read_gradebook", "delete_gradebook", "write_source", "overwrite_source_notebook"):
