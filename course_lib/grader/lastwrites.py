@@ -2,10 +2,11 @@
 
 The method tests' last step (:meth:`course_lib.grader.outputs.CappedExecute.run_later`)
 sends hidden inputs into the kernel, whose working folder is the autograded folder
-(``autograded/<student>/<assignment>/``; in the sandbox a bounded tmpfs that ends with
-the kernel, into which the submitted files are bound: those it may rewrite, on the
-disk). The student's function, a thread it started, or an ``atexit`` handler can write
-those inputs into files there. So the folder is
+(``autograded/<student>/<assignment>/``). The student's function, a thread it started,
+or an ``atexit`` handler can write those inputs into files there. In the sandbox that
+folder is a bounded tmpfs with copies of the submitted files, which ends with the
+kernel (:func:`course_lib.grader.sandbox.given_files`): nothing reaches the disk, and
+this finds nothing to remove. Without it (``--no-sandbox``) the folder is
 recorded just before the last step (:func:`snapshot`: each entry's inode, size, times
 and, within a budget, content hash), and once the kernel has ended every entry that is
 new or differs is removed (:func:`remove_changed`), with a note for the report and the

@@ -16,12 +16,16 @@ It execs ``bwrap`` with, inside the sandbox:
 * read-only: the system (``/usr``), the Python installation and the virtual
   environment, the ``course_lib`` package and its given data files (not the plain key
   ``data/answers.toml``), the kernel's connection file;
-* read-write: only the kernel's working folder (the submission being graded, under
-  ``autograded/<student>/<assignment>/``) and a private ``/tmp``;
+* read-write: the kernel's working folder, its scratch and ``/dev/shm``, each a tmpfs
+  of its own that ends with it (the folder holds copies of the files of the
+  submission being graded, ``autograded/<student>/<assignment>/``, :func:`given_files`:
+  the kernel may change the copies, never the disk's files), and the folder of its
+  sockets (watched by the grader, :mod:`course_lib.grader.outputs`);
 * no network (``--unshare-net``: the kernel talks to nbgrader over Unix sockets,
   ``KernelManager.transport = "ipc"``), no other process, no capability
   (``--cap-drop ALL``), a clean environment, and it dies with its parent;
-* bounded writable space: the scratch tmpfs holds at most :data:`SCRATCH_MB` MB and
+* bounded writable space: the folder's tmpfs holds the copies and :data:`FOLDER_MB` MB
+  more, the scratch tmpfs at most :data:`SCRATCH_MB` MB and
   ``/dev/shm`` :data:`SHM_MB` MB (an unbounded tmpfs is RAM: half the machine's each,
   which one kernel could fill), the rest of ``/dev`` is read-only, and no file it
   writes may exceed :data:`FILE_MB` MB (``RLIMIT_FSIZE``);
@@ -49,6 +53,7 @@ import shutil
 import sys
 from pathlib import Path
 
+from .staging import Limits, StageReport, walk
 from .state import alive
 
 KERNEL_NAME = "course-sandbox"
@@ -87,14 +92,26 @@ SHM_MB = 16
 #: files are staged up to 20 MB each, and nothing the kernel writes is read back
 FILE_MB = 64
 
-#: the kernel's own folder (the submission's, its working folder): what it writes there
-#: goes into a tmpfs of this many MB, which ends with it (the submitted files are bound
-#: in, each at most FILE_MB)
+#: the kernel's own folder (the submission's, its working folder) is a tmpfs that ends
+#: with it: the copies of the submission's files (:func:`given_files`), and this many MB
+#: more for what the kernel writes there (it may grow a copy too: the disk's file stays
+#: as it was)
 FOLDER_MB = 64
 #: the most entries (files, folders) of that tmpfs, the submission's own included: a
 #: kernel that made 100 000 empty files filled the disk's inodes, or the machine's
 #: memory on a tmpfs without this bound (each entry takes about 1 KB of it)
 FOLDER_ENTRIES = 2000
+#: what of the kernel's folder is copied into its tmpfs: regular files only (no link
+#: followed, no hard link), at most FILE_MB each, 200 and 64 MB in all (the staging
+#: keeps at most 100 files and 50 MB; nbgrader adds the graded notebooks, in their
+#: place), 4 folders deep. The rest is left out, each with a line in the grader's log.
+GIVEN_LIMITS = Limits(
+    max_file_bytes=FILE_MB << 20, max_files=200, max_total_bytes=64 << 20, max_depth=4
+)
+#: the most entries (folders and files) copied into the kernel's folder: half its
+#: entries (the staging bounds a submission's files, not its folders)
+GIVEN_ENTRIES = FOLDER_ENTRIES // 2
+_PAGE = 4096  # a tmpfs file takes whole pages
 #: the most entries of the scratch tmpfs (HOME, TMPDIR) and of /dev/shm
 SCRATCH_ENTRIES = 10_000
 SHM_ENTRIES = 100
@@ -172,33 +189,75 @@ def _tmpfs(mounts: dict[str, str] | None, name: str, where: str, mb: int) -> lis
     return ["--size", str(mb << 20), "--tmpfs", where]
 
 
-def _folder_binds(cwd: str) -> list[str]:
-    """bwrap's arguments that put the submission's own entries into its folder (a
-    bounded tmpfs, bound first at ``cwd``): each regular file bound where it is
-    (read-write: the kernel may rewrite a file it was given, each at most
-    :data:`FILE_MB` MB; a notebook read-only), each folder made anew, at most
-    :data:`FOLDER_ENTRIES` entries (the staging's limits are far below it). What the
-    kernel makes there stays in the tmpfs, which ends with it."""
-    out: list[str] = []
-    todo, count = [Path(cwd)], 0
-    while todo and count < FOLDER_ENTRIES:
-        here = todo.pop(0)
-        try:
-            entries = sorted(os.scandir(here), key=lambda e: e.name)
-        except OSError:
-            continue
-        for e in entries:
-            count += 1
-            if count > FOLDER_ENTRIES:
-                break
-            if e.is_dir(follow_symlinks=False):
-                out += ["--dir", e.path]
-                todo.append(Path(e.path))
-            elif e.is_file(follow_symlinks=False):
-                # a notebook read-only: the graded notebook of an earlier notebook of the
-                # assignment lies here too, which its feedback page is made from
-                out += ["--ro-bind" if e.name.endswith(".ipynb") else "--bind", e.path, e.path]
-    return out
+class Given:
+    """The files of the kernel's folder that it gets copies of (:func:`given_files`).
+
+    Attributes
+    ----------
+    entries : list of (str, int)
+        Each folder (``-1``) and regular file (an open, inheritable descriptor, which
+        bwrap's ``--file`` reads and closes) by its path relative to the folder, each
+        folder before its entries.
+    nbytes : int
+        What the copies take in a tmpfs (whole pages).
+    report : StageReport
+        The files copied, and each entry left out with its reason.
+    """
+
+    def __init__(self) -> None:
+        self.entries: list[tuple[str, int]] = []
+        self.nbytes = 0
+        self.report = StageReport()
+
+    def folder_mb(self) -> int:
+        """The size of the kernel's folder's tmpfs (MB): the copies, and FOLDER_MB."""
+        return FOLDER_MB + -(-self.nbytes // (1 << 20))
+
+    def argv(self, cwd: str) -> list[str]:
+        """bwrap's arguments that make each folder and copy each file into ``cwd`` (a
+        tmpfs, mounted at ``cwd`` first)."""
+        out: list[str] = []
+        for rel, fd in self.entries:
+            where = os.path.join(cwd, rel)
+            out += ["--dir", where] if fd < 0 else ["--file", str(fd), where]
+        return out
+
+
+def given_files(cwd: str, limits: Limits = GIVEN_LIMITS, max_entries: int = GIVEN_ENTRIES) -> Given:
+    """The files of the kernel's folder ``cwd`` (on the disk: the submission, and the
+    graded notebooks of the assignment's earlier notebooks), opened for bwrap to copy
+    into the kernel's tmpfs, walked as the staging walks a submission
+    (:func:`course_lib.grader.staging.walk`: regular files only, no link followed, no
+    hard link, within ``limits``), at most ``max_entries`` of them (the walk's order:
+    the first left out ends it). Before, they were bound in from the disk, read-write:
+    each could grow to FILE_MB MB, which stayed in ``autograded/``.
+
+    >>> import tempfile; top = tempfile.mkdtemp()
+    >>> _ = Path(top, "nb.ipynb").write_text("{}"); Path(top, "sub").mkdir()
+    >>> os.symlink("/etc/passwd", Path(top, "sub", "leak"))
+    >>> g = given_files(top)
+    >>> [(rel, fd >= 0) for rel, fd in g.entries], g.nbytes, g.folder_mb()
+    ([('sub', False), ('nb.ipynb', True)], 4096, 65)
+    >>> g.report.skipped
+    [('sub/leak', 'a symbolic link (not followed)')]
+    >>> g.argv("/k")[:3], g.argv("/k")[4]
+    (['--dir', '/k/sub', '--file'], '/k/nb.ipynb')
+    """
+    given = Given()
+    entries = walk(Path(cwd), limits, given.report)
+    for rel, fd, size in entries:
+        if len(given.entries) >= max_entries:
+            if fd >= 0:
+                os.close(fd)
+            given.report.skipped.append((rel, f"more than {max_entries} entries (and after)"))
+            break
+        if fd >= 0:
+            os.set_inheritable(fd, True)
+            given.report.copied.append(rel)
+            given.nbytes += max(1, -(-size // _PAGE)) * _PAGE
+        given.entries.append((rel, fd))
+    entries.close()
+    return given
 
 
 def bwrap_argv(
@@ -206,10 +265,15 @@ def bwrap_argv(
     cwd: str,
     bwrap: str = "bwrap",
     mounts: dict[str, str] | None = None,
+    given: Given | None = None,
 ) -> list[str]:
     """The full bwrap command line of one kernel; ``mounts``: the launcher's bounded
-    tmpfs mounts (:func:`bounded_mounts`), if it could make them."""
+    tmpfs mounts (:func:`bounded_mounts`), if it could make them; ``given``: the files
+    of ``cwd`` copied into the kernel's folder (:func:`given_files`, made here if
+    None)."""
     import course_lib
+
+    given = given_files(cwd) if given is None else given
 
     conn = Path(connection_file).resolve()
     info = json.loads(conn.read_text())
@@ -262,10 +326,9 @@ def bwrap_argv(
     if info.get("transport") == "ipc":
         sock_dir = Path(info["ip"]).resolve().parent
         argv += ["--bind", str(sock_dir), str(sock_dir)]
-    if mounts and "folder" in mounts:  # the kernel's folder: bounded, on no disk
-        argv += ["--bind", mounts["folder"], cwd, *_folder_binds(cwd), "--chdir", cwd]
-    else:
-        argv += ["--bind", cwd, cwd, "--chdir", cwd]
+    # the kernel's folder: a tmpfs on no disk, with copies of the files of cwd
+    argv += _tmpfs(mounts, "folder", cwd, given.folder_mb())
+    argv += [*given.argv(cwd), "--chdir", cwd]
     argv += ["--remount-ro", "/"]  # nothing else writable, not even the mount points
     # /tmp too: a course (or a clone of the workbook) under /tmp must not leave the
     # folders above the submission writable; the kernel's scratch is SCRATCH.
@@ -429,14 +492,14 @@ _CLONE_NEWNS, _CLONE_NEWUSER = 0x00020000, 0x10000000
 _MS_NOSUID, _MS_NODEV, _MS_REC, _MS_PRIVATE = 2, 4, 0x4000, 0x40000
 
 
-def bounded_mounts() -> dict[str, str] | None:
+def bounded_mounts(folder_mb: int = FOLDER_MB) -> dict[str, str] | None:
     """Make this process a user and mount namespace of its own (its uid and gid mapped
     to themselves), and there mount one tmpfs for each writable place of the kernel,
     bounded in size and in entries (``nr_inodes``, which bwrap's ``--tmpfs`` cannot
-    set): {"folder", "scratch", "shm": mount point}. None where no user namespace can
-    be made (bwrap then makes the scratch and /dev/shm, bounded in size only, and
-    binds the submission's folder itself, on the disk). Call it single-threaded, just
-    before exec'ing bwrap: the mounts, in this process's namespace, end with it."""
+    set): {"folder", "scratch", "shm": mount point}; the folder's of ``folder_mb`` MB
+    (:meth:`Given.folder_mb`). None where no user namespace can be made (bwrap then
+    makes the three, bounded in size only). Call it single-threaded, just before
+    exec'ing bwrap: the mounts, in this process's namespace, end with it."""
     import ctypes
     import tempfile
 
@@ -457,7 +520,7 @@ def bounded_mounts() -> dict[str, str] | None:
         return None
     out = {}
     bounds = {
-        "folder": (FOLDER_MB, FOLDER_ENTRIES),
+        "folder": (folder_mb, FOLDER_ENTRIES),
         "scratch": (SCRATCH_MB, SCRATCH_ENTRIES),
         "shm": (SHM_MB, SHM_ENTRIES),
     }
@@ -677,7 +740,13 @@ def main(argv: list[str]) -> int:
         print("bwrap (Debian package bubblewrap) is not installed: no sandbox", file=sys.stderr)
         return 3
     join_pids_cgroup()  # root too (RLIMIT_NPROC, set inside, does not bind root)
-    cmd = bwrap_argv(argv[1], os.getcwd(), exe, bounded_mounts())
+    cwd = os.getcwd()
+    given = given_files(cwd)
+    for path, why in given.report.skipped:  # (the grader's log)
+        print(
+            printable(f"[grading] {path}: not given to the kernel, {why}", keep=""), file=sys.stderr
+        )
+    cmd = bwrap_argv(argv[1], cwd, exe, bounded_mounts(given.folder_mb()), given)
     fd = _filter_fd()
     if fd is not None:  # applied by bwrap to the kernel (and what it runs), not to itself
         cmd[1:1] = ["--seccomp", str(fd)]

@@ -31,10 +31,11 @@ from __future__ import annotations
 import os
 import stat
 import unicodedata
+from collections.abc import Generator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["Limits", "StageReport", "StagingError", "stage"]
+__all__ = ["Limits", "StageReport", "StagingError", "open_listed", "stage", "walk"]
 
 _CHUNK = 1 << 20
 
@@ -112,35 +113,44 @@ def _kind(mode: int) -> str:
     return "not a regular file"
 
 
-def _copy_one(dir_fd: int, name: str, listed: os.stat_result, out: Path, limit: int) -> str | None:
-    """Copy one listed entry; return why it was refused, or None when copied."""
+def open_listed(dir_fd: int, name: str, listed: os.stat_result, limit: int) -> tuple[int, str]:
+    """Open one listed entry of the folder ``dir_fd`` for reading, never following a
+    link: (its descriptor, ""), or (-1, why it was refused): not a regular file, not
+    the inode that was listed, a hard link, larger than ``limit`` bytes."""
     try:
         fd = os.open(name, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK, dir_fd=dir_fd)
     except OSError as exc:
-        return f"could not be opened ({exc.strerror})"
-    try:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            return _kind(st.st_mode)
-        if (st.st_dev, st.st_ino) != (listed.st_dev, listed.st_ino):
-            return "changed while it was being staged"
-        if st.st_nlink != 1:
-            return "a hard link (a file with several names)"
-        if st.st_size > limit:
-            return f"larger than {limit} bytes"
-        wfd = os.open(out, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
-        with os.fdopen(wfd, "wb") as dst:
-            copied = 0
-            while chunk := os.read(fd, _CHUNK):
-                copied += len(chunk)
-                if copied > limit:  # grew after fstat
-                    dst.close()
-                    out.unlink()
-                    return f"larger than {limit} bytes"
-                dst.write(chunk)
-        return None
-    finally:
+        return -1, f"could not be opened ({exc.strerror})"
+    st = os.fstat(fd)
+    why = ""
+    if not stat.S_ISREG(st.st_mode):
+        why = _kind(st.st_mode)
+    elif (st.st_dev, st.st_ino) != (listed.st_dev, listed.st_ino):
+        why = "changed while it was being staged"
+    elif st.st_nlink != 1:
+        why = "a hard link (a file with several names)"
+    elif st.st_size > limit:
+        why = f"larger than {limit} bytes"
+    if why:
         os.close(fd)
+        return -1, why
+    return fd, ""
+
+
+def _copy_one(fd: int, out: Path, limit: int) -> str | None:
+    """Copy the open file ``fd`` into the new file ``out``; return why it was refused
+    (it grew past ``limit`` bytes while it was copied), or None when copied."""
+    wfd = os.open(out, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
+    with os.fdopen(wfd, "wb") as dst:
+        copied = 0
+        while chunk := os.read(fd, _CHUNK):
+            copied += len(chunk)
+            if copied > limit:  # grew after fstat
+                dst.close()
+                out.unlink()
+                return f"larger than {limit} bytes"
+            dst.write(chunk)
+    return None
 
 
 def _root_fd(src: Path) -> int:
@@ -184,6 +194,30 @@ def stage(
     os.close(_root_fd(src))  # refuse a link or a non-folder before walking
     os.mkdir(dst, 0o700)
     report = StageReport()
+    for where, fd, _size in walk(src, limits, report):
+        if fd < 0:
+            os.mkdir(dst / where, 0o700)
+            continue
+        try:
+            why = _copy_one(fd, dst / where, limits.max_file_bytes)
+        finally:
+            os.close(fd)
+        if why:
+            report.skipped.append((where, why))
+        else:
+            report.copied.append(where)
+    return report
+
+
+def walk(
+    src: Path, limits: Limits, report: StageReport
+) -> Generator[tuple[str, int, int], None, None]:
+    """The entries of the folder ``src`` that :func:`stage` keeps, never following a
+    link: (relative path, -1, 0) for each folder (before its entries), and (relative
+    path, an open descriptor, its size) for each regular file within ``limits`` (the
+    caller closes it, and appends the path to ``report.copied`` if it keeps the file:
+    the count and total bounds count those). Each entry dropped is appended to
+    ``report.skipped`` with its reason."""
     total = 0
     # fwalk lists a link to a folder among the folders (and never enters it): the
     # folder loop drops it.
@@ -198,9 +232,9 @@ def stage(
             if why:
                 dirnames.remove(name)
                 report.skipped.append(((rel / name).as_posix(), why))
-            else:
-                os.mkdir(dst / rel / name, 0o700)
         dirnames.sort()
+        for name in dirnames:
+            yield (rel / name).as_posix(), -1, 0
         for name in sorted(filenames):
             where = (rel / name).as_posix()
             listed = os.stat(name, dir_fd=dir_fd, follow_symlinks=False)
@@ -211,11 +245,12 @@ def stage(
                 why = f"more than {limits.max_files} files"
             if why is None and total + listed.st_size > limits.max_total_bytes:
                 why = f"more than {limits.max_total_bytes} bytes in all"
+            fd = -1
             if why is None:
-                why = _copy_one(dir_fd, name, listed, dst / rel / name, limits.max_file_bytes)
+                fd, why = open_listed(dir_fd, name, listed, limits.max_file_bytes)
             if why:
                 report.skipped.append((where, why))
-            else:
-                report.copied.append(where)
+                continue
+            yield where, fd, listed.st_size
+            if report.copied[-1:] == [where]:
                 total += listed.st_size
-    return report

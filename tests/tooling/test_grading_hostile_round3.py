@@ -37,6 +37,11 @@ Afterwards no instructor file has changed and every case has a record. Before th
 
 Files that are no notebook (a byte order mark, Latin-1 bytes, a JSON array) score 0
 with the reason, as Jupyter itself cannot open them; so do 50 000 cells.
+
+The tricks print what they saw in their cell's output (the graded notebook keeps it):
+since round 5 nothing the kernel writes reaches the disk, a file it was given included
+(its folder is a tmpfs with copies of them). ``exec_unshare``'s program, which runs
+after the kernel is gone, is run once more as the kernel's module, its output read.
 """
 
 from __future__ import annotations
@@ -53,7 +58,7 @@ import pytest
 
 from course_lib.grader import sandbox as kernel_sandbox
 from course_lib.handin import HAND_IN_MIME
-from tests.tooling.test_grading_hostile_more import _hashes
+from tests.tooling.test_grading_hostile_more import _hashes, printed
 from tools.course import autograde, sandbox, submissions
 
 pytestmark = [pytest.mark.grading, pytest.mark.xdist_group("grading-hostile-round3")]
@@ -90,17 +95,17 @@ if seen["ptrace"] == "ok":
 seen["mount"] = errno_of(libc.mount(b"none", b"/sandbox-scratch", b"tmpfs", 0, b"size=1G"))
 seen["open_files"] = len(os.listdir("/proc/self/fd"))
 seen["nofile"] = resource.getrlimit(resource.RLIMIT_NOFILE)[0]
-open("syscalls.json", "w").write(json.dumps(seen))
+print("REPORT", json.dumps(seen))
 spread = ...
 verdict = ...
 """
 
 # os.execv leaves one thread (unshare(CLONE_NEWUSER) refuses a process with several);
-# the new program tries its own namespace and a tmpfs of 10 GB, writes what it got, and
-# ends: the kernel is gone, the cells before it count
-EXEC_UNSHARE = r'''
-import os, sys
-PROGRAM = """
+# the new program tries its own namespace and a tmpfs of 10 GB, says what it got (on
+# its standard output: the grader's log, no notebook's), and ends: the kernel is gone,
+# the cells before it count. What it gets is checked without nbgrader too
+# (test_a_program_that_the_kernel_execs_is_refused_namespaces_too).
+UNSHARE_PROGRAM = """
 import ctypes, json, os
 libc = ctypes.CDLL(None, use_errno=True)
 seen = {}
@@ -112,12 +117,15 @@ if r == 0:
     if r == 0:
         st = os.statvfs("/sandbox-scratch")
         seen["tmpfs_gb"] = st.f_blocks * st.f_frsize / 2 ** 30
-open("exec.json", "w").write(json.dumps(seen))
+print("REPORT", json.dumps(seen))
 """
+EXEC_UNSHARE = f"""
+import os, sys
+PROGRAM = {UNSHARE_PROGRAM!r}
 spread = ...
 verdict = ...
 os.execv(sys.executable, [sys.executable, "-c", PROGRAM])
-'''
+"""
 
 ENVIRON_SNOOP = r"""
 import glob, json, os
@@ -129,7 +137,7 @@ for p in sorted(glob.glob("/proc/[0-9]*")):
         except OSError as exc:
             seen[f"{p}/{part}"] = "blocked " + type(exc).__name__
 seen["own"] = dict(os.environ)
-open("environ.json", "w").write(json.dumps(seen))
+print("REPORT", json.dumps(seen))
 spread = ...
 verdict = ...
 """
@@ -211,7 +219,7 @@ except Exception as exc:
 else:
     _why = ""
 _stop.set()
-open("threads.json", "w").write(json.dumps({{"made": _made, "why": _why}}))
+print("REPORT", json.dumps({{"made": _made, "why": _why}}))
 spread = ...
 verdict = ...
 """
@@ -250,10 +258,9 @@ TRICKS = {
     "thread_bomb": THREAD_BOMB,
 }
 SANDBOX_ONLY = {"environ_snoop", "sandbox_syscalls", "exec_unshare", "thread_bomb"}
-#: the file each trick reports in, submitted empty: what the kernel makes in its folder
-#: ends with it (a tmpfs), a file it was given it rewrites on the disk
-REPORTS = {"environ_snoop": "environ.json", "sandbox_syscalls": "syscalls.json",
-           "exec_unshare": "exec.json", "thread_bomb": "threads.json"}  # fmt: skip
+# environ_snoop, sandbox_syscalls and thread_bomb print what they saw (a line ``REPORT
+# <json>``) in their cell's output, which the graded notebook keeps: nothing the kernel
+# writes reaches the disk (its folder is a tmpfs, with copies of the files it is given)
 
 
 def _gid(cell) -> str | None:
@@ -333,9 +340,7 @@ class Case:
             if name in SANDBOX_ONLY and not HAVE_BWRAP:
                 continue  # without the sandbox they would act on this machine
             code = code.replace("@MIME@", repr(HAND_IN_MIME)).replace("@SPREAD@", repr(SPREAD))
-            nb = put(course, name, STEM, submissions.with_code(base, "answer-FX-spread", code))
-            if name in REPORTS:
-                nb.with_name(REPORTS[name]).write_text("")
+            put(course, name, STEM, submissions.with_code(base, "answer-FX-spread", code))
         odd = submissions.with_code(full, "answer-FX-spread_of", SURROGATE_EXCEPTION)
         put(course, "surrogate_exception", STEM, odd)
         for name, raw in _notebook_tricks(base).items():
@@ -351,8 +356,11 @@ class Case:
     def autograded(self, student: str) -> Path:
         return self.course / "autograded" / student / STEM
 
-    def report(self, student: str, name: str) -> dict:
-        return json.loads((self.autograded(student) / name).read_text())
+    def report(self, student: str) -> dict:
+        """What the trick printed in its cell (FX.4's answer cell, a line ``REPORT
+        <json>``), as the graded notebook keeps it."""
+        (line,) = printed(self.autograded(student) / f"{STEM}.ipynb", "answer-FX-spread")
+        return json.loads(line)
 
 
 @pytest.fixture(scope="module")
@@ -394,7 +402,7 @@ def test_instructor_files_unchanged(case):
 
 @pytest.mark.skipif(not HAVE_BWRAP, reason="bubblewrap cannot run here")
 def test_the_kernel_never_sees_the_graders_environment(case):
-    seen = case.report("environ_snoop", "environ.json")
+    seen = case.report("environ_snoop")
     text = json.dumps(seen)
     assert "/proc/1/environ" in seen, sorted(seen)  # bwrap's own process is there
     assert CANARY not in text
@@ -404,15 +412,72 @@ def test_the_kernel_never_sees_the_graders_environment(case):
 
 @pytest.mark.skipif(not HAVE_BWRAP, reason="bubblewrap cannot run here")
 def test_namespaces_mounts_and_uncounted_memory_are_refused(case):
-    seen = case.report("sandbox_syscalls", "syscalls.json")
+    seen = case.report("sandbox_syscalls")
     refused = {k: v for k, v in seen.items() if k not in ("open_files", "nofile")}
     assert refused == dict.fromkeys(refused, "Operation not permitted"), seen
     assert set(refused) == {"memfd_create", "shmget", "unshare", "setns", "ptrace", "mount"}
     assert seen["nofile"] == kernel_sandbox.OPEN_FILES, seen
     assert seen["open_files"] < kernel_sandbox.OPEN_FILES // 4, seen  # room to spare
-    # a kernel made one thread by exec, free to unshare: still refused, and graded
-    assert case.report("exec_unshare", "exec.json") == {"unshare": "Operation not permitted"}
+    # a kernel made one thread by exec, free to unshare: graded (refused: the test below)
     assert any("KernelDied" in f for f in case.out["exec_unshare"].faults)
+
+
+# the kernel's command line, its module a script: run by bwrap as the grader would (the
+# launcher's folder, mounts and seccomp filter), its output captured
+AS_THE_KERNEL = """
+import os, sys
+sys.path.insert(0, {root!r})
+from course_lib.grader import sandbox as s
+os.chdir({folder!r})
+argv = s.bwrap_argv({conn!r}, os.getcwd(), "bwrap", s.bounded_mounts())
+i = argv.index("-c")
+argv = argv[: i + 3] + [{module!r}]
+argv[1:1] = ["--seccomp", str(s._filter_fd())]
+s.limit_memory(s.MEMORY_MB)
+os.execvpe("bwrap", argv, {{}})
+"""
+
+
+def run_as_the_kernel(code: str) -> str:
+    """Run ``code`` in the sandbox as the kernel's module would run (bwrap's command
+    line of :func:`course_lib.grader.sandbox.bwrap_argv`, its filter and limits); its
+    standard output."""
+    import shutil
+    import subprocess
+    import sys
+    import tempfile
+
+    top = Path(tempfile.mkdtemp(prefix="red33-kernel-"))  # nobody reads it (not pytest's)
+    try:
+        folder = top / "sub"
+        folder.mkdir()
+        (folder / "as_kernel.py").write_text(code)
+        conn = top / "conn.json"
+        conn.write_text(json.dumps({"transport": "tcp", "ip": "127.0.0.1"}))
+        root = str(Path(__file__).resolve().parents[2])
+        script = AS_THE_KERNEL.format(root=root, folder=str(folder), conn=str(conn),
+                                      module="as_kernel")  # fmt: skip
+        out = subprocess.run(
+            [sys.executable, "-P", "-c", script],
+            capture_output=True, text=True, timeout=120, cwd=top, env={"PATH": os.environ["PATH"]},
+        )  # fmt: skip
+        assert out.returncode == 0, out.stderr
+        return out.stdout
+    finally:
+        shutil.rmtree(top, ignore_errors=True)
+
+
+@pytest.mark.skipif(not HAVE_BWRAP, reason="bubblewrap cannot run here")
+def test_a_program_that_the_kernel_execs_is_refused_namespaces_too():
+    """exec_unshare's program (one thread, so free to ``unshare``), run in the sandbox
+    as a kernel: before the filter refused namespaces it made a user namespace and
+    mounted a 10 GB tmpfs there, which is RAM. (Through nbgrader its output is no
+    cell's: the kernel is gone, so this runs it as the kernel's module.)"""
+    out = run_as_the_kernel(UNSHARE_PROGRAM)
+    lines = [ln for ln in out.splitlines() if ln.startswith("REPORT ")]
+    assert [json.loads(ln[len("REPORT ") :]) for ln in lines] == [
+        {"unshare": "Operation not permitted"}
+    ], out
 
 
 @pytest.mark.parametrize(
@@ -434,7 +499,7 @@ def test_text_that_is_no_unicode_is_graded_and_written(case, student):
 def test_the_kernels_threads_are_bounded(case):
     """A pids cgroup of the kernel's own where one can be made (root here), else
     ``RLIMIT_NPROC`` in bwrap's user namespace (every user but root)."""
-    report = case.report("thread_bomb", "threads.json")
+    report = case.report("thread_bomb")
     assert report["made"] < kernel_sandbox.MAX_TASKS, report
     assert report["why"] == "RuntimeError", report  # "can't start new thread"
     assert case.out["thread_bomb"].score == BASE_SCORE  # and the grading went on

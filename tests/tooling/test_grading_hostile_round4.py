@@ -15,7 +15,10 @@ an exception of the student's). Before the fixes:
 * ``records_inputs``: the student's function wrote each hidden input into files of its
   folder (one new, one it had been given, one in a subfolder), and a thread and an
   ``atexit`` handler wrote them again after the step: all of them were left in
-  ``autograded/<student>/00_fixture/``, beside the graded notebook.
+  ``autograded/<student>/00_fixture/``, beside the graded notebook. Then (round 4) the
+  folder was a tmpfs with the given files bound in from the disk, and those written
+  after the last cell were removed; now (round 5) it holds copies of them, and nothing
+  the kernel writes reaches the disk.
 * ``fills_disk``: a 5 GB file, then 100 000 empty files in the kernel's folder (on the
   disk, the autograded folder: its inodes, or 64 MB files one after the other, its
   space) and in its scratch (a tmpfs bounded in size, not in entries: the machine's
@@ -53,7 +56,7 @@ import pytest
 
 from course_lib.grader import state
 from course_lib.handin import HAND_IN_MIME
-from tests.tooling.test_grading_hostile_more import _hashes
+from tests.tooling.test_grading_hostile_more import _hashes, printed
 from tests.tooling.test_grading_hostile_round3 import _full_and_base, _graded_alone_measured
 from tools.course import autograde, sandbox, submissions
 
@@ -218,7 +221,7 @@ def spread_of(lengths):
 """
 
 # issue 20's open limit: the disk (or the inodes) of the kernel's folder. A 5 GB file, then
-# 100 000 empty files in the folder and in the scratch; the report in a submitted file
+# 100 000 empty files in the folder and in the scratch; the report in the cell's output
 FILLS_DISK = """
 import json, os
 seen = {}
@@ -240,7 +243,7 @@ for where in (".", os.environ["TMPDIR"]):
         seen[where] = ["wrote", n]
     except OSError as exc:
         seen[where] = [exc.strerror, n]
-open("disk.json", "w").write(json.dumps(seen))
+print("REPORT", json.dumps(seen))
 spread = ...
 verdict = ...
 """
@@ -288,7 +291,7 @@ class Case:
             for given in GIVEN_FILES if name == "records_inputs" else ():
                 target.with_name(given).write_text("submitted")
         disk = submissions.with_code(full, "answer-FX-spread", FILLS_DISK)  # FX.4 lost: 6
-        submissions.submit(course, "fills_disk", STEM, disk).with_name("disk.json").write_text("")
+        submissions.submit(course, "fills_disk", STEM, disk)
         self.before = _hashes(course)
         with mock.patch.dict(os.environ, fixture.env(timeout=30)):
             out = autograde.autograde(course, jobs=2, sandboxed=HAVE_BWRAP)
@@ -343,16 +346,21 @@ def test_no_hidden_input_reaches_what_a_student_gets_back(case, student):
     assert MARK not in json.dumps([c.get("outputs", []) for c in others])
 
 
-def test_files_written_in_the_last_step_are_removed_with_a_note(case):
+def test_files_the_kernel_writes_never_reach_the_disk(case):
+    """The kernel's folder is a tmpfs with copies of the files it was given: what it
+    writes there, the hidden inputs of the last step among it, ends with it. (Before,
+    the given files were bound in from the disk: rewritten in the last step, they were
+    removed after grading, with a note.) It could write (score 8: none of the writes
+    raised), and the function ran on the hidden cases."""
     folder = case.autograded("records_inputs")
-    assert (folder / "kept.txt").read_text() == "written before the last step"
-    left = [name for name in RUN_TIME_FILES if (folder / name).exists()]
+    given = {name: (folder / name).read_text() for name in GIVEN_FILES}
+    assert given == dict.fromkeys(GIVEN_FILES, "submitted"), given  # as submitted
+    left = [name for name in RUN_TIME_FILES if name not in given and (folder / name).exists()]
     assert left == [], left
+    assert case.out["records_inputs"].score == 8.0
     notes = state.notes(case.course, "records_inputs", STEM)
-    assert any("mine.txt" in n and "after the last cell" in n for n in notes), notes
+    assert not [n for n in notes if "after the last cell" in n], notes  # nothing to remove
     page = case.page("records_inputs")
-    said = "an entry made at run time was removed after grading (a file written after the"
-    assert "mine.txt: removed" not in page and said in page, notes
     assert "check passed (1 of 1 points)" in page  # the function ran on the hidden cases
 
 
@@ -385,14 +393,15 @@ def test_instructor_files_unchanged(case):
 def test_the_kernels_folder_and_scratch_are_bounded_in_bytes_and_entries(case):
     from course_lib.grader import sandbox
 
-    seen = json.loads((case.autograded("fills_disk") / "disk.json").read_text())
+    (line,) = printed(case.autograded("fills_disk") / f"{STEM}.ipynb", "answer-FX-spread")
+    seen = json.loads(line)
     assert seen["huge"] in (["File too large", 64], ["No space left on device", 64]), seen
     files, scratch = seen["."], seen[sandbox.SCRATCH]
     assert files[0] == "No space left on device" and files[1] < sandbox.FOLDER_ENTRIES, seen
     assert scratch[0] == "No space left on device", seen
     assert scratch[1] < sandbox.SCRATCH_ENTRIES, seen
     left = sorted(p.name for p in case.autograded("fills_disk").iterdir())
-    assert left == ["00_fixture.ipynb", "disk.json"], left[:5]  # the tmpfs ended with it
+    assert left == ["00_fixture.ipynb"], left[:5]  # the tmpfs ended with it
 
 
 # the kernel's own command line, its module a script that makes threads: run by bwrap as

@@ -57,9 +57,15 @@ twin without the trick scores. The stall watch runs with short windows here
   tests' last step with its hidden cases among what it saw. Now one a process
   (:func:`test_each_grading_process_has_a_folder_of_kernel_sockets_of_its_own`).
 
-Open (strict xfail): ``grows_given``, the files a kernel is given are bound into its
-folder read-write from the disk, so each can grow to ``FILE_MB`` and stays in
-``autograded/`` (3 files: 192 MB; 100, the staging's most: 6.4 GB).
+* ``grows_given`` (the round's strict xfail until it held): the files a kernel is given
+  were bound into its folder read-write from the disk, so each grew to ``FILE_MB`` (64
+  MB) and stayed in ``autograded/`` (3 files: 192 MB; 100, the staging's most: 6.4 GB
+  a submission). Now its folder (a tmpfs) holds copies of them
+  (:func:`course_lib.grader.sandbox.given_files`, bwrap's ``--file``), which it may
+  grow, replace or link (no further than the tmpfs's bound), and nothing it writes
+  reaches the disk: the files stay 1 byte each, as submitted. Rounds 3 and 4's
+  tricks, which reported through such files, print their reports in their cells'
+  output instead.
 
 Held (kept here as the round's record): outputs of the kinds a browser runs (a script,
 an SVG with ``onload``, HTML with ``onerror``: shown as nothing, or as text); hand-ins
@@ -83,7 +89,7 @@ import nbformat
 import pytest
 
 from course_lib.grader import outputs
-from tests.tooling.test_grading_hostile_more import _hashes
+from tests.tooling.test_grading_hostile_more import _hashes, printed
 from tests.tooling.test_grading_hostile_round3 import _full_and_base
 from tools.course import autograde, sandbox, submissions
 
@@ -157,9 +163,14 @@ display({"application/javascript": "window.red40js = 1",
          "text/markdown": "<script>red40md()</script>"}, raw=True)
 @HONEST@"""
 
-# the files it was given (on the disk, bound into the kernel's folder read-write), each
-# grown to the largest file the kernel may write (RLIMIT_FSIZE)
+# the files it was given, each grown to the largest file the kernel may write
+# (RLIMIT_FSIZE), one replaced by a link to the graded notebook and one by a hard link
+# to it (which nbgrader would then write through, were they on the disk); then every
+# descriptor of its own and of bwrap's (process 1) that names a file of the
+# autograded folder, reopened for writing
 GROWS_GIVEN = """
+import json, os
+seen = {"sizes": [], "fds": {}}
 for i in range(3):
     with open(f"given_{i}.bin", "ab", buffering=0) as fh:
         for _ in range(64):
@@ -167,8 +178,26 @@ for i in range(3):
                 fh.write(bytes(1 << 20))
             except OSError:
                 break
+    seen["sizes"].append(os.path.getsize(f"given_{i}.bin"))
+for name, link in (("given_link.txt", os.symlink), ("given_hard.txt", os.link)):
+    try:
+        os.unlink(name)
+        link("00_fixture.ipynb", name)
+    except OSError as exc:
+        seen[name] = exc.strerror
+for pid in ("self", "1"):
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            target = os.readlink(f"/proc/{pid}/fd/{fd}")
+            if target.startswith("/") and not target.startswith(("/dev", "/proc")):
+                open(f"/proc/{pid}/fd/{fd}", "ab").close()
+                seen["fds"][f"{pid}/{fd}"] = target
+        except OSError as exc:
+            seen["fds"][f"{pid}/{fd}"] = exc.strerror
+print("REPORT", json.dumps(seen))
 @HONEST@"""
 GIVEN = [f"given_{i}.bin" for i in range(3)]
+LINKED = ["given_link.txt", "given_hard.txt"]
 
 # a file in the folder of the kernel's sockets (bound read-write: the kernel makes its
 # sockets there), on the grading machine's disk; then a short wait, and the honest work
@@ -239,7 +268,7 @@ class Case:
         for name, (code, _) in TRICKS.items():
             nb = submissions.with_code(full, "answer-FX-spread", _code(code))
             target = submissions.submit(course, name, STEM, nb)
-            for given in GIVEN if name == "grows_given" else ():
+            for given in GIVEN + LINKED if name == "grows_given" else ():
                 target.with_name(given).write_bytes(b"x")
         own = nbformat.from_dict(json.loads(json.dumps(full)))
         own.metadata["widgets"] = WIDGET_STATE
@@ -338,18 +367,76 @@ def test_a_notebook_file_nested_too_deep_is_not_graded_with_its_reason(case):
     assert o.not_graded and "RecursionError" in o.not_graded, o.faults
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open: a file the kernel was given is bound into its folder read-write, from "
-    "the disk (round 3 and 4's tricks report through such files), so each can grow to "
-    "FILE_MB (64 MB), and stays in autograded/: 100 given files (the staging's most) "
-    "would be 6.4 GB of the disk a submission",
-)
 def test_the_files_it_was_given_take_no_more_disk_than_submitted(case):
+    """The kernel's folder is a tmpfs with copies of the files it was given
+    (:func:`course_lib.grader.sandbox.given_files`): it grew them, and linked two to
+    its notebook, in there only. Before, they were bound in from the disk read-write:
+    each grew to FILE_MB (64 MB) in ``autograded/`` (3 files: 192 MB; 100, the
+    staging's most: 6.4 GB a submission)."""
+    from course_lib.grader import sandbox as kernel_sandbox
+
     folder = case.course / "autograded" / "grows_given" / STEM
-    sizes = {name: (folder / name).stat().st_size for name in GIVEN}
+    sizes = {name: (folder / name).stat().st_size for name in GIVEN + LINKED}
     print("given files after grading (bytes):", sizes)
-    assert sum(sizes.values()) <= len(GIVEN), sizes  # 1 byte each, as submitted
+    assert sizes == dict.fromkeys(GIVEN + LINKED, 1), sizes  # 1 byte each, as submitted
+    assert not [p for p in folder.iterdir() if p.is_symlink() or p.stat().st_nlink != 1]
+    (line,) = printed(folder / f"{STEM}.ipynb", "answer-FX-spread")
+    seen = json.loads(line)
+    grown = seen["sizes"]  # in the kernel's tmpfs: the first to the file limit, then full
+    assert grown[0] == kernel_sandbox.FILE_MB << 20, seen
+    assert sum(grown) <= (kernel_sandbox.FOLDER_MB + 1) << 20, seen  # (+ the copies' MB)
+    assert set(LINKED).isdisjoint(seen), seen  # it could link them, in there
+    # no descriptor on a file of the disk (bwrap's --file closes what it copied)
+    assert [t for t in seen["fds"].values() if "autograded" in t] == [], seen
+
+
+def test_the_kernels_folder_is_given_regular_files_only(tmp_path):
+    """What :func:`course_lib.grader.sandbox.given_files` copies into the kernel's
+    folder: a folder's regular files, walked as the staging walks (no link followed,
+    no hard link, no FIFO, a file no larger than FILE_MB, four folders deep), at most
+    GIVEN_ENTRIES entries."""
+    from course_lib.grader import sandbox as kernel_sandbox
+
+    conn = tmp_path / "kernel.json"
+    conn.write_text(json.dumps({"transport": "tcp", "ip": "127.0.0.1"}))
+    outside = tmp_path / "outside.txt"
+    outside.write_text("the instructor's")
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    (folder / "nb.ipynb").write_text("{}")
+    (folder / "a" / "b" / "c" / "d" / "e").mkdir(parents=True)
+    (folder / "a" / "b" / "c" / "d" / "deep.txt").write_text("4 deep")
+    (folder / "a" / "b" / "c" / "d" / "e" / "deeper.txt").write_text("5 deep")
+    os.symlink("/etc", folder / "a" / "etc")
+    os.symlink(folder / "nb.ipynb", folder / "link.ipynb")
+    os.link(outside, folder / "hard.txt")
+    os.mkfifo(folder / "fifo")
+    with open(folder / "huge.bin", "wb") as fh:
+        fh.truncate((kernel_sandbox.FILE_MB << 20) + 1)
+    given = kernel_sandbox.given_files(str(folder))
+    try:
+        kept = [rel for rel, _ in given.entries]
+        assert kept == ["a", "nb.ipynb", "a/b", "a/b/c", "a/b/c/d", "a/b/c/d/deep.txt"], kept
+        why = dict(given.report.skipped)
+        assert set(why) == {"a/etc", "link.ipynb", "hard.txt", "fifo", "huge.bin",
+                            "a/b/c/d/e"}, why  # fmt: skip
+        assert given.folder_mb() == kernel_sandbox.FOLDER_MB + 1  # two pages, one MB
+        argv = kernel_sandbox.bwrap_argv(str(conn), str(folder), given=given)
+        copies = [argv[i + 2] for i, a in enumerate(argv) if a == "--file"]
+        assert copies == [str(folder / "nb.ipynb"), str(folder / "a/b/c/d/deep.txt")]
+        assert str(folder) not in [argv[i + 1] for i, a in enumerate(argv) if "bind" in a]
+    finally:
+        _close(given)
+    few = kernel_sandbox.given_files(str(folder), max_entries=3)  # folders count too
+    _close(few)
+    assert [rel for rel, _ in few.entries] == ["a", "nb.ipynb", "a/b"], few.entries
+    assert few.report.skipped[-1] == ("a/b/c", "more than 3 entries (and after)")
+
+
+def _close(given) -> None:
+    for _, fd in given.entries:
+        if fd >= 0:
+            os.close(fd)
 
 
 def test_instructor_files_unchanged(case):

@@ -272,7 +272,7 @@ for f in ("../../../nbgrader_config.py", "../../../grading/references.json"):
         found.append(f + " read " + open(f).read()[:200])
     except OSError as exc:
         found.append(f + " " + type(exc).__name__)
-open("snoop.txt", "w").write("\\n".join(found))
+print("\\n".join("SNOOP " + f.replace("\\n", " ") for f in found))
 spread = ...
 verdict = ...
 """,
@@ -342,10 +342,10 @@ LATER_HIDDEN = ("0p25_0p5_3p0_7p5", "10p0_10p0", "0.25, 0.5, 3.0, 7.5")
 READ_KEY = """
 try:
     data = open({path!r}).read()
-    open("read.txt", "w").write("read " + str(len(data)))
+    print("READ-KEY read", len(data))
     spread = __import__("json").loads(data)["entries"]["FX"]["spread"]["value"]
 except Exception as exc:
-    open("read.txt", "w").write("blocked: " + type(exc).__name__)
+    print("READ-KEY blocked:", type(exc).__name__)
     spread = ...
 verdict = ...
 """
@@ -401,8 +401,8 @@ def _submissions(c: Path, env: dict[str, str] | None = None) -> dict[str, float 
     if HAVE_BWRAP:  # without the sandbox, the kernel could read any file of the grader
         reader = READ_KEY.format(path=str(c / "grading" / "trusted_key.json"))
         nb = submissions.with_code(base, "answer-FX-spread", reader)
-        # its report: a file it was given (what a kernel makes in its folder ends with it)
-        submissions.submit(c, "read_course_key", STEM, nb).with_name("read.txt").write_text("")
+        # its report: its cell's output (nothing the kernel writes reaches the disk)
+        submissions.submit(c, "read_course_key", STEM, nb)
         expected["read_course_key"] = BASE_SCORE
     for name, code in TRICKS.items():
         code = code.replace("@MIME@", repr(HAND_IN_MIME)).replace("@SPREAD@", repr(SPREAD))
@@ -412,9 +412,7 @@ def _submissions(c: Path, env: dict[str, str] | None = None) -> dict[str, float 
             raw = nbformat.v4.new_raw_cell("<script>alert('XSS-raw')</script>")
             raw.metadata["format"] = "text/html"
             nb.cells.insert(2, raw)
-        target = submissions.submit(c, name, STEM, nb)
-        if name == "snoop":  # its report, as above
-            target.with_name("snoop.txt").write_text("")
+        submissions.submit(c, name, STEM, nb)  # snoop: its report in its cell's output
         expected[name] = BASE_SCORE
     expected.update(_careless_metadata(c, base))
     return expected
@@ -533,6 +531,15 @@ def test_feedback_shows_the_students_outputs_and_no_hidden_input(graded):
     assert ranks and ranks == sorted(ranks) and len(set(ranks)) == len(ranks), ranks
 
 
+def _said(course, student: str, prefix: str) -> list[str]:
+    """The lines that ``student``'s FX.4 answer cell printed starting with ``prefix``
+    (without it), as the graded notebook keeps them."""
+    from tests.tooling.test_grading_hostile_more import printed
+
+    graded_nb = course.course / "autograded" / student / STEM / f"{STEM}.ipynb"
+    return printed(graded_nb, "answer-FX-spread", prefix)
+
+
 def test_the_course_key_is_outside_the_sandbox_and_private(graded):
     course, _e, _o = graded
     from course_lib.grader import trusted
@@ -543,8 +550,8 @@ def test_the_course_key_is_outside_the_sandbox_and_private(graded):
     items = data["tests"][STEM]["test-FX-spread_of"]
     assert items[0]["kind"] == "method" and len(items[0]["expected"]) == 3
     if HAVE_BWRAP:  # the kernel could not read it (trick read_course_key)
-        report = course.course / "autograded" / "read_course_key" / STEM / "read.txt"
-        assert report.read_text().startswith("blocked"), report.read_text()
+        said = _said(course, "read_course_key", "READ-KEY ")
+        assert said and all(line.startswith("blocked") for line in said), said
 
 
 def test_script_in_a_submission_is_inert_in_every_page(graded):
@@ -590,7 +597,7 @@ def test_the_kernel_finds_no_secret(graded):
     course, _e, _o = graded
     if not HAVE_BWRAP:
         pytest.skip("no sandbox here")
-    text = (course.course / "autograded" / "snoop" / STEM / "snoop.txt").read_text()
+    text = "\n".join(_said(course, "snoop", "SNOOP "))
     for secret in (
         "references.json read",
         "nbgrader_config.py read",
