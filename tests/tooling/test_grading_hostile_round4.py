@@ -293,7 +293,10 @@ class Case:
         disk = submissions.with_code(full, "answer-FX-spread", FILLS_DISK)  # FX.4 lost: 6
         submissions.submit(course, "fills_disk", STEM, disk)
         self.before = _hashes(course)
-        with mock.patch.dict(os.environ, fixture.env(timeout=30)):
+        # a cell limit of 10 s: never_returns waits it out, then the interrupt's grace
+        # (48.7 s of its grading at 30 s); each other case took 4.5 to 15 s in all at
+        # 30 s (load 7.6), fills_disk's 5 GB stopping at 64 MB in its tmpfs
+        with mock.patch.dict(os.environ, fixture.env(timeout=10)):
             out = autograde.autograde(course, jobs=2, sandboxed=HAVE_BWRAP)
         self.out = {o.student: o for o in out}
         print("seconds:", {s: round(o.seconds, 1) for s, o in self.out.items()})
