@@ -22,7 +22,10 @@ import sympy
 from course_lib import nyquist_poles as npo
 
 EPS = np.finfo(float).eps
-DRAWS = 40
+# draws a family in make test, and in its costlier twin (make test-slow): each draw is
+# one mpmath eigenvalue solve at 60 digits, about 0.16 s of CPU for a 9 x 9 matrix
+DRAWS = 12
+DRAWS_SLOW = 150
 FAMILIES = ("dense", "companion", "modal", "scaled")
 
 
@@ -110,18 +113,29 @@ def _ratios(family: str, seeds: range) -> tuple[int, int, np.ndarray]:
     return missed, total, np.array(ratios)
 
 
+def _assert_covers_and_not_loose(family: str, seeds: range) -> None:
+    missed, total, ratios = _ratios(family, seeds)
+    assert missed == 0, f"{missed} of {total} eigenvalues outside their bound"
+    assert ratios.size > total // 4  # the looseness is measured on most of them
+    assert 3.0 <= np.median(ratios) <= 100.0
+    assert np.quantile(ratios, 0.99) <= 1e4
+    assert ratios.min() >= 1.0
+
+
 @pytest.mark.parametrize("family", FAMILIES)
 def test_the_bound_covers_the_mpmath_error_and_is_not_loose(family: str) -> None:
     """Every eigenvalue within its bound of its 60-digit value; the bound a median
     3 - 100 and (99 %) at most 1e4 times the error, where the error exceeds
     eps ||A||. (Single outliers are looser: a defective pair whose split LAPACK happened
     to get right to 1e-10 while its sensitivity is 1e-5 gave 1.1e5 in 150 draws.)"""
-    missed, total, ratios = _ratios(family, range(DRAWS))
-    assert missed == 0, f"{missed} of {total} eigenvalues outside their bound"
-    assert ratios.size > total // 4  # the looseness is measured on most of them
-    assert 3.0 <= np.median(ratios) <= 100.0
-    assert np.quantile(ratios, 0.99) <= 1e4
-    assert ratios.min() >= 1.0
+    _assert_covers_and_not_loose(family, range(DRAWS))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", FAMILIES)
+def test_the_bound_covers_the_mpmath_error_over_many_draws(family: str) -> None:
+    """The test above's costlier twin: 150 further draws a family."""
+    _assert_covers_and_not_loose(family, range(DRAWS, DRAWS + DRAWS_SLOW))
 
 
 def test_without_the_safety_factor_the_bound_misses(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -133,10 +147,16 @@ def test_without_the_safety_factor_the_bound_misses(monkeypatch: pytest.MonkeyPa
 
 
 def _exact_roots(a: np.ndarray) -> np.ndarray:
-    """sympy's exact roots of the characteristic polynomial of an integer matrix."""
+    """The roots of the characteristic polynomial of an integer matrix: sympy's exact
+    factorisation over the integers (so each multiplicity is exact), each irreducible
+    factor's simple roots to 30 digits (``nroots``; ``all_roots``' exact root isolation
+    gives the same values at 1-3 s of CPU a quartic)."""
     s = sympy.symbols("s")
-    poly = sympy.Poly(sympy.Matrix(a.astype(int).tolist()).charpoly(s).as_expr(), s)
-    return np.array([complex(r) for r in poly.all_roots()])
+    poly = sympy.Matrix(a.astype(int).tolist()).charpoly(s)
+    roots = []
+    for factor, mult in sympy.factor_list(poly)[1]:
+        roots += [complex(r) for r in factor.nroots(n=30, maxsteps=200)] * mult
+    return np.array(roots)
 
 
 def test_without_cluster_scaling_a_defective_pole_is_missed(
