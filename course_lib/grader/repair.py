@@ -13,12 +13,18 @@ recorded in the gradebook:
   copies keep their code (it still runs) but lose their nbgrader metadata;
 * a cell whose grade id the gradebook does not know (renamed, or made up) loses its
   nbgrader metadata the same way, and so does a cell with nbgrader metadata but no
-  grade id;
+  grade id, or whose grade id is no text (a list, a number: nbgrader ended with
+  ``TypeError: unhashable type``, and the submission went ungraded);
 * a cell with a known grade id gets the metadata the gradebook records for it (grade,
   solution, locked, points, schema version: an editor that dropped or changed them
   changes nothing);
 * a graded (test) cell missing from the notebook is put back from the source, after
   the nearest earlier source cell that is present (nbgrader grades it as usual).
+
+Before them, text that is not Unicode (a lone surrogate, which a JSON escape carries)
+is made U+FFFD anywhere in the notebook, and cell metadata that hides a cell from every
+page made of it (``transient``: nbconvert leaves out the input of a cell marked
+``remove_source``, so the Formgrader showed none of that code) is removed.
 
 Each repair is one line in the submission's notes (:mod:`.state`), shown in the
 report and the student's feedback. Missing cell ids (nbformat 4.0-4.4) and Colab's or
@@ -48,6 +54,12 @@ def _nbg(cell) -> dict:
     return meta if isinstance(meta, dict) else {}
 
 
+def _gid(cell) -> str | None:
+    """A cell's grade id, if it is text (a list, a number or a table is none)."""
+    gid = _nbg(cell).get("grade_id")
+    return gid if isinstance(gid, str) else None
+
+
 def _marked(cell) -> bool:
     return "nbgrader" in cell.get("metadata", {})
 
@@ -65,7 +77,7 @@ def first_copies(cells) -> dict[str, int]:
     """
     out: dict[str, int] = {}
     for i, cell in enumerate(cells):
-        gid = _nbg(cell).get("grade_id")
+        gid = _gid(cell)
         if gid is not None:
             out.setdefault(gid, i)
     return out
@@ -92,13 +104,42 @@ class RepairCells(NbGraderPreprocessor):
                 for c in source.source_cells
             }
             types = {c.name: c.cell_type for c in source.source_cells}
-            notes = self._retype(nb, types) + self._dedupe(nb, canon)
+            notes = self._plain_text(nb) + self._shown(nb)
+            notes += self._retype(nb, types) + self._dedupe(nb, canon)
             notes += self._restore(nb, order, graded, solution, gb, source)
         if notes and self.root:
             state.add_notes(Path(self.root), nbg["student"], nbg["assignment"], notes)
         for line in notes:
             self.log.warning("%s: %s", nbg["student"], line)
         return nb, resources
+
+    @staticmethod
+    def _plain_text(nb) -> list[str]:
+        """Text that is not Unicode (a lone surrogate: a valid JSON escape) anywhere in
+        the notebook made U+FFFD: nbgrader could not write the graded notebook (a
+        ``UnicodeEncodeError``: the submission went ungraded)."""
+        from .outputs import unicode_only
+
+        fixed = unicode_only(nb)
+        if fixed == nb:
+            return []
+        fixed = nbformat.from_dict(fixed)
+        nb.clear()
+        nb.update(fixed)
+        return ["text that is not Unicode (a lone surrogate) was replaced by \ufffd"]
+
+    @staticmethod
+    def _shown(nb) -> list[str]:
+        """Cell metadata that hides a cell's code from every page made of the notebook
+        (nbconvert leaves out the input of a cell marked ``transient.remove_source``):
+        the Formgrader showed the instructor none of the student's code there."""
+        notes = []
+        for i, cell in enumerate(nb.cells):
+            meta = cell.get("metadata")
+            if isinstance(meta, dict) and "transient" in meta:
+                del meta["transient"]
+                notes.append(f"cell {i + 1}'s metadata hid it from the pages: shown")
+        return notes
 
     @staticmethod
     def _retype(nb, types: dict[str, str]) -> list[str]:
@@ -108,7 +149,7 @@ class RepairCells(NbGraderPreprocessor):
         metadata goes."""
         notes = []
         for i, cell in enumerate(nb.cells):
-            gid = _nbg(cell).get("grade_id")
+            gid = _gid(cell)
             if gid in types and cell.get("cell_type") != types[gid]:
                 del cell.metadata["nbgrader"]
                 notes.append(
@@ -124,9 +165,11 @@ class RepairCells(NbGraderPreprocessor):
         for i, cell in enumerate(nb.cells):
             if not _marked(cell):
                 continue
-            gid = _nbg(cell).get("grade_id")
+            gid = _gid(cell)
             if gid is None:
-                if any(_nbg(cell).get(k) for k in ("grade", "solution", "locked", "task")):
+                if _nbg(cell).get("grade_id") is not None:
+                    notes.append(f"cell {i + 1} had a grade id that is not text: ignored")
+                elif any(_nbg(cell).get(k) for k in ("grade", "solution", "locked", "task")):
                     notes.append(f"cell {i + 1} had grading metadata without a grade id: ignored")
                 why = None
             elif first[gid] != i:
@@ -152,7 +195,7 @@ class RepairCells(NbGraderPreprocessor):
     @staticmethod
     def _restore(nb, order, graded, solution, gb, source) -> list[str]:
         notes = []
-        present = {_nbg(c).get("grade_id") for c in nb.cells}
+        present = {_gid(c) for c in nb.cells}
         cells = {c.name: c for c in source.source_cells}
         make = OverwriteCells()
         for pos, gid in enumerate(order):
@@ -211,7 +254,7 @@ def _anchor(nb, gid: str, source_text: str) -> int | None:
     """Where the source cell ``gid`` is in the notebook: the cell with that grade id,
     else a cell without metadata that holds its visible text (a stripped copy)."""
     for i, c in enumerate(nb.cells):
-        if _nbg(c).get("grade_id") == gid:
+        if _gid(c) == gid:
             return i
     want = _visible(source_text)
     if not want:
