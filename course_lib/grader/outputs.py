@@ -732,7 +732,15 @@ class CappedExecute(Execute):
         self._stall_watch().saw(msg)
         # text that UTF-8 cannot encode (a lone surrogate, which a kernel's JSON can
         # carry as an escape) would fail the graded notebook's write: the grade was lost
-        msg = {**msg, "content": unicode_only(msg.get("content") or {})}
+        content = unicode_only(msg.get("content") or {})
+        meta = content.get("metadata")
+        if isinstance(meta, dict) and "filenames" in meta:
+            # nbconvert's pages show <img src=metadata.filenames[mime]> in place of the
+            # image's data (ExtractOutputPreprocessor's field): a kernel's own names
+            # made the Formgrader's page and the feedback load a remote address (a
+            # beacon) or a path of the instructor's server when opened
+            content = {**content, "metadata": {k: v for k, v in meta.items() if k != "filenames"}}
+        msg = {**msg, "content": content}
         return super().process_message(msg, cell, cell_index)
 
     def _update_display_id(self, display_id, msg):
