@@ -463,7 +463,8 @@ def judge(item: dict[str, Any], key: dict[str, Any], handed: Any) -> tuple[bool,
         if got == {"raised": "ReferenceCalled"}:
             ok, why = False, REFERENCE_CALLED
         elif isinstance(got, dict) and set(got) == {"raised"}:
-            ok, why = False, f"your function raised {str(got['raised'])[:60]}"
+            # the kernel names it (a student's class): plain text, as every exception name
+            ok, why = False, f"your function raised {_plain_name(str(got['raised']))[:60]}"
         else:
             label = f"{name}#{i}"
             try:
@@ -479,6 +480,12 @@ def judge(item: dict[str, Any], key: dict[str, Any], handed: Any) -> tuple[bool,
     if passed == len(expected):
         return True, f"{passed} of {len(expected)} hidden cases"
     return False, f"{passed} of {len(expected)} hidden cases match ({first_fail})"
+
+
+def _plain_name(name: str) -> str:
+    from .outputs import plain_name
+
+    return plain_name(name)
 
 
 def outcome(cell, items: list[dict[str, Any]], key: dict[str, Any]) -> tuple[bool, str]:
