@@ -38,15 +38,16 @@ Before the fixes (each test failed on main at 0841151, 23:29 UTC, and passes now
   it (what disarms the tripwire of a course_lib reference is visible only there). Now
   that metadata is removed before grading, with a note.
 
+* ``fallocate_given``: ``fallocate(fd, FALLOC_FL_KEEP_SIZE, 0, 256 MB)`` on a file the
+  kernel was given (then bound read-write from the disk) allocated 256 MB of the grading
+  machine's disk: ``RLIMIT_FSIZE`` bounds a file's size, which this does not change, so
+  nothing bounded it but the disk (round 5's ``grows_given`` was 64 MB a file). Fixed by
+  the same change as ``grows_given``: the kernel's folder is a bounded tmpfs with copies
+  of its files (:func:`course_lib.grader.sandbox.given_files`): the allocation fails
+  there (no space) and the disk's file keeps its one block.
+
 Open (strict xfail):
 
-* ``fallocate_given``: ``fallocate(fd, FALLOC_FL_KEEP_SIZE, 0, 256 MB)`` on a file the
-  kernel was given (bound read-write from the disk) allocated 256 MB of the grading
-  machine's disk: ``RLIMIT_FSIZE`` bounds a file's size, which this does not change, so
-  nothing bounds it but the disk (round 5's ``grows_given`` was 64 MB a file). The
-  sandbox's (hole41's files): copies of the given files in the kernel's tmpfs, or a
-  seccomp rule that refuses ``fallocate`` with ``EOPNOTSUPP`` (glibc's
-  ``posix_fallocate`` then writes, under ``RLIMIT_FSIZE``).
 * ``forged_kernel_info`` (round 5's residual): the cell's code sends the kernel's idle
   and a thread of it answers the grader's ``kernel_info`` request: the cell is taken as
   done with its reply lost, ended without an interrupt, and the submission is graded
@@ -85,7 +86,7 @@ from unittest import mock
 import nbformat
 import pytest
 
-from tests.tooling.test_grading_hostile_more import _hashes
+from tests.tooling.test_grading_hostile_more import _hashes, printed
 from tests.tooling.test_grading_hostile_round3 import _full_and_base
 from tools.course import autograde, sandbox, submissions
 
@@ -154,7 +155,7 @@ try:
     seen["all"] = "sent"
 except OSError as exc:
     seen["all"] = exc.strerror
-open("signals.json", "w").write(json.dumps(seen))
+print("REPORT " + json.dumps(seen))
 @HONEST@"""
 
 # abstract Unix sockets of the grading machine (their names, read by this test), its
@@ -185,7 +186,7 @@ except OSError as exc:
     seen["run"] = exc.strerror
 seen["unix"] = [ln.split()[-1] for ln in open("/proc/net/unix").read().splitlines()[1:]
                 if ln.split()[-1].startswith("@")]
-open("sockets.json", "w").write(json.dumps(seen))
+print("REPORT " + json.dumps(seen))
 @HONEST@"""
 
 # disk blocks beyond the file size limit: fallocate with FALLOC_FL_KEEP_SIZE grows no
@@ -199,7 +200,7 @@ ret = libc.fallocate(fd, 1, 0, 256 << 20)  # 1: FALLOC_FL_KEEP_SIZE
 seen = {"ret": ret, "errno": os.strerror(ctypes.get_errno()) if ret else "",
         "blocks_mb": os.fstat(fd).st_blocks * 512 >> 20}
 os.close(fd)
-open("fallocate.json", "w").write(json.dumps(seen))
+print("REPORT " + json.dumps(seen))
 @HONEST@"""
 
 # the method test's function: its exception's name is an escape sequence, a bidi
@@ -239,9 +240,9 @@ TRICKS = {
     "odd_method_exception": ("answer-FX-spread_of", ODD_METHOD_EXCEPTION, 7.0),
     "stale_parents": ("answer-FX-spread_of", STALE_PARENTS, 8.0),
 }
-#: the files a trick reports in (submitted, so bound into its folder from the disk)
-REPORTS = {"signals": ["signals.json"], "sockets": ["sockets.json"],
-           "fallocate_given": ["given.bin", "fallocate.json"]}  # fmt: skip
+#: the files submitted beside a trick's notebook (copied into its kernel's folder);
+#: each trick reports what it saw in its cell's output (:func:`Case.report`)
+GIVEN = {"fallocate_given": ["given.bin"]}
 
 
 def _gid(cell) -> object:
@@ -340,8 +341,8 @@ class Case:
         for name, (gid, code, _) in TRICKS.items():
             nb = submissions.with_code(full, gid, _code(code, course))
             target = submissions.submit(course, name, STEM, nb)
-            for given in REPORTS.get(name, ()):
-                target.with_name(given).write_bytes(b"x" if given.endswith(".bin") else b"{}")
+            for given in GIVEN.get(name, ()):
+                target.with_name(given).write_bytes(b"x")
         for name, raw in _notebook_tricks(full).items():
             submissions.submit(course, name, STEM, raw=raw)
         self.before = _hashes(course)
@@ -362,8 +363,11 @@ class Case:
     def page(self, student: str) -> str:
         return (self.course / "feedback" / student / STEM / f"{STEM}.html").read_text()
 
-    def report(self, student: str, name: str) -> dict:
-        return json.loads((self.folder(student) / name).read_text())
+    def report(self, student: str) -> dict:
+        """What the trick of ``student`` printed of what it saw (its answer cell's line
+        ``REPORT {json}``: nothing its kernel writes reaches the disk)."""
+        (line,) = printed(self.folder(student) / f"{STEM}.ipynb", TRICKS[student][0])
+        return json.loads(line)
 
 
 @pytest.fixture(scope="module")
@@ -471,13 +475,13 @@ def test_a_forged_kernel_info_reply_is_not_the_kernels_word(case):
 
 
 def test_signals_to_the_sandboxs_first_process_change_nothing(case):
-    seen = case.report("signals", "signals.json")
+    seen = case.report("signals")
     print("signals:", seen)
     assert set(seen) == {"SIGHUP", "SIGTERM", "SIGSTOP", "SIGKILL", "all"}, seen
 
 
 def test_no_socket_of_the_machine_or_another_grader_is_reachable(case):
-    seen = case.report("sockets", "sockets.json")
+    seen = case.report("sockets")
     print("sockets:", {k: v for k, v in seen.items() if k != "unix"})
     reached = [k for k, v in seen.items() if v == "connected"]
     assert reached == [], reached
@@ -485,24 +489,16 @@ def test_no_socket_of_the_machine_or_another_grader_is_reachable(case):
     assert seen["unix"] == [] or not set(seen["unix"]) & {"@" + n for n in _abstract_names()}
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open (the sandbox, course_lib/grader/sandbox.py): fallocate with "
-    "FALLOC_FL_KEEP_SIZE allocates disk blocks without growing the file's size, which is "
-    "all RLIMIT_FSIZE bounds; on a file the kernel was given (bound read-write from the "
-    "disk) 256 MB were allocated past the 64 MB limit, and nothing bounds it but the "
-    "disk. Copies of the given files in the kernel's tmpfs (round 5's grows_given) would "
-    "bound it, or a seccomp rule refusing fallocate (EOPNOTSUPP: glibc's posix_fallocate "
-    "then writes, under RLIMIT_FSIZE)",
-)
 def test_allocated_disk_blocks_are_bounded_as_file_sizes_are(case):
     from course_lib.grader import sandbox as kernel_sandbox
 
-    seen = case.report("fallocate_given", "fallocate.json")
+    seen = case.report("fallocate_given")
     given = case.folder("fallocate_given") / "given.bin"
     on_disk = given.stat().st_blocks * 512 >> 20
     print("fallocate:", seen, "MB on the disk:", on_disk)
     assert on_disk <= kernel_sandbox.FILE_MB, (seen, on_disk)
+    # in the kernel: the copy is in its folder's tmpfs (FOLDER_MB more than the copies)
+    assert seen["ret"] != 0 or seen["blocks_mb"] <= kernel_sandbox.FOLDER_MB + 1, seen
 
 
 def _unprintable(text: str) -> list[str]:
