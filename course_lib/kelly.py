@@ -165,16 +165,13 @@ def _polar_rhs(x: np.ndarray, u: np.ndarray, p: KellyParams) -> np.ndarray:
     r, beta, theta, rd, bd, thd = x
     f = u[0] + u[1]
     a = theta - beta
-    return np.stack(
-        [
-            rd,
-            bd,
-            thd,
-            r * bd * bd - p.mu / p.m * rd + f * np.cos(a) / p.m,
-            -p.mu / p.m * bd - 2.0 * rd * bd / r + f * np.sin(a) / (p.m * r),
-            (-p.psi * thd + (u[0] - u[1]) * p.r_f) / p.J,
-        ]
-    )
+    damp = -p.mu / p.m
+    out = np.empty((6, *r.shape))
+    out[:3] = x[3:]
+    out[3] = r * bd * bd + damp * rd + f * np.cos(a) / p.m
+    out[4] = damp * bd - 2.0 * rd * bd / r + f * np.sin(a) / (p.m * r)
+    out[5] = (-p.psi * thd + (u[0] - u[1]) * p.r_f) / p.J
+    return out
 
 
 @checked(**ORBIT)
@@ -239,6 +236,13 @@ def linearise(
     B : (6, 2) array
     C : (2, 6) array
     """
+    return _linearise(p, rho, xidot, model)
+
+
+def _linearise(
+    p: KellyParams, rho: float, xidot: float, model: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`linearise` on checked arguments (the gain table's, thousands a run)."""
     m, mu = p.m, p.mu
     a = np.zeros((6, 6))
     a[:3, 3:] = np.eye(3)
@@ -444,3 +448,77 @@ def _closed_loop_design(
     Q, R = lqr_weights()
     k = lqg._lqr_gain(a, b, Q, R)
     return a, b, c, k, _precompensator(a - b @ k, b, c)
+
+
+def _closed_loop_designs(
+    p: KellyParams, rhos: np.ndarray, xidot: float, model: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A, B, K, T of :func:`_closed_loop_design` at each radius of ``rhos`` (stacked on a
+    first axis), the Riccati equations solved together (:func:`_lqr_gains`, about 30 times
+    cheaper a design than one ``control.lqr`` each). A radius whose batched solution fails
+    a check is designed one by one (``control.lqr``, whose checks name what is wrong)."""
+    pairs = [_linearise(p, float(r), xidot, model)[:2] for r in rhos]
+    a, b = (np.array(x) for x in zip(*pairs, strict=True))
+    Q, R = lqr_weights()
+    k, ok = _lqr_gains(a, b, Q, R)
+    c = output_matrix()
+    acl = a - b @ k
+    dc_gain = c @ np.linalg.solve(-acl, b)
+    ok &= np.linalg.cond(dc_gain) <= 1e12
+    t = np.linalg.inv(np.where(ok[:, None, None], dc_gain, np.eye(2)))
+    for j in np.flatnonzero(~ok):
+        a[j], b[j], _, k[j], t[j] = _closed_loop_design(p, float(rhos[j]), xidot, model)
+    return a, b, k, t
+
+
+#: largest CARE residual, relative to ``|Q| + |A^T X| + |X G X|``, of a batched solution
+CARE_RTOL = 1e-12
+
+
+def _lqr_gains(
+    a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """LQR gains of a stack of plants ``a`` (n, 6, 6), ``b`` (n, 6, 2) with the weights
+    ``q``, ``r``: the stable invariant subspace of each Hamiltonian (eigenvectors, one
+    batched LAPACK call), then one Newton (Kleinman) step, a Lyapunov equation solved as
+    its Kronecker system, which takes the solution to round-off. Returns the gains and,
+    per plant, whether the solution passed every check: n stable and n unstable
+    Hamiltonian eigenvalues, a finite stabilising X, a relative residual below
+    :data:`CARE_RTOL` (a plant that fails is the caller's to design one by one)."""
+    n = a.shape[-1]
+    at = np.swapaxes(a, -1, -2)
+    rinv_bt = np.linalg.solve(r, np.swapaxes(b, -1, -2))
+    g = b @ rinv_bt
+    ham = np.block([[a, -g], [np.broadcast_to(-q, a.shape), -at]])
+    w, v = np.linalg.eig(ham)
+    order = np.argsort(w.real, axis=-1)
+    ws = np.take_along_axis(w.real, order, axis=-1)
+    ok = (ws[:, n - 1] < 0) & (ws[:, n] > 0)
+    vs = np.take_along_axis(v, order[:, None, :n], axis=-1)
+    v1, v2 = vs[:, :n], vs[:, n:]
+    ok &= np.linalg.cond(v1) < 1e10
+    v1 = np.where(ok[:, None, None], v1, np.eye(n))
+    x = np.swapaxes(np.linalg.solve(np.swapaxes(v1, -1, -2), np.swapaxes(v2, -1, -2)), -1, -2).real
+    x = _kleinman_step(a, g, q, 0.5 * (x + np.swapaxes(x, -1, -2)))
+    k = rinv_bt @ x
+    residual = at @ x + x @ a - x @ g @ x + q
+    scale = np.abs(q).max() + np.abs(at @ x).max(axis=(1, 2)) + np.abs(x @ g @ x).max(axis=(1, 2))
+    ok &= np.all(np.isfinite(x), axis=(1, 2))
+    ok &= np.abs(residual).max(axis=(1, 2)) <= CARE_RTOL * scale
+    ok &= np.max(np.linalg.eigvals(a - b @ k).real, axis=-1) < 0
+    return k, ok
+
+
+def _kleinman_step(a: np.ndarray, g: np.ndarray, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """One Newton step of the Riccati equation ``A^T X + X A - X G X + Q = 0`` from ``x``:
+    the Lyapunov equation ``Acl^T X' + X' Acl = -(Q + X G X)``, ``Acl = A - G X``,
+    solved as its (n^2 x n^2) Kronecker system for the whole stack."""
+    n = a.shape[-1]
+    acl_t = np.swapaxes(a - g @ x, -1, -2)
+    eye = np.eye(n)
+    # vec (row-major) of Acl^T X + X Acl: (Acl^T kron I + I kron Acl^T) vec(X)
+    lyap = np.einsum("kij,ab->kiajb", acl_t, eye) + np.einsum("ij,kab->kiajb", eye, acl_t)
+    rhs = -(q + x @ g @ x)
+    sol = np.linalg.solve(lyap.reshape(-1, n * n, n * n), rhs.reshape(-1, n * n, 1))
+    x_new = sol.reshape(-1, n, n)
+    return 0.5 * (x_new + np.swapaxes(x_new, -1, -2))

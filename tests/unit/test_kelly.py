@@ -178,3 +178,57 @@ def test_schedule_design_is_the_public_design_exactly(model, rho) -> None:
     want = (a, b, c, k, kelly.precompensator(a, b, c, k))
     for got, ref in zip(kelly._closed_loop_design(p, rho, xd, model), want, strict=True):
         np.testing.assert_array_equal(got, ref)
+
+
+def _care_residual(a: np.ndarray, b: np.ndarray, k: np.ndarray) -> float:
+    """Relative residual of the Riccati equation of the thesis weights at the gain ``k``
+    (X recovered from ``K = R^-1 B^T X`` by the Lyapunov equation of the closed loop)."""
+    import scipy.linalg
+
+    q, r = kelly.lqr_weights()
+    acl = a - b @ k
+    x = scipy.linalg.solve_continuous_lyapunov(acl.T, -(q + k.T @ r @ k))
+    res = a.T @ x + x @ a - x @ b @ np.linalg.solve(r, b.T) @ x + q
+    return float(np.abs(res).max() / np.abs(q).max())
+
+
+@pytest.mark.parametrize("model", kelly.MODELS)
+def test_batched_designs_are_the_one_by_one_designs(model) -> None:
+    """The gain table's batched Riccati solve (Hamiltonian eigenvectors and a Newton step)
+    against control.lqr radius by radius, over the radii a diverging run reaches (0.02 to
+    200 m): A, B bit for bit, K and T to 1e-11, and a Riccati residual at round-off."""
+    p, _, xd = kelly.load_params("stabiltest")
+    rhos = np.array([0.02, 0.2, 0.7, 2.0, 3.3, 10.0, 57.1, 200.0])
+    a, b, k, t = kelly._closed_loop_designs(p, rhos, xd, model)
+    for j, rho in enumerate(rhos):
+        a1, b1, _, k1, t1 = kelly._closed_loop_design(p, float(rho), xd, model)
+        np.testing.assert_array_equal(a[j], a1)
+        np.testing.assert_array_equal(b[j], b1)
+        np.testing.assert_allclose(k[j], k1, rtol=0, atol=1e-11 * np.abs(k1).max())
+        np.testing.assert_allclose(t[j], t1, rtol=0, atol=1e-11 * np.abs(t1).max())
+        assert _care_residual(a[j], b[j], k[j]) < 1e-10  # round-off (control.lqr's: 1e-12)
+
+
+def test_batched_design_of_a_radius_does_not_depend_on_its_batch() -> None:
+    """A radius designed alone, first or last of a batch gives the same bits (the gain
+    cache may be filled by any batch, so a run's numbers must not depend on which)."""
+    p, _, xd = kelly.load_params("stabiltest")
+    alone = kelly._closed_loop_designs(p, np.array([1.3]), xd, "derived")
+    first = kelly._closed_loop_designs(p, np.array([1.3, 0.5, 9.0]), xd, "derived")
+    last = kelly._closed_loop_designs(p, np.linspace(0.2, 1.3, 12), xd, "derived")
+    for x, y, z in zip(alone, first, last, strict=True):
+        np.testing.assert_array_equal(x[0], y[0])
+        np.testing.assert_array_equal(x[0], z[-1])
+
+
+def test_batched_design_falls_back_to_the_checked_design(monkeypatch) -> None:
+    """A radius whose batched solution fails a check is designed by control.lqr, one by
+    one: here every check is made to fail, and the result is the one-by-one design."""
+    p, _, xd = kelly.load_params("stabiltest")
+    monkeypatch.setattr(kelly, "CARE_RTOL", -1.0)  # no residual passes
+    rhos = np.array([0.5, 2.0])
+    _, _, k, t = kelly._closed_loop_designs(p, rhos, xd, "thesis")
+    for j, rho in enumerate(rhos):
+        _, _, _, k1, t1 = kelly._closed_loop_design(p, float(rho), xd, "thesis")
+        np.testing.assert_array_equal(k[j], k1)
+        np.testing.assert_array_equal(t[j], t1)
