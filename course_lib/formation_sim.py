@@ -27,9 +27,9 @@ Examples
 from __future__ import annotations
 
 import warnings
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -180,17 +180,51 @@ def gust_disturbance(
 # ---------------------------------------------------------------------------------------
 
 
-@lru_cache(maxsize=8192)
+#: largest number of designs (radius, omega, model, params) the design cache keeps
+DESIGN_CACHE_SIZE = 8192
+
+#: a table designs its rows in aligned blocks of this many radii, one batched Riccati
+#: solve a block (a run that reaches one row of a block is likely to reach its neighbours)
+DESIGN_BLOCK = 16
+
+_design_cache: OrderedDict[tuple[kelly.KellyParams, float, float, str], tuple[np.ndarray, ...]]
+_design_cache = OrderedDict()
+
+
+def _designs(
+    params: kelly.KellyParams, rhos: np.ndarray, omega: float, model: str
+) -> list[tuple[np.ndarray, ...]]:
+    """K, T, A, B of the LQR design at each radius of ``rhos`` (those of
+    :func:`kelly.closed_loop_plant` without its P(s)), read-only arrays.
+
+    Cached by value (``params`` is a frozen dataclass: an equal one finds the same
+    entries), least recently used dropped beyond :data:`DESIGN_CACHE_SIZE`; the radii
+    not cached yet are designed in one batched Riccati solve
+    (:func:`kelly._closed_loop_designs`)."""
+    keys = [(params, float(r), float(omega), model) for r in rhos]
+    missing = list(dict.fromkeys(key for key in keys if key not in _design_cache))
+    if missing:
+        radii = np.array([key[1] for key in missing])
+        a, b, k, t = kelly._closed_loop_designs(params, radii, omega, model)
+        for j, key in enumerate(missing):
+            design = (k[j].copy(), t[j].copy(), a[j].copy(), b[j].copy())
+            for arr in design:
+                arr.setflags(write=False)
+            _design_cache[key] = design
+    out = []
+    for key in keys:
+        _design_cache.move_to_end(key)
+        out.append(_design_cache[key])
+    while len(_design_cache) > DESIGN_CACHE_SIZE:
+        _design_cache.popitem(last=False)
+    return out
+
+
 def _design_point(
     params: kelly.KellyParams, rho: float, omega: float, model: str
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """K, T, A, B of the LQR design at one radius (cached: a Riccati solve each), those of
-    :func:`kelly.closed_loop_plant` without its P(s)."""
-    a, b, _, k, t = kelly._closed_loop_design(params, rho, omega, model)
-    out = (k, t, a, b)
-    for arr in out:
-        arr.setflags(write=False)
-    return out
+) -> tuple[np.ndarray, ...]:
+    """K, T, A, B of the LQR design at one radius (:func:`_designs`)."""
+    return _designs(params, np.array([rho]), omega, model)[0]
 
 
 def default_rho_grid(rho_ref: float) -> np.ndarray:
@@ -219,11 +253,12 @@ class GainSchedule:
     """LQR gain K, pre-compensator T and linearisation A, B tabulated over the radius.
 
     Linear interpolation in a table over ``grid``, like the Simulink blocks ComputeA /
-    ComputeB / ComputeKlqr of the thesis (which design at every sample). A radius of
-    the table is designed when an interval next to it is first used (one Riccati solve,
-    cached across tables), so a table costs the designs a run reaches. When a
+    ComputeB / ComputeKlqr of the thesis (which design at every sample). The radii of
+    the table are designed when an interval next to them is first used, in aligned
+    blocks of :data:`DESIGN_BLOCK` (one batched Riccati solve a block, cached by value
+    across tables and runs), so a table costs about the designs a run reaches. When a
     scheduled radius rises above the table, the table grows at its end spacing to cover
-    it, so the schedule is not clamped; below the first radius (towards r = 0, where no
+    it (the radii of :meth:`radii`, designed ahead with their block), so the schedule is not clamped; below the first radius (towards r = 0, where no
     orbit exists) the gains are held at the first point, with a RuntimeWarning naming
     ``rho_grid``, and :attr:`held` is set.
 
@@ -263,17 +298,34 @@ class GainSchedule:
         self.params, self.model, self.omega, self.fixed = params, model, omega, fixed
         self.max_points = max_points
         self.held = False
-        self.seen = np.array([np.inf, -np.inf])
+        self._seen = (np.inf, -np.inf)
         self._build(grid)
+
+    @property
+    def seen(self) -> np.ndarray:
+        """Smallest and largest radius located so far, m (``[inf, -inf]`` before any)."""
+        return np.array(self._seen)
 
     def _build(self, grid: np.ndarray) -> None:
         """Take ``grid`` as the table's radii, no row designed yet: each is designed when
         an interval next to it is first used (:meth:`_ensure`)."""
         self.grid, self.step = grid, np.diff(grid)
+        self._end = (grid.size - 1, float(grid[-1]), float(grid[-1] - grid[-2]))
         self._ready = np.zeros(grid.size, bool)
         self._dready = np.zeros(grid.size - 1, bool)
         self._rows = {n: np.full((grid.size, *sh), np.nan) for n, sh in _TABLE_SHAPES.items()}
         self._diffs = {n: np.full((grid.size - 1, *sh), np.nan) for n, sh in _TABLE_SHAPES.items()}
+
+    def radii(self, rows: np.ndarray) -> np.ndarray:
+        """The radii of the table's rows ``rows``: those of the grid, and beyond its end
+        those the table will have when it grows (at the given grid's end spacing, row j
+        at ``grid[-1] + (j - n + 1) step``, rounded to 1e-12 m: one formula, whatever
+        steps the table grows by, so a design made ahead is the row's own)."""
+        last, end, step = self._end
+        beyond = np.round(end + step * (rows - last), 12)
+        return np.where(
+            rows < self.grid.size, self.grid[np.minimum(rows, self.grid.size - 1)], beyond
+        )
 
     def _extend(self, above: np.ndarray) -> None:
         """Append the radii ``above`` to the grid (their rows designed when used); the
@@ -288,17 +340,27 @@ class GainSchedule:
             self._diffs = {n: _grown(t, cap - 1, np.nan) for n, t in self._diffs.items()}
 
     def _design(self, rows: np.ndarray) -> None:
-        """Design the table's rows ``rows`` (indices into the grid) not designed yet."""
+        """Design the table's rows ``rows`` (indices into the grid) not designed yet, with
+        the rest of their aligned blocks of :data:`DESIGN_BLOCK` rows (one batched solve)."""
         todo = rows[~self._ready[rows]]
         if todo.size == 0:
             return
-        designs = [
-            _design_point(
-                self.params, float(self.grid[j] if self.fixed is None else self.fixed),
-                self.omega, self.model,
-            )
-            for j in todo
-        ]  # fmt: skip
+        if self.fixed is None:
+            starts = np.unique(todo // DESIGN_BLOCK) * DESIGN_BLOCK
+            block = (starts[:, None] + np.arange(DESIGN_BLOCK)).ravel()
+            block = block[block < max(self.max_points, self.grid.size)]
+            inside = block < self.grid.size
+            block = block[~inside | ~self._ready[np.where(inside, block, 0)]]
+            try:  # the rows beyond the grid (reached if the table grows) are cached now
+                designs = _designs(self.params, self.radii(block), self.omega, self.model)
+            except ValueError:  # (a row beyond the grid may not be designable: not yet used)
+                block = block[block < self.grid.size]
+                designs = _designs(self.params, self.grid[block], self.omega, self.model)
+            keep = block < self.grid.size
+            todo = block[keep]
+            designs = [d for d, k in zip(designs, keep, strict=True) if k]
+        else:
+            designs = _designs(self.params, np.full(todo.size, self.fixed), self.omega, self.model)
         k, t, a, b = (np.array(x) for x in zip(*designs, strict=True))
         new = {"K": k, "T": t, "M": a - b @ k, "N": b @ t, "B": b}
         for name, tab in new.items():
@@ -309,7 +371,7 @@ class GainSchedule:
         """The intervals ``i`` of the table ready to interpolate in: their end rows
         designed and their differences taken (as ``np.diff`` of the whole table)."""
         fresh = ~self._dready[i]
-        if not fresh.any():
+        if not fresh.any():  # (the common case: every interval used before)
             return
         need = np.unique(i[fresh])
         self._design(np.union1d(need, need + 1))
@@ -326,12 +388,11 @@ class GainSchedule:
     def _grow(self, low: float, high: float) -> None:
         """Extend the grid upwards at its end spacing to cover ``high``; below the first
         radius (towards r = 0, where no orbit exists) the gains are held, with a warning."""
-        grid, step = self.grid, self.grid[-1] - self.grid[-2]
+        grid, step = self.grid, self._end[2]
         n_high = int(np.ceil((high - grid[-1]) / step - 1e-9)) if high > grid[-1] else 0
         n_high = min(n_high, self.max_points - grid.size)
         if n_high > 0:
-            above = grid[-1] + step * np.arange(1, n_high + 1)
-            self._extend(np.round(above, 12))
+            self._extend(self.radii(np.arange(grid.size, grid.size + n_high)))
         if (low < self.grid[0] or high > self.grid[-1]) and not self.held:
             self.held = True
             warnings.warn(
@@ -346,8 +407,8 @@ class GainSchedule:
         """Table interval ``i`` and weight ``w`` (shape (n, 1, 1)) of each radius."""
         grid, low, high = self.grid, float(rho.min()), float(rho.max())
         if self.fixed is None:
-            self.seen = np.array([min(self.seen[0], low), max(self.seen[1], high)])
-            if low < grid[0] or high > grid[-1]:
+            self._seen = (min(self._seen[0], low), max(self._seen[1], high))
+            if high > grid[-1] or (low < grid[0] and not self.held):
                 self._grow(low, high)
                 grid = self.grid
         rs = np.minimum(np.maximum(rho, grid[0]), grid[-1])
@@ -422,12 +483,14 @@ class _Simulator:
         n = o.lap.shape[0]
         self.hist_y, self.hist_yd = np.empty((n_steps + 1, n, 2)), np.empty((n_steps + 1, n, 2))
         self.top = 0
+        self.still = np.zeros_like(o.z_ref)  # the rate of a target that does not move
+        self.still.setflags(write=False)
 
     def target(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """The (possibly ramped) offsets and their rate at time t."""
         o = self.o
         if o.ramp_time == 0.0 or t >= o.ramp_time:
-            return o.z_ref, np.zeros_like(o.z_ref)
+            return o.z_ref, self.still
         rate = (o.z_ref - self.z_start) / o.ramp_time
         return self.z_start + rate * t, rate
 
@@ -442,7 +505,7 @@ class _Simulator:
         k, lim = self.o.controller, self.o.command_limit
         z_t, zdot_t = self.target(t)
         err = z_t - zm
-        out = err.copy()
+        out = err
         if k.Ti is not None:
             out = out + y[1] / k.Ti
         if k.Td > 0:
@@ -497,7 +560,7 @@ class _Simulator:
         err_i, lim = err, self.o.command_limit
         if lim is not None:  # conditional integration (anti-windup)
             err_i = np.where((np.abs(u) >= lim) & (np.sign(err) == np.sign(u)), 0.0, err)
-        qdot = (err - q) / self.o.controller.tau if self.filtered else np.zeros_like(q)
+        qdot = (err - q) / self.o.controller.tau if self.filtered else self.still
         return xdot, err_i, qdot
 
     def sample(self, t: float, k: int, y: State) -> tuple[np.ndarray, ...]:

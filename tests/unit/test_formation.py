@@ -536,10 +536,10 @@ def test_transfer_functions_are_accepted_like_state_space() -> None:
 
 
 def _eager_tables(p, grid, omega, model):
-    """The tables as the schedule built them before: every radius designed at once with
-    the public closed_loop_plant, M and N stacked, differences by np.diff."""
-    cls = [kelly.closed_loop_plant(p, float(r), omega, model) for r in grid]
-    k, t, a, b = (np.array([getattr(c, x) for c in cls]) for x in "KTAB")
+    """The tables as the schedule built them before: every radius designed at once (one
+    batched solve of the whole grid, the designs of kelly._closed_loop_designs, which
+    test_kelly checks against control.lqr), M and N stacked, differences by np.diff."""
+    a, b, k, t = kelly._closed_loop_designs(p, np.asarray(grid, dtype=float), omega, model)
     tabs = {"K": k, "T": t, "M": a - b @ k, "N": b @ t, "B": b}
     return tabs, {n: np.diff(tab, axis=0) for n, tab in tabs.items()}
 
@@ -574,10 +574,88 @@ def test_lazy_schedule_interpolates_exactly_as_the_eager_table(seed) -> None:
 
 
 def test_lazy_schedule_designs_only_the_intervals_used() -> None:
-    """A run near the reference radius designs the rows around it, not the whole table."""
-    from course_lib.formation_sim import GainSchedule, default_rho_grid
+    """A run near the reference radius designs the block of rows around it (one batched
+    solve of DESIGN_BLOCK radii), not the whole table."""
+    from course_lib.formation_sim import DESIGN_BLOCK, GainSchedule, default_rho_grid
 
     p, _, xd = kelly.load_params("stabiltest")
     table = GainSchedule(p, default_rho_grid(2.0), xd, "thesis")
-    table.locate(np.array([1.95, 2.05, 2.08]))  # the intervals 1.9 .. 2.0 .. 2.1 m
-    assert int(table._ready.sum()) == 3 and int(table._dready.sum()) == 2
+    table.locate(np.array([1.95, 2.05, 2.08]))  # the intervals 1.9 .. 2.0 .. 2.1 m: rows 17-19
+    block = np.arange(16, 16 + DESIGN_BLOCK)
+    assert DESIGN_BLOCK == 16 and table.grid.size == 39
+    np.testing.assert_array_equal(np.flatnonzero(table._ready), block)
+    assert int(table._dready.sum()) == 2
+
+
+def test_design_cache_is_keyed_by_value_and_read_only() -> None:
+    """The gain designs are cached by value: an equal KellyParams made anew finds the same
+    arrays, a changed value (params, radius, omega, model) a new design; the arrays are
+    read-only (a caller cannot corrupt the cache); the cache stays within its size."""
+    from dataclasses import replace
+
+    from course_lib import formation_sim as fs
+
+    p, _, xd = kelly.load_params("stabiltest")
+    twin = kelly.KellyParams(p.m, p.mu, p.J, p.psi, p.r_f)
+    assert twin is not p
+    first = fs._design_point(p, 1.234, xd, "thesis")
+    again = fs._design_point(twin, 1.234, xd, "thesis")
+    assert all(x is y for x, y in zip(first, again, strict=True))
+    for arr in first:
+        assert not arr.flags.writeable
+        with pytest.raises(ValueError, match="read-only"):
+            arr[0, 0] = 1.0
+    heavier = fs._design_point(replace(p, m=p.m * 1.1), 1.234, xd, "thesis")
+    others = [
+        heavier,
+        fs._design_point(p, 1.235, xd, "thesis"),
+        fs._design_point(p, 1.234, -xd, "thesis"),
+        fs._design_point(p, 1.234, xd, "derived"),
+    ]
+    for other in others:
+        assert not np.array_equal(other[0], first[0])  # K differs
+    want = kelly._closed_loop_design(replace(p, m=p.m * 1.1), 1.234, xd, "thesis")
+    np.testing.assert_allclose(heavier[0], want[3], rtol=0, atol=1e-11 * np.abs(want[3]).max())
+    assert len(fs._design_cache) <= fs.DESIGN_CACHE_SIZE
+
+
+def test_design_cache_drops_the_least_recently_used(monkeypatch) -> None:
+    """Beyond DESIGN_CACHE_SIZE entries the least recently used design goes, and a design
+    asked for again is made again, equal to the first."""
+    from collections import OrderedDict
+
+    from course_lib import formation_sim as fs
+
+    monkeypatch.setattr(fs, "_design_cache", OrderedDict())
+    monkeypatch.setattr(fs, "DESIGN_CACHE_SIZE", 3)
+    p, _, xd = kelly.load_params("stabiltest")
+    k1 = fs._design_point(p, 1.0, xd, "thesis")[0]
+    fs._designs(p, np.array([2.0, 3.0]), xd, "thesis")
+    fs._design_point(p, 1.0, xd, "thesis")  # 1.0 used again: 2.0 is now the oldest
+    fs._design_point(p, 4.0, xd, "thesis")
+    assert [key[1] for key in fs._design_cache] == [3.0, 1.0, 4.0]
+    assert fs._design_point(p, 1.0, xd, "thesis")[0] is k1
+    k2 = fs._design_point(p, 2.0, xd, "thesis")[0]  # dropped, designed again
+    np.testing.assert_array_equal(
+        k2, kelly._closed_loop_designs(p, np.array([2.0]), xd, "thesis")[2][0]
+    )
+
+
+def test_grown_grid_does_not_depend_on_the_steps_it_grew_by() -> None:
+    """A table grown row by row and one grown at once to the same radius have the same
+    radii, bit for bit (one formula from the given grid's end), so the designs made ahead
+    of the growth (cached by radius) are the rows' own; each grown row's K is the design
+    at its radius."""
+    from course_lib import formation_sim as fs
+
+    p, _, xd = kelly.load_params("stabiltest")
+    by_rows = fs.GainSchedule(p, fs.default_rho_grid(2.0), xd, "derived")
+    for top in np.arange(4.05, 9.0, 0.0937):
+        by_rows.locate(np.array([2.0, top]))
+    at_once = fs.GainSchedule(p, fs.default_rho_grid(2.0), xd, "derived")
+    at_once.locate(np.array([2.0, by_rows.grid[-1]]))
+    np.testing.assert_array_equal(by_rows.grid, at_once.grid)
+    np.testing.assert_array_equal(by_rows.table("K"), at_once.table("K"))
+    rows = np.array([40, 55, by_rows.grid.size - 1])
+    want = kelly._closed_loop_designs(p, by_rows.grid[rows], xd, "derived")[2]
+    np.testing.assert_array_equal(by_rows.table("K")[rows], want)
