@@ -258,8 +258,9 @@ class GainSchedule:
     blocks of :data:`DESIGN_BLOCK` (one batched Riccati solve a block, cached by value
     across tables and runs), so a table costs about the designs a run reaches. When a
     scheduled radius rises above the table, the table grows at its end spacing to cover
-    it (the radii of :meth:`radii`, designed ahead with their block), so the schedule is not clamped; below the first radius (towards r = 0, where no
-    orbit exists) the gains are held at the first point, with a RuntimeWarning naming
+    it (the radii of :meth:`radii`, designed ahead with their block), so the schedule
+    is not clamped; below the first radius (towards r = 0, where no orbit exists) the
+    gains are held at the first point, with a RuntimeWarning naming
     ``rho_grid``, and :attr:`held` is set.
 
     Parameters
