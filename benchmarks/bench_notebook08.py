@@ -16,11 +16,11 @@ their gains on radii up to 200 m: about 3564 LQR designs (one ``control.lqr`` ea
 The load average is printed beside them (a loaded machine inflates the wall time, less
 the CPU). Results in ``build/bench/notebook08.json``.
 
-Measured (this machine, 2 cores; in-process run of the notebook's code cells,
-``process_time``; 2026-12-21, load 6 to 12, other sessions' work beside it at ``nice`` 0
-to 19): main at 0841151, 47.4 s for the code cells, 21.3 s of it the nonlinear cell;
-after (batched Riccati designs, design cache by value, simulator allocations): see the
-README's table "How long make test takes".
+Measured (this machine, 2 cores, other sessions' work beside it), main at 0841151 ->
+this branch (batched Riccati designs in blocks, ahead of the table's growth, cached by
+value; cell 51 reusing the 0.1 x run), 2026-12-22 00:32 to 00:43: the kernel 42.7 s
+(load 1.3 to 1.9) and 46.4 s (5.5 to 4.1) -> 35.7 s (3.5 to 2.6) and 39.5 s (5.6);
+``simulations`` 20.3 and 19.3 s -> 8.2 and 7.4 s. Every printed number of 08 unchanged.
 """
 
 from __future__ import annotations
