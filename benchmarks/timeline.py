@@ -6,7 +6,12 @@ started its first test and ended its last, its wall time in tests against the CP
 the phases cost it, and each test file (or xdist group's file) it ran, in order, with the
 wall and CPU time and the phases that raised; then the idle spans between its tests.
 ``--groups``: each xdist group's wall and CPU seconds, longest first, in the form of
-``tests/conftest.py``'s ``LONGEST_FIRST`` (the order make test hands the groups out).
+``tests/conftest.py``'s ``LONGEST_FIRST`` (the order make test hands the groups out), and
+the sum of every group's, the workers' collection (group ``(collection)``) included.
+
+A line's CPU is the worker's own, its reaped children's and the processes' below it
+(``cpu_below``: a fork server's graders and their kernels, which the worker never reaps;
+``tests/timeline.py``).
 """
 
 from __future__ import annotations
@@ -17,6 +22,12 @@ import json
 from pathlib import Path
 
 from tools.nbtools import BUILD
+
+
+def cpu_of(d: dict) -> float:
+    """A line's CPU seconds: the worker's own, its reaped children's, and the processes'
+    below it (lines written before ``cpu_below`` existed have none)."""
+    return d["cpu_self"] + d["cpu_children"] + d.get("cpu_below", 0.0)
 
 
 def load(folder: Path) -> dict[str, list[dict]]:
@@ -35,14 +46,17 @@ def summary(by_worker: dict[str, list[dict]], min_wall: float = 3.0) -> str:
     """The report printed by :func:`main`."""
     if not by_worker:
         return "no timeline"
-    t0 = min(d["start"] for phases in by_worker.values() for d in phases)
+    tests = {w: [d for d in ph if d["phase"] != "collect"] for w, ph in by_worker.items()}
+    t0 = min(d["start"] for phases in tests.values() for d in phases)
     out = []
-    for worker, phases in by_worker.items():
+    for worker, phases in tests.items():
         wall = sum(d["end"] - d["start"] for d in phases)
-        cpu = sum(d["cpu_self"] + d["cpu_children"] for d in phases)
+        cpu = sum(cpu_of(d) for d in phases)
+        collect = sum(cpu_of(d) for d in by_worker[worker] if d["phase"] == "collect")
         out.append(
             f"{worker}: {phases[0]['start'] - t0:.0f} s to {phases[-1]['end'] - t0:.0f} s "
-            f"after the first test; in tests {wall:.0f} s wall, {cpu:.0f} s CPU"
+            f"after the first test; in tests {wall:.0f} s wall, {cpu:.0f} s CPU; "
+            f"its start and collection {collect:.0f} s CPU"
         )
         files: dict[str, list] = {}
         for d in phases:
@@ -50,7 +64,7 @@ def summary(by_worker: dict[str, list[dict]], min_wall: float = 3.0) -> str:
             e = files.setdefault(name, [d["start"], d["end"], 0.0, 0.0, 0, 0])
             e[1] = d["end"]
             e[2] += d["end"] - d["start"]
-            e[3] += d["cpu_self"] + d["cpu_children"]
+            e[3] += cpu_of(d)
             e[4] += d["phase"] == "call"
             e[5] += bool(d.get("raised"))
         for name, (a, b, w, c, n, bad) in files.items():
@@ -71,17 +85,23 @@ def summary(by_worker: dict[str, list[dict]], min_wall: float = 3.0) -> str:
     return "\n".join(out)
 
 
-def groups(by_worker: dict[str, list[dict]], top: int = 40) -> str:
-    """Each xdist group's wall and CPU seconds (all its phases), longest first."""
+def groups(by_worker: dict[str, list[dict]], top: int = 40, by_cpu: bool = False) -> str:
+    """Each xdist group's wall and CPU seconds (all its phases), longest (``by_cpu``: the
+    costliest) first, and their sums over every group."""
     wall: dict[str, float] = collections.defaultdict(float)
     cpu: dict[str, float] = collections.defaultdict(float)
     for phases in by_worker.values():
         for d in phases:
             g = d.get("group") or d["test"].split("::")[0]
             wall[g] += d["end"] - d["start"]
-            cpu[g] += d["cpu_self"] + d["cpu_children"]
-    rows = sorted(wall, key=lambda g: -wall[g])[:top]
-    return "\n".join(f'    "{g}",  # {wall[g]:.0f} s wall, {cpu[g]:.0f} s CPU' for g in rows)
+            cpu[g] += cpu_of(d)
+    rows = sorted(wall, key=lambda g: -(cpu if by_cpu else wall)[g])[:top]
+    lines = [f'    "{g}",  # {wall[g]:.0f} s wall, {cpu[g]:.0f} s CPU' for g in rows]
+    lines.append(
+        f"    # all {len(wall)} groups: {sum(wall.values()):.0f} s wall, "
+        f"{sum(cpu.values()):.0f} s CPU"
+    )
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -89,8 +109,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("folder", nargs="?", type=Path, default=BUILD / "timeline")
     ap.add_argument("--min-wall", type=float, default=3.0, help="files below this: left out")
     ap.add_argument("--groups", action="store_true", help="the groups' times, longest first")
+    ap.add_argument("--by-cpu", action="store_true", help="--groups, the costliest first")
     a = ap.parse_args(argv)
-    print(groups(load(a.folder)) if a.groups else summary(load(a.folder), a.min_wall))
+    if a.groups or a.by_cpu:
+        print(groups(load(a.folder), by_cpu=a.by_cpu))
+    else:
+        print(summary(load(a.folder), a.min_wall))
     return 0
 
 

@@ -2,12 +2,27 @@
 (``PYTEST_ADDOPTS="-p tests.timeline" make test``): one JSON line per test phase (setup,
 call, teardown) in ``build/timeline/<worker>.jsonl``, with its wall-clock start and end,
 whether it raised, its xdist group (``tests/conftest.py``), the process id and the CPU
-seconds the phase cost the worker: its own and its reaped children's (grading workers,
-nbgrader commands, kernels that exited; not a process killed with its sandbox, whose time
-no parent collects). ``python -m benchmarks.timeline`` summarises the files: what each
-worker ran when, its wall time against its CPU time (a phase with much wall and little
-CPU waits: on a lock, a kernel, a browser, or the machine's other work), and the idle
-spans between tests; ``--groups`` sums each xdist group.
+seconds the phase cost:
+
+* ``cpu_self``, ``cpu_children``: the worker's own and its reaped children's (``os.times``:
+  an nbgrader command, a kernel the worker started and waited for);
+* ``cpu_below``: every process still alive below the worker, its own CPU and its reaped
+  children's (``/proc/<pid>/stat``: utime, stime, cutime, cstime), read when a group
+  starts and when it ends (on the group's first setup and last teardown; 0 on every other
+  line). This is the CPU of work whose processes a descendant reaps, not the worker:
+  grading's graders fork from a ``multiprocessing`` fork server, a child of the worker
+  that lives to its end and collects them, and their kernels (the sandbox's, below
+  bwrap) are theirs; ``os.times`` never sees any of it. The sum is conserved as
+  processes end: a descendant's time passes to its reaper's cutime (the worker's
+  ``cpu_children`` when the worker reaps it). What is lost: a descendant orphaned (its
+  parent ended first, so init reaps it) takes the time it had at the group's start out
+  of the count, and its later time is counted by no one.
+
+A group's CPU is the sum of the three over its lines. ``python -m benchmarks.timeline``
+summarises the files: what each worker ran when, its wall time against its CPU time (a
+phase with much wall and little CPU waits: on a lock, a kernel, a browser, or the
+machine's other work), and the idle spans between tests; ``--groups`` sums each xdist
+group.
 
 A pytest that a test starts (test_mutation.py's) inherits the plugin and the worker's
 name; its lines carry its own process id, which the summary leaves out.
@@ -23,6 +38,8 @@ from pathlib import Path
 import pytest
 
 FOLDER = Path(__file__).resolve().parents[1] / "build" / "timeline"
+PROC = Path("/proc")
+TICK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
 
 
 def group_of(item: pytest.Item) -> str:
@@ -38,29 +55,102 @@ def _cpu() -> tuple[float, float]:
     return t.user + t.system, t.children_user + t.children_system
 
 
-def _record(
-    item: pytest.Item, phase: str, t0: float, c0: tuple[float, float], raised: bool
-) -> None:
-    t1, c1 = time.time(), _cpu()
-    worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
+def _stat(pid: str) -> tuple[int, float] | None:
+    """A process's parent and its CPU seconds, its own and its reaped children's."""
+    try:
+        raw = (PROC / pid / "stat").read_bytes()
+    except OSError:  # it ended meanwhile
+        return None
+    fields = raw[raw.rindex(b")") + 2 :].split()  # after the command name, which may hold ")"
+    # fields[0] is field 3 of proc(5): state; ppid is 4, utime..cstime are 14 to 17
+    return int(fields[1]), sum(int(x) for x in fields[11:15]) / TICK
+
+
+def cpu_below(root: int | None = None) -> float:
+    """CPU seconds of every live process below ``root`` (default: this one), each one's
+    own and its reaped children's, by one scan of ``/proc`` (0 where there is none)."""
+    root = os.getpid() if root is None else root
+    parent, cpu = {}, {}
+    try:
+        pids = [p.name for p in PROC.iterdir() if p.name.isdigit()]
+    except OSError:
+        return 0.0
+    for pid in pids:
+        st = _stat(pid)
+        if st is not None:
+            parent[int(pid)], cpu[int(pid)] = st
+    children: dict[int, list[int]] = {}
+    for pid, ppid in parent.items():
+        children.setdefault(ppid, []).append(pid)
+    total, todo = 0.0, list(children.get(root, []))
+    while todo:
+        pid = todo.pop()
+        total += cpu[pid]
+        todo += children.get(pid, [])
+    return total
+
+
+_below = {"at": 0.0, "group": None}
+_STARTED = time.time()  # about the process's start (the plugin loads before collection)
+COLLECTION = "(collection)"
+
+
+def _write(line: dict) -> None:
     FOLDER.mkdir(parents=True, exist_ok=True)
-    line = {
-        "test": item.nodeid,
-        "group": group_of(item),
-        "phase": phase,
-        "pid": os.getpid(),
-        "start": t0,
-        "end": t1,
-        "cpu_self": c1[0] - c0[0],
-        "cpu_children": c1[1] - c0[1],
-        "raised": raised,
-    }
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
     with open(FOLDER / f"{worker}.jsonl", "a", encoding="utf-8") as out:
         out.write(json.dumps(line) + "\n")
 
 
+def _record(
+    item: pytest.Item,
+    phase: str,
+    t0: float,
+    c0: tuple[float, float],
+    raised: bool,
+    below: float = 0.0,
+) -> None:
+    t1, c1 = time.time(), _cpu()
+    _write(
+        {
+            "test": item.nodeid,
+            "group": group_of(item),
+            "phase": phase,
+            "pid": os.getpid(),
+            "start": t0,
+            "end": t1,
+            "cpu_self": c1[0] - c0[0],
+            "cpu_children": c1[1] - c0[1],
+            "cpu_below": below,
+            "raised": raised,
+        }
+    )
+
+
+def pytest_collection_finish(session):
+    """One line for the process's start and collection (each xdist worker collects every
+    test itself): the CPU it cost so far, in the group ``(collection)``."""
+    own, children = _cpu()
+    _write(
+        {
+            "test": COLLECTION,
+            "group": COLLECTION,
+            "phase": "collect",
+            "pid": os.getpid(),
+            "start": _STARTED,
+            "end": time.time(),
+            "cpu_self": own,
+            "cpu_children": children,
+            "cpu_below": cpu_below(),
+            "raised": False,
+        }
+    )
+
+
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_setup(item):
+    if group_of(item) != _below["group"]:  # a group starts: what is below now is not its
+        _below.update(at=cpu_below(), group=group_of(item))
     t0, c0 = time.time(), _cpu()
     outcome = yield
     _record(item, "setup", t0, c0, outcome.excinfo is not None)
@@ -74,7 +164,11 @@ def pytest_runtest_call(item):
 
 
 @pytest.hookimpl(hookwrapper=True)
-def pytest_runtest_teardown(item):
+def pytest_runtest_teardown(item, nextitem):
     t0, c0 = time.time(), _cpu()
     outcome = yield
-    _record(item, "teardown", t0, c0, outcome.excinfo is not None)
+    below = 0.0
+    if nextitem is None or group_of(nextitem) != group_of(item):  # the group ends
+        now = cpu_below()
+        below, _below["at"], _below["group"] = now - _below["at"], now, None
+    _record(item, "teardown", t0, c0, outcome.excinfo is not None, below)
