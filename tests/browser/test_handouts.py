@@ -439,11 +439,49 @@ def test_index_lists_problems_and_summaries(browser, site, shots):
     assert not [h for h in hrefs if "instructor" in h or h.startswith(("..", "/"))], hrefs
 
 
+def missing_anchors(page, path: Path) -> list[str]:
+    """The problems of ``path`` (P22, ...) without exactly one element of that id on its
+    instructor page (``05_ship_steering.instructor.html#P26`` opens P26's section)."""
+    probs = [p for p in handouts.problems_of(read(path)) if re.fullmatch(r"P\d+", p)]
+    return [p for p in probs if page.locator(f"[id='{p}']").count() != 1]
+
+
+ANIMATED = {"08_formation_nyquist.instructor.html"}  # pages that must hold an animation
+
+
+def animation_problems(page, shots: Path, name: str) -> list[str]:
+    """Every ``to_jshtml`` animation on the page advances after Play, offline (then is
+    paused again, for the page's other checks); a page of ``ANIMATED`` has one."""
+    out = []
+    anims = page.locator("div.animation")
+    if name in ANIMATED and anims.count() == 0:
+        out.append("no to_jshtml animation on the page")
+    for i in range(anims.count()):
+        anim = anims.nth(i)
+        img = anim.locator("img").first
+        img.scroll_into_view_if_needed()
+        first = img.get_attribute("src")
+        anim.locator("button[title='Play']").click(timeout=5000)
+        page.wait_for_timeout(1500)
+        later = img.get_attribute("src")
+        if i == 0:
+            page.screenshot(path=str(shots / f"{Path(name).stem}.animation.png"))
+        anim.locator("button[title='Pause']").click(timeout=5000)
+        if first == later:
+            out.append(f"animation {i + 1} did not advance after Play")
+    return out
+
+
 @pytest.mark.parametrize("name", _pages("page"))
 def test_page_offline_math_sliders_size(browser, site, shots, name):
+    """Each page, loaded once for all its checks: offline, its math, sliders, figures,
+    links, size, print width and narrow screens, and (instructor pages) its problem
+    anchors and its animations."""
     stem, edition = split_name(name)
     path = next(p for p in notebooks() if p.stem == stem)
     ctx, page, problems = open_offline(browser, (site / name).as_uri())
+    anchors = missing_anchors(page, path) if edition == "instructor" else []
+    animation = animation_problems(page, shots, name)
     imgs = page.eval_on_selector_all(
         "img", "els => els.map(e => [e.complete && e.naturalWidth > 0, e.src.slice(0, 30)])"
     )
@@ -462,7 +500,8 @@ def test_page_offline_math_sliders_size(browser, site, shots, name):
     scrolled = hidden_in_scroll_box(page)
     players = expected_players(path, edition)
     too_big = (site / name).stat().st_size > MAX_PAGE_BYTES
-    found = [scrolled, cut, apparatus, narrow, problems, broken, math, sliders, too_big]
+    found = [scrolled, cut, apparatus, narrow, problems, broken, math, sliders, too_big,
+             anchors, animation]  # fmt: skip
     if any(found) or n_players != players or (edition == "instructor" and not imgs):
         page.evaluate("window.scrollTo(0, 0)")  # the evidence: the whole page
         page.evaluate("window.scrollTo(0, 0)")
@@ -480,6 +519,8 @@ def test_page_offline_math_sliders_size(browser, site, shots, name):
     assert n_players == players
     assert not sliders, sliders
     assert not too_big, f"{name}: {(site / name).stat().st_size} bytes"
+    assert not anchors, f"{name}: no single anchor for {anchors}"
+    assert not animation, animation
 
 
 @pytest.mark.parametrize("name", _pages("pdf"))
@@ -509,20 +550,6 @@ def test_pdf_pages_and_problems(site, shots, name):
                 pdf_screenshots(pdf, shots)
         bad += found
     assert not bad, bad
-
-
-def test_problem_anchor_opens_its_section(browser, site):
-    """``05_ship_steering.instructor.html#P26`` scrolls to the first place naming P26."""
-    for path in notebooks():
-        probs = [p for p in handouts.problems_of(read(path)) if re.fullmatch(r"P\d+", p)]
-        if not probs:
-            continue
-        ctx, page, problems = open_offline(
-            browser, (site / f"{path.stem}.instructor.html").as_uri()
-        )
-        missing = [p for p in probs if page.locator(f"[id='{p}']").count() != 1]
-        ctx.close()
-        assert not missing, f"{path.name}: no single anchor for {missing}"
 
 
 def test_fixture_site(browser, fixture_site, shots):
@@ -589,24 +616,6 @@ def test_fixture_site(browser, fixture_site, shots):
     math = check_math(page, expected_math(old, "student"))
     ctx.close()
     assert not problems and not math, (problems, math)
-
-
-def test_formation_animation_plays_offline(browser, site, shots):
-    page_name = "08_formation_nyquist.instructor.html"
-    if not (site / page_name).exists():
-        pytest.skip("notebook 08 not present")
-    ctx, page, problems = open_offline(browser, (site / page_name).as_uri())
-    anim = page.query_selector("div.animation img")
-    assert anim is not None, "no to_jshtml animation on the page"
-    anim.scroll_into_view_if_needed()
-    first = anim.get_attribute("src")
-    page.click("div.animation button[title='Play']", timeout=5000)
-    page.wait_for_timeout(1500)
-    later = anim.get_attribute("src")
-    page.screenshot(path=str(shots / "formation_animation.png"))
-    ctx.close()
-    assert not problems, problems
-    assert first != later, "the animation did not advance after Play"
 
 
 def test_page_tokens_join_highlighted_code():

@@ -235,18 +235,20 @@ def test_a_busy_kernel_that_computes_nothing_is_caught(tmp_path, monkeypatch, ca
 
 
 def test_a_cell_that_computes_past_the_busy_limit_is_no_stall(tmp_path, monkeypatch, capfd):
-    monkeypatch.setenv("NOTEBOOK_STALL_SECONDS", "2")
-    monkeypatch.setenv("NOTEBOOK_STALL_BUSY_SECONDS", "3")
-    spin = "import time\nt0 = time.process_time()\nwhile time.process_time() - t0 < 5:\n    pass"
+    """3 s of CPU, twice the busy limit: the watch looks at 2 and 3 s, finds the CPU
+    grown in the last second each time (a spin that took 5 s cost 2 s of CPU more)."""
+    monkeypatch.setenv("NOTEBOOK_STALL_SECONDS", "1")
+    monkeypatch.setenv("NOTEBOOK_STALL_BUSY_SECONDS", "1.5")
+    spin = "import time\nt0 = time.process_time()\nwhile time.process_time() - t0 < 3:\n    pass"
     nb = nbtools.execute(notebook(spin + "\nprint('computed')"), tmp_path, name="computes")
     assert printed(nb) == "computed\n" and retries_said(capfd.readouterr().err) == []
 
 
 def test_a_cell_that_runs_longer_than_the_stall_limit_is_no_stall(tmp_path, monkeypatch, capfd):
-    """Silent for 5 s under a limit of 3 s, but it said "busy" at once (and the busy limit
-    is 60 s): no stall, no rerun."""
-    monkeypatch.setenv("NOTEBOOK_STALL_SECONDS", "3")
-    slow = nbtools.execute(notebook("import time; time.sleep(5); print('slow')"), tmp_path)
+    """Silent for 3.5 s under a limit of 2 s, but it said "busy" at once (and the busy
+    limit is 60 s): no stall, no rerun."""
+    monkeypatch.setenv("NOTEBOOK_STALL_SECONDS", "2")
+    slow = nbtools.execute(notebook("import time; time.sleep(3.5); print('slow')"), tmp_path)
     assert printed(slow) == "slow\n" and retries_said(capfd.readouterr().err) == []
 
 
