@@ -47,6 +47,9 @@ def summary(by_worker: dict[str, list[dict]], min_wall: float = 3.0) -> str:
     if not by_worker:
         return "no timeline"
     tests = {w: [d for d in ph if d["phase"] != "collect"] for w, ph in by_worker.items()}
+    tests = {w: ph for w, ph in tests.items() if ph}  # a process that only collected
+    if not tests:
+        return "no test ran"
     t0 = min(d["start"] for phases in tests.values() for d in phases)
     out = []
     for worker, phases in tests.items():
