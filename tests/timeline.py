@@ -8,11 +8,13 @@ seconds the phase cost:
   an nbgrader command, a kernel the worker started and waited for);
 * ``cpu_below``: every process still alive below the worker, its own CPU and its reaped
   children's (``/proc/<pid>/stat``: utime, stime, cutime, cstime), read when a group
-  starts and when it ends (on the group's first setup and last teardown; 0 on every other
-  line). This is the CPU of work whose processes a descendant reaps, not the worker:
-  grading's graders fork from a ``multiprocessing`` fork server, a child of the worker
-  that lives to its end and collects them, and their kernels (the sandbox's, below
-  bwrap) are theirs; ``os.times`` never sees any of it. The sum is conserved as
+  ends (on its last teardown, the line that carries it; 0 on every other line) and
+  before the first test (one scan: 5 ms of CPU with 130 processes on the machine; what
+  runs below the worker between two groups counts for the next). This is the CPU of
+  work whose processes a descendant reaps, not the worker: grading's graders fork from
+  a ``multiprocessing`` fork server, a child of the worker that lives to its end and
+  collects them, and their kernels (the sandbox's, below bwrap) are theirs; chromium is
+  below Playwright's driver; ``os.times`` never sees any of it. The sum is conserved as
   processes end: a descendant's time passes to its reaper's cutime (the worker's
   ``cpu_children`` when the worker reaps it). What is lost: a descendant orphaned (its
   parent ended first, so init reaps it) takes the time it had at the group's start out
@@ -90,7 +92,8 @@ def cpu_below(root: int | None = None) -> float:
     return total
 
 
-_below = {"at": 0.0, "group": None}
+_ENDED = "(a group ended)"  # _below's group between two groups
+_below: dict = {"at": 0.0, "group": None}
 _STARTED = time.time()  # about the process's start (the plugin loads before collection)
 COLLECTION = "(collection)"
 
@@ -150,7 +153,9 @@ def pytest_collection_finish(session):
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_setup(item):
     if group_of(item) != _below["group"]:  # a group starts: what is below now is not its
-        _below.update(at=cpu_below(), group=group_of(item))
+        if _below["group"] != _ENDED:  # else read as the last group ended (5 ms a scan)
+            _below["at"] = cpu_below()
+        _below["group"] = group_of(item)
     t0, c0 = time.time(), _cpu()
     outcome = yield
     _record(item, "setup", t0, c0, outcome.excinfo is not None)
@@ -170,5 +175,5 @@ def pytest_runtest_teardown(item, nextitem):
     below = 0.0
     if nextitem is None or group_of(nextitem) != group_of(item):  # the group ends
         now = cpu_below()
-        below, _below["at"], _below["group"] = now - _below["at"], now, None
+        below, _below["at"], _below["group"] = now - _below["at"], now, _ENDED
     _record(item, "teardown", t0, c0, outcome.excinfo is not None, below)
