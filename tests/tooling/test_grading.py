@@ -397,7 +397,10 @@ def test_hostile_submission_is_contained(graded):
 @pytest.mark.slow_on_notebooks
 def test_nbgrader_validate_passes_on_the_source(graded):
     nb = submissions.paths(graded.course, graded.stem)[0]
-    env = release.env_for(graded.course) | graded.env | {"COURSE_SANDBOX": "none"}
+    # what is checked is that the source validates, not how fast: the fixture's 8 s cell
+    # limit (its faults' cases) failed here once at load 9 (a kernel's first cell)
+    env = release.env_for(graded.course) | graded.env
+    env |= {"COURSE_SANDBOX": "none", "COURSE_CELL_TIMEOUT": "60"}
     r = release.nbgrader(graded.course, "validate", str(nb), env=env)
     assert r.returncode == 0 and "Success!" in r.stdout + r.stderr, r.stdout + r.stderr
 
