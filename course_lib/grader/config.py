@@ -50,6 +50,32 @@ def _sandbox_kernel(c, root: Path) -> None:
     c.KernelManager.ip = os.path.join(run, "kernel")
 
 
+#: the course's page templates (package data): ``formgrade/mathjax.html.j2``, the
+#: Formgrader's MathJax from the Jupyter server instead of a CDN
+TEMPLATES = Path(__file__).resolve().parent / "templates"
+
+
+def template_basedirs() -> list[str]:
+    """nbconvert's ``HTMLExporter.extra_template_basedirs`` of every nbgrader page: this
+    package's templates first (a ``formgrade/`` file is found before nbconvert's
+    ``base/``), then the hub environment's offline feedback math
+    (``share/jupyter/course-feedback``, written by tools.hubsettings) if it is there,
+    then nbgrader's own formgrade and feedback templates, which the Formgrader and
+    ``generate_feedback`` put there themselves and a configured list replaces. (Each
+    config file is loaded on its own, so the list is whole here: an instructor's file
+    that calls :func:`configure` does not see the course-wide file's setting.)"""
+    import sys
+
+    import nbgrader
+
+    dirs = [TEMPLATES]
+    feedback = Path(sys.prefix) / "share" / "jupyter" / "course-feedback"
+    if feedback.is_dir():
+        dirs.append(feedback)
+    dirs.append(Path(nbgrader.__file__).parent / "server_extensions" / "formgrader" / "templates")
+    return [str(d) for d in dirs]
+
+
 def own_run_folder(top: str | os.PathLike[str]) -> str:
     """``top/<this process's pid>``, made (``top`` too, both private: mode 0700), the
     folders of ended processes removed first: the folder of one grading process's kernel
@@ -142,6 +168,8 @@ def configure(c, root: str | os.PathLike[str], cell_timeout: int = 120) -> None:
     ]
     if os.environ.get("COURSE_SANDBOX", "bwrap") != "none":
         _sandbox_kernel(c, root)
+    # the Formgrader works offline: its MathJax from the server (templates/formgrade)
+    c.HTMLExporter.extra_template_basedirs = template_basedirs()
     # nbgrader export: every text cell inert in a spreadsheet (course_lib.grader.csvsafe)
     c.ExportApp.plugin_class = "course_lib.grader.export.SafeCsvExport"
     hooks.install()  # staging, atomic writes, feedback pages only: course_lib.grader.hooks
