@@ -289,17 +289,20 @@ def course(instructor: str, notebooks: list[Path]) -> list[Path]:
     into the instructor's ``~/course/source/<stem>/``; they generate and release them
     from the Formgrader."""
     from course_lib.grader import trusted
-    from tools.course.source import load_points, source_notebook
+    from tools.course.source import kernel_language_info, load_points, source_notebook
     from tools.nbtools import read, write
 
     entry = pwd.getpwnam(instructor)
     home = Path(entry.pw_dir)
     made = []
+    # the language_info of the students' kernels (the hub's environment), so a released
+    # notebook is not "modified" in JupyterLab as soon as its kernel starts
+    info = kernel_language_info(VENV / "bin" / "python")
     for path in notebooks:
         folder = home / "course" / "source" / path.stem
         folder.mkdir(parents=True, exist_ok=True)
         target = folder / f"{path.stem}.ipynb"
-        write(source_notebook(read(path), path.stem, load_points()), target)
+        write(source_notebook(read(path), path.stem, load_points(), info), target)
         made.append(target)
     # the trusted scorer's key (the plain key, the method tests' references), as `make
     # release` writes it: the Formgrader's autograde scores from it (course_lib.grader.trusted)

@@ -98,22 +98,56 @@ def test_source(g: cells.Graded) -> str:
     return "\n".join([visible, cells.BEGIN_HIDDEN, *body, cells.END_HIDDEN])
 
 
+#: the students' kernel (the kernelspec ``python3``, ipykernel), as JupyterLab names it
+KERNELSPEC = {"display_name": "Python 3 (ipykernel)", "language": "python", "name": "python3"}
+#: ipykernel's language_info, printed by the interpreter that runs the students' kernels
+LANGUAGE_INFO_CODE = (
+    "import json; from ipykernel.ipkernel import IPythonKernel; "
+    "print(json.dumps(IPythonKernel.language_info, sort_keys=True))"
+)
+
+
+def kernel_language_info(python: str | Path | None = None) -> dict:
+    """The ``language_info`` that the students' kernel reports in its ``kernel_info``
+    reply (ipykernel's, Python version included), which JupyterLab writes into a
+    notebook's metadata as soon as the kernel is up. A released notebook that stores
+    exactly this one is not "modified" by that: with the repository's minimal
+    ``language_info`` (deterministic across Python versions: tools.nbtools), every
+    freshly opened release was dirty, and closing it asked the student to save changes
+    they never made. ``python``: the interpreter of the students' kernels (the hub's
+    environment); default this one.
+
+    >>> info = kernel_language_info()
+    >>> info["name"], info["pygments_lexer"], info["mimetype"]
+    ('python', 'ipython3', 'text/x-python')
+    """
+    import json
+    import subprocess
+    import sys
+
+    if python is None or Path(python) == Path(sys.executable):
+        from ipykernel.ipkernel import IPythonKernel
+
+        return json.loads(json.dumps(IPythonKernel.language_info))
+    out = subprocess.run(
+        [str(python), "-c", LANGUAGE_INFO_CODE], capture_output=True, text=True, check=True
+    )
+    return json.loads(out.stdout)
+
+
 def source_notebook(
-    nb: nbformat.NotebookNode, stem: str, points: dict | None = None
+    nb: nbformat.NotebookNode,
+    stem: str,
+    points: dict | None = None,
+    language_info: dict | None = None,
 ) -> nbformat.NotebookNode:
-    """The nbgrader source notebook of one instructor notebook."""
+    """The nbgrader source notebook of one instructor notebook; its metadata name the
+    students' kernel and its ``language_info`` (default :func:`kernel_language_info`),
+    which the release keeps."""
     points = load_points() if points is None else points
     out = nbformat.v4.new_notebook()
-    out.metadata = nbformat.from_dict(
-        {
-            "kernelspec": {
-                "display_name": "Python 3 (ipykernel)",
-                "language": "python",
-                "name": "python3",
-            },
-            "language_info": {"name": "python"},
-        }
-    )
+    info = kernel_language_info() if language_info is None else language_info
+    out.metadata = nbformat.from_dict({"kernelspec": dict(KERNELSPEC), "language_info": info})
     seen: set[str] = set()
 
     def unique(base: str) -> str:
