@@ -75,6 +75,9 @@ c.GenerateFeedback.preprocessors = [GetGrades, RedactTests, CSSHTMLHeaderPreproc
 # Feedback typesets its math offline: MathJax 3 (tools/mathjax, the handouts' copy) is
 # inlined into every feedback page by share/jupyter/course-feedback/base/mathjax.html.j2,
 # which replaces nbconvert's macro that loads MathJax from a CDN (tools/hubsettings.py).
+# The instructors' settings replace this list by course_lib.grader.config's, which keeps
+# this folder after the Formgrader's own macro (MathJax 2 from the server: the
+# Formgrader's script needs MathJax 2's API, and with this folder first it got MathJax 3).
 import sys  # noqa: E402
 
 import nbgrader  # noqa: E402
