@@ -50,9 +50,7 @@ def test_the_formgrader_page_gets_the_servers_mathjax(tmp_path, monkeypatch):
     assert _macro_file("formgrade", dirs) == config.TEMPLATES / "formgrade" / "mathjax.html.j2"
     assert _macro_file("formgrade", dirs[-1:]).parts[-2] == "base"  # nbgrader's own: cdnjs
     env = HTMLExporter(config=Config()).environment
-    html = env.from_string(
-        "{% from 'mathjax.html.j2' import mathjax %}{{ mathjax() }}"
-    ).render()
+    html = env.from_string("{% from 'mathjax.html.j2' import mathjax %}{{ mathjax() }}").render()
     assert "cdnjs" in html  # control: nbconvert's macro is the CDN's
     ours = env.from_string((config.TEMPLATES / "formgrade" / "mathjax.html.j2").read_text())
     page = ours.module.mathjax()
