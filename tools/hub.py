@@ -297,7 +297,9 @@ def course(instructor: str, notebooks: list[Path]) -> list[Path]:
     made = []
     # the language_info of the students' kernels (the hub's environment), so a released
     # notebook is not "modified" in JupyterLab as soon as its kernel starts
-    info = kernel_language_info(VENV / "bin" / "python")
+    # (before `make hub` has built the environment: the Python it is built from)
+    python = VENV / "bin" / "python"
+    info = kernel_language_info(python if python.exists() else HUB_PYTHON)
     for path in notebooks:
         folder = home / "course" / "source" / path.stem
         folder.mkdir(parents=True, exist_ok=True)

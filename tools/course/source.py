@@ -100,11 +100,6 @@ def test_source(g: cells.Graded) -> str:
 
 #: the students' kernel (the kernelspec ``python3``, ipykernel), as JupyterLab names it
 KERNELSPEC = {"display_name": "Python 3 (ipykernel)", "language": "python", "name": "python3"}
-#: ipykernel's language_info, printed by the interpreter that runs the students' kernels
-LANGUAGE_INFO_CODE = (
-    "import json; from ipykernel.ipkernel import IPythonKernel; "
-    "print(json.dumps(IPythonKernel.language_info, sort_keys=True))"
-)
 
 
 def kernel_language_info(python: str | Path | None = None) -> dict:
@@ -115,7 +110,8 @@ def kernel_language_info(python: str | Path | None = None) -> dict:
     ``language_info`` (deterministic across Python versions: tools.nbtools), every
     freshly opened release was dirty, and closing it asked the student to save changes
     they never made. ``python``: the interpreter of the students' kernels (the hub's
-    environment); default this one.
+    environment, or the Python it is built from), asked for its version only (the rest
+    is ipykernel's, the same pin in both environments); default this one.
 
     >>> info = kernel_language_info()
     >>> info["name"], info["pygments_lexer"], info["mimetype"]
@@ -125,14 +121,17 @@ def kernel_language_info(python: str | Path | None = None) -> dict:
     import subprocess
     import sys
 
-    if python is None or Path(python) == Path(sys.executable):
-        from ipykernel.ipkernel import IPythonKernel
+    from ipykernel.ipkernel import IPythonKernel
 
-        return json.loads(json.dumps(IPythonKernel.language_info))
-    out = subprocess.run(
-        [str(python), "-c", LANGUAGE_INFO_CODE], capture_output=True, text=True, check=True
-    )
-    return json.loads(out.stdout)
+    info = json.loads(json.dumps(IPythonKernel.language_info))
+    if python is not None and Path(python) != Path(sys.executable):
+        code = "import sys; print(sys.version.split()[0])"
+        version = subprocess.run(
+            [str(python), "-I", "-c", code], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        info["version"] = version
+        info["codemirror_mode"]["version"] = int(version.split(".")[0])
+    return info
 
 
 def source_notebook(
