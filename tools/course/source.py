@@ -98,22 +98,55 @@ def test_source(g: cells.Graded) -> str:
     return "\n".join([visible, cells.BEGIN_HIDDEN, *body, cells.END_HIDDEN])
 
 
+#: the students' kernel (the kernelspec ``python3``, ipykernel), as JupyterLab names it
+KERNELSPEC = {"display_name": "Python 3 (ipykernel)", "language": "python", "name": "python3"}
+
+
+def kernel_language_info(python: str | Path | None = None) -> dict:
+    """The ``language_info`` that the students' kernel reports in its ``kernel_info``
+    reply (ipykernel's, Python version included), which JupyterLab writes into a
+    notebook's metadata as soon as the kernel is up. A released notebook that stores
+    exactly this one is not "modified" by that: with the repository's minimal
+    ``language_info`` (deterministic across Python versions: tools.nbtools), every
+    freshly opened release was dirty, and closing it asked the student to save changes
+    they never made. ``python``: the interpreter of the students' kernels (the hub's
+    environment, or the Python it is built from), asked for its version only (the rest
+    is ipykernel's, the same pin in both environments); default this one.
+
+    >>> info = kernel_language_info()
+    >>> info["name"], info["pygments_lexer"], info["mimetype"]
+    ('python', 'ipython3', 'text/x-python')
+    """
+    import json
+    import subprocess
+    import sys
+
+    from ipykernel.ipkernel import IPythonKernel
+
+    info = json.loads(json.dumps(IPythonKernel.language_info))
+    if python is not None and Path(python) != Path(sys.executable):
+        code = "import sys; print(sys.version.split()[0])"
+        version = subprocess.run(
+            [str(python), "-I", "-c", code], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        info["version"] = version
+        info["codemirror_mode"]["version"] = int(version.split(".")[0])
+    return info
+
+
 def source_notebook(
-    nb: nbformat.NotebookNode, stem: str, points: dict | None = None
+    nb: nbformat.NotebookNode,
+    stem: str,
+    points: dict | None = None,
+    language_info: dict | None = None,
 ) -> nbformat.NotebookNode:
-    """The nbgrader source notebook of one instructor notebook."""
+    """The nbgrader source notebook of one instructor notebook; its metadata name the
+    students' kernel and its ``language_info`` (default :func:`kernel_language_info`),
+    which the release keeps."""
     points = load_points() if points is None else points
     out = nbformat.v4.new_notebook()
-    out.metadata = nbformat.from_dict(
-        {
-            "kernelspec": {
-                "display_name": "Python 3 (ipykernel)",
-                "language": "python",
-                "name": "python3",
-            },
-            "language_info": {"name": "python"},
-        }
-    )
+    info = kernel_language_info() if language_info is None else language_info
+    out.metadata = nbformat.from_dict({"kernelspec": dict(KERNELSPEC), "language_info": info})
     seen: set[str] = set()
 
     def unique(base: str) -> str:
