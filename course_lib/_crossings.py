@@ -41,6 +41,8 @@ from collections.abc import Callable
 import numpy as np
 import scipy.linalg
 import scipy.optimize
+import scipy.sparse
+import scipy.sparse.csgraph
 
 from .nyquist import scaled_closed_loop
 
@@ -95,6 +97,93 @@ def _reachable_basis(a: np.ndarray, b: np.ndarray, tol: float) -> tuple[np.ndarr
     return v, w
 
 
+def components(mats: Matrices) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The independent parts of (A, B, C, D): (states, channels) index arrays, one per
+    connected component of the graph whose nodes are the states and the channels (loop
+    inputs = outputs) and whose edges are the nonzero entries of ``[[A, B], [C, D]]``.
+
+    The loop of a block-diagonal G is the product of its blocks' loops
+    (``det[I + k G] = prod det[I + k G_i]``), so every answer (crossings, margins,
+    poles) is the blocks' answers combined. The split is exact (a test on zeros, no
+    tolerance): no block's scale, however large, enters another block's arithmetic. A
+    component without channels is a set of modes no feedback reaches (fixed modes).
+
+    Examples
+    --------
+    >>> mats = (np.diag([-1.0, -2.0, -3.0]), np.array([[1.0, 0], [0, 0], [0, 1]]),
+    ...         np.array([[1e100, 0, 0], [0, 0, 1]]), np.zeros((2, 2)))
+    >>> [(x.tolist(), u.tolist()) for x, u in components(mats)]
+    [([0], [0]), ([1], []), ([2], [1])]
+    """
+    a, b, c, d = mats
+    n, m = b.shape
+    system = np.block([[a, b], [c, d]]) if n + m else np.zeros((0, 0))
+    links = scipy.sparse.csr_matrix(system != 0)
+    k, labels = scipy.sparse.csgraph.connected_components(links, directed=False)
+    parts = [np.flatnonzero(labels == i) for i in range(k)]
+    parts.sort(key=lambda idx: int(idx[0]))
+    return [(idx[idx < n], idx[idx >= n] - n) for idx in parts]
+
+
+def restrict(mats: Matrices, states: np.ndarray, channels: np.ndarray) -> Matrices:
+    """The part of (A, B, C, D) on the given states and channels (a component)."""
+    a, b, c, d = mats
+    return (
+        a[np.ix_(states, states)],
+        b[np.ix_(states, channels)],
+        c[np.ix_(channels, states)],
+        d[np.ix_(channels, channels)],
+    )
+
+
+def loops(mats: Matrices) -> list[Matrices]:
+    """The independent loops of (A, B, C, D) (:func:`components` with a channel)."""
+    return [restrict(mats, x, u) for x, u in components(mats) if u.size]
+
+
+def _norms(x: np.ndarray, axis: int) -> np.ndarray:
+    """2-norms of the columns (axis 0) or rows (axis 1) of x, without overflow (entries
+    of 1e300 square to inf): each scaled by its largest entry first."""
+    top = np.max(np.abs(x), axis=axis, initial=0.0)
+    safe = np.where(top > 0, top, 1.0)
+    scaled = x / (safe[None] if axis == 0 else safe[:, None])
+    return np.asarray(top * np.linalg.norm(scaled, axis=axis))
+
+
+def _pow2(x: np.ndarray) -> np.ndarray:
+    """The power of 2 nearest each positive x (1 where x is 0): an exact scaling."""
+    safe = np.where(x > 0, x, 1.0)
+    return np.asarray(np.exp2(np.round(np.log2(safe))))
+
+
+def _scaled_for_rank(mats: Matrices) -> tuple[Matrices, np.ndarray, np.ndarray]:
+    """(A, B, C, D) in coordinates where the rank decisions are scale-free: each B
+    column and each C row of unit norm (independent input and output scalings, which
+    leave the reachable and the unobservable subspaces as they are), then the states
+    balanced against them (``gebal`` on ``[[A - diag(A), B], [C, 0]]``, a diagonal
+    similarity),
+    and the channels normalised again; every factor a power of 2, so the scaling is
+    exact. Returns the scaled matrices and the input and output factors ``su``, ``sy``
+    (``B_s = T^-1 B diag(su)``, ``C_s = diag(sy) C T``)."""
+    a, b, c, d = mats
+    n, m = b.shape
+    su = 1.0 / _pow2(_norms(b, 0))
+    sy = 1.0 / _pow2(_norms(c, 1))
+    b, c = b * su[None], c * sy[:, None]
+    # balanced on the off-diagonal entries only (a diagonal similarity leaves the
+    # diagonal as it is, and gebal's norms count it: a diagonal A with B = [1, 1e-16],
+    # C = [1, 1e16] was left unbalanced)
+    system = np.block([[a - np.diag(np.diag(a)), b], [c, np.zeros((c.shape[0], m))]])
+    _, (scale, _) = scipy.linalg.matrix_balance(system, permute=False, separate=True)
+    tx = scale[:n]
+    a, b, c = a / tx[:, None] * tx[None], b / tx[:, None], c * tx[None]
+    fu = 1.0 / _pow2(_norms(b, 0))
+    fy = 1.0 / _pow2(_norms(c, 1))
+    b, c = b * fu[None], c * fy[:, None]
+    su, sy = su * fu, sy * fy
+    return (a, b, c, sy[:, None] * d * su[None]), su, sy
+
+
 def _kalman_split(mats: Matrices, tol: float) -> tuple[Matrices, np.ndarray]:
     """The controllable and observable part of (A, B, C, D), and the eigenvalues of the
     modes split off (A on the unobservable subspace, A on the quotient by the reachable
@@ -127,31 +216,45 @@ def _check_points(a: np.ndarray, fixed: np.ndarray) -> np.ndarray:
 
 
 def _same_transfer(full: Matrices, reduced: Matrices, s: np.ndarray) -> bool:
-    """``||G_full(s) - G_reduced(s)|| <= REDUCTION_TOL ||G(s)||`` (plus 1e-12 of the
-    largest ``||G||``) at every point s where both are finite."""
+    """``||G_full(s) - G_reduced(s)|| <= REDUCTION_TOL ||G(s)||`` plus 1e-12 of the
+    response's own scale (the largest ``||G||`` and ``||C|| ||(sI - A)^-1 B||`` on the
+    points: the size of the terms that cancel in ``C x``, so a G that is 0 to round-off
+    is compared at its round-off) at every point s where both are finite."""
 
-    g1, g2 = _Transfer(full)(s), _Transfer(reduced)(s)
+    tf = _Transfer(full)
+    g1, g2 = tf(s), _Transfer(reduced)(s)
     ok = np.all(np.isfinite(g1) & np.isfinite(g2), axis=(1, 2))
     if np.count_nonzero(ok) < s.size // 2:
         return False
     diff = np.linalg.norm(g1[ok] - g2[ok], axis=(1, 2))
     size = np.linalg.norm(g1[ok], axis=(1, 2))
-    return bool(np.all(diff <= REDUCTION_TOL * size + 1e-12 * np.max(size, initial=0.0)))
+    terms = np.linalg.norm(tf.c) * tf.state_norms(s[ok]) if tf.t.shape[0] else size
+    floor = 1e-12 * max(float(np.max(size, initial=0.0)), float(np.max(terms, initial=0.0)))
+    return bool(np.all(diff <= REDUCTION_TOL * size + floor))
 
 
 def minimal(mats: Matrices) -> tuple[Matrices, np.ndarray]:
     """A minimal realisation of G = (A, B, C, D) and the eigenvalues of the modes removed.
 
-    The uncontrollable and then the unobservable modes are split off by orthogonal
-    staircase reductions (Kalman decomposition) with rank decisions relative to the
-    system's scale, ``n^2 eps ||[A B; C D]||`` (as SLICOT's TB01PD). Output feedback and
-    delays cannot move the removed modes (they are eigenvalues of the closed loop at
-    every gain), and keeping them leaves a repeated fixed pole whose round-off splits it
-    into spurious axis crossings; their stability is judged once, from the returned
-    values. A reduction is kept only if it leaves G unchanged beyond round-off on a set
-    of check points (the axis, and circles around each removed eigenvalue), so a near
-    pole-zero cancellation is never removed; a system with nothing to remove is
-    returned as it is (not rotated).
+    The loop is first split into its independent parts (:func:`components`, exact);
+    states no channel reaches are fixed modes. In each part the uncontrollable and then
+    the unobservable modes are split off by orthogonal staircase reductions (Kalman
+    decomposition, as SLICOT's TB01PD). The rank decisions are made in scale-free
+    coordinates (:func:`_scaled_for_rank`: every B column and C row of unit norm, the
+    states balanced against them, all by powers of 2): a singular value counts when it
+    exceeds ``RANK_TOL n^2 eps ||[[A_s, B_s], [C_s, D_s]]||`` of the part's scaled
+    matrices. So the tolerance means the same for every realisation: the answer does not
+    change when a channel's input or output, or a state, is scaled by any factor (a
+    relative tolerance on the unscaled ``[[A, B], [C, D]]`` let a channel of scale 1e100
+    swamp another's modes, which were then removed as fixed), nor when another loop of
+    any scale is put beside it. Output feedback and delays cannot move the removed modes
+    (they are eigenvalues of the closed loop at every gain), and keeping them leaves a
+    repeated fixed pole whose round-off splits it into spurious axis crossings; their
+    stability is judged once, from the returned values. A reduction is kept only if it
+    leaves the part's (scaled) G unchanged beyond round-off on a set of check points
+    (the axis, and circles around each removed eigenvalue), so a near pole-zero
+    cancellation is never removed; a system with nothing to remove is returned as it is
+    (not rotated).
 
     Parameters
     ----------
@@ -160,7 +263,8 @@ def minimal(mats: Matrices) -> tuple[Matrices, np.ndarray]:
     Returns
     -------
     mats : (A, B, C, D)
-        The minimal part (``mats`` itself when nothing is removed).
+        The minimal part (``mats`` itself when nothing is removed): the parts'
+        reductions side by side (block diagonal), in the channels' own order and scale.
     fixed : ndarray of complex
         The eigenvalues of the removed modes (empty when nothing is removed).
 
@@ -170,17 +274,57 @@ def minimal(mats: Matrices) -> tuple[Matrices, np.ndarray]:
     >>> (am, bm, cm, dm), fixed = minimal((a, np.ones((3, 1)), np.ones((1, 3)), np.zeros((1, 1))))
     >>> am.shape, np.round(fixed.real, 12).tolist()
     ((1, 1), [-1.0, -1.0])
+
+    The tolerance is relative to each part in its own scale: a channel whose response
+    is exactly 0 at a scale of 1e300 (two cancelling residues) is removed, and the other
+    channel's mode is kept:
+
+    >>> big = (-np.eye(2), np.ones((2, 1)), np.array([[-1e300, 1e300]]), np.zeros((1, 1)))
+    >>> small = (-np.eye(2), np.ones((2, 1)), np.ones((1, 2)), np.zeros((1, 1)))
+    >>> both = tuple(scipy.linalg.block_diag(x, y) for x, y in zip(big, small))
+    >>> (am, bm, cm, dm), fixed = minimal(both)
+    >>> am.shape, (cm @ bm).round(12).tolist(), fixed.real.round(12).tolist()
+    ((1, 1), [[0.0, 0.0], [0.0, 2.0]], [-1.0, -1.0, -1.0])
     """
     a, b, c, d = mats
     n = a.shape[0]
     none = np.zeros(0, dtype=complex)
     if n == 0:
         return mats, none
-    size = float(np.linalg.norm(np.block([[a, b], [c, d]])))
-    reduced, fixed = _kalman_split(mats, RANK_TOL * n * n * np.finfo(float).eps * size)
-    if fixed.size == 0 or not _same_transfer(mats, reduced, _check_points(a, fixed)):
+    parts = [(x, u, _minimal_part(restrict(mats, x, u))) for x, u in components(mats)]
+    if all(part[1].size == 0 for _, _, part in parts):
         return mats, none
-    return reduced, fixed
+    m = b.shape[1]
+    sizes = [part[0][0].shape[0] for _, _, part in parts]
+    offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+    nr = int(offsets[-1])
+    out_a, out_b = np.zeros((nr, nr), dtype=a.dtype), np.zeros((nr, m), dtype=b.dtype)
+    out_c = np.zeros((m, nr), dtype=c.dtype)
+    for (_, u, ((ai, bi, ci, _), _)), lo, hi in zip(parts, offsets[:-1], offsets[1:], strict=True):
+        out_a[lo:hi, lo:hi] = ai
+        out_b[lo:hi, u] = bi
+        out_c[u, lo:hi] = ci
+    fixed = np.concatenate([none, *(part[1] for _, _, part in parts)])
+    return (out_a, out_b, out_c, d), fixed
+
+
+def _minimal_part(mats: Matrices) -> tuple[Matrices, np.ndarray]:
+    """:func:`minimal` of one component: all of it fixed when it has no channel, else the
+    staircase reductions with scale-free rank decisions, kept when G does not change."""
+    a, b, c, d = mats
+    n = a.shape[0]
+    none = np.zeros(0, dtype=complex)
+    if n == 0:
+        return mats, none
+    if b.shape[1] == 0:  # no channel reaches these states: all fixed
+        return (a[:0, :0], b[:0], c[:, :0], d), np.asarray(np.linalg.eigvals(a), complex)
+    scaled, su, sy = _scaled_for_rank(mats)
+    size = float(np.linalg.norm(np.block([[scaled[0], scaled[1]], [scaled[2], scaled[3]]])))
+    reduced, fixed = _kalman_split(scaled, RANK_TOL * n * n * np.finfo(float).eps * size)
+    if fixed.size == 0 or not _same_transfer(scaled, reduced, _check_points(scaled[0], fixed)):
+        return mats, none
+    ar, br, cr, _ = reduced
+    return (ar, br / su[None], cr / sy[:, None], d), fixed
 
 
 def gain_scale(mats: Matrices) -> float:
@@ -264,13 +408,24 @@ class _Transfer:
                 return np.full((1, *self.d.shape), np.nan, dtype=complex)
             x1 = scipy.linalg.solve_triangular(m_, self.b, check_finite=False)
             return np.asarray((self.c @ x1 + self.d)[None])
+        out = self.c[None] @ self._states(s) + self.d[None]
+        return np.where(np.isfinite(out), out, np.nan)
+
+    def _states(self, s: np.ndarray) -> np.ndarray:
+        """``x = (sI - T)^-1 U^H B`` at each point, by back substitution over T's rows."""
+        n = self.t.shape[0]
         x = np.zeros((s.size, n, self.b.shape[1]), dtype=complex)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             for i in range(n - 1, -1, -1):
                 rhs = self.b[i] + np.einsum("j,kjm->km", self.t[i, i + 1 :], x[:, i + 1 :])
                 x[:, i] = rhs / (s - self.t[i, i])[:, None]
-        out = self.c[None] @ x + self.d[None]
-        return np.where(np.isfinite(out), out, np.nan)
+        return x
+
+    def state_norms(self, s: np.ndarray) -> np.ndarray:
+        """``||(sI - A)^-1 B||`` (Frobenius) at each point s (nan at a pole)."""
+        x = self._states(np.asarray(s, dtype=complex).ravel())
+        with np.errstate(over="ignore", invalid="ignore"):
+            return np.asarray(np.linalg.norm(np.nan_to_num(x, nan=np.inf), axis=(1, 2)))
 
     def jw(self, w: np.ndarray) -> np.ndarray:
         """G(jw) at each w, shape (len(w), p, m)."""
@@ -499,8 +654,22 @@ def unit_gain_crossings(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.nd
         Crossing frequencies, rad/s (0 left out: no delay moves a crossing at w = 0).
     g : ndarray of complex
         The unit-modulus eigenvalue of ``lam G(jw)`` at each.
+
+    Notes
+    -----
+    The crossings are those of the minimal part (:func:`minimal`); independent loops in
+    it (:func:`components`) are solved one by one, each in its own scale.
     """
     mats = minimal(balanced(mats))[0]  # the fixed modes never cross: only G counts
+    parts = loops(mats)  # independent loops: each in its own scale
+    if len(parts) > 1:
+        found = [unit_gain_crossings(part, lam) for part in parts]
+        return np.concatenate([w for w, _ in found]), np.concatenate([g for _, g in found])
+    return _unit_gain_crossings(mats, lam)
+
+
+def _unit_gain_crossings(mats: Matrices, lam: complex) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`unit_gain_crossings` of one minimal, balanced loop (one component)."""
     if mats[0].size == 0:  # a static gain: |lam D| is constant, no crossing
         return np.zeros(0), np.zeros(0, dtype=complex)
     siso = mats[1].shape[1] == 1
@@ -526,7 +695,7 @@ def _is_real(mats: Matrices) -> bool:
     return all(not np.iscomplexobj(x) or not np.any(x.imag) for x in mats)
 
 
-def _siso_real_candidates(mats: Matrices) -> np.ndarray:
+def _siso_real_candidates(mats: Matrices, g0: np.ndarray | None = None) -> np.ndarray:
     """k > 0 with a pole of 1 + k G on the axis: G(jw) real negative, w a zero of G - G~
     (searched around the imaginary eigenvalues of its pencil)."""
     a, b, c, d = mats
@@ -558,8 +727,9 @@ def _siso_real_candidates(mats: Matrices) -> np.ndarray:
     gw = tf.jw(_distinct(found))[:, 0, 0] if found else np.zeros(0, complex)
     real_negative = (gw.real < 0) & (np.abs(gw.imag) <= CHECK_TOL * np.abs(gw))
     ks = -1.0 / gw[real_negative].real
-    g0 = _dc_gain(mats) if real else np.nan
-    return np.append(ks, -1.0 / g0) if g0 < 0 else ks
+    dc = _dc_gain(mats) if g0 is None else float(g0[0, 0])
+    dc = dc if real else np.nan
+    return np.append(ks, -1.0 / dc) if dc < 0 else ks
 
 
 def _dc_gain(mats: Matrices) -> float:
@@ -577,7 +747,7 @@ def _dc_gain(mats: Matrices) -> float:
     return g0 if np.isfinite(g0) else float("nan")
 
 
-def _mimo_real_candidates(mats: Matrices) -> np.ndarray:
+def _mimo_real_candidates(mats: Matrices, g0: np.ndarray | None = None) -> np.ndarray:
     """Real k > 0 where A_cl(k) and conj(A_cl(k)) have eigenvalues jw, -jw (pencil in k)."""
     k0, bk, bc, ck, cc, dk, dc, i_nm, z_xw, z_wx, z_ww, _ = _kron_parts(mats)
     p0 = np.block([[k0, z_xw, z_xw], [-ck, i_nm, z_ww], [-cc, z_ww, i_nm]])
@@ -591,27 +761,47 @@ def _mimo_real_candidates(mats: Matrices) -> np.ndarray:
     # eigenvalues mu of G(0) (real arithmetic); a pencil candidate within its round-off of
     # one is that crossing (the pencil put the crossing at 1.0111915e12 of a 2 x 2 modal
     # loop at 1.0111899e12, 1.6e-6 low)
-    dc = _dc_crossings(mats)
-    same = np.any(np.abs(ks[:, None] - dc[None, :]) <= 10 * err[:, None] + 1e-9 * dc, axis=1)
+    own = _dc_crossings(mats)
+    dc = own if g0 is None else _negative_inverse_eigs(g0)
+    both = np.concatenate([own, dc])
+    same = np.any(np.abs(ks[:, None] - both[None, :]) <= 10 * err[:, None] + 1e-9 * both, axis=1)
     return np.concatenate([ks[~same], dc])
 
 
 def _dc_crossings(mats: Matrices) -> np.ndarray:
     """Gains k > 0 with ``det[I + k G(0)] = 0`` of a real loop, ``G(0) = D - C A^-1 B`` in
     real arithmetic (none with a pole at 0)."""
+    g0 = _dc_matrix(mats)
+    return np.zeros(0) if g0 is None else _negative_inverse_eigs(g0)
+
+
+def _dc_matrix(mats: Matrices) -> np.ndarray | None:
+    """``G(0) = D - C A^-1 B`` of a real loop in real arithmetic (None with a pole at 0,
+    or complex matrices)."""
+    if not _is_real(mats):
+        return None
     a, b, c, d = (np.real(x) for x in mats)
+    if a.size == 0:
+        return d
     try:
-        g0 = d - c @ np.linalg.solve(a, b)
+        with np.errstate(all="ignore"):
+            g0 = d - c @ np.linalg.solve(a, b)
     except np.linalg.LinAlgError:
-        return np.zeros(0)
-    if not np.all(np.isfinite(g0)):
-        return np.zeros(0)
+        return None
+    return g0 if np.all(np.isfinite(g0)) else None
+
+
+def _negative_inverse_eigs(g0: np.ndarray) -> np.ndarray:
+    """``-1 / mu`` for the real negative eigenvalues mu of G(0): the gains k > 0 with
+    ``det[I + k G(0)] = 0``."""
     mu = np.linalg.eigvals(g0)
     mu = mu[(mu.real < 0) & (np.abs(mu.imag) <= WINDOW_TOL * np.abs(mu))]
     return np.asarray(-1.0 / mu.real)
 
 
-def real_gain_crossings(mats: Matrices, reduced: bool = False) -> np.ndarray:
+def real_gain_crossings(
+    mats: Matrices, reduced: bool = False, origin: Matrices | None = None
+) -> np.ndarray:
     """Sorted real gains k > 0 at which a closed-loop pole of ``u = -k y`` may change sides.
 
     Every gain where a pole of ``A - k B (I + k D)^-1 C`` reaches the imaginary axis, or
@@ -623,7 +813,8 @@ def real_gain_crossings(mats: Matrices, reduced: bool = False) -> np.ndarray:
     round-off (a "crossing" there is an open-loop pole on the axis, at k = 0), above it
     the closed-loop matrix is ``k B C`` to round-off (its eigenvalues cannot place a pole
     within ``||k B C|| eps`` of the axis). The gains where ``I + k D`` is singular are
-    always in.
+    always in. Independent loops (:func:`components` of the minimal part) are solved
+    one by one, each with its own gain range, and their crossings merged.
 
     Parameters
     ----------
@@ -631,23 +822,50 @@ def real_gain_crossings(mats: Matrices, reduced: bool = False) -> np.ndarray:
         A square loop G.
     reduced : bool
         ``mats`` is already ``minimal(balanced(...))[0]`` (skip that step).
+    origin : (A, B, C, D), optional
+        With ``reduced``, the realisation ``mats`` was reduced from: the gains where a
+        real pole passes through s = 0 (``det[I + k G(0)] = 0``) come from its G(0),
+        in real arithmetic, unrotated (a reduction's rotations move a G(0) of 6.7e-16,
+        the constant term of a companion form's numerator, to -3.7e-13: a crossing at
+        2.7e12 that the given plant does not have).
 
     Returns
     -------
     ndarray of float, increasing.
     """
     if not reduced:  # the fixed modes never cross: only G counts
-        mats = minimal(balanced(mats))[0]
+        origin = balanced(mats)
+        mats = minimal(origin)[0]
+    g0 = _dc_matrix(origin) if origin is not None else None
+    parts = [(restrict(mats, x, u), u) for x, u in components(mats) if u.size]
+    if len(parts) > 1:  # independent loops: each in its own scale and gain range
+        return _distinct_gains(
+            np.concatenate([_loop_real_crossings(p, None if g0 is None else g0[np.ix_(u, u)])
+                            for p, u in parts])  # fmt: skip
+        )
+    return _loop_real_crossings(mats, g0)
+
+
+def _loop_real_crossings(mats: Matrices, g0: np.ndarray | None) -> np.ndarray:
+    """:func:`real_gain_crossings` of one minimal loop, its DC crossings from ``g0``
+    (its G(0), None: its own)."""
     a, b, c, d = mats
     if a.size == 0:
         ks = np.zeros(0)
     else:
-        ks = _siso_real_candidates(mats) if b.shape[1] == 1 else _mimo_real_candidates(mats)
+        siso = b.shape[1] == 1
+        ks = (_siso_real_candidates if siso else _mimo_real_candidates)(mats, g0)
         scale = gain_scale(mats)  # beyond the range, A - k B C is A (or k B C) to round-off
         ks = ks[(ks >= scale / GAIN_RANGE) & (ks <= scale * GAIN_RANGE)]
     de = np.linalg.eigvals(d) if d.size else np.zeros(0)
     de = de[(de.real < 0) & (np.abs(de.imag) <= WINDOW_TOL * np.abs(de))]
-    ks = np.sort(np.concatenate([ks, -1.0 / de.real]))
+    return _distinct_gains(np.concatenate([ks, -1.0 / de.real]))
+
+
+def _distinct_gains(ks: np.ndarray) -> np.ndarray:
+    """The finite positive gains, sorted, those within 1e-9 (relative) of the previous
+    one dropped."""
+    ks = np.sort(ks)
     ks = ks[np.isfinite(ks) & (ks > 0)]
     if ks.size < 2:
         return np.asarray(ks)

@@ -32,11 +32,13 @@ from numpy.typing import ArrayLike
 
 from ._crossings import (
     balanced,
+    components,
     doubtful_poles,
     gain_scale,
     minimal,
     polish_poles,
     real_gain_crossings,
+    restrict,
     unit_gain_crossings,
 )
 from ._validate import LTI, Array, Gain, Instance, Integer, Positive, checked
@@ -328,9 +330,28 @@ def delay_margin(loop: StateSpaceLike, lam: complex, w: ArrayLike | None = None)
     d = mats[3]
     if d.size and np.max(np.abs(np.linalg.eigvals(lam * d))) >= 1.0 - 1e-12:
         return 0.0
-    if np.max(np.linalg.eigvals(scaled_closed_loop(mats, lam)).real, initial=-np.inf) >= 0:
+    # independent loops one by one (det[I + lam e^{-sh} G] is the product of theirs),
+    # so that no loop's scale enters another's arithmetic
+    return min(
+        (_part_delay_margin(restrict(mats, x, u), lam, w) for x, u in components(mats)),
+        default=np.inf,
+    )
+
+
+def _part_delay_margin(mats: Matrices, lam: complex, w: ArrayLike | None) -> float:
+    """:func:`delay_margin` of one component: 0 if a fixed mode (:func:`_fixed_unstable`)
+    or a pole of the minimal part's closed loop is not in the open left half plane,
+    else the smallest delay over its crossings."""
+    reduced, fixed = minimal(balanced(mats))
+    if _fixed_unstable(reduced, fixed):
         return 0.0
-    wc, g = unit_gain_crossings(mats, lam)
+    if mats[1].shape[1] == 0:  # no channel: modes no feedback or delay moves
+        return float("inf")
+    if reduced[0].size and np.max(
+        np.linalg.eigvals(scaled_closed_loop(reduced, lam)).real, initial=-np.inf
+    ) >= 0:
+        return 0.0
+    wc, g = unit_gain_crossings(reduced, lam)
     if w is not None:
         band = np.asarray(w)
         keep = (np.abs(wc) >= band[0]) & (np.abs(wc) <= band[-1])
@@ -488,7 +509,10 @@ def max_stable_gain(loop: StateSpaceLike, g_max: float | None = None, tol: float
     The modes that no output feedback moves (uncontrollable or unobservable ones, split
     off by :func:`course_lib._crossings.minimal`) are judged once: one in the closed
     right half plane (or on the axis, within ``sqrt(eps)`` of the scale) gives 0; the
-    crossings and the pole checks are those of the minimal part.
+    crossings and the pole checks are those of the minimal part. Independent loops
+    (:func:`course_lib._crossings.components`: a block-diagonal G, after any permutation
+    of the channels) are solved one by one, each in its own scale, and ``g*`` is the
+    smallest of theirs.
 
     Parameters
     ----------
@@ -515,11 +539,25 @@ def max_stable_gain(loop: StateSpaceLike, g_max: float | None = None, tol: float
         eigenvalues by 0.35, the form as given by 1e-10: both are tried.)
     """
     given = state_space_matrices(loop)
-    mats, fixed = minimal(balanced(given))
+    # independent loops one by one: g* is the smallest of theirs, and no loop's scale
+    # enters another's arithmetic (a channel of scale 1e100 beside one of scale 1)
+    g_star = min(
+        (_part_max_stable_gain(restrict(given, x, u), tol) for x, u in components(given)),
+        default=np.inf,
+    )
+    return float("inf") if g_max is not None and g_star > g_max else g_star
+
+
+def _part_max_stable_gain(given: Matrices, tol: float) -> float:
+    """:func:`max_stable_gain` of one component (no ``g_max``)."""
+    origin = balanced(given)
+    mats, fixed = minimal(origin)
     if _fixed_unstable(mats, fixed):
         return 0.0
+    if given[1].shape[1] == 0:  # no channel: stable modes that no gain moves
+        return float("inf")
     views = (mats, given)  # eigenvalues: the balanced minimal realisation, else as given
-    ks = _merge_unresolved(views, real_gain_crossings(mats, reduced=True), tol)
+    ks = _merge_unresolved(views, real_gain_crossings(mats, reduced=True, origin=origin), tol)
     probes = _probes(mats, ks)
     stable = [_probe_stable(views, g) for g in probes]
     if not stable[0]:
@@ -530,7 +568,7 @@ def max_stable_gain(loop: StateSpaceLike, g_max: float | None = None, tol: float
     g_star = float(ks[i - 1])
     if _crossing_confirmed(views, ks, i, tol) is False:
         g_star = _bisect_gain(mats, float(probes[i - 1]), float(probes[i]), tol)
-    return float("inf") if g_max is not None and g_star > g_max else g_star
+    return g_star
 
 
 @checked(loop=LOOP, lams=GAINS, chunk=Integer(minimum=1))

@@ -449,20 +449,16 @@ def test_max_stable_gain_at_a_dc_crossing_near_the_top_of_the_gain_range() -> No
     assert np.isinf(fs.max_stable_gain(m2))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="WRONG ANSWER, not fixed: minimal() decides ranks relative to the norm of the "
-    "whole [[A, B], [C, D]]; a channel of scale 1e100+ (here G1 = 0 from residues "
-    "-+1e100) swamps the other channel's modes, all are removed as fixed, g* = inf",
-)
-@pytest.mark.parametrize("big", [1e100, 1e300])
+@pytest.mark.parametrize("big", [1e10, 1e30, 1e100, 1e300])
 def test_max_stable_gain_beside_a_channel_of_huge_scale(big) -> None:
     """Found at 200 examples of the MIMO test (frozen): m1 = (-I, [1, 1], [-big, big], 0),
     G1 = 0 exactly (the generator had scaled cancelling residues up to a peak of 1, C by
     1e300; now it rejects such a draw), beside m2 with g* = -1 / G2(0) = 1 / 1.0000005
-    (a real pole through s = 0 exactly there). The diagonal loop's g* is m2's; it gives
-    inf at big = 1e100 and 1e300 (at 1e10 and 1e30: UnresolvedLoop, a refusal)."""
+    (a real pole through s = 0 exactly there). The diagonal loop's g* is m2's; it gave
+    inf at big = 1e100 and 1e300 (at 1e10 and 1e30: UnresolvedLoop, a refusal) while
+    ``minimal`` decided ranks relative to the norm of the whole ``[[A, B], [C, D]]``
+    (m1's scale swamped m2's modes, removed as fixed); now the independent loops are
+    solved one by one and the ranks decided in scale-free coordinates."""
     m1 = (-np.eye(2), np.ones((2, 1)), np.array([[-big, big]]), np.zeros((1, 1)))
     m2 = (-np.eye(2), np.ones((2, 1)), np.full((1, 2), -0.50000025), np.zeros((1, 1)))
     assert fs.max_stable_gain(m2) == pytest.approx(1 / 1.0000005, rel=1e-9)
