@@ -72,8 +72,14 @@ def balanced(mats: Matrices) -> Matrices:
     return out[:n, :n], out[:n, n:], out[n:, :n], out[n:, n:]
 
 
-#: rank decisions of the staircase: singular values below ``n^2 eps ||[A B; C D]||``.
-RANK_TOL = 1.0
+#: rank decisions of the staircase: singular values below ``RANK_TOL n^2 eps`` times the
+#: norm of a part's scale-free ``[[A, B], [C, D]]`` (:func:`minimal`) are zero. 100 times
+#: the staircase's own round-off: at 1 (SLICOT TB01PD's default), an unobservable mode in
+#: random 5-state coordinates left a singular value of 2.3826e-13 against a tolerance
+#: of 2.3819e-13 and was kept (a minimal order of 4 for 3). A reduction that the check
+#: on G refuses (a near-repeated pole 1e-10 from an exactly repeated one, removed with
+#: it) is tried again at 1.
+RANK_TOL = 100.0
 #: a reduction is kept only if it leaves ``G`` unchanged to this (relative) on the check set.
 REDUCTION_TOL = 1e-8
 #: real-gain candidates beyond this factor from the gain scale are round-off (``gain_scale``).
@@ -216,21 +222,37 @@ def _check_points(a: np.ndarray, fixed: np.ndarray) -> np.ndarray:
 
 
 def _same_transfer(full: Matrices, reduced: Matrices, s: np.ndarray) -> bool:
-    """``||G_full(s) - G_reduced(s)|| <= REDUCTION_TOL ||G(s)||`` plus 1e-12 of the
-    response's own scale (the largest ``||G||`` and ``||C|| ||(sI - A)^-1 B||`` on the
-    points: the size of the terms that cancel in ``C x``, so a G that is 0 to round-off
-    is compared at its round-off) at every point s where both are finite."""
+    """``||G_full(s) - G_reduced(s)|| <= REDUCTION_TOL ||G(s) - D||`` plus 1e-12 of the
+    response's own scale at every point s where both are finite (relative to the
+    strictly proper part: a large D would hide any change of the dynamics). That scale
+    is the largest ``||G - D||`` or ``|| |C| |(sI - A)^-1 B| ||`` (entrywise moduli: the size of
+    the terms that cancel in ``C x``), so a G that is 0 to round-off is compared at its
+    round-off, while a state C does not see cannot inflate it."""
 
-    tf = _Transfer(full)
-    g1, g2 = tf(s), _Transfer(reduced)(s)
+    d = np.asarray(full[3], dtype=complex)[None]  # D is not reduced: its size is no excuse
+    g1, g2 = _Transfer(full)(s) - d, _Transfer(reduced)(s) - d
     ok = np.all(np.isfinite(g1) & np.isfinite(g2), axis=(1, 2))
     if np.count_nonzero(ok) < s.size // 2:
         return False
     diff = np.linalg.norm(g1[ok] - g2[ok], axis=(1, 2))
     size = np.linalg.norm(g1[ok], axis=(1, 2))
-    terms = np.linalg.norm(tf.c) * tf.state_norms(s[ok]) if tf.t.shape[0] else size
-    floor = 1e-12 * max(float(np.max(size, initial=0.0)), float(np.max(terms, initial=0.0)))
+    floor = 1e-12 * max(float(np.max(size, initial=0.0)), _term_scale(full, s[ok]))
     return bool(np.all(diff <= REDUCTION_TOL * size + floor))
+
+
+def _term_scale(mats: Matrices, s: np.ndarray) -> float:
+    """The largest ``|| |C| |(sI - A)^-1 B| ||`` over the points s (0 without states)."""
+    a, b, c, _ = mats
+    n = a.shape[0]
+    if n == 0 or s.size == 0:
+        return 0.0
+    with np.errstate(all="ignore"):
+        x = np.linalg.solve(
+            s[:, None, None] * np.eye(n) - a, np.broadcast_to(b, (s.size, *b.shape))
+        )
+        terms = np.linalg.norm(np.abs(c)[None] @ np.abs(x), axis=(1, 2))
+    terms = terms[np.isfinite(terms)]
+    return float(np.max(terms, initial=0.0))
 
 
 def minimal(mats: Matrices) -> tuple[Matrices, np.ndarray]:
@@ -243,12 +265,15 @@ def minimal(mats: Matrices) -> tuple[Matrices, np.ndarray]:
     coordinates (:func:`_scaled_for_rank`: every B column and C row of unit norm, the
     states balanced against them, all by powers of 2): a singular value counts when it
     exceeds ``RANK_TOL n^2 eps ||[[A_s, B_s], [C_s, D_s]]||`` of the part's scaled
-    matrices. So the tolerance means the same for every realisation: the answer does not
-    change when a channel's input or output, or a state, is scaled by any factor (a
+    matrices (``RANK_TOL`` = 100, n the part's order). So the tolerance means the same
+    in every realisation: a mode counts as uncontrollable (unobservable) when its
+    coupling to the inputs (outputs), relative to the part's own scale, is below about
+    ``100 n^2 eps``, whatever the scale of each input, output or state (each is
+    normalised away first), and whatever other loop, of any scale, is put beside it (a
     relative tolerance on the unscaled ``[[A, B], [C, D]]`` let a channel of scale 1e100
-    swamp another's modes, which were then removed as fixed), nor when another loop of
-    any scale is put beside it. Output feedback and delays cannot move the removed modes
-    (they are eigenvalues of the closed loop at every gain), and keeping them leaves a
+    swamp another's modes, which were then removed as fixed). Output feedback and delays
+    cannot move the removed modes (they are eigenvalues of the closed loop at every
+    gain), and keeping them leaves a
     repeated fixed pole whose round-off splits it into spurious axis crossings; their
     stability is judged once, from the returned values. A reduction is kept only if it
     leaves the part's (scaled) G unchanged beyond round-off on a set of check points
@@ -320,11 +345,14 @@ def _minimal_part(mats: Matrices) -> tuple[Matrices, np.ndarray]:
         return (a[:0, :0], b[:0], c[:, :0], d), np.asarray(np.linalg.eigvals(a), complex)
     scaled, su, sy = _scaled_for_rank(mats)
     size = float(np.linalg.norm(np.block([[scaled[0], scaled[1]], [scaled[2], scaled[3]]])))
-    reduced, fixed = _kalman_split(scaled, RANK_TOL * n * n * np.finfo(float).eps * size)
-    if fixed.size == 0 or not _same_transfer(scaled, reduced, _check_points(scaled[0], fixed)):
-        return mats, none
-    ar, br, cr, _ = reduced
-    return (ar, br / su[None], cr / sy[:, None], d), fixed
+    for factor in (RANK_TOL, 1.0):  # a reduction refused by the check: retry at TB01PD's
+        reduced, fixed = _kalman_split(scaled, factor * n * n * np.finfo(float).eps * size)
+        if fixed.size == 0:
+            return mats, none
+        if _same_transfer(scaled, reduced, _check_points(scaled[0], fixed)):
+            ar, br, cr, _ = reduced
+            return (ar, br / su[None], cr / sy[:, None], d), fixed
+    return mats, none
 
 
 def gain_scale(mats: Matrices) -> float:
@@ -420,12 +448,6 @@ class _Transfer:
                 rhs = self.b[i] + np.einsum("j,kjm->km", self.t[i, i + 1 :], x[:, i + 1 :])
                 x[:, i] = rhs / (s - self.t[i, i])[:, None]
         return x
-
-    def state_norms(self, s: np.ndarray) -> np.ndarray:
-        """``||(sI - A)^-1 B||`` (Frobenius) at each point s (nan at a pole)."""
-        x = self._states(np.asarray(s, dtype=complex).ravel())
-        with np.errstate(over="ignore", invalid="ignore"):
-            return np.asarray(np.linalg.norm(np.nan_to_num(x, nan=np.inf), axis=(1, 2)))
 
     def jw(self, w: np.ndarray) -> np.ndarray:
         """G(jw) at each w, shape (len(w), p, m)."""
@@ -840,8 +862,12 @@ def real_gain_crossings(
     parts = [(restrict(mats, x, u), u) for x, u in components(mats) if u.size]
     if len(parts) > 1:  # independent loops: each in its own scale and gain range
         return _distinct_gains(
-            np.concatenate([_loop_real_crossings(p, None if g0 is None else g0[np.ix_(u, u)])
-                            for p, u in parts])  # fmt: skip
+            np.concatenate(
+                [
+                    _loop_real_crossings(p, None if g0 is None else g0[np.ix_(u, u)])
+                    for p, u in parts
+                ]
+            )  # fmt: skip
         )
     return _loop_real_crossings(mats, g0)
 
