@@ -365,6 +365,45 @@ def test_minimal_order_in_every_realisation_and_channel_scaling(
         assert reduced[0].shape[0] in (order + extra, n + 2 + extra)  # the part refused
 
 
+def test_minimal_order_of_an_unobservable_mode_at_the_edge_of_the_rank_tolerance() -> None:
+    """Found by the property test above (frozen, rounded to 8 digits): in random 5-state
+    coordinates the unobservable mode's last singular value in the staircase was
+    2.3826e-13 against a tolerance (RANK_TOL = 1, TB01PD's n^2 eps) of 2.3819e-13, so it
+    was kept: order 4 for 3. RANK_TOL = 100 removes it."""
+    mats = (
+        np.array([[0.0, 1.0, 0.0], [-19.86605229, -0.89037343, 0.0], [0.0, 0.0, -0.1]]),
+        np.array([[0.28607836, 0.09407705], [1.52478875, 0.19139135], [-0.05255496, 1.67029249]]),
+        np.array([[-1.78116548, 0.24047075, 0.0], [0.0, 0.0, -0.24110056]]),
+        np.diag([0.0, -0.3]),
+    )
+    assert _exact_order(mats) == 3
+    aug = _with_fixed(mats, 292, False)
+    rng = np.random.default_rng(293)
+    rng.uniform(-100, 100, 2), rng.uniform(-100, 100, 2)  # the test's draws before T
+    other = _transformed(aug, _dense_t(5, rng), np.ones(2), np.ones(2))
+    (a_r, *_), fixed = _crossings.minimal(other)
+    assert a_r.shape[0] == 3
+    np.testing.assert_allclose(np.sort(fixed.real), [-1.3, -0.7], rtol=1e-8)
+
+
+def test_minimal_never_removes_a_mode_that_g_needs_under_a_wide_state_scaling() -> None:
+    """The frozen example of the strict xfail below: in its scale-free coordinates D
+    dominated G by 1e11, and the check on G, relative to ||G||, accepted removing all five
+    modes (order 0, the plant's three among the "fixed" ones). The check now compares the
+    strictly proper part: the reduction is refused, nothing is removed."""
+    mats = (
+        np.array([[4.19376637, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -2.66573237, -0.32654141]]),
+        np.array([[0.69294045, -0.16276696], [0.16825763, 0.40009671], [-0.0867679, 1.20112265]]),
+        np.array([[-0.12227172, 0.0, 0.0], [0.0, -2.78267381, 1.39146264]]),
+        np.diag([-0.3, -0.3]),
+    )
+    t = np.diag([9.19227049e-08, 1.26912323e06, 4.19374864e05, 5.63502199e-07, 3.85464552e07])
+    other = _transformed(_with_fixed(mats, 65536, True), t, np.ones(2), np.ones(2))
+    reduced, fixed = _crossings.minimal(other)
+    assert reduced[0].shape[0] >= 3
+    assert not np.any(np.abs(fixed - 4.19376637) < 1e-6)  # the plant's own unstable pole
+
+
 @pytest.mark.xfail(
     strict=True,
     reason="MINIMAL ORDER NOT FOUND, not fixed: a diagonal state scaling over "
