@@ -347,9 +347,10 @@ def _part_delay_margin(mats: Matrices, lam: complex, w: ArrayLike | None) -> flo
         return 0.0
     if mats[1].shape[1] == 0:  # no channel: modes no feedback or delay moves
         return float("inf")
-    if reduced[0].size and np.max(
-        np.linalg.eigvals(scaled_closed_loop(reduced, lam)).real, initial=-np.inf
-    ) >= 0:
+    if (
+        reduced[0].size
+        and np.max(np.linalg.eigvals(scaled_closed_loop(reduced, lam)).real, initial=-np.inf) >= 0
+    ):
         return 0.0
     wc, g = unit_gain_crossings(reduced, lam)
     if w is not None:
