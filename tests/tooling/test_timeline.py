@@ -12,13 +12,9 @@ from tests import timeline as tl
 from tools.nbtools import ROOT
 
 
-def test_the_plugin_writes_each_phase_and_the_summary_reads_it(tmp_path):
-    (tmp_path / "test_x.py").write_text(
-        "import pytest\n"
-        "@pytest.fixture\ndef broken():\n    raise RuntimeError\n"
-        "def test_ok():\n    sum(range(10**5))\n"
-        "def test_err(broken):\n    pass\n"
-    )
+def _run_with_the_plugin(tmp_path):
+    """Run ``tmp_path/test_x.py`` in a pytest of its own with the timeline plugin writing
+    to ``tmp_path/timeline``: the process and the lines it wrote (``main.jsonl``)."""
     folder = tmp_path / "timeline"
     code = (
         "import sys, pytest, tests.timeline as t, pathlib; "
@@ -31,8 +27,20 @@ def test_the_plugin_writes_each_phase_and_the_summary_reads_it(tmp_path):
     r = subprocess.run(
         [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, env=env
     )
-    assert r.returncode == 1, r.stdout + r.stderr  # test_err errors in its setup
     lines = [json.loads(x) for x in (folder / "main.jsonl").read_text().splitlines()]
+    return r, lines
+
+
+def test_the_plugin_writes_each_phase_and_the_summary_reads_it(tmp_path):
+    (tmp_path / "test_x.py").write_text(
+        "import pytest\n"
+        "@pytest.fixture\ndef broken():\n    raise RuntimeError\n"
+        "def test_ok():\n    sum(range(10**5))\n"
+        "def test_err(broken):\n    pass\n"
+    )
+    r, lines = _run_with_the_plugin(tmp_path)
+    folder = tmp_path / "timeline"
+    assert r.returncode == 1, r.stdout + r.stderr  # test_err errors in its setup
     lines = [d for d in lines if d["phase"] != "collect"]  # the collection's (below)
     phases = {(d["test"].split("::")[1], d["phase"]): d for d in lines}
     assert set(phases) == {
@@ -85,19 +93,9 @@ def test_a_fork_servers_work_counts_in_the_group_it_was_done_in(tmp_path):
         "def test_after():\n"
         "    pass\n"
     )
+    r, lines = _run_with_the_plugin(tmp_path)
     folder = tmp_path / "timeline"
-    code = (
-        "import sys, pytest, tests.timeline as t, pathlib; "
-        f"t.FOLDER = pathlib.Path({str(folder)!r}); "
-        f"sys.exit(pytest.main(['-q', '-p', 'no:cacheprovider', '-p', 'no:xdist', "
-        f"'--rootdir', {str(tmp_path)!r}, {str(tmp_path / 'test_x.py')!r}], plugins=[t]))"
-    )
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")}
-    r = subprocess.run(
-        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, env=env
-    )
     assert r.returncode == 0, r.stdout + r.stderr
-    lines = [json.loads(x) for x in (folder / "main.jsonl").read_text().splitlines()]
     by_group: dict[str, float] = {}
     for d in lines:
         by_group[d["group"]] = by_group.get(d["group"], 0.0) + timeline.cpu_of(d)
