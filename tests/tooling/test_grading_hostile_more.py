@@ -268,6 +268,21 @@ def _hashes(course: Path) -> dict[str, str]:
     return {str(p): hashlib.sha256(p.read_bytes()).hexdigest() for p in files if p.is_file()}
 
 
+def grade_with_short_stall_windows(course: Path, fixture) -> dict:
+    """Grade every submission of ``course`` in one ``autograde`` run (two at a time, in
+    the sandbox where there is one), each cell under a 30 s limit and the stall watch's
+    short windows (``NOTEBOOK_STALL_SECONDS`` 5, ``NOTEBOOK_STALL_BUSY_SECONDS`` 10), as
+    the hostile rounds grade their cases; the outcomes by student, their seconds and
+    faults printed."""
+    env = {**fixture.env(timeout=30), "NOTEBOOK_STALL_SECONDS": "5",
+           "NOTEBOOK_STALL_BUSY_SECONDS": "10"}  # fmt: skip
+    with mock.patch.dict(os.environ, env):
+        out = {o.student: o for o in autograde.autograde(course, jobs=2, sandboxed=HAVE_BWRAP)}
+    print("seconds:", {s: round(o.seconds, 1) for s, o in out.items()})
+    print("faults:", {s: o.faults for s, o in out.items()})
+    return out
+
+
 def printed(graded: Path, grade_id: str, prefix: str = "REPORT ") -> list[str]:
     """The lines that the cell ``grade_id`` of the graded notebook ``graded`` printed
     starting with ``prefix`` (without it): how a trick says what it saw, since nothing

@@ -83,13 +83,12 @@ import re
 import subprocess
 import sys
 from pathlib import Path
-from unittest import mock
 
 import nbformat
 import pytest
 
 from course_lib.grader import outputs
-from tests.tooling.test_grading_hostile_more import _hashes, printed
+from tests.tooling.test_grading_hostile_more import _hashes, grade_with_short_stall_windows, printed
 from tests.tooling.test_grading_hostile_round3 import _full_and_base
 from tools.course import autograde, sandbox, submissions
 
@@ -280,13 +279,7 @@ class Case:
         deep["metadata"]["deep"] = v
         submissions.submit(course, "deep_file", STEM, raw=json.dumps(deep).encode())
         self.before = _hashes(course)
-        env = {**fixture.env(timeout=30), "NOTEBOOK_STALL_SECONDS": "5",
-               "NOTEBOOK_STALL_BUSY_SECONDS": "10"}  # fmt: skip
-        with mock.patch.dict(os.environ, env):
-            out = autograde.autograde(course, jobs=2, sandboxed=HAVE_BWRAP)
-        self.out = {o.student: o for o in out}
-        print("seconds:", {s: round(o.seconds, 1) for s, o in self.out.items()})
-        print("faults:", {s: o.faults for s, o in self.out.items()})
+        self.out = grade_with_short_stall_windows(course, fixture)
 
     def graded(self, student: str):
         path = self.course / "autograded" / student / STEM / f"{STEM}.ipynb"

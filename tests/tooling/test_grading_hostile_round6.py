@@ -77,16 +77,14 @@ Held (kept as the round's record):
 from __future__ import annotations
 
 import json
-import os
 import re
 import unicodedata
 from pathlib import Path
-from unittest import mock
 
 import nbformat
 import pytest
 
-from tests.tooling.test_grading_hostile_more import _hashes, printed
+from tests.tooling.test_grading_hostile_more import _hashes, grade_with_short_stall_windows, printed
 from tests.tooling.test_grading_hostile_round3 import _full_and_base
 from tools.course import autograde, sandbox, submissions
 
@@ -346,13 +344,7 @@ class Case:
         for name, raw in _notebook_tricks(full).items():
             submissions.submit(course, name, STEM, raw=raw)
         self.before = _hashes(course)
-        env = {**fixture.env(timeout=30), "NOTEBOOK_STALL_SECONDS": "5",
-               "NOTEBOOK_STALL_BUSY_SECONDS": "10"}  # fmt: skip
-        with mock.patch.dict(os.environ, env):
-            out = autograde.autograde(course, jobs=2, sandboxed=HAVE_BWRAP)
-        self.out = {o.student: o for o in out}
-        print("seconds:", {s: round(o.seconds, 1) for s, o in self.out.items()})
-        print("faults:", {s: o.faults for s, o in self.out.items()})
+        self.out = grade_with_short_stall_windows(course, fixture)
 
     def folder(self, student: str) -> Path:
         return self.course / "autograded" / student / STEM
