@@ -119,7 +119,10 @@ def test_what_cannot_be_bounded_is_everything(tree):
     nb = nbformat.v4.new_notebook()
     nb.cells = [nbformat.v4.new_code_cell("import course_lib as cl")]
     lib = {f for f in executed.execution_files(nb) if "course_lib" in f.parts}
-    assert lib == {f for f in (ROOT / "course_lib").rglob("*.py") if "__pycache__" not in f.parts}
+    # every file of the package, its data (the Formgrader's page template) included
+    every = {f for f in (ROOT / "course_lib").rglob("*") if f.is_file()}
+    assert lib == {f for f in every if "__pycache__" not in f.parts}
+    assert any(f.suffix != ".py" for f in lib)
 
 
 def test_an_execution_whose_kernel_loaded_a_module_the_key_missed_is_refused(tmp_path):
