@@ -34,25 +34,17 @@ import numpy as np
 import pytest
 import scipy.linalg
 import sympy
-from hypothesis import HealthCheck, Phase, event, given, settings
+from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
 from course_lib import _crossings
 from course_lib import formation_stability as fs
 from course_lib import nyquist as ny
 
-SETTINGS = dict(
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
-    phases=(Phase.explicit, Phase.reuse, Phase.generate),  # no shrinking: bounded time
-)
-Mats = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+# the hypothesis settings (derandomized, no shrinking) and strategies of the margins' tests
+from tests.unit.test_margins_properties import SETTINGS, Mats, _log_uniform
+
 Poly = list[Fraction]  # coefficients, highest power first
-
-
-def _log_uniform(lo: float, hi: float) -> st.SearchStrategy[float]:
-    return st.floats(np.log10(lo), np.log10(hi)).map(lambda x: float(10.0**x))
 
 
 # ---- plants and their exact transfer functions ------------------------------------
