@@ -41,5 +41,7 @@ def test_this_process_counts_only_with_include_self_and_only_from_the_block():
         t = time.process_time()
         while time.process_time() - t < 0.6:
             pass
-    assert without.seconds == 0.0
+    # this process's 0.6 s not counted; a clock tick (0.01 s) of another child of an xdist
+    # worker, sampled in the block, once made it 0.01 in make test
+    assert without.seconds < 0.1
     assert 0.4 < w.seconds < 1.0, w.seconds
